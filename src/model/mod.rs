@@ -1,0 +1,162 @@
+//! The immutable robot model: what a URDF says about links and joints, checked once.
+//!
+//! Nothing in here changes while a simulation runs; the mutable state lives in
+//! [`crate::physics`] and [`crate::actuator`] state types. This module (with its
+//! `urdf` submodule) is the only reader of `urdf-rs` types.
+
+mod urdf;
+
+pub use urdf::{load_urdf, parse_urdf_str, ModelError};
+
+use nalgebra::{Isometry3, Matrix3, Unit, Vector3};
+use std::path::PathBuf;
+
+/// Index of a link in [`ArmModel::links`], resolved once from its name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct LinkId(pub usize);
+
+/// Index of a joint in [`ArmModel::joints`], resolved once from its name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct JointId(pub usize);
+
+/// Mass properties of a link, in the link frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Inertial {
+    /// Mass in kg (strictly positive).
+    pub mass_kg: f64,
+    /// Centre of mass position in the link frame, m.
+    pub com_m: Vector3<f64>,
+    /// Inertia tensor about the centre of mass, expressed in the **link** frame
+    /// (the URDF inertial `rpy` already applied: I_link = R·I·Rᵀ), kg·m².
+    pub inertia_kgm2: Matrix3<f64>,
+}
+
+/// A rigid link of the arm.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Link {
+    /// URDF link name.
+    pub name: String,
+    /// Mass properties; `None` for a link with no `<inertial>`: allowed where the group
+    /// of links welded to it by fixed joints has mass (or is fixed to the root).
+    pub inertial: Option<Inertial>,
+}
+
+/// Joint types svasim simulates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JointKind {
+    /// Rotation about `axis` between position limits.
+    Revolute,
+    /// Rotation about `axis` with no position limits.
+    Continuous,
+    /// Translation along `axis` between position limits.
+    Prismatic,
+    /// No relative motion.
+    Fixed,
+}
+
+impl JointKind {
+    /// Number of degrees of freedom (0 or 1).
+    pub fn ndofs(self) -> usize {
+        match self {
+            JointKind::Fixed => 0,
+            _ => 1,
+        }
+    }
+
+    /// The URDF spelling of this type.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            JointKind::Revolute => "revolute",
+            JointKind::Continuous => "continuous",
+            JointKind::Prismatic => "prismatic",
+            JointKind::Fixed => "fixed",
+        }
+    }
+}
+
+/// Position limits of a revolute or prismatic joint (rad or m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PositionLimit {
+    /// Lower bound, rad (revolute) or m (prismatic).
+    pub lower: f64,
+    /// Upper bound, rad (revolute) or m (prismatic).
+    pub upper: f64,
+}
+
+/// A joint between a parent and a child link.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Joint {
+    /// URDF joint name.
+    pub name: String,
+    /// Joint type.
+    pub kind: JointKind,
+    /// Parent link.
+    pub parent: LinkId,
+    /// Child link.
+    pub child: LinkId,
+    /// Pose of the joint frame (= child link frame at q = 0) in the parent link frame.
+    pub origin: Isometry3<f64>,
+    /// Unit joint axis in the joint frame.
+    pub axis: Unit<Vector3<f64>>,
+    /// Position limits (revolute and prismatic joints only).
+    pub limit: Option<PositionLimit>,
+    /// Effort limit, N·m (revolute) or N (prismatic), if the URDF states one (> 0).
+    pub effort_limit: Option<f64>,
+    /// Velocity limit, rad/s or m/s, if the URDF states one (> 0).
+    pub velocity_limit: Option<f64>,
+    /// Viscous joint damping from `<dynamics damping>`, N·m·s/rad or N·s/m.
+    pub damping: f64,
+    /// Dry (Coulomb) joint friction from `<dynamics friction>`, N·m or N.
+    pub friction: f64,
+}
+
+/// A validated robot model loaded from a URDF.
+///
+/// Invariants (checked by [`load_urdf`]): exactly one root link; every joint's parent and
+/// child exist; the links form a tree; `joints` is in topological order (a joint's parent
+/// link is the root or the child of an earlier joint); every group of links welded by fixed
+/// joints that moves has positive mass, and every stated inertial is valid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmModel {
+    /// Robot name from the URDF.
+    pub name: String,
+    /// The file it was loaded from.
+    pub source: PathBuf,
+    /// All links, in URDF order.
+    pub links: Vec<Link>,
+    /// All joints, in topological order (parents before children).
+    pub joints: Vec<Joint>,
+    /// The root link, fixed to the world.
+    pub root: LinkId,
+}
+
+impl ArmModel {
+    /// The joint with this name, if any.
+    pub fn joint_id(&self, name: &str) -> Option<JointId> {
+        self.joints.iter().position(|j| j.name == name).map(JointId)
+    }
+
+    /// The link with this name, if any.
+    pub fn link_id(&self, name: &str) -> Option<LinkId> {
+        self.links.iter().position(|l| l.name == name).map(LinkId)
+    }
+
+    /// The joint by id.
+    pub fn joint(&self, id: JointId) -> &Joint {
+        &self.joints[id.0]
+    }
+
+    /// The link by id.
+    pub fn link(&self, id: LinkId) -> &Link {
+        &self.links[id.0]
+    }
+
+    /// Ids of the joints that have a degree of freedom, in model order.
+    pub fn moving_joints(&self) -> impl Iterator<Item = JointId> + '_ {
+        self.joints
+            .iter()
+            .enumerate()
+            .filter(|(_, j)| j.kind.ndofs() == 1)
+            .map(|(i, _)| JointId(i))
+    }
+}
