@@ -1,0 +1,385 @@
+//! The rigid-body dynamics of the arm: the only module that imports rapier.
+//!
+//! [`Physics`] builds a rapier3d-f64 reduced-coordinate multibody from an [`ArmModel`] and
+//! advances it one (sub)step at a time. Everything an actuator does to its joint reaches the
+//! multibody through one affine law per degree of freedom (see [`DofLoad`]): an explicit
+//! generalised force plus an implicit viscous coefficient. rapier already integrates joint
+//! damping implicitly (backward Euler, `M + h·D` in its augmented mass matrix), so putting the
+//! actuator's coupling into that coefficient makes the actuator–link coupling implicit and
+//! stable for any B1·h/J.
+//!
+//! Joint frames: the URDF joint frame is the child link frame at q = 0. rapier's 1-DoF joints
+//! move along or about the local X axis, so both local frames are rotated by the rotation
+//! that maps X onto the URDF axis; the relative motion is then `origin · Rot(axis, q)`, exactly
+//! URDF's convention, and q is rapier's own joint coordinate.
+
+use crate::model::{ArmModel, JointId, JointKind};
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use rapier3d_f64::glamx::{DMat3, DQuat, DVec3};
+use rapier3d_f64::prelude::*;
+
+/// Errors building the multibody.
+#[derive(Debug, thiserror::Error)]
+pub enum PhysicsError {
+    /// rapier refused a joint (it would make a loop or reattach a child).
+    #[error("{robot}: joint '{joint}': rapier refused to insert it into the multibody")]
+    InsertRefused {
+        /// Robot file.
+        robot: String,
+        /// Joint name.
+        joint: String,
+    },
+    /// An initial joint state names a joint that does not move.
+    #[error("{robot}: joint '{joint}': cannot set an initial state on a fixed joint")]
+    FixedInitialState {
+        /// Robot file.
+        robot: String,
+        /// Joint name.
+        joint: String,
+    },
+}
+
+/// What the actuators and joint dynamics do to one degree of freedom during the next substep:
+/// generalised force `f = force − damping·q̇⁺`, with q̇⁺ the velocity at the end of the substep
+/// (N·m and N·m·s/rad for revolute joints, N and N·s/m for prismatic).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct DofLoad {
+    /// Explicit part, N·m or N.
+    pub force: f64,
+    /// Implicit viscous coefficient (≥ 0), N·m·s/rad or N·s/m.
+    pub damping: f64,
+}
+
+/// How one moving joint is found inside the rapier multibody (resolved once at build).
+#[derive(Debug, Clone, Copy)]
+struct DofMap {
+    joint: JointId,
+    kind: JointKind,
+    child: RigidBodyHandle,
+    parent: RigidBodyHandle,
+    link_id: usize,
+    /// Joint axis in the child link frame (unit).
+    axis_child: DVec3,
+    /// Joint frame origin in the child link frame (the child frame origin: zero).
+    anchor_child: DVec3,
+}
+
+/// The mutable rigid-body state of one arm (rapier's world) with the map from model joints
+/// to multibody degrees of freedom.
+pub struct Physics {
+    world: PhysicsWorld,
+    multibody: MultibodyIndex,
+    dofs: Vec<DofMap>,
+    /// Rigid body of each model link, by `LinkId` index.
+    link_bodies: Vec<RigidBodyHandle>,
+    /// Scratch buffer so a step allocates nothing.
+    assembly_ids: Vec<usize>,
+}
+
+fn v3(v: &Vector3<f64>) -> DVec3 {
+    DVec3::new(v.x, v.y, v.z)
+}
+
+fn quat(q: &UnitQuaternion<f64>) -> DQuat {
+    let c = q.quaternion().coords;
+    DQuat::from_xyzw(c.x, c.y, c.z, c.w)
+}
+
+fn pose(iso: &Isometry3<f64>) -> Pose {
+    Pose::from_parts(v3(&iso.translation.vector), quat(&iso.rotation))
+}
+
+/// The rotation that maps the X axis onto `axis` (unit), so that rapier's X-axis joints
+/// move about or along the URDF axis.
+fn x_to_axis(axis: &Vector3<f64>) -> UnitQuaternion<f64> {
+    UnitQuaternion::rotation_between(&Vector3::x(), axis).unwrap_or_else(|| {
+        // Antiparallel: any half turn about an axis normal to X will do.
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
+    })
+}
+
+impl Physics {
+    /// Builds the multibody of `model` under `gravity_m_s2`, with every moving joint at
+    /// `q0[i]`, `qd0[i]` (in the order of [`ArmModel::moving_joints`]).
+    pub fn build(
+        model: &ArmModel,
+        gravity_m_s2: [f64; 3],
+        q0: &[f64],
+        qd0: &[f64],
+    ) -> Result<Self, PhysicsError> {
+        let mut world = PhysicsWorld::new();
+        world.gravity = DVec3::new(gravity_m_s2[0], gravity_m_s2[1], gravity_m_s2[2]);
+        world.integration_parameters.num_solver_iterations = 1;
+
+        // World poses at q = 0, so bodies start where forward kinematics will put them.
+        let mut link_world: Vec<Isometry3<f64>> = vec![Isometry3::identity(); model.links.len()];
+        let mut link_bodies: Vec<Option<RigidBodyHandle>> = vec![None; model.links.len()];
+        let root = world.insert_body(
+            RigidBodyBuilder::fixed()
+                .pose(Pose::IDENTITY)
+                .can_sleep(false),
+        );
+        link_bodies[model.root.0] = Some(root);
+
+        let mut dofs = Vec::new();
+        for (ji, joint) in model.joints.iter().enumerate() {
+            let parent_world = link_world[joint.parent.0];
+            let child_world = parent_world * joint.origin;
+            link_world[joint.child.0] = child_world;
+            let mut builder = RigidBodyBuilder::dynamic()
+                .pose(pose(&child_world))
+                .can_sleep(false);
+            if let Some(inertial) = &model.link(joint.child).inertial {
+                let i = &inertial.inertia_kgm2;
+                let inertia = DMat3::from_cols(
+                    DVec3::new(i[(0, 0)], i[(1, 0)], i[(2, 0)]),
+                    DVec3::new(i[(0, 1)], i[(1, 1)], i[(2, 1)]),
+                    DVec3::new(i[(0, 2)], i[(1, 2)], i[(2, 2)]),
+                );
+                builder = builder.additional_mass_properties(MassProperties::with_inertia_matrix(
+                    v3(&inertial.com_m),
+                    inertial.mass_kg,
+                    inertia,
+                ));
+            }
+            let child = world.insert_body(builder);
+            link_bodies[joint.child.0] = Some(child);
+            let parent = link_bodies[joint.parent.0].expect("topological order: parent first");
+
+            let ra = x_to_axis(joint.axis.as_ref());
+            let frame1 = pose(&(joint.origin * ra));
+            let frame2 = Pose::from_rotation(quat(&ra));
+            let mask = match joint.kind {
+                JointKind::Revolute | JointKind::Continuous => JointAxesMask::LOCKED_REVOLUTE_AXES,
+                JointKind::Prismatic => JointAxesMask::LOCKED_PRISMATIC_AXES,
+                JointKind::Fixed => JointAxesMask::LOCKED_FIXED_AXES,
+            };
+            let mut gj = GenericJointBuilder::new(mask)
+                .local_frame1(frame1)
+                .local_frame2(frame2)
+                .contacts_enabled(false);
+            if let Some(lim) = joint.limit {
+                if joint.kind != JointKind::Continuous {
+                    let axis = if joint.kind == JointKind::Prismatic {
+                        JointAxis::LinX
+                    } else {
+                        JointAxis::AngX
+                    };
+                    gj = gj.limits(axis, [lim.lower, lim.upper]);
+                }
+            }
+            world
+                .multibody_joints
+                .insert(parent, child, gj.build(), true)
+                .ok_or_else(|| PhysicsError::InsertRefused {
+                    robot: model.source.display().to_string(),
+                    joint: joint.name.clone(),
+                })?;
+            if joint.kind.ndofs() == 1 {
+                dofs.push(DofMap {
+                    joint: JointId(ji),
+                    kind: joint.kind,
+                    child,
+                    parent,
+                    link_id: 0,
+                    axis_child: v3(joint.axis.as_ref()),
+                    anchor_child: DVec3::ZERO,
+                });
+            }
+        }
+        let link_bodies: Vec<RigidBodyHandle> =
+            link_bodies.into_iter().map(|h| h.unwrap_or(root)).collect();
+
+        let multibody = world
+            .multibody_joints
+            .rigid_body_link(link_bodies[model.joints.first().map_or(model.root.0, |j| j.child.0)])
+            .map(|l| l.multibody)
+            .unwrap_or(MultibodyIndex(Default::default()));
+        let n = dofs.len();
+        let mut physics = Physics {
+            world,
+            multibody,
+            dofs,
+            link_bodies,
+            assembly_ids: vec![0; n],
+        };
+        if model.joints.is_empty() {
+            return Ok(physics);
+        }
+        for d in &mut physics.dofs {
+            d.link_id = physics
+                .world
+                .multibody_joints
+                .rigid_body_link(d.child)
+                .map(|l| l.id)
+                .unwrap_or(0);
+        }
+        // rapier counts a fixed root as a free 6-DoF root until the first step; a dt = 0 step
+        // settles the DoF layout (and mass properties) before any index is read.
+        physics.world.integration_parameters.dt = 0.0;
+        physics.world.step();
+        physics.refresh_assembly_ids();
+        physics.set_state(q0, qd0);
+        Ok(physics)
+    }
+
+    fn mb(&self) -> &Multibody {
+        self.world
+            .multibody_joints
+            .get_multibody(self.multibody)
+            .expect("multibody exists while Physics lives")
+    }
+
+    fn mb_mut(&mut self) -> &mut Multibody {
+        self.world
+            .multibody_joints
+            .get_multibody_mut(self.multibody)
+            .expect("multibody exists while Physics lives")
+    }
+
+    fn refresh_assembly_ids(&mut self) {
+        for i in 0..self.dofs.len() {
+            let link_id = self.dofs[i].link_id;
+            self.assembly_ids[i] = self.mb().link(link_id).map_or(0, |l| l.assembly_id());
+        }
+    }
+
+    /// Number of degrees of freedom (moving joints).
+    pub fn ndofs(&self) -> usize {
+        self.dofs.len()
+    }
+
+    /// The model joint of each degree of freedom, in order.
+    pub fn dof_joints(&self) -> impl Iterator<Item = JointId> + '_ {
+        self.dofs.iter().map(|d| d.joint)
+    }
+
+    /// Sets joint positions and velocities (rad or m, rad/s or m/s), one per DoF, and updates
+    /// the link poses.
+    pub fn set_state(&mut self, q: &[f64], qd: &[f64]) {
+        if self.dofs.is_empty() {
+            return;
+        }
+        let current: Vec<f64> = (0..self.dofs.len()).map(|i| self.q(i)).collect();
+        let nd = self.mb().ndofs();
+        let mut disp = vec![0.0; nd];
+        for i in 0..self.dofs.len() {
+            disp[self.assembly_ids[i]] = q[i] - current[i];
+        }
+        let ids = self.assembly_ids.clone();
+        let mb = self.mb_mut();
+        mb.apply_displacements(&disp);
+        let mut v = mb.generalized_velocity_mut();
+        v.fill(0.0);
+        for (i, &a) in ids.iter().enumerate() {
+            v[a] = qd[i];
+        }
+        let world = &mut self.world;
+        let mb = world
+            .multibody_joints
+            .get_multibody_mut(self.multibody)
+            .expect("multibody exists");
+        mb.forward_kinematics(&world.bodies, false);
+        mb.update_rigid_bodies(&mut world.bodies, true);
+    }
+
+    /// Joint coordinate of DoF `i`: rad (revolute) or m (prismatic).
+    pub fn q(&self, i: usize) -> f64 {
+        let d = &self.dofs[i];
+        let c = self
+            .mb()
+            .link(d.link_id)
+            .map_or([0.0; 6], |l| l.joint.coords());
+        match d.kind {
+            JointKind::Prismatic => c[0],
+            _ => c[3],
+        }
+    }
+
+    /// Joint velocity of DoF `i`: rad/s or m/s.
+    pub fn qd(&self, i: usize) -> f64 {
+        self.mb().generalized_velocity()[self.assembly_ids[i]]
+    }
+
+    /// World pose of a model link (by `LinkId` index).
+    pub fn link_pose(&self, link: usize) -> Isometry3<f64> {
+        let p = self.world.bodies[self.link_bodies[link]].position();
+        let t = p.translation;
+        let r = p.rotation;
+        Isometry3::from_parts(
+            nalgebra::Translation3::new(t.x, t.y, t.z),
+            UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(r.w, r.x, r.y, r.z)),
+        )
+    }
+
+    /// Dry friction (N·m or N) on each DoF, solved by rapier as a bounded constraint
+    /// (URDF `<dynamics friction>`, MuJoCo's `frictionloss`).
+    pub fn set_dry_friction(&mut self, friction: &[f64]) {
+        let Some(mb) = self
+            .world
+            .multibody_joints
+            .get_multibody_mut(self.multibody)
+        else {
+            return;
+        };
+        for (i, &a) in self.assembly_ids.iter().enumerate() {
+            mb.frictions_mut()[a] = friction[i];
+        }
+    }
+
+    /// Advances the arm by `h` seconds with `loads[i]` acting on DoF `i`.
+    pub fn step(&mut self, h: f64, loads: &[DofLoad]) {
+        if self.dofs.is_empty() {
+            return;
+        }
+        for &b in &self.link_bodies {
+            if let Some(rb) = self.world.bodies.get_mut(b) {
+                rb.reset_forces(false);
+                rb.reset_torques(false);
+            }
+        }
+        for (i, load) in loads.iter().enumerate() {
+            let d = self.dofs[i];
+            apply_joint_force(&mut self.world.bodies, &d, load.force);
+        }
+        // The damping vector is rebuilt every substep because the actuators' implicit
+        // coefficients change with the state; rapier folds h·damping into its mass matrix.
+        if let Some(mb) = self
+            .world
+            .multibody_joints
+            .get_multibody_mut(self.multibody)
+        {
+            let damping = mb.damping_mut();
+            damping.fill(0.0);
+            for (i, &a) in self.assembly_ids.iter().enumerate() {
+                damping[a] = loads[i].damping;
+            }
+        }
+        self.world.integration_parameters.dt = h;
+        self.world.step();
+    }
+}
+
+/// Puts the generalised force `f` (N·m for a revolute joint, N for a prismatic one) on one
+/// joint. rapier has no generalised-force call, so the force enters as an equal and opposite
+/// pair on the child and the parent body: about (or along) the joint axis in world
+/// coordinates, and for a prismatic joint at one shared world point. The pair does no work on
+/// any other DoF (its Jᵀ projection cancels upstream), so it is exactly `f` on this one.
+fn apply_joint_force(bodies: &mut RigidBodySet, d: &DofMap, f: f64) {
+    if f == 0.0 {
+        return;
+    }
+    let child_pose = *bodies[d.child].position();
+    let axis_w = child_pose.rotation * d.axis_child;
+    match d.kind {
+        JointKind::Prismatic => {
+            let p = child_pose.transform_point(d.anchor_child);
+            bodies[d.child].add_force_at_point(axis_w * f, p, false);
+            bodies[d.parent].add_force_at_point(-axis_w * f, p, false);
+        }
+        _ => {
+            bodies[d.child].add_torque(axis_w * f, false);
+            bodies[d.parent].add_torque(-axis_w * f, false);
+        }
+    }
+}
