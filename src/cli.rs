@@ -1,0 +1,187 @@
+//! The command line: clap commands resolved into runs. Everything that prints or writes
+//! files for a user is here or in [`crate::output`].
+
+use crate::bench;
+use crate::model::load_urdf;
+use crate::output::{self, RunFiles};
+use crate::record;
+use crate::runner::{self, Logging};
+use crate::scenario;
+use crate::summary;
+use crate::sweep;
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+/// svasim: simulate rehabilitation arms driven by series viscous actuators.
+#[derive(Debug, Parser)]
+#[command(name = "svasim", version, about)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run a scenario: writes DIR/<name>.rrd, DIR/<name>.csv and DIR/<name>.summary.json,
+    /// and prints the steady state beside the thesis's closed form.
+    Run {
+        /// The scenario file (TOML).
+        scenario: PathBuf,
+        /// Output folder.
+        #[arg(long, default_value = "runs")]
+        out: PathBuf,
+    },
+    /// Run the parameter grid declared in a scenario's [sweep]; writes
+    /// DIR/<name>.sweep.csv and DIR/<name>.sweep.json.
+    Sweep {
+        /// The scenario file (TOML) with a [sweep] table.
+        scenario: PathBuf,
+        /// Output folder.
+        #[arg(long, default_value = "runs")]
+        out: PathBuf,
+    },
+    /// Validate URDF (.urdf) and scenario (.toml) files without running them.
+    Check {
+        /// Files to check.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+    },
+    /// Measure simulation speed (steps per second) with and without recording.
+    Bench {
+        /// Scenarios to time.
+        #[arg(default_values = ["scenarios/thesis_step.toml", "scenarios/chain7_sva.toml"])]
+        scenarios: Vec<PathBuf>,
+        /// Repetitions per case (the median is reported).
+        #[arg(long, default_value_t = 5)]
+        repeat: usize,
+    },
+}
+
+/// Runs the parsed command line.
+pub fn main(cli: Cli) -> Result<ExitCode> {
+    match cli.command {
+        Command::Run { scenario, out } => cmd_run(&scenario, &out),
+        Command::Sweep { scenario, out } => cmd_sweep(&scenario, &out),
+        Command::Check { files } => Ok(cmd_check(&files)),
+        Command::Bench { scenarios, repeat } => {
+            let report = bench::run(&scenarios, repeat.max(1))?;
+            print!("{}", report.table());
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+/// Fails early, before a run, when the output folder cannot be created.
+fn prepare_out_dir(out: &Path) -> Result<()> {
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
+    if !out.is_dir() {
+        bail!("{}: the output path is not a folder", out.display());
+    }
+    Ok(())
+}
+
+fn cmd_run(path: &Path, out: &Path) -> Result<ExitCode> {
+    let scn = scenario::load(path)?;
+    prepare_out_dir(out)?;
+    let started = Instant::now();
+    let log = runner::run(&scn, Logging::Every(scn.output.log_every_n_steps))?;
+    let wall = started.elapsed().as_secs_f64();
+    let cmp = summary::steady_comparisons(&scn, &log);
+    let json = summary::summary_json(&scn, &log, &cmp, wall);
+    let files = RunFiles::new(out, &scn.name, scn.output.rrd, scn.output.csv);
+    output::write_run(&files, "svasim", &log, &json)?;
+    println!(
+        "{}: {} steps of {} s ({} substep(s), {:?} coupling) in {:.3} s wall",
+        scn.name,
+        scn.n_steps(),
+        scn.dt_s,
+        scn.substeps,
+        scn.coupling,
+        wall
+    );
+    print!("{}", summary::steady_table(&cmp));
+    for p in [&files.rrd, &files.csv].into_iter().flatten() {
+        println!("wrote {}", p.display());
+    }
+    println!("wrote {}", files.summary.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_sweep(path: &Path, out: &Path) -> Result<ExitCode> {
+    // Resolve the whole grid before creating anything, so a bad point costs no run.
+    sweep::expand(path)?;
+    prepare_out_dir(out)?;
+    let result = sweep::run(path)?;
+    print!("{}", result.table());
+    let csv = out.join(format!("{}.sweep.csv", result.name));
+    let json = out.join(format!("{}.sweep.json", result.name));
+    record::write_text(&csv, &result.csv())?;
+    record::write_json(&json, &result.json())?;
+    println!("wrote {}\nwrote {}", csv.display(), json.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_check(files: &[PathBuf]) -> ExitCode {
+    let mut failed = false;
+    for f in files {
+        let is_urdf = f
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("urdf"));
+        let outcome: Result<String> = if is_urdf {
+            load_urdf(f).map(|m| m.joint_table()).map_err(Into::into)
+        } else {
+            check_scenario(f)
+        };
+        match outcome {
+            Ok(text) => {
+                println!("ok: {}", f.display());
+                print!("{text}");
+            }
+            Err(e) => {
+                failed = true;
+                eprintln!("error: {e:#}");
+            }
+        }
+    }
+    if failed {
+        ExitCode::FAILURE
+    } else {
+        ExitCode::SUCCESS
+    }
+}
+
+fn check_scenario(path: &Path) -> Result<String> {
+    let scn = scenario::load(path)?;
+    let mut s = format!(
+        "scenario '{}': robot {} ({} moving joints), {} s at dt = {} s × {} substep(s)\n",
+        scn.name,
+        scn.robot.source.display(),
+        scn.joints.len(),
+        scn.duration_s,
+        scn.dt_s,
+        scn.substeps
+    );
+    for j in &scn.joints {
+        s.push_str(&format!(
+            "  {:<16} actuator {:<5} damping {:.4e} N·m·s/rad  command {:?}\n",
+            j.name,
+            j.actuator.kind_name(),
+            j.damping_nms_per_rad,
+            j.command.file()
+        ));
+    }
+    if scn.sweep.is_some() {
+        let (_, points) = sweep::expand(path)?;
+        s.push_str(&format!(
+            "  sweep: {} grid points, all valid\n",
+            points.len()
+        ));
+    }
+    Ok(s)
+}

@@ -1,0 +1,83 @@
+//! Turning a run into files: the recording, the CSV and the summary. The edge between the
+//! pure simulation and the file system.
+
+use crate::record::{self, RecordError, Series, SeriesLog};
+use crate::runner::{JointSample, RunLog};
+use std::path::{Path, PathBuf};
+
+/// A logged quantity: its name suffix and how to read it from a sample.
+pub type Channel = (&'static str, fn(&JointSample) -> f64);
+
+/// The per-joint quantities written to every output, as (name suffix, getter). The suffix
+/// is both the CSV column `<joint>.<suffix>` and the entity `joints/<joint>/<suffix>`.
+pub const JOINT_CHANNELS: [Channel; 6] = [
+    ("vin_v", |s| s.vin_v),
+    ("omega1_rad_s", |s| s.omega1_rad_s),
+    ("omega2_rad_s", |s| s.omega2_rad_s),
+    ("tau_nm", |s| s.tau_nm),
+    ("theta1_rad", |s| s.theta1_rad),
+    ("theta2_rad", |s| s.theta2_rad),
+];
+
+/// The entity path of a joint channel in the recording.
+pub fn entity_path(joint: &str, channel: &str) -> String {
+    format!("joints/{joint}/{channel}")
+}
+
+/// The run's samples as columns for the recorder.
+pub fn series_log(log: &RunLog) -> SeriesLog {
+    let mut series = Vec::new();
+    for (j, name) in log.joint_names.iter().enumerate() {
+        for (ch, get) in JOINT_CHANNELS {
+            series.push(Series {
+                entity_path: entity_path(name, ch),
+                csv_column: format!("{name}.{ch}"),
+                values: log.samples.iter().map(|s| get(&s[j])).collect(),
+            });
+        }
+    }
+    SeriesLog {
+        times_s: log.times_s.clone(),
+        series,
+    }
+}
+
+/// The files a run writes.
+#[derive(Debug, Clone)]
+pub struct RunFiles {
+    /// `<name>.rrd`, if enabled.
+    pub rrd: Option<PathBuf>,
+    /// `<name>.csv`, if enabled.
+    pub csv: Option<PathBuf>,
+    /// `<name>.summary.json`.
+    pub summary: PathBuf,
+}
+
+impl RunFiles {
+    /// The paths for run `name` in `dir`.
+    pub fn new(dir: &Path, name: &str, rrd: bool, csv: bool) -> Self {
+        RunFiles {
+            rrd: rrd.then(|| dir.join(format!("{name}.rrd"))),
+            csv: csv.then(|| dir.join(format!("{name}.csv"))),
+            summary: dir.join(format!("{name}.summary.json")),
+        }
+    }
+}
+
+/// Writes the recording, the CSV and the summary (each atomically; the summary last, so
+/// a summary on disk means the other files were written).
+pub fn write_run(
+    files: &RunFiles,
+    app_id: &str,
+    log: &RunLog,
+    summary: &serde_json::Value,
+) -> Result<(), RecordError> {
+    let columns = series_log(log);
+    if let Some(p) = &files.rrd {
+        record::write_rrd(p, app_id, &columns)?;
+    }
+    if let Some(p) = &files.csv {
+        record::write_csv(p, &columns)?;
+    }
+    record::write_json(&files.summary, summary)
+}

@@ -1,0 +1,635 @@
+//! Scenario files (TOML): the raw file types, and their resolution into a validated
+//! [`Scenario`] ("parse, don't validate": everything after this module trusts it).
+//!
+//! Unknown keys are rejected. Every error names the file, the key and the reason on one line.
+
+pub mod command;
+
+use crate::actuator::sva::{MotorGearbox, SvaParams};
+use crate::actuator::{ActuatorModel, CouplingScheme};
+use crate::model::{load_urdf, ArmModel, JointId, JointKind};
+use crate::thesis;
+use command::{Command, CommandFile};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// A scenario error: file, key path and reason.
+#[derive(Debug, thiserror::Error)]
+#[error("{file}: {key}: {reason}")]
+pub struct ScenarioError {
+    /// The scenario (or robot) file.
+    pub file: String,
+    /// The key (dotted path) or element at fault.
+    pub key: String,
+    /// What is wrong.
+    pub reason: String,
+}
+
+/// `[integration]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntegrationFile {
+    /// Control and logging period, s (default 0.001).
+    #[serde(default = "default_dt")]
+    pub dt_s: f64,
+    /// Physics substeps per `dt_s` (default 1); the command is sampled at each substep.
+    #[serde(default = "default_substeps")]
+    pub substeps: u32,
+    /// `"trapezoidal"` (default) or `"backward_euler"`.
+    #[serde(default)]
+    pub coupling: CouplingFile,
+}
+
+fn default_dt() -> f64 {
+    1e-3
+}
+fn default_substeps() -> u32 {
+    1
+}
+
+impl Default for IntegrationFile {
+    fn default() -> Self {
+        IntegrationFile {
+            dt_s: default_dt(),
+            substeps: default_substeps(),
+            coupling: CouplingFile::default(),
+        }
+    }
+}
+
+/// The coupling scheme as spelled in a file.
+#[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum CouplingFile {
+    /// θ = 1/2.
+    #[default]
+    Trapezoidal,
+    /// θ = 1.
+    BackwardEuler,
+}
+
+/// `[output]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputFile {
+    /// Log one row every this many steps (default 1: every `dt_s`).
+    #[serde(default = "default_one")]
+    pub log_every_n_steps: u32,
+    /// Write `<name>.rrd` (default true).
+    #[serde(default = "default_true")]
+    pub rrd: bool,
+    /// Write `<name>.csv` (default true).
+    #[serde(default = "default_true")]
+    pub csv: bool,
+}
+
+fn default_one() -> u32 {
+    1
+}
+fn default_true() -> bool {
+    true
+}
+
+impl Default for OutputFile {
+    fn default() -> Self {
+        OutputFile {
+            log_every_n_steps: 1,
+            rrd: true,
+            csv: true,
+        }
+    }
+}
+
+/// `[joints.NAME.actuator]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ActuatorFile {
+    /// A passive joint.
+    None,
+    /// A series viscous actuator; every drive key defaults to the thesis rig (Table 1 and
+    /// the documented inertia estimates).
+    Sva {
+        /// Gear ratio g (default 837/13).
+        gear_ratio: Option<f64>,
+        /// KT, N·m/A (default 0.049).
+        torque_constant_nm_per_a: Option<f64>,
+        /// R, Ω (default 120).
+        resistance_ohm: Option<f64>,
+        /// L, H (default 0: neglected).
+        inductance_h: Option<f64>,
+        /// Jm, kg·m² (default 4.3e-7).
+        rotor_inertia_kgm2: Option<f64>,
+        /// Jg at the gearbox output, kg·m² (default 1.24e-4).
+        gearbox_inertia_kgm2: Option<f64>,
+        /// Supply limit on |Vin|, V (default none).
+        supply_voltage_v: Option<f64>,
+        /// B1, N·m·s/rad (give this or `b1_preset`).
+        b1_nms_per_rad: Option<f64>,
+        /// B1 by thesis Table 3 name: "B1H", "B1M", "B1L" (or any Table 3 damper).
+        b1_preset: Option<String>,
+        /// Initial gearbox output speed ω1, rad/s (default 0).
+        omega1_0_rad_s: Option<f64>,
+    },
+}
+
+/// `[joints.NAME]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointFile {
+    /// Initial position, rad or m (default 0).
+    #[serde(default)]
+    pub q0_rad: f64,
+    /// Initial speed, rad/s or m/s (default 0).
+    #[serde(default)]
+    pub qd0_rad_s: f64,
+    /// Replaces the URDF `<dynamics damping>` (on the bench rig: B2), N·m·s/rad.
+    pub damping_nms_per_rad: Option<f64>,
+    /// Replaces the URDF damping by a thesis Table 3 damper: "B2H", "B2M", "B2L".
+    pub damping_preset: Option<String>,
+    /// The actuator (default: none).
+    pub actuator: Option<ActuatorFile>,
+    /// The Vin profile (default: 0 V).
+    pub command: Option<CommandFile>,
+}
+
+/// One axis of a `[sweep]` grid.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepAxisFile {
+    /// Dotted key into this scenario file, e.g. `joints.output_shaft.actuator.b1_preset`.
+    pub key: String,
+    /// The values it takes (strings or numbers, as the key expects).
+    pub values: Vec<toml::Value>,
+}
+
+/// `[sweep]`: a grid over keys of the scenario itself.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepFile {
+    /// The axes; the grid is their Cartesian product, the first axis slowest.
+    pub axis: Vec<SweepAxisFile>,
+    /// Print a reference table beside the result: `"thesis_table4"` (Wiltsie Tables 4–6,
+    /// for a 3 × 3 grid of B1 × B2 presets).
+    pub reference: Option<String>,
+}
+
+/// A scenario file as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    /// Name of the run and its output files (default: the file stem).
+    pub name: Option<String>,
+    /// Free text.
+    #[serde(default)]
+    pub description: String,
+    /// The robot URDF, relative to this file.
+    pub robot: String,
+    /// Simulated time, s.
+    pub duration_s: f64,
+    /// Gravity vector in the world (= robot root) frame, m/s² (default [0, 0, −9.81]).
+    #[serde(default = "default_gravity")]
+    pub gravity_m_s2: [f64; 3],
+    /// Stepping.
+    #[serde(default)]
+    pub integration: IntegrationFile,
+    /// Outputs.
+    #[serde(default)]
+    pub output: OutputFile,
+    /// Per joint, by URDF joint name.
+    #[serde(default)]
+    pub joints: BTreeMap<String, JointFile>,
+    /// An optional parameter grid for `svasim sweep`.
+    pub sweep: Option<SweepFile>,
+}
+
+fn default_gravity() -> [f64; 3] {
+    [0.0, 0.0, -9.81]
+}
+
+/// The resolved setup of one moving joint.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointSetup {
+    /// The model joint.
+    pub joint: JointId,
+    /// Its name.
+    pub name: String,
+    /// Initial position, rad or m.
+    pub q0: f64,
+    /// Initial speed, rad/s or m/s.
+    pub qd0: f64,
+    /// Viscous joint damping (URDF or scenario override), N·m·s/rad.
+    pub damping_nms_per_rad: f64,
+    /// Dry joint friction from the URDF, N·m.
+    pub friction_nm: f64,
+    /// The actuator.
+    pub actuator: ActuatorModel,
+    /// Initial ω1 of the actuator, rad/s.
+    pub omega1_0_rad_s: f64,
+    /// The Vin profile.
+    pub command: Command,
+}
+
+/// A validated scenario.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// Run name.
+    pub name: String,
+    /// Free text.
+    pub description: String,
+    /// The scenario file.
+    pub source: PathBuf,
+    /// The robot model.
+    pub robot: ArmModel,
+    /// Simulated time, s.
+    pub duration_s: f64,
+    /// Gravity, m/s².
+    pub gravity_m_s2: [f64; 3],
+    /// Control/log period, s.
+    pub dt_s: f64,
+    /// Substeps per period.
+    pub substeps: u32,
+    /// Coupling scheme.
+    pub coupling: CouplingScheme,
+    /// Output settings.
+    pub output: OutputFile,
+    /// One entry per moving joint, in model order.
+    pub joints: Vec<JointSetup>,
+    /// The sweep grid, if declared.
+    pub sweep: Option<SweepFile>,
+}
+
+impl Scenario {
+    /// Number of steps of length `dt_s` in the run.
+    pub fn n_steps(&self) -> usize {
+        (self.duration_s / self.dt_s).round() as usize
+    }
+}
+
+fn err(file: &Path, key: impl Into<String>, reason: impl Into<String>) -> ScenarioError {
+    // Messages from serde, toml and the URDF loader may carry line breaks; errors are one line.
+    let one_line = |s: String| s.split_whitespace().collect::<Vec<_>>().join(" ");
+    ScenarioError {
+        file: file.display().to_string(),
+        key: one_line(key.into()),
+        reason: one_line(reason.into()),
+    }
+}
+
+/// Reads a scenario file into a TOML table (syntax errors with line and column).
+pub fn read_table(path: &Path) -> Result<toml::Table, ScenarioError> {
+    let text = std::fs::read_to_string(path).map_err(|e| err(path, "(file)", e.to_string()))?;
+    text.parse::<toml::Table>().map_err(|e| {
+        let (line, col) = e.span().map(|s| line_col(&text, s.start)).unwrap_or((0, 0));
+        err(
+            path,
+            format!("line {line}, column {col}"),
+            e.message().replace('\n', " "),
+        )
+    })
+}
+
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+    (line, col)
+}
+
+/// Loads and resolves a scenario file.
+pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
+    let table = read_table(path)?;
+    resolve_table(path, table)
+}
+
+/// Resolves a TOML table (as read from `path`) into a scenario.
+pub fn resolve_table(path: &Path, table: toml::Table) -> Result<Scenario, ScenarioError> {
+    let file: ScenarioFile =
+        serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
+            let key = e.path().to_string();
+            err(
+                path,
+                if key == "." {
+                    "(top level)".into()
+                } else {
+                    key
+                },
+                e.inner().to_string(),
+            )
+        })?;
+    resolve(path, file)
+}
+
+fn positive(path: &Path, key: &str, v: f64) -> Result<f64, ScenarioError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(err(
+            path,
+            key,
+            format!("must be a positive finite number, got {v}"),
+        ))
+    }
+}
+
+fn non_negative(path: &Path, key: &str, v: f64) -> Result<f64, ScenarioError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(err(
+            path,
+            key,
+            format!("must be a finite number ≥ 0, got {v}"),
+        ))
+    }
+}
+
+fn finite(path: &Path, key: &str, v: f64) -> Result<f64, ScenarioError> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(err(path, key, format!("must be a finite number, got {v}")))
+    }
+}
+
+fn damper(path: &Path, key: &str, name: &str) -> Result<f64, ScenarioError> {
+    thesis::damper_preset(name).ok_or_else(|| {
+        err(
+            path,
+            key,
+            format!(
+                "unknown damper preset '{name}' (thesis Table 3 names: {})",
+                thesis::DAMPER_NAMES.join(", ")
+            ),
+        )
+    })
+}
+
+/// Resolves a parsed scenario file: loads the robot, applies defaults, checks every value.
+pub fn resolve(path: &Path, file: ScenarioFile) -> Result<Scenario, ScenarioError> {
+    let name = match file.name {
+        Some(n) => {
+            if n.is_empty()
+                || !n
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-' || c == '.')
+            {
+                return Err(err(
+                    path,
+                    "name",
+                    format!("'{n}' must be non-empty and use only letters, digits, '_', '-', '.' (it names output files)"),
+                ));
+            }
+            n
+        }
+        None => path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "run".into()),
+    };
+    let duration_s = positive(path, "duration_s", file.duration_s)?;
+    for (i, g) in file.gravity_m_s2.iter().enumerate() {
+        finite(path, &format!("gravity_m_s2[{i}]"), *g)?;
+    }
+    let dt_s = positive(path, "integration.dt_s", file.integration.dt_s)?;
+    if dt_s > duration_s {
+        return Err(err(
+            path,
+            "integration.dt_s",
+            format!("{dt_s} s is longer than duration_s = {duration_s} s"),
+        ));
+    }
+    if file.integration.substeps == 0 {
+        return Err(err(path, "integration.substeps", "must be at least 1"));
+    }
+    if file.output.log_every_n_steps == 0 {
+        return Err(err(path, "output.log_every_n_steps", "must be at least 1"));
+    }
+    let coupling = match file.integration.coupling {
+        CouplingFile::Trapezoidal => CouplingScheme::Trapezoidal,
+        CouplingFile::BackwardEuler => CouplingScheme::BackwardEuler,
+    };
+
+    let base = path.parent().unwrap_or(Path::new("."));
+    let robot_path = base.join(&file.robot);
+    let robot = load_urdf(&robot_path).map_err(|e| err(path, "robot", e.to_string()))?;
+
+    for name in file.joints.keys() {
+        match robot.joint_id(name) {
+            None => {
+                let names: Vec<&str> = robot
+                    .moving_joints()
+                    .map(|j| robot.joint(j).name.as_str())
+                    .collect();
+                return Err(err(
+                    path,
+                    format!("joints.{name}"),
+                    format!(
+                        "no joint of that name in {} (moving joints: {})",
+                        robot_path.display(),
+                        names.join(", ")
+                    ),
+                ));
+            }
+            Some(id) if robot.joint(id).kind == JointKind::Fixed => {
+                return Err(err(
+                    path,
+                    format!("joints.{name}"),
+                    "is a fixed joint: it has no state, actuator or command",
+                ));
+            }
+            Some(_) => {}
+        }
+    }
+
+    let mut joints = Vec::new();
+    for id in robot.moving_joints() {
+        let j = robot.joint(id);
+        let k = |s: &str| format!("joints.{}.{s}", j.name);
+        let jf = file.joints.get(&j.name);
+        let q0 = finite(path, &k("q0_rad"), jf.map_or(0.0, |f| f.q0_rad))?;
+        let qd0 = finite(path, &k("qd0_rad_s"), jf.map_or(0.0, |f| f.qd0_rad_s))?;
+        if let Some(lim) = j.limit {
+            if j.kind != JointKind::Continuous && (q0 < lim.lower || q0 > lim.upper) {
+                return Err(err(
+                    path,
+                    k("q0_rad"),
+                    format!(
+                        "{q0} is outside the joint's limits [{}, {}] in the URDF",
+                        lim.lower, lim.upper
+                    ),
+                ));
+            }
+        }
+        let damping = match jf.map(|f| (&f.damping_nms_per_rad, &f.damping_preset)) {
+            Some((Some(_), Some(_))) => {
+                return Err(err(
+                    path,
+                    k("damping_preset"),
+                    "give damping_nms_per_rad or damping_preset, not both",
+                ))
+            }
+            Some((Some(b), None)) => non_negative(path, &k("damping_nms_per_rad"), *b)?,
+            Some((None, Some(p))) => damper(path, &k("damping_preset"), p)?,
+            _ => j.damping,
+        };
+        let (actuator, omega1_0) = match jf.and_then(|f| f.actuator.clone()) {
+            None | Some(ActuatorFile::None) => (ActuatorModel::None, 0.0),
+            Some(ActuatorFile::Sva {
+                gear_ratio,
+                torque_constant_nm_per_a,
+                resistance_ohm,
+                inductance_h,
+                rotor_inertia_kgm2,
+                gearbox_inertia_kgm2,
+                supply_voltage_v,
+                b1_nms_per_rad,
+                b1_preset,
+                omega1_0_rad_s,
+            }) => {
+                let ka = |s: &str| k(&format!("actuator.{s}"));
+                let d = thesis::drive();
+                let drive = MotorGearbox {
+                    gear_ratio: positive(
+                        path,
+                        &ka("gear_ratio"),
+                        gear_ratio.unwrap_or(d.gear_ratio),
+                    )?,
+                    torque_constant_nm_per_a: positive(
+                        path,
+                        &ka("torque_constant_nm_per_a"),
+                        torque_constant_nm_per_a.unwrap_or(d.torque_constant_nm_per_a),
+                    )?,
+                    resistance_ohm: positive(
+                        path,
+                        &ka("resistance_ohm"),
+                        resistance_ohm.unwrap_or(d.resistance_ohm),
+                    )?,
+                    inductance_h: non_negative(
+                        path,
+                        &ka("inductance_h"),
+                        inductance_h.unwrap_or(d.inductance_h),
+                    )?,
+                    rotor_inertia_kgm2: non_negative(
+                        path,
+                        &ka("rotor_inertia_kgm2"),
+                        rotor_inertia_kgm2.unwrap_or(d.rotor_inertia_kgm2),
+                    )?,
+                    gearbox_inertia_kgm2: non_negative(
+                        path,
+                        &ka("gearbox_inertia_kgm2"),
+                        gearbox_inertia_kgm2.unwrap_or(d.gearbox_inertia_kgm2),
+                    )?,
+                    supply_voltage_v: match supply_voltage_v {
+                        Some(v) => Some(positive(path, &ka("supply_voltage_v"), v)?),
+                        None => None,
+                    },
+                };
+                if drive.jd_kgm2() <= 0.0 {
+                    return Err(err(
+                        path,
+                        ka("rotor_inertia_kgm2"),
+                        "rotor and gearbox inertia are both zero: Jd = Jg + g²·Jm must be positive",
+                    ));
+                }
+                let b1 = match (b1_nms_per_rad, b1_preset) {
+                    (Some(_), Some(_)) => {
+                        return Err(err(
+                            path,
+                            ka("b1_preset"),
+                            "give b1_nms_per_rad or b1_preset, not both",
+                        ))
+                    }
+                    (Some(b), None) => positive(path, &ka("b1_nms_per_rad"), b)?,
+                    (None, Some(p)) => damper(path, &ka("b1_preset"), &p)?,
+                    (None, None) => {
+                        return Err(err(
+                            path,
+                            ka("b1_nms_per_rad"),
+                            "an SVA needs its damper: give b1_nms_per_rad or b1_preset",
+                        ))
+                    }
+                };
+                let w10 = finite(path, &ka("omega1_0_rad_s"), omega1_0_rad_s.unwrap_or(0.0))?;
+                (
+                    ActuatorModel::Sva(SvaParams {
+                        drive,
+                        b1_nms_per_rad: b1,
+                    }),
+                    w10,
+                )
+            }
+        };
+        let command_file = jf
+            .and_then(|f| f.command.clone())
+            .unwrap_or(CommandFile::Constant { value_v: 0.0 });
+        if actuator == ActuatorModel::None && jf.is_some_and(|f| f.command.is_some()) {
+            return Err(err(
+                path,
+                k("command"),
+                "this joint has no actuator to command (add [joints.NAME.actuator])",
+            ));
+        }
+        let command = Command::new(command_file)
+            .map_err(|(key, why)| err(path, k(&format!("command.{key}")), why))?;
+        joints.push(JointSetup {
+            joint: id,
+            name: j.name.clone(),
+            q0,
+            qd0,
+            damping_nms_per_rad: damping,
+            friction_nm: j.friction,
+            actuator,
+            omega1_0_rad_s: omega1_0,
+            command,
+        });
+    }
+
+    Ok(Scenario {
+        name,
+        description: file.description,
+        source: path.to_path_buf(),
+        robot,
+        duration_s,
+        gravity_m_s2: file.gravity_m_s2,
+        dt_s,
+        substeps: file.integration.substeps,
+        coupling,
+        output: file.output,
+        joints,
+        sweep: file.sweep,
+    })
+}
+
+/// Sets the dotted `key` of a scenario table to `value`, creating tables on the way
+/// (used by sweeps; the result is resolved again, so a bad value gets the usual error).
+pub fn set_key(
+    path: &Path,
+    table: &mut toml::Table,
+    key: &str,
+    value: toml::Value,
+) -> Result<(), ScenarioError> {
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err(err(
+            path,
+            format!("sweep.axis.key '{key}'"),
+            "empty component in dotted key",
+        ));
+    }
+    let mut t = table;
+    for p in &parts[..parts.len() - 1] {
+        let entry = t
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        t = entry.as_table_mut().ok_or_else(|| {
+            err(
+                path,
+                format!("sweep.axis.key '{key}'"),
+                format!("'{p}' is not a table in the scenario"),
+            )
+        })?;
+    }
+    t.insert(parts[parts.len() - 1].to_string(), value);
+    Ok(())
+}

@@ -1,0 +1,254 @@
+//! What a run tells its user: simulated steady state beside the thesis's closed form
+//! (eqs. 14–17), as a table and as JSON. Pure functions of the scenario and the log.
+
+use crate::actuator::sva::analytic;
+use crate::actuator::sva::BenchLoad;
+use crate::actuator::ActuatorModel;
+use crate::runner::{JointSample, RunLog};
+use crate::scenario::Scenario;
+use serde_json::{json, Value};
+
+/// Steady values of one SVA joint.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Steady {
+    /// ω1, rad/s.
+    pub omega1_rad_s: f64,
+    /// ω2, rad/s.
+    pub omega2_rad_s: f64,
+    /// τ, N·m.
+    pub tau_nm: f64,
+}
+
+impl Steady {
+    /// ω2/ω1, the efficiency of eq. 17 (NaN when ω1 = 0).
+    pub fn ratio(&self) -> f64 {
+        self.omega2_rad_s / self.omega1_rad_s
+    }
+}
+
+/// The simulated end state of one actuated joint beside the closed form, where it applies.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SteadyComparison {
+    /// Joint name.
+    pub joint: String,
+    /// B1 of its SVA, N·m·s/rad.
+    pub b1_nms_per_rad: f64,
+    /// Its joint damping (B2 on the bench), N·m·s/rad.
+    pub b2_nms_per_rad: f64,
+    /// The command's final value, V, if it settles.
+    pub vin_v: Option<f64>,
+    /// The last simulated sample.
+    pub simulated: Steady,
+    /// Eqs. 14–16, when the closed form applies: one moving joint (the bench rig: the
+    /// load is the link inertia and the joint damping B2, gravity acting on the axis
+    /// only) and a command that settles to a constant.
+    pub analytic: Option<Steady>,
+    /// Whether the run had settled: the last sample differs from the one a tenth of the
+    /// run earlier by less than 1e-6 relative.
+    pub settled: bool,
+}
+
+/// Relative error `(sim − exact)/exact` (absolute when exact = 0).
+pub fn rel_error(sim: f64, exact: f64) -> f64 {
+    if exact == 0.0 {
+        sim
+    } else {
+        (sim - exact) / exact.abs()
+    }
+}
+
+fn steady_of(s: &JointSample) -> Steady {
+    Steady {
+        omega1_rad_s: s.omega1_rad_s,
+        omega2_rad_s: s.omega2_rad_s,
+        tau_nm: s.tau_nm,
+    }
+}
+
+/// Compares the end of `log` with eqs. 14–16 for every SVA joint of `scn`.
+pub fn steady_comparisons(scn: &Scenario, log: &RunLog) -> Vec<SteadyComparison> {
+    let mut out = Vec::new();
+    let n = log.times_s.len();
+    let Some(t_end) = log.times_s.last().copied() else {
+        return out;
+    };
+    // The sample about a tenth of the run before the end, for the settling check.
+    let earlier = log
+        .times_s
+        .iter()
+        .rposition(|&t| t <= t_end - 0.1 * scn.duration_s)
+        .filter(|&k| k + 1 < n);
+    for (j, js) in scn.joints.iter().enumerate() {
+        let ActuatorModel::Sva(p) = js.actuator else {
+            continue;
+        };
+        let last = log.samples[n - 1][j];
+        let settled = earlier.is_some_and(|k| {
+            let e = log.samples[k][j];
+            [
+                (last.omega1_rad_s, e.omega1_rad_s),
+                (last.omega2_rad_s, e.omega2_rad_s),
+                (last.tau_nm, e.tau_nm),
+            ]
+            .iter()
+            .all(|&(a, b)| (a - b).abs() <= 1e-6 * a.abs().max(1e-12))
+        });
+        let vin = js.command.final_value().map(|v| p.drive.saturate(v));
+        let analytic = match vin {
+            Some(v) if scn.joints.len() == 1 => {
+                let load = BenchLoad {
+                    // Jl does not enter the steady state (eqs. 14–16).
+                    jl_kgm2: 1.0,
+                    b2_nms_per_rad: js.damping_nms_per_rad,
+                };
+                let s = analytic::steady_state(&p, &load, v);
+                Some(Steady {
+                    omega1_rad_s: s.omega1_rad_s,
+                    omega2_rad_s: s.omega2_rad_s,
+                    tau_nm: s.tau_nm,
+                })
+            }
+            _ => None,
+        };
+        out.push(SteadyComparison {
+            joint: js.name.clone(),
+            b1_nms_per_rad: p.b1_nms_per_rad,
+            b2_nms_per_rad: js.damping_nms_per_rad,
+            vin_v: vin,
+            simulated: steady_of(&last),
+            analytic,
+            settled,
+        });
+    }
+    out
+}
+
+/// The steady-state table `svasim run` prints.
+pub fn steady_table(cmp: &[SteadyComparison]) -> String {
+    let mut s = String::new();
+    if cmp.is_empty() {
+        return "no SVA joints: no steady-state comparison\n".into();
+    }
+    s.push_str(&format!(
+        "{:<14} {:<18} {:>14} {:>14} {:>11}\n",
+        "joint", "quantity", "simulated", "eqs. 14-17", "rel. error"
+    ));
+    for c in cmp {
+        let rows: [(&str, f64, Option<f64>); 4] = [
+            (
+                "omega1 [rad/s]",
+                c.simulated.omega1_rad_s,
+                c.analytic.map(|a| a.omega1_rad_s),
+            ),
+            (
+                "omega2 [rad/s]",
+                c.simulated.omega2_rad_s,
+                c.analytic.map(|a| a.omega2_rad_s),
+            ),
+            (
+                "tau [N.m]",
+                c.simulated.tau_nm,
+                c.analytic.map(|a| a.tau_nm),
+            ),
+            (
+                "omega2/omega1",
+                c.simulated.ratio(),
+                c.analytic.map(|a| a.ratio()),
+            ),
+        ];
+        for (q, sim, an) in rows {
+            let (a, e) = match an {
+                Some(a) => (
+                    format!("{a:>14.6e}"),
+                    format!("{:>+11.2e}", rel_error(sim, a)),
+                ),
+                None => (format!("{:>14}", "n/a"), format!("{:>11}", "")),
+            };
+            s.push_str(&format!(
+                "{:<14} {:<18} {:>14.6e} {} {}\n",
+                c.joint, q, sim, a, e
+            ));
+        }
+        if !c.settled {
+            s.push_str(&format!(
+                "{:<14} (not settled at the end of the run: lengthen duration_s for a steady state)\n",
+                c.joint
+            ));
+        }
+    }
+    s
+}
+
+fn steady_json(s: &Steady) -> Value {
+    json!({
+        "omega1_rad_s": s.omega1_rad_s,
+        "omega2_rad_s": s.omega2_rad_s,
+        "tau_nm": s.tau_nm,
+        "omega2_over_omega1": s.ratio(),
+    })
+}
+
+/// The JSON form of the comparisons (used by `run` and `sweep`).
+pub fn comparison_json(c: &SteadyComparison) -> Value {
+    let mut v = json!({
+        "b1_nms_per_rad": c.b1_nms_per_rad,
+        "b2_nms_per_rad": c.b2_nms_per_rad,
+        "final_vin_v": c.vin_v,
+        "settled": c.settled,
+        "simulated": steady_json(&c.simulated),
+        "analytic_eqs_14_17": c.analytic.as_ref().map(steady_json),
+    });
+    if let Some(a) = &c.analytic {
+        v["rel_error"] = json!({
+            "omega1": rel_error(c.simulated.omega1_rad_s, a.omega1_rad_s),
+            "omega2": rel_error(c.simulated.omega2_rad_s, a.omega2_rad_s),
+            "tau": rel_error(c.simulated.tau_nm, a.tau_nm),
+            "omega2_over_omega1": rel_error(c.simulated.ratio(), a.ratio()),
+        });
+    }
+    v
+}
+
+/// `<name>.summary.json`.
+pub fn summary_json(
+    scn: &Scenario,
+    log: &RunLog,
+    cmp: &[SteadyComparison],
+    wall_time_s: f64,
+) -> Value {
+    let mut joints = serde_json::Map::new();
+    for (j, js) in scn.joints.iter().enumerate() {
+        let last = log.last(j).unwrap_or_default();
+        let mut v = json!({
+            "actuator": js.actuator.kind_name(),
+            "damping_nms_per_rad": js.damping_nms_per_rad,
+            "final": {
+                "vin_v": last.vin_v,
+                "omega1_rad_s": last.omega1_rad_s,
+                "omega2_rad_s": last.omega2_rad_s,
+                "tau_nm": last.tau_nm,
+                "theta1_rad": last.theta1_rad,
+                "theta2_rad": last.theta2_rad,
+                "current_a": last.current_a,
+            },
+        });
+        if let Some(c) = cmp.iter().find(|c| c.joint == js.name) {
+            v["steady_state"] = comparison_json(c);
+        }
+        joints.insert(js.name.clone(), v);
+    }
+    json!({
+        "scenario": scn.name,
+        "scenario_file": scn.source.display().to_string(),
+        "robot_file": scn.robot.source.display().to_string(),
+        "duration_s": scn.duration_s,
+        "dt_s": scn.dt_s,
+        "substeps": scn.substeps,
+        "coupling": format!("{:?}", scn.coupling),
+        "steps": scn.n_steps(),
+        "samples": log.times_s.len(),
+        "wall_time_s": wall_time_s,
+        "complete": true,
+        "joints": Value::Object(joints),
+    })
+}

@@ -1,0 +1,391 @@
+//! Parameter grids: a scenario's `[sweep]` expanded into runs, their steady states
+//! tabulated, and (for the thesis damper grid) compared with Wiltsie's Tables 4–6.
+
+use crate::runner::{self, Logging, RunError};
+use crate::scenario::{self, Scenario, ScenarioError};
+use crate::summary::{self, SteadyComparison};
+use crate::thesis;
+use serde_json::{json, Value};
+use std::path::Path;
+
+/// A sweep that could not be built or run.
+#[derive(Debug, thiserror::Error)]
+pub enum SweepError {
+    /// The scenario or one grid point is invalid.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// A run failed.
+    #[error("sweep point {point}: {source}")]
+    Run {
+        /// The point, as `key=value` pairs.
+        point: String,
+        /// Why.
+        source: RunError,
+    },
+}
+
+/// One grid point and its result.
+#[derive(Debug, Clone)]
+pub struct SweepPoint {
+    /// `(key, value)` of each axis.
+    pub settings: Vec<(String, String)>,
+    /// The steady state of every SVA joint.
+    pub steady: Vec<SteadyComparison>,
+}
+
+/// A whole sweep.
+#[derive(Debug, Clone)]
+pub struct SweepResult {
+    /// The base scenario's name.
+    pub name: String,
+    /// The axis keys.
+    pub keys: Vec<String>,
+    /// The points, first axis slowest.
+    pub points: Vec<SweepPoint>,
+    /// The reference named in `[sweep]`, if any.
+    pub reference: Option<String>,
+}
+
+fn value_text(v: &toml::Value) -> String {
+    match v {
+        toml::Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+/// One grid point before it runs: its `(key, value)` settings and its scenario.
+pub type GridPoint = (Vec<(String, String)>, Scenario);
+
+/// Expands the grid of the scenario at `path` into resolved scenarios (all validated before
+/// any run starts).
+pub fn expand(path: &Path) -> Result<(Scenario, Vec<GridPoint>), SweepError> {
+    let table = scenario::read_table(path)?;
+    let base = scenario::resolve_table(path, table.clone())?;
+    let Some(sweep) = base.sweep.clone() else {
+        return Err(ScenarioError {
+            file: path.display().to_string(),
+            key: "sweep".into(),
+            reason:
+                "this scenario declares no [sweep] grid (add [[sweep.axis]] with key and values)"
+                    .into(),
+        }
+        .into());
+    };
+    if sweep.axis.is_empty() || sweep.axis.iter().any(|a| a.values.is_empty()) {
+        return Err(ScenarioError {
+            file: path.display().to_string(),
+            key: "sweep.axis".into(),
+            reason: "needs at least one axis, each with at least one value".into(),
+        }
+        .into());
+    }
+    if let Some(r) = &sweep.reference {
+        if r != "thesis_table4" {
+            return Err(ScenarioError {
+                file: path.display().to_string(),
+                key: "sweep.reference".into(),
+                reason: format!("unknown reference '{r}' (known: thesis_table4)"),
+            }
+            .into());
+        }
+    }
+    let mut base_table = table;
+    base_table.remove("sweep");
+    let mut points = Vec::new();
+    let sizes: Vec<usize> = sweep.axis.iter().map(|a| a.values.len()).collect();
+    let total: usize = sizes.iter().product();
+    for flat in 0..total {
+        let mut rem = flat;
+        let mut idx = vec![0; sizes.len()];
+        for (a, &n) in sizes.iter().enumerate().rev() {
+            idx[a] = rem % n;
+            rem /= n;
+        }
+        let mut t = base_table.clone();
+        let mut settings = Vec::new();
+        for (a, axis) in sweep.axis.iter().enumerate() {
+            let v = axis.values[idx[a]].clone();
+            settings.push((axis.key.clone(), value_text(&v)));
+            scenario::set_key(path, &mut t, &axis.key, v)?;
+        }
+        let scn = scenario::resolve_table(path, t).map_err(|mut e| {
+            e.key = format!(
+                "{} (sweep point {})",
+                e.key,
+                settings
+                    .iter()
+                    .map(|(k, v)| format!("{k}={v}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+            e
+        })?;
+        points.push((settings, scn));
+    }
+    Ok((base, points))
+}
+
+/// Runs every point of the grid, on as many threads as the machine has (results in grid
+/// order whatever the thread count).
+pub fn run(path: &Path) -> Result<SweepResult, SweepError> {
+    let (base, points) = expand(path)?;
+    let sweep = base
+        .sweep
+        .clone()
+        .unwrap_or_else(|| unreachable!("expand checked"));
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(points.len())
+        .max(1);
+    let mut results: Vec<Option<Result<SweepPoint, SweepError>>> =
+        (0..points.len()).map(|_| None).collect();
+    std::thread::scope(|s| {
+        let chunks: Vec<Vec<usize>> = (0..threads)
+            .map(|t| (t..points.len()).step_by(threads).collect())
+            .collect();
+        let handles: Vec<_> = chunks
+            .into_iter()
+            .map(|idx| {
+                let points = &points;
+                s.spawn(move || {
+                    idx.into_iter()
+                        .map(|i| (i, run_point(&points[i].0, &points[i].1)))
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        for h in handles {
+            for (i, r) in h.join().expect("sweep worker does not panic") {
+                results[i] = Some(r);
+            }
+        }
+    });
+    let points = results
+        .into_iter()
+        .map(|r| r.expect("every point ran"))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(SweepResult {
+        name: base.name,
+        keys: sweep.axis.iter().map(|a| a.key.clone()).collect(),
+        points,
+        reference: sweep.reference,
+    })
+}
+
+fn run_point(settings: &[(String, String)], scn: &Scenario) -> Result<SweepPoint, SweepError> {
+    // Twenty samples are enough for the settling check; the steady state is the last one.
+    let every = (scn.n_steps() / 20).max(1) as u32;
+    let log = runner::run(scn, Logging::Every(every)).map_err(|source| SweepError::Run {
+        point: settings
+            .iter()
+            .map(|(k, v)| format!("{k}={v}"))
+            .collect::<Vec<_>>()
+            .join(", "),
+        source,
+    })?;
+    Ok(SweepPoint {
+        settings: settings.to_vec(),
+        steady: summary::steady_comparisons(scn, &log),
+    })
+}
+
+impl SweepResult {
+    /// CSV: one row per point; the axis values, then per SVA joint its steady state,
+    /// eq. 17's ratio and the relative error.
+    pub fn csv(&self) -> String {
+        let mut s = String::new();
+        let mut header: Vec<String> = self.keys.clone();
+        if let Some(p) = self.points.first() {
+            for c in &p.steady {
+                for q in [
+                    "omega1_rad_s",
+                    "omega2_rad_s",
+                    "tau_nm",
+                    "ratio_simulated",
+                    "ratio_eq17",
+                    "ratio_rel_error",
+                    "settled",
+                ] {
+                    header.push(format!("{}.{q}", c.joint));
+                }
+            }
+        }
+        s.push_str(&header.join(","));
+        s.push('\n');
+        for p in &self.points {
+            let mut row: Vec<String> = p.settings.iter().map(|(_, v)| v.clone()).collect();
+            for c in &p.steady {
+                let eq17 = c.b1_nms_per_rad / (c.b1_nms_per_rad + c.b2_nms_per_rad);
+                row.push(format!("{}", c.simulated.omega1_rad_s));
+                row.push(format!("{}", c.simulated.omega2_rad_s));
+                row.push(format!("{}", c.simulated.tau_nm));
+                row.push(format!("{}", c.simulated.ratio()));
+                row.push(format!("{eq17}"));
+                row.push(format!("{}", summary::rel_error(c.simulated.ratio(), eq17)));
+                row.push(format!("{}", c.settled));
+            }
+            s.push_str(&row.join(","));
+            s.push('\n');
+        }
+        s
+    }
+
+    /// The JSON form: every point with its settings and steady states, plus the thesis
+    /// comparison when the reference is declared.
+    pub fn json(&self) -> Value {
+        let points: Vec<Value> = self
+            .points
+            .iter()
+            .map(|p| {
+                let mut settings = serde_json::Map::new();
+                for (k, v) in &p.settings {
+                    settings.insert(k.clone(), json!(v));
+                }
+                let mut joints = serde_json::Map::new();
+                for c in &p.steady {
+                    joints.insert(c.joint.clone(), summary::comparison_json(c));
+                }
+                json!({"settings": settings, "joints": joints})
+            })
+            .collect();
+        let mut v =
+            json!({"sweep": self.name, "keys": self.keys, "points": points, "complete": true});
+        if let Some(t) = self.thesis_tables() {
+            v["thesis_comparison"] = json!({
+                "rows": ["B1H", "B1M", "B1L"],
+                "columns": ["B2H", "B2M", "B2L"],
+                "simulated_ratio": t.simulated,
+                "table5_expected": thesis::TABLE5_EXPECTED_RATIO,
+                "table4_measured": thesis::TABLE4_MEASURED_RATIO,
+                "measured_over_simulated": t.measured_over_simulated(),
+                "table6_measured_over_expected": thesis::TABLE6_MEASURED_OVER_EXPECTED,
+            });
+        }
+        v
+    }
+
+    /// The simulated ω2/ω1 arranged like the thesis's Tables 4–6 (rows B1H, B1M, B1L;
+    /// columns B2H, B2M, B2L), when the reference is `thesis_table4` and the grid has one
+    /// SVA joint whose B1 and B2 take those presets.
+    pub fn thesis_tables(&self) -> Option<ThesisTables> {
+        if self.reference.as_deref() != Some("thesis_table4") {
+            return None;
+        }
+        let rows = ["B1H", "B1M", "B1L"];
+        let cols = ["B2H", "B2M", "B2L"];
+        let mut sim = [[f64::NAN; 3]; 3];
+        let mut found = 0;
+        for p in &self.points {
+            let c = p.steady.first()?;
+            let r = rows
+                .iter()
+                .position(|n| thesis::damper_preset(n) == Some(c.b1_nms_per_rad))?;
+            let k = cols
+                .iter()
+                .position(|n| thesis::damper_preset(n) == Some(c.b2_nms_per_rad))?;
+            sim[r][k] = c.simulated.ratio();
+            found += 1;
+        }
+        (found == 9).then_some(ThesisTables { simulated: sim })
+    }
+
+    /// The printed result: one line per point, then the thesis tables if declared.
+    pub fn table(&self) -> String {
+        let mut s = String::new();
+        let mut header = String::new();
+        for k in &self.keys {
+            let short = k.rsplit('.').next().unwrap_or(k);
+            header.push_str(&format!("{short:<16}"));
+        }
+        header.push_str(&format!(
+            "{:<14} {:>13} {:>13} {:>13} {:>10} {:>10} {:>10}",
+            "joint", "omega1 rad/s", "omega2 rad/s", "tau N.m", "w2/w1 sim", "eq. 17", "rel. err"
+        ));
+        s.push_str(&header);
+        s.push('\n');
+        for p in &self.points {
+            for c in &p.steady {
+                for (_, v) in &p.settings {
+                    s.push_str(&format!("{v:<16}"));
+                }
+                let eq17 = c.b1_nms_per_rad / (c.b1_nms_per_rad + c.b2_nms_per_rad);
+                s.push_str(&format!(
+                    "{:<14} {:>13.6e} {:>13.6e} {:>13.6e} {:>10.5} {:>10.5} {:>+10.1e}{}\n",
+                    c.joint,
+                    c.simulated.omega1_rad_s,
+                    c.simulated.omega2_rad_s,
+                    c.simulated.tau_nm,
+                    c.simulated.ratio(),
+                    eq17,
+                    summary::rel_error(c.simulated.ratio(), eq17),
+                    if c.settled { "" } else { "  (not settled)" }
+                ));
+            }
+        }
+        if let Some(t) = self.thesis_tables() {
+            s.push('\n');
+            s.push_str(&t.render());
+        }
+        s
+    }
+}
+
+/// The simulated 3 × 3 grid of ω2/ω1 beside Wiltsie's Tables 4–6.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ThesisTables {
+    /// Simulated steady ω2/ω1, rows B1H/M/L, columns B2H/M/L.
+    pub simulated: [[f64; 3]; 3],
+}
+
+impl ThesisTables {
+    /// Table 4 (measured) over the simulated ratio, like the thesis's Table 6.
+    pub fn measured_over_simulated(&self) -> [[f64; 3]; 3] {
+        let mut r = [[0.0; 3]; 3];
+        for (i, row) in r.iter_mut().enumerate() {
+            for (k, v) in row.iter_mut().enumerate() {
+                *v = thesis::TABLE4_MEASURED_RATIO[i][k] / self.simulated[i][k];
+            }
+        }
+        r
+    }
+
+    /// The printed comparison.
+    pub fn render(&self) -> String {
+        let block = |title: &str, m: &[[f64; 3]; 3]| {
+            let mut s = format!("{title}\n{:<6}{:>8}{:>8}{:>8}\n", "", "B2H", "B2M", "B2L");
+            for (i, name) in ["B1H", "B1M", "B1L"].iter().enumerate() {
+                s.push_str(&format!(
+                    "{name:<6}{:>8.3}{:>8.3}{:>8.3}\n",
+                    m[i][0], m[i][1], m[i][2]
+                ));
+            }
+            s
+        };
+        let mut diff = self.simulated;
+        for (row, printed) in diff.iter_mut().zip(thesis::TABLE5_EXPECTED_RATIO) {
+            for (v, p) in row.iter_mut().zip(printed) {
+                *v -= p;
+            }
+        }
+        let mut s = String::new();
+        s.push_str(&block(
+            "Simulated steady omega2/omega1 (cf. thesis Table 5)",
+            &self.simulated,
+        ));
+        s.push_str(&block(
+            "Thesis Table 5 (expected from Table 3 and eq. 17)",
+            &thesis::TABLE5_EXPECTED_RATIO,
+        ));
+        s.push_str(&block("Simulated - Table 5", &diff));
+        s.push_str(&block(
+            "Thesis Table 4 (measured on the bench)",
+            &thesis::TABLE4_MEASURED_RATIO,
+        ));
+        s.push_str(&block(
+            "Measured / simulated (cf. thesis Table 6, measured / expected)",
+            &self.measured_over_simulated(),
+        ));
+        s.push_str("The B1L row falls far short in the thesis: it blames unmodelled gearbox dry friction (section 5).\n");
+        s
+    }
+}
