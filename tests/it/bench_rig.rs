@@ -1,0 +1,165 @@
+//! The thesis bench rig against the exact solution of its state equations (eq. 8).
+
+use crate::common::at;
+use nalgebra::Vector2;
+use svasim::actuator::sva::analytic;
+use svasim::actuator::sva::{BenchLoad, SvaParams};
+use svasim::actuator::{ActuatorModel, CouplingScheme};
+use svasim::runner::{self, Logging};
+use svasim::scenario::{self, Scenario};
+
+fn bench(dt: f64, coupling: CouplingScheme) -> Scenario {
+    let mut scn = scenario::load(&at("scenarios/thesis_step.toml")).unwrap();
+    scn.dt_s = dt;
+    scn.coupling = coupling;
+    scn
+}
+
+fn sva(scn: &Scenario) -> SvaParams {
+    match scn.joints[0].actuator {
+        ActuatorModel::Sva(p) => p,
+        _ => panic!("bench joint has an SVA"),
+    }
+}
+
+fn load(scn: &Scenario) -> BenchLoad {
+    let child = scn.robot.joints[0].child;
+    let jl = scn
+        .robot
+        .link(child)
+        .inertial
+        .as_ref()
+        .unwrap()
+        .inertia_kgm2[(2, 2)];
+    BenchLoad {
+        jl_kgm2: jl,
+        b2_nms_per_rad: scn.joints[0].damping_nms_per_rad,
+    }
+}
+
+/// Max error of ω1, ω2 and τ over every sample, each as a share of its steady value.
+fn max_rel_errors(scn: &Scenario) -> [f64; 3] {
+    let p = sva(scn);
+    let l = load(scn);
+    let ss = analytic::steady_state(&p, &l, 10.0);
+    let log = runner::run(scn, Logging::Every(1)).unwrap();
+    let mut e = [0.0f64; 3];
+    for (k, &t) in log.times_s.iter().enumerate() {
+        let x = analytic::exact_response(&p, &l, Vector2::zeros(), 10.0, t);
+        let s = log.samples[k][0];
+        let tau = p.b1_nms_per_rad * (x[0] - x[1]);
+        e[0] = e[0].max((s.omega1_rad_s - x[0]).abs() / ss.omega1_rad_s);
+        e[1] = e[1].max((s.omega2_rad_s - x[1]).abs() / ss.omega2_rad_s);
+        e[2] = e[2].max((s.tau_nm - tau).abs() / ss.tau_nm);
+    }
+    e
+}
+
+#[test]
+fn the_bench_rig_has_the_documented_parameters() {
+    let scn = bench(1e-3, CouplingScheme::Trapezoidal);
+    let p = sva(&scn);
+    let l = load(&scn);
+    assert_eq!(p.drive.gear_ratio, 837.0 / 13.0);
+    assert_eq!(p.drive.torque_constant_nm_per_a, 0.049);
+    assert_eq!(p.drive.resistance_ohm, 120.0);
+    assert_eq!(p.b1_nms_per_rad, 4.73e-3);
+    assert_eq!(l.b2_nms_per_rad, 5.40e-3);
+    assert!((l.jl_kgm2 - 1e-4).abs() < 1e-12);
+    // Jd = Jg + g²·Jm, not on the joint: the multibody sees only Jl.
+    let jd = 1.24e-4 + (837.0f64 / 13.0).powi(2) * 4.3e-7;
+    assert!((p.drive.jd_kgm2() - jd).abs() < 1e-15);
+}
+
+#[test]
+fn step_response_matches_the_exact_solution_at_1_ms_and_0_1_ms() {
+    let e1 = max_rel_errors(&bench(1e-3, CouplingScheme::Trapezoidal));
+    let e01 = max_rel_errors(&bench(1e-4, CouplingScheme::Trapezoidal));
+    println!("max error / steady at 1 ms: {e1:?}; at 0.1 ms: {e01:?}");
+    for q in 0..3 {
+        assert!(e1[q] < 5e-3, "1 ms: quantity {q} error {}", e1[q]);
+        assert!(e01[q] < 5e-4, "0.1 ms: quantity {q} error {}", e01[q]);
+    }
+}
+
+#[test]
+fn error_shrinks_at_the_claimed_order() {
+    for scheme in [CouplingScheme::Trapezoidal, CouplingScheme::BackwardEuler] {
+        let coarse = max_rel_errors(&bench(2e-3, scheme));
+        let fine = max_rel_errors(&bench(1e-3, scheme));
+        for q in 0..3 {
+            let observed = (coarse[q] / fine[q]).log2();
+            println!("{scheme:?} quantity {q}: observed order {observed:.3}");
+            let claimed = scheme.order() as f64;
+            assert!(
+                (observed - claimed).abs() < 0.25,
+                "{scheme:?}: observed order {observed} for quantity {q}, claimed {claimed}"
+            );
+        }
+    }
+}
+
+#[test]
+fn steady_state_matches_eqs_14_to_16_at_any_dt() {
+    for dt in [2e-3, 1e-3, 1e-4] {
+        for scheme in [CouplingScheme::Trapezoidal, CouplingScheme::BackwardEuler] {
+            let scn = bench(dt, scheme);
+            let ss = analytic::steady_state(&sva(&scn), &load(&scn), 10.0);
+            let s = runner::run(&scn, Logging::FinalOnly)
+                .unwrap()
+                .last(0)
+                .unwrap();
+            for (sim, exact) in [
+                (s.omega1_rad_s, ss.omega1_rad_s),
+                (s.omega2_rad_s, ss.omega2_rad_s),
+                (s.tau_nm, ss.tau_nm),
+            ] {
+                assert!(
+                    ((sim - exact) / exact).abs() < 1e-4,
+                    "dt {dt} {scheme:?}: {sim} vs {exact}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn stiff_coupling_stays_bounded_and_settles() {
+    // Jl = 1e-6 kg·m², B1 = 0.05 N·m·s/rad, dt = 2 ms: B1·dt/Jl = 100.
+    let dir = crate::common::scratch("stiff");
+    let urdf = std::fs::read_to_string(at("robots/sva_bench.urdf"))
+        .unwrap()
+        .replace("ixx=\"9.1667e-5\"", "ixx=\"1.0e-6\"")
+        .replace("iyy=\"9.1667e-5\"", "iyy=\"1.0e-6\"")
+        .replace("izz=\"1.0e-4\"", "izz=\"1.0e-6\"");
+    crate::common::write(&dir, "stiff.urdf", &urdf);
+    let toml = std::fs::read_to_string(at("scenarios/thesis_step.toml"))
+        .unwrap()
+        .replace("../robots/sva_bench.urdf", "stiff.urdf")
+        .replace("b1_preset = \"B1H\"", "b1_nms_per_rad = 0.05")
+        .replace("dt_s = 0.001", "dt_s = 0.002");
+    let path = crate::common::write(&dir, "stiff.toml", &toml);
+    for scheme in [CouplingScheme::Trapezoidal, CouplingScheme::BackwardEuler] {
+        let mut scn = scenario::load(&path).unwrap();
+        scn.coupling = scheme;
+        let p = sva(&scn);
+        let l = load(&scn);
+        assert!((l.jl_kgm2 - 1e-6).abs() < 1e-15);
+        let ss = analytic::steady_state(&p, &l, 10.0);
+        let log = runner::run(&scn, Logging::Every(1)).unwrap();
+        let peak_tau = log
+            .samples
+            .iter()
+            .map(|s| s[0].tau_nm.abs())
+            .fold(0.0, f64::max);
+        // The damper can never carry more than the stall torque at 10 V.
+        let stall = p.drive.torque_per_volt_nm_per_v() * 10.0;
+        assert!(
+            peak_tau <= stall * 1.0001,
+            "{scheme:?}: peak τ {peak_tau} > stall {stall}"
+        );
+        let s = log.last(0).unwrap();
+        assert!(((s.omega2_rad_s - ss.omega2_rad_s) / ss.omega2_rad_s).abs() < 1e-6);
+        assert!(((s.tau_nm - ss.tau_nm) / ss.tau_nm).abs() < 1e-6);
+    }
+}

@@ -1,0 +1,10 @@
+//! svasim's integration tests: one binary, a module per concern.
+
+mod bench_rig;
+mod cli;
+mod common;
+mod errors;
+mod joint_torque;
+mod multibody;
+mod recording;
+mod table5;
