@@ -77,6 +77,9 @@ pub enum CommandFile {
     },
 }
 
+/// Numbers of a profile by key, for validation.
+type Keyed = Vec<(&'static str, f64)>;
+
 /// A validated voltage profile.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Command(CommandFile);
@@ -85,89 +88,94 @@ impl Command {
     /// Checks every number of the profile; the error names the offending key.
     pub fn new(file: CommandFile) -> Result<Self, (String, String)> {
         let bad = |key: &str, why: &str| Err((key.to_string(), why.to_string()));
-        let finite = |key: &str, v: f64| -> Result<(), (String, String)> {
-            if v.is_finite() {
-                Ok(())
-            } else {
-                Err((key.to_string(), format!("must be a finite number, got {v}")))
-            }
-        };
-        match &file {
-            CommandFile::Constant { value_v } => finite("value_v", *value_v)?,
+        // Per profile: the keys that must be finite, and those that must also be positive.
+        let (finite, positive): (Keyed, Keyed) = match &file {
+            CommandFile::Constant { value_v } => (vec![("value_v", *value_v)], vec![]),
             CommandFile::Step {
                 before_v,
                 after_v,
                 at_s,
-            } => {
-                finite("before_v", *before_v)?;
-                finite("after_v", *after_v)?;
-                finite("at_s", *at_s)?;
-            }
+            } => (
+                vec![
+                    ("before_v", *before_v),
+                    ("after_v", *after_v),
+                    ("at_s", *at_s),
+                ],
+                vec![],
+            ),
             CommandFile::Ramp {
                 start_v,
                 end_v,
                 start_s,
                 end_s,
-            } => {
-                finite("start_v", *start_v)?;
-                finite("end_v", *end_v)?;
-                finite("start_s", *start_s)?;
-                finite("end_s", *end_s)?;
-                if end_s <= start_s {
-                    return bad("end_s", "must be later than start_s");
-                }
-            }
-            CommandFile::Stair { levels_v, hold_s } => {
-                if levels_v.is_empty() {
-                    return bad("levels_v", "needs at least one level");
-                }
-                for v in levels_v {
-                    finite("levels_v", *v)?;
-                }
-                if !(hold_s.is_finite() && *hold_s > 0.0) {
-                    return bad("hold_s", "must be a positive duration in seconds");
-                }
-            }
+            } => (
+                vec![
+                    ("start_v", *start_v),
+                    ("end_v", *end_v),
+                    ("start_s", *start_s),
+                    ("end_s", *end_s),
+                ],
+                vec![],
+            ),
+            CommandFile::Stair { levels_v, hold_s } => (
+                levels_v.iter().map(|&v| ("levels_v", v)).collect(),
+                vec![("hold_s", *hold_s)],
+            ),
             CommandFile::Sine {
                 amplitude_v,
                 frequency_hz,
                 offset_v,
                 phase_deg,
-            } => {
-                finite("amplitude_v", *amplitude_v)?;
-                finite("offset_v", *offset_v)?;
-                finite("phase_deg", *phase_deg)?;
-                if !(frequency_hz.is_finite() && *frequency_hz > 0.0) {
-                    return bad("frequency_hz", "must be a positive frequency in Hz");
-                }
-            }
+            } => (
+                vec![
+                    ("amplitude_v", *amplitude_v),
+                    ("offset_v", *offset_v),
+                    ("phase_deg", *phase_deg),
+                ],
+                vec![("frequency_hz", *frequency_hz)],
+            ),
             CommandFile::Chirp {
                 amplitude_v,
                 f0_hz,
                 f1_hz,
                 sweep_s,
                 offset_v,
-            } => {
-                finite("amplitude_v", *amplitude_v)?;
-                finite("offset_v", *offset_v)?;
-                for (k, f) in [("f0_hz", f0_hz), ("f1_hz", f1_hz), ("sweep_s", sweep_s)] {
-                    if !(f.is_finite() && *f > 0.0) {
-                        return bad(k, "must be positive");
-                    }
-                }
+            } => (
+                vec![("amplitude_v", *amplitude_v), ("offset_v", *offset_v)],
+                vec![("f0_hz", *f0_hz), ("f1_hz", *f1_hz), ("sweep_s", *sweep_s)],
+            ),
+            CommandFile::Table { points } => (
+                points
+                    .iter()
+                    .flat_map(|p| [("points", p[0]), ("points", p[1])])
+                    .collect(),
+                vec![],
+            ),
+        };
+        for (key, v) in finite {
+            if !v.is_finite() {
+                return Err((key.to_string(), format!("must be a finite number, got {v}")));
             }
-            CommandFile::Table { points } => {
-                if points.is_empty() {
-                    return bad("points", "needs at least one [t_s, vin_v] point");
-                }
-                for p in points {
-                    finite("points", p[0])?;
-                    finite("points", p[1])?;
-                }
-                if points.windows(2).any(|w| w[1][0] <= w[0][0]) {
-                    return bad("points", "times must be strictly increasing");
-                }
+        }
+        for (key, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err((key.to_string(), format!("must be positive, got {v}")));
             }
+        }
+        match &file {
+            CommandFile::Ramp { start_s, end_s, .. } if end_s <= start_s => {
+                return bad("end_s", "must be later than start_s");
+            }
+            CommandFile::Stair { levels_v, .. } if levels_v.is_empty() => {
+                return bad("levels_v", "needs at least one level");
+            }
+            CommandFile::Table { points } if points.is_empty() => {
+                return bad("points", "needs at least one [t_s, vin_v] point");
+            }
+            CommandFile::Table { points } if points.windows(2).any(|w| w[1][0] <= w[0][0]) => {
+                return bad("points", "times must be strictly increasing");
+            }
+            _ => {}
         }
         Ok(Command(file))
     }

@@ -163,3 +163,113 @@ fn stiff_coupling_stays_bounded_and_settles() {
         assert!(((s.tau_nm - ss.tau_nm) / ss.tau_nm).abs() < 1e-6);
     }
 }
+
+/// Exact response of the bench with terminal inductance: x = [i, ω1, ω2], by the matrix
+/// exponential of the input-augmented 4×4 system (nalgebra's `exp`, independent of the
+/// θ-method and of the 2×2 closed form).
+fn exact_with_inductance(p: &SvaParams, l: &BenchLoad, vin: f64, t: f64) -> nalgebra::Vector3<f64> {
+    let d = &p.drive;
+    let gk = d.gear_ratio * d.torque_constant_nm_per_a;
+    let (jd, b1, b2, jl, ind, r) = (
+        d.jd_kgm2(),
+        p.b1_nms_per_rad,
+        l.b2_nms_per_rad,
+        l.jl_kgm2,
+        d.inductance_h,
+        d.resistance_ohm,
+    );
+    #[rustfmt::skip]
+    let m = nalgebra::Matrix4::new(
+        -r / ind, -gk / ind,   0.0,               vin / ind,
+        gk / jd,  -b1 / jd,    b1 / jd,           0.0,
+        0.0,      b1 / jl,     -(b1 + b2) / jl,   0.0,
+        0.0,      0.0,         0.0,               0.0,
+    );
+    let x = (m * t).exp() * nalgebra::Vector4::new(0.0, 0.0, 0.0, 1.0);
+    nalgebra::Vector3::new(x[0], x[1], x[2])
+}
+
+#[test]
+fn terminal_inductance_matches_the_exact_three_state_response() {
+    // L = 7.3 mH: the A-max 22 winding at KT = 0.049 (domain-numbers.md §1.1), L/R = 61 µs.
+    // Until h resolves L/R the current's first transient is only roughly followed (the
+    // θ-method stays stable, and the mechanical states filter it); at 10 µs it is resolved.
+    for (dt, tol) in [(1e-3, 1e-2), (1e-4, 1e-3), (1e-5, 1e-5)] {
+        let mut scn = bench(dt, CouplingScheme::Trapezoidal);
+        scn.duration_s = 0.5;
+        if let ActuatorModel::Sva(p) = &mut scn.joints[0].actuator {
+            p.drive.inductance_h = 7.3e-3;
+        }
+        let p = sva(&scn);
+        let l = load(&scn);
+        let ss = analytic::steady_state(&p, &l, 10.0);
+        let log = runner::run(&scn, Logging::Every(1)).unwrap();
+        let mut worst: f64 = 0.0;
+        for (k, &t) in log.times_s.iter().enumerate() {
+            let x = exact_with_inductance(&p, &l, 10.0, t);
+            let s = log.samples[k][0];
+            worst = worst
+                .max((s.omega1_rad_s - x[1]).abs() / ss.omega1_rad_s)
+                .max((s.omega2_rad_s - x[2]).abs() / ss.omega2_rad_s)
+                .max((s.tau_nm - p.b1_nms_per_rad * (x[1] - x[2])).abs() / ss.tau_nm);
+        }
+        println!("inductance, dt {dt}: worst error / steady {worst:.3e}");
+        assert!(worst < tol, "dt {dt}: {worst}");
+        // Inductance does not change the steady state (eqs. 14-16), and the current settles
+        // at (Vin − g·KT·ω1)/R.
+        let last = log.last(0).unwrap();
+        assert!(((last.tau_nm - ss.tau_nm) / ss.tau_nm).abs() < 1e-6);
+        let i_ss = (10.0 - p.drive.gear_ratio * p.drive.torque_constant_nm_per_a * ss.omega1_rad_s)
+            / p.drive.resistance_ohm;
+        assert!(
+            ((last.current_a - i_ss) / i_ss).abs() < 1e-6,
+            "{} vs {i_ss}",
+            last.current_a
+        );
+    }
+}
+
+#[test]
+fn the_supply_limit_clamps_the_terminal_voltage() {
+    let mut scn = bench(1e-3, CouplingScheme::Trapezoidal);
+    if let ActuatorModel::Sva(p) = &mut scn.joints[0].actuator {
+        p.drive.supply_voltage_v = Some(4.0);
+    }
+    let ss = analytic::steady_state(&sva(&scn), &load(&scn), 4.0);
+    let log = runner::run(&scn, Logging::Every(100)).unwrap();
+    assert!(log.samples.iter().all(|s| s[0].vin_v == 4.0));
+    let last = log.last(0).unwrap();
+    assert!(((last.omega1_rad_s - ss.omega1_rad_s) / ss.omega1_rad_s).abs() < 1e-6);
+}
+
+#[test]
+fn substeps_are_steps_of_dt_over_substeps() {
+    let mut coarse = bench(1e-3, CouplingScheme::Trapezoidal);
+    coarse.substeps = 10;
+    let fine = bench(1e-4, CouplingScheme::Trapezoidal);
+    let a = runner::run(&coarse, Logging::Every(1)).unwrap();
+    let b = runner::run(&fine, Logging::Every(10)).unwrap();
+    assert_eq!(a.times_s.len(), b.times_s.len());
+    for k in 0..a.times_s.len() {
+        assert!((a.times_s[k] - b.times_s[k]).abs() < 1e-12);
+        let (x, y) = (a.samples[k][0], b.samples[k][0]);
+        assert!((x.omega2_rad_s - y.omega2_rad_s).abs() < 1e-9 * (1.0 + y.omega2_rad_s.abs()));
+        assert!((x.tau_nm - y.tau_nm).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn initial_state_comes_from_the_scenario() {
+    let mut scn = bench(1e-3, CouplingScheme::Trapezoidal);
+    scn.joints[0].q0 = 0.3;
+    scn.joints[0].qd0 = 2.0;
+    scn.joints[0].omega1_0_rad_s = 1.5;
+    let log = runner::run(&scn, Logging::Every(1)).unwrap();
+    let s0 = log.samples[0][0];
+    assert_eq!(s0.theta2_rad, 0.3);
+    assert_eq!(s0.omega2_rad_s, 2.0);
+    assert_eq!(s0.omega1_rad_s, 1.5);
+    // θ1 starts where the joint is, so the damper starts untwisted at the same angle.
+    assert_eq!(s0.theta1_rad, 0.3);
+    assert_eq!(s0.tau_nm, 4.73e-3 * (1.5 - 2.0));
+}

@@ -5,6 +5,7 @@ mod cli;
 mod common;
 mod errors;
 mod joint_torque;
+mod joints;
 mod multibody;
 mod recording;
 mod table5;
