@@ -2,6 +2,10 @@
 //! files for a user is here or in [`crate::output`].
 
 use crate::bench;
+use crate::control::ControlLaw;
+use crate::drive::{self, DriveOptions};
+use crate::driver::fake_drive::{self, FakeDriveConfig, FakeFaults};
+use crate::driver::{safety, DriverSpec};
 use crate::model::load_urdf;
 use crate::output::{self, RunFiles};
 use crate::record;
@@ -51,6 +55,41 @@ pub enum Command {
         #[arg(required = true)]
         files: Vec<PathBuf>,
     },
+    /// Run the scenario's controllers against a driver (sim, mock, replay:LOG.csv,
+    /// udp://HOST:PORT) through the limits and watchdog; writes
+    /// DIR/<name>.drive-<driver>.rrd, .csv and .summary.json.
+    Drive {
+        /// The scenario file (TOML); its joints' [controller] tables say what runs.
+        scenario: PathBuf,
+        /// sim | mock | replay:LOG.csv | udp://HOST:PORT
+        #[arg(long, default_value = "sim")]
+        driver: String,
+        /// Output folder.
+        #[arg(long, default_value = "runs")]
+        out: PathBuf,
+        /// udp: the local address to bind (default 127.0.0.1 on any port).
+        #[arg(long)]
+        bind: Option<std::net::SocketAddr>,
+        /// replay: the torque-gage calibration table (default LOG.calibration.csv if present).
+        #[arg(long)]
+        calibration: Option<PathBuf>,
+    },
+    /// Act as a drive on UDP (the svasim drive protocol), simulating the scenario's arm:
+    /// for testing `drive --driver udp://…` without hardware.
+    FakeDrive {
+        /// The scenario whose arm and actuators it simulates (its dt_s is the period).
+        scenario: PathBuf,
+        /// The address to listen on.
+        #[arg(long, default_value = "127.0.0.1:9700")]
+        listen: std::net::SocketAddr,
+        /// Encoder counts per revolution it reports (default: the scenario's
+        /// drive.encoder_counts_per_rev, else 2^20).
+        #[arg(long)]
+        counts_per_rev: Option<u32>,
+        /// Stop after this many seconds (default: run until Ctrl-C).
+        #[arg(long)]
+        duration_s: Option<f64>,
+    },
     /// Measure simulation speed (steps per second) with and without recording.
     Bench {
         /// Scenarios to time.
@@ -68,6 +107,19 @@ pub fn main(cli: Cli) -> Result<ExitCode> {
         Command::Run { scenario, out } => cmd_run(&scenario, &out),
         Command::Sweep { scenario, out } => cmd_sweep(&scenario, &out),
         Command::Check { files } => Ok(cmd_check(&files)),
+        Command::Drive {
+            scenario,
+            driver,
+            out,
+            bind,
+            calibration,
+        } => cmd_drive(&scenario, &driver, &out, bind, calibration),
+        Command::FakeDrive {
+            scenario,
+            listen,
+            counts_per_rev,
+            duration_s,
+        } => cmd_fake_drive(&scenario, listen, counts_per_rev, duration_s),
         Command::Bench { scenarios, repeat } => {
             let report = bench::run(&scenarios, repeat.max(1))?;
             print!("{}", report.table());
@@ -110,6 +162,84 @@ fn cmd_run(path: &Path, out: &Path) -> Result<ExitCode> {
         println!("wrote {}", p.display());
     }
     println!("wrote {}", files.summary.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_drive(
+    path: &Path,
+    driver: &str,
+    out: &Path,
+    bind: Option<std::net::SocketAddr>,
+    calibration: Option<PathBuf>,
+) -> Result<ExitCode> {
+    let spec = DriverSpec::parse(driver).map_err(|e| anyhow::anyhow!("--driver: {e}"))?;
+    let scn = scenario::load(path)?;
+    prepare_out_dir(out)?;
+    let opts = DriveOptions {
+        spec,
+        bind,
+        calibration,
+        interrupt: Some(safety::interrupt_flag()),
+    };
+    let mut drv = drive::build_driver(&scn, &opts)?;
+    let mut law = ControlLaw::new(&drive::controller_specs(&scn));
+    let started = Instant::now();
+    let log = drive::run(&mut drv, &mut law, scn.n_steps())
+        .with_context(|| format!("{}: drive with {driver}", path.display()))?;
+    let wall = started.elapsed().as_secs_f64();
+    let json = drive::summary_json(&scn, &opts, &log, wall);
+    let name = format!("{}.drive-{}", scn.name, opts.spec.tag());
+    let files = RunFiles::new(out, &name, scn.output.rrd, scn.output.csv);
+    output::write_drive(&files, "svasim", &log, &json)?;
+    print!("{}", drive::summary_text(&json));
+    for p in [&files.rrd, &files.csv].into_iter().flatten() {
+        println!("wrote {}", p.display());
+    }
+    println!("wrote {}", files.summary.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_fake_drive(
+    path: &Path,
+    listen: std::net::SocketAddr,
+    counts_per_rev: Option<u32>,
+    duration_s: Option<f64>,
+) -> Result<ExitCode> {
+    let scn = scenario::load(path)?;
+    if let Some(d) = duration_s {
+        if !(d.is_finite() && d > 0.0) {
+            bail!("--duration-s: must be a positive number of seconds, got {d}");
+        }
+    }
+    let cpr = counts_per_rev
+        .or(scn.drive.encoder_counts_per_rev)
+        .unwrap_or(1 << 20);
+    if cpr == 0 {
+        bail!("--counts-per-rev: must be at least 1");
+    }
+    let max_periods = duration_s.map(|d| (d / scn.dt_s).round() as u64);
+    let config = FakeDriveConfig {
+        listen,
+        counts_per_rev: cpr,
+        watchdog_periods: 2 * scn.drive.watchdog_missed_periods.max(1),
+        max_periods,
+        faults: FakeFaults::default(),
+        scenario: scn,
+    };
+    println!(
+        "fake drive on {listen}: {} joint(s), period {} s, {cpr} counts/rev (Ctrl-C to stop)",
+        config.scenario.joints.len(),
+        config.scenario.dt_s
+    );
+    let report = fake_drive::run(config, &safety::interrupt_flag())?;
+    println!(
+        "fake drive: {} periods, {} states sent, {} commands received, {} datagrams ignored, mean period {:.6} s",
+        report.periods,
+        report.states_sent,
+        report.commands_received,
+        report.ignored,
+        report.mean_period_s
+    );
     Ok(ExitCode::SUCCESS)
 }
 

@@ -15,10 +15,15 @@
 pub mod actuator;
 pub mod bench;
 pub mod cli;
+pub mod control;
+pub mod drive;
+pub mod driver;
 pub mod model;
 pub mod output;
 pub mod physics;
+pub mod prng;
 pub mod record;
+pub mod riglog;
 pub mod runner;
 pub mod scenario;
 pub mod summary;

@@ -1,6 +1,7 @@
 //! Turning a run into files: the recording, the CSV and the summary. The edge between the
 //! pure simulation and the file system.
 
+use crate::drive::{DriveLog, DriveSample};
 use crate::record::{self, RecordError, Series, SeriesLog};
 use crate::runner::{JointSample, RunLog};
 use std::path::{Path, PathBuf};
@@ -26,18 +27,71 @@ pub fn entity_path(joint: &str, channel: &str) -> String {
 
 /// The run's samples as columns for the recorder.
 pub fn series_log(log: &RunLog) -> SeriesLog {
+    columns(
+        &log.joint_names,
+        &log.times_s,
+        &log.samples,
+        &JOINT_CHANNELS,
+    )
+}
+
+/// A logged quantity of `svasim drive`: its name suffix and how to read it.
+pub type DriveChannel = (&'static str, fn(&DriveSample) -> f64);
+
+fn or_nan(v: Option<f64>) -> f64 {
+    v.unwrap_or(f64::NAN)
+}
+
+/// The per-joint quantities `svasim drive` writes (NaN where the driver has no such
+/// reading): what was sent, what was measured, what the controller estimated and, on the
+/// simulator, the truth.
+pub const DRIVE_CHANNELS: [DriveChannel; 13] = [
+    ("vin_v", |s| or_nan(s.written.voltage_v())),
+    ("current_cmd_a", |s| or_nan(s.written.current_a())),
+    ("controller_vin_v", |s| or_nan(s.command.voltage_v())),
+    ("theta1_rad", |s| s.measured.theta1_rad),
+    ("theta2_rad", |s| s.measured.theta2_rad),
+    ("gage_nm", |s| or_nan(s.measured.gage_nm)),
+    ("current_a", |s| or_nan(s.measured.current_a)),
+    ("omega1_rad_s", |s| s.control.omega1_rad_s),
+    ("omega2_rad_s", |s| s.control.omega2_rad_s),
+    ("tau_nm", |s| s.control.tau_nm),
+    ("tau_ref_nm", |s| s.control.tau_ref_nm),
+    ("true_omega2_rad_s", |s| {
+        or_nan(s.truth.map(|t| t.omega2_rad_s))
+    }),
+    ("true_tau_nm", |s| or_nan(s.truth.map(|t| t.tau_nm))),
+];
+
+/// A drive run's samples as columns for the recorder.
+pub fn drive_series_log(log: &DriveLog) -> SeriesLog {
+    columns(
+        &log.joint_names,
+        &log.times_s,
+        &log.samples,
+        &DRIVE_CHANNELS,
+    )
+}
+
+/// Per joint and channel, one series named `joints/<joint>/<channel>` and `<joint>.<channel>`.
+fn columns<S>(
+    names: &[String],
+    times_s: &[f64],
+    samples: &[Vec<S>],
+    channels: &[(&'static str, fn(&S) -> f64)],
+) -> SeriesLog {
     let mut series = Vec::new();
-    for (j, name) in log.joint_names.iter().enumerate() {
-        for (ch, get) in JOINT_CHANNELS {
+    for (j, name) in names.iter().enumerate() {
+        for (ch, get) in channels {
             series.push(Series {
                 entity_path: entity_path(name, ch),
                 csv_column: format!("{name}.{ch}"),
-                values: log.samples.iter().map(|s| get(&s[j])).collect(),
+                values: samples.iter().map(|s| get(&s[j])).collect(),
             });
         }
     }
     SeriesLog {
-        times_s: log.times_s.clone(),
+        times_s: times_s.to_vec(),
         series,
     }
 }
@@ -72,12 +126,30 @@ pub fn write_run(
     log: &RunLog,
     summary: &serde_json::Value,
 ) -> Result<(), RecordError> {
-    let columns = series_log(log);
+    write_columns(files, app_id, &series_log(log), summary)
+}
+
+/// [`write_run`] for a drive run.
+pub fn write_drive(
+    files: &RunFiles,
+    app_id: &str,
+    log: &DriveLog,
+    summary: &serde_json::Value,
+) -> Result<(), RecordError> {
+    write_columns(files, app_id, &drive_series_log(log), summary)
+}
+
+fn write_columns(
+    files: &RunFiles,
+    app_id: &str,
+    columns: &SeriesLog,
+    summary: &serde_json::Value,
+) -> Result<(), RecordError> {
     if let Some(p) = &files.rrd {
-        record::write_rrd(p, app_id, &columns)?;
+        record::write_rrd(p, app_id, columns)?;
     }
     if let Some(p) = &files.csv {
-        record::write_csv(p, &columns)?;
+        record::write_csv(p, columns)?;
     }
     record::write_json(&files.summary, summary)
 }

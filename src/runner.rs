@@ -106,12 +106,17 @@ impl Sim {
         })
     }
 
-    /// The logged quantities of joint `j` now.
+    /// The logged quantities of joint `j` now, under the scenario's own command.
     pub fn sample(&self, scn: &Scenario, j: usize) -> JointSample {
+        self.sample_with(scn, j, scn.joints[j].command.value(self.t_s))
+    }
+
+    /// The logged quantities of joint `j` now, with `vin_v` the terminal voltage (before the
+    /// supply limit) applied at this instant (drivers command it instead of the profile).
+    pub fn sample_with(&self, scn: &Scenario, j: usize, vin_v: f64) -> JointSample {
         let js = &scn.joints[j];
         let omega2 = self.physics.qd(j);
-        let vin = js.command.value(self.t_s);
-        let o: ActuatorOutputs = js.actuator.outputs(&self.actuators[j], vin, omega2);
+        let o: ActuatorOutputs = js.actuator.outputs(&self.actuators[j], vin_v, omega2);
         JointSample {
             vin_v: o.vin_v,
             omega1_rad_s: o.omega1_rad_s,
@@ -123,14 +128,25 @@ impl Sim {
         }
     }
 
-    /// Advances one substep of length `h`.
+    /// Advances one substep of length `h` under the scenario's command profiles.
     pub fn substep(&mut self, scn: &Scenario, h: f64) -> Result<(), RunError> {
+        self.substep_with(scn, h, |j, t| scn.joints[j].command.value(t))
+    }
+
+    /// Advances one substep of length `h` with `vin(j, t)` the terminal voltage of joint `j`
+    /// at time `t` (before the supply limit): a driver's command instead of the profile.
+    pub fn substep_with(
+        &mut self,
+        scn: &Scenario,
+        h: f64,
+        vin: impl Fn(usize, f64) -> f64,
+    ) -> Result<(), RunError> {
         let theta = scn.coupling.theta();
         let t0 = self.t_s;
         let t1 = t0 + h;
         for (j, js) in scn.joints.iter().enumerate() {
             let omega2 = self.physics.qd(j);
-            let (v0, v1) = saturated_pair(&js.actuator, js.command.value(t0), js.command.value(t1));
+            let (v0, v1) = saturated_pair(&js.actuator, vin(j, t0), vin(j, t1));
             let v_theta = (1.0 - theta) * v0 + theta * v1;
             let (load, pending): (JointLoad, Pending) =
                 js.actuator
@@ -147,7 +163,7 @@ impl Sim {
         self.t_s = t1;
         for (j, js) in scn.joints.iter().enumerate() {
             let omega2 = self.physics.qd(j);
-            let v1 = saturated_pair(&js.actuator, 0.0, js.command.value(t1)).1;
+            let v1 = saturated_pair(&js.actuator, 0.0, vin(j, t1)).1;
             js.actuator.finish(
                 &mut self.actuators[j],
                 &self.pending[j],

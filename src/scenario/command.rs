@@ -77,6 +77,116 @@ pub enum CommandFile {
     },
 }
 
+/// A controller target profile (`[joints.NAME.controller.target_nm]` or `…target_rad`):
+/// the same shapes as [`CommandFile`], with unit-free value keys because the unit is in
+/// the table's own name (N·m for a torque target, rad for a position target).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum TargetFile {
+    /// `value` at all times.
+    Constant {
+        /// The value.
+        value: f64,
+    },
+    /// `before` until `at_s`, then `after`.
+    Step {
+        /// Value before the step (default 0).
+        #[serde(default)]
+        before: f64,
+        /// Value from the step on.
+        after: f64,
+        /// Time of the step, s (default 0).
+        #[serde(default)]
+        at_s: f64,
+    },
+    /// Linear from `start` at `start_s` to `end` at `end_s`, held outside.
+    Ramp {
+        /// Value at and before `start_s`.
+        start: f64,
+        /// Value at and after `end_s`.
+        end: f64,
+        /// Ramp start, s.
+        start_s: f64,
+        /// Ramp end, s.
+        end_s: f64,
+    },
+    /// Each of `levels` held for `hold_s`, the last to the end.
+    Stair {
+        /// The levels in order.
+        levels: Vec<f64>,
+        /// How long each is held, s.
+        hold_s: f64,
+    },
+    /// `offset + amplitude·sin(2π·frequency_hz·t + phase)`.
+    Sine {
+        /// Amplitude.
+        amplitude: f64,
+        /// Frequency, Hz.
+        frequency_hz: f64,
+        /// Offset (default 0).
+        #[serde(default)]
+        offset: f64,
+        /// Phase at t = 0, degrees (default 0).
+        #[serde(default)]
+        phase_deg: f64,
+    },
+    /// Piecewise linear through `points` = [[t_s, value], …].
+    Table {
+        /// The breakpoints.
+        points: Vec<[f64; 2]>,
+    },
+}
+
+impl TargetFile {
+    /// The validated profile; an error names the key as written in the target table.
+    pub fn resolve(self) -> Result<Command, (String, String)> {
+        let file = match self {
+            TargetFile::Constant { value } => CommandFile::Constant { value_v: value },
+            TargetFile::Step {
+                before,
+                after,
+                at_s,
+            } => CommandFile::Step {
+                before_v: before,
+                after_v: after,
+                at_s,
+            },
+            TargetFile::Ramp {
+                start,
+                end,
+                start_s,
+                end_s,
+            } => CommandFile::Ramp {
+                start_v: start,
+                end_v: end,
+                start_s,
+                end_s,
+            },
+            TargetFile::Stair { levels, hold_s } => CommandFile::Stair {
+                levels_v: levels,
+                hold_s,
+            },
+            TargetFile::Sine {
+                amplitude,
+                frequency_hz,
+                offset,
+                phase_deg,
+            } => CommandFile::Sine {
+                amplitude_v: amplitude,
+                frequency_hz,
+                offset_v: offset,
+                phase_deg,
+            },
+            TargetFile::Table { points } => CommandFile::Table { points },
+        };
+        // The profile's keys end in `_v`; the target's are the same names without it.
+        Command::new(file).map_err(|(key, why)| {
+            let key = key.strip_suffix("_v").map(str::to_string).unwrap_or(key);
+            (key, why)
+        })
+    }
+}
+
 /// Numbers of a profile by key, for validation.
 type Keyed = Vec<(&'static str, f64)>;
 

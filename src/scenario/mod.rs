@@ -7,9 +7,11 @@ pub mod command;
 
 use crate::actuator::sva::{MotorGearbox, SvaParams};
 use crate::actuator::{ActuatorModel, CouplingScheme};
+use crate::control::{ControllerSpec, ImpedanceParams, MotorModel, TorqueLoopParams};
+use crate::driver::safety::JointLimits;
 use crate::model::{load_urdf, ArmModel, JointId, JointKind};
 use crate::thesis;
-use command::{Command, CommandFile};
+use command::{Command, CommandFile, TargetFile};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -151,6 +153,140 @@ pub struct JointFile {
     pub actuator: Option<ActuatorFile>,
     /// The Vin profile (default: 0 V).
     pub command: Option<CommandFile>,
+    /// The closed-loop controller of `svasim drive` (default: open loop on `command`).
+    pub controller: Option<ControllerFile>,
+    /// Safety limits of `svasim drive` (defaults from the URDF and the actuator).
+    pub limits: Option<LimitsFile>,
+}
+
+/// `[joints.NAME.controller]`: what `svasim drive` runs on this joint.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ControllerFile {
+    /// The joint's `command` profile, open loop (the default).
+    OpenLoop {
+        /// Bandwidth of the logged torque estimate's differentiators, Hz (default
+        /// `drive.estimator_bandwidth_hz`).
+        estimator_bandwidth_hz: Option<f64>,
+    },
+    /// Damper-torque feedback (PI with anti-windup) to `target_nm`.
+    Torque {
+        /// Proportional gain, V/(N·m).
+        kp_v_per_nm: f64,
+        /// Integral gain, V/(N·m·s) (default 0).
+        #[serde(default)]
+        ki_v_per_nm_s: f64,
+        /// Output limit |Vin|, V (default `limits.max_voltage_v`, else the supply voltage).
+        max_voltage_v: Option<f64>,
+        /// B1 the estimate assumes, N·m·s/rad (default: the actuator's).
+        b1_nms_per_rad: Option<f64>,
+        /// Model feedforward from the actuator's motor (default true).
+        #[serde(default = "default_true")]
+        feedforward: bool,
+        /// Encoder differentiator bandwidth, Hz (default `drive.estimator_bandwidth_hz`).
+        estimator_bandwidth_hz: Option<f64>,
+        /// τ_ref(t), N·m.
+        target_nm: TargetFile,
+    },
+    /// Joint impedance τ_ref = K·(θ_ref − θ2) − D·ω̂2 on the damper-torque loop.
+    Impedance {
+        /// K, N·m/rad.
+        stiffness_nm_per_rad: f64,
+        /// D, N·m·s/rad (default 0).
+        #[serde(default)]
+        damping_nms_per_rad: f64,
+        /// |τ_ref| limit, N·m (default `limits.max_torque_nm`).
+        max_torque_nm: Option<f64>,
+        /// θ_ref(t), rad.
+        target_rad: TargetFile,
+        /// Torque loop: proportional gain, V/(N·m).
+        kp_v_per_nm: f64,
+        /// Torque loop: integral gain, V/(N·m·s) (default 0).
+        #[serde(default)]
+        ki_v_per_nm_s: f64,
+        /// Torque loop: output limit |Vin|, V.
+        max_voltage_v: Option<f64>,
+        /// B1 the estimate assumes, N·m·s/rad (default: the actuator's).
+        b1_nms_per_rad: Option<f64>,
+        /// Model feedforward (default true).
+        #[serde(default = "default_true")]
+        feedforward: bool,
+        /// Encoder differentiator bandwidth, Hz.
+        estimator_bandwidth_hz: Option<f64>,
+    },
+}
+
+/// `[joints.NAME.limits]`: what the safety layer enforces on this joint.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LimitsFile {
+    /// |Vin| command limit (clamped), V (default: the actuator's supply voltage, if set).
+    pub max_voltage_v: Option<f64>,
+    /// |current| limit, A: commands clamped, measurements trip (default none).
+    pub max_current_a: Option<f64>,
+    /// Lowest allowed joint position, rad (default: the URDF lower limit).
+    pub min_position_rad: Option<f64>,
+    /// Highest allowed joint position, rad (default: the URDF upper limit).
+    pub max_position_rad: Option<f64>,
+    /// |ω̂2| limit, rad/s (default: the URDF velocity limit).
+    pub max_speed_rad_s: Option<f64>,
+    /// |τ̂| limit on the estimated damper torque, N·m (default: the URDF effort limit).
+    pub max_torque_nm: Option<f64>,
+}
+
+/// `[drive]`: settings of `svasim drive` shared by all joints.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DriveFile {
+    /// Consecutive control periods without a fresh measurement that trip the watchdog
+    /// (default 1).
+    #[serde(default = "default_one")]
+    pub watchdog_missed_periods: u32,
+    /// Bandwidth of the encoder differentiators (controllers and safety layer), Hz
+    /// (default 30).
+    #[serde(default = "default_bandwidth")]
+    pub estimator_bandwidth_hz: f64,
+    /// Sim driver: encoder counts per revolution (default: exact angles).
+    pub encoder_counts_per_rev: Option<u32>,
+    /// Sim driver: torque-gage noise standard deviation, N·m (default 0).
+    #[serde(default)]
+    pub gage_noise_nm: f64,
+    /// Sim driver: noise seed (default 1).
+    #[serde(default = "default_seed")]
+    pub noise_seed: u64,
+    /// Udp driver: a state packet older than this many periods is stale (default 2).
+    #[serde(default = "default_stale")]
+    pub stale_after_periods: u32,
+    /// Mock driver: θ1 speed per volt of command, rad/s/V (default 1).
+    #[serde(default = "default_mock_gain")]
+    pub mock_rad_s_per_v: f64,
+}
+
+fn default_bandwidth() -> f64 {
+    30.0
+}
+fn default_seed() -> u64 {
+    1
+}
+fn default_stale() -> u32 {
+    2
+}
+fn default_mock_gain() -> f64 {
+    1.0
+}
+
+impl Default for DriveFile {
+    fn default() -> Self {
+        DriveFile {
+            watchdog_missed_periods: 1,
+            estimator_bandwidth_hz: default_bandwidth(),
+            encoder_counts_per_rev: None,
+            gage_noise_nm: 0.0,
+            noise_seed: default_seed(),
+            stale_after_periods: default_stale(),
+            mock_rad_s_per_v: default_mock_gain(),
+        }
+    }
 }
 
 /// One axis of a `[sweep]` grid.
@@ -201,6 +337,9 @@ pub struct ScenarioFile {
     pub joints: BTreeMap<String, JointFile>,
     /// An optional parameter grid for `svasim sweep`.
     pub sweep: Option<SweepFile>,
+    /// Settings of `svasim drive`.
+    #[serde(default)]
+    pub drive: DriveFile,
 }
 
 fn default_gravity() -> [f64; 3] {
@@ -228,6 +367,10 @@ pub struct JointSetup {
     pub omega1_0_rad_s: f64,
     /// The Vin profile.
     pub command: Command,
+    /// What `svasim drive` runs on this joint.
+    pub controller: ControllerSpec,
+    /// What the safety layer enforces on it.
+    pub limits: JointLimits,
 }
 
 /// A validated scenario.
@@ -257,6 +400,8 @@ pub struct Scenario {
     pub joints: Vec<JointSetup>,
     /// The sweep grid, if declared.
     pub sweep: Option<SweepFile>,
+    /// Settings of `svasim drive`.
+    pub drive: DriveFile,
 }
 
 impl Scenario {
@@ -572,6 +717,16 @@ pub fn resolve(path: &Path, file: ScenarioFile) -> Result<Scenario, ScenarioErro
         }
         let command = Command::new(command_file)
             .map_err(|(key, why)| err(path, k(&format!("command.{key}")), why))?;
+        let limits = resolve_limits(path, &k, jf.and_then(|f| f.limits.clone()), j, &actuator)?;
+        let controller = resolve_controller(
+            path,
+            &k,
+            jf,
+            &actuator,
+            &command,
+            &limits,
+            file.drive.estimator_bandwidth_hz,
+        )?;
         joints.push(JointSetup {
             joint: id,
             name: j.name.clone(),
@@ -582,7 +737,34 @@ pub fn resolve(path: &Path, file: ScenarioFile) -> Result<Scenario, ScenarioErro
             actuator,
             omega1_0_rad_s: omega1_0,
             command,
+            controller,
+            limits,
         });
+    }
+
+    if file.drive.watchdog_missed_periods == 0 {
+        return Err(err(
+            path,
+            "drive.watchdog_missed_periods",
+            "must be at least 1",
+        ));
+    }
+    if file.drive.stale_after_periods == 0 {
+        return Err(err(path, "drive.stale_after_periods", "must be at least 1"));
+    }
+    positive(
+        path,
+        "drive.estimator_bandwidth_hz",
+        file.drive.estimator_bandwidth_hz,
+    )?;
+    non_negative(path, "drive.gage_noise_nm", file.drive.gage_noise_nm)?;
+    finite(path, "drive.mock_rad_s_per_v", file.drive.mock_rad_s_per_v)?;
+    if file.drive.encoder_counts_per_rev == Some(0) {
+        return Err(err(
+            path,
+            "drive.encoder_counts_per_rev",
+            "must be at least 1 (leave it out for exact angles)",
+        ));
     }
 
     Ok(Scenario {
@@ -598,6 +780,224 @@ pub fn resolve(path: &Path, file: ScenarioFile) -> Result<Scenario, ScenarioErro
         output: file.output,
         joints,
         sweep: file.sweep,
+        drive: file.drive,
+    })
+}
+
+fn optional_positive(path: &Path, key: &str, v: Option<f64>) -> Result<Option<f64>, ScenarioError> {
+    v.map(|v| positive(path, key, v)).transpose()
+}
+
+/// `[joints.NAME.limits]` with the URDF's limits and the actuator's supply as defaults.
+fn resolve_limits(
+    path: &Path,
+    k: &dyn Fn(&str) -> String,
+    file: Option<LimitsFile>,
+    joint: &crate::model::Joint,
+    actuator: &ActuatorModel,
+) -> Result<JointLimits, ScenarioError> {
+    let f = file.unwrap_or_default();
+    let kl = |s: &str| k(&format!("limits.{s}"));
+    let (supply, b1) = match actuator {
+        ActuatorModel::Sva(p) => (p.drive.supply_voltage_v, Some(p.b1_nms_per_rad)),
+        ActuatorModel::None => (None, None),
+    };
+    let urdf = if joint.kind == JointKind::Continuous {
+        None
+    } else {
+        joint.limit.map(|l| (l.lower, l.upper))
+    };
+    let lower = f.min_position_rad.or(urdf.map(|u| u.0));
+    let upper = f.max_position_rad.or(urdf.map(|u| u.1));
+    let position_rad = match (lower, upper) {
+        (None, None) => None,
+        (lo, hi) => {
+            let lo = finite(
+                path,
+                &kl("min_position_rad"),
+                lo.unwrap_or(f64::NEG_INFINITY).max(-1e300),
+            )?;
+            let hi = finite(
+                path,
+                &kl("max_position_rad"),
+                hi.unwrap_or(f64::INFINITY).min(1e300),
+            )?;
+            if lo >= hi {
+                return Err(err(
+                    path,
+                    kl("min_position_rad"),
+                    format!("the position range [{lo}, {hi}] is empty"),
+                ));
+            }
+            Some((lo, hi))
+        }
+    };
+    Ok(JointLimits {
+        max_voltage_v: optional_positive(path, &kl("max_voltage_v"), f.max_voltage_v.or(supply))?,
+        max_current_a: optional_positive(path, &kl("max_current_a"), f.max_current_a)?,
+        position_rad,
+        max_speed_rad_s: optional_positive(
+            path,
+            &kl("max_speed_rad_s"),
+            f.max_speed_rad_s.or(joint.velocity_limit),
+        )?,
+        max_torque_nm: optional_positive(
+            path,
+            &kl("max_torque_nm"),
+            f.max_torque_nm.or(joint.effort_limit),
+        )?,
+        b1_nms_per_rad: b1,
+    })
+}
+
+/// `[joints.NAME.controller]` checked against the joint's actuator, command and limits.
+fn resolve_controller(
+    path: &Path,
+    k: &dyn Fn(&str) -> String,
+    jf: Option<&JointFile>,
+    actuator: &ActuatorModel,
+    command: &Command,
+    limits: &JointLimits,
+    default_bandwidth_hz: f64,
+) -> Result<ControllerSpec, ScenarioError> {
+    let kc = |s: &str| k(&format!("controller.{s}"));
+    let file = jf.and_then(|f| f.controller.clone());
+    let sva = match actuator {
+        ActuatorModel::Sva(p) => Some(*p),
+        ActuatorModel::None => None,
+    };
+    let bandwidth = |bw: Option<f64>| -> Result<f64, ScenarioError> {
+        positive(
+            path,
+            &kc("estimator_bandwidth_hz"),
+            bw.unwrap_or(default_bandwidth_hz),
+        )
+    };
+    let closed_loop = matches!(
+        file,
+        Some(ControllerFile::Torque { .. }) | Some(ControllerFile::Impedance { .. })
+    );
+    if closed_loop && jf.is_some_and(|f| f.command.is_some()) {
+        return Err(err(
+            path,
+            k("command"),
+            "a torque or impedance controller computes Vin itself: remove the command profile or use type = \"open_loop\"",
+        ));
+    }
+    let Some(p) = sva else {
+        if file.is_some() {
+            return Err(err(
+                path,
+                k("controller"),
+                "this joint has no actuator to control (add [joints.NAME.actuator])",
+            ));
+        }
+        return Ok(ControllerSpec::Passive);
+    };
+    // The shared keys of the torque loop, checked once for both closed-loop controllers.
+    let torque_loop = |kp: f64,
+                       ki: f64,
+                       vmax: Option<f64>,
+                       b1: Option<f64>,
+                       ff: bool,
+                       bw: Option<f64>|
+     -> Result<TorqueLoopParams, ScenarioError> {
+        let max_voltage_v = match vmax.or(limits.max_voltage_v) {
+            Some(v) => positive(path, &kc("max_voltage_v"), v)?,
+            None => {
+                return Err(err(
+                    path,
+                    kc("max_voltage_v"),
+                    "the torque loop needs an output limit for its anti-windup: set controller.max_voltage_v, limits.max_voltage_v or actuator.supply_voltage_v",
+                ))
+            }
+        };
+        let d = &p.drive;
+        Ok(TorqueLoopParams {
+            b1_nms_per_rad: positive(path, &kc("b1_nms_per_rad"), b1.unwrap_or(p.b1_nms_per_rad))?,
+            kp_v_per_nm: non_negative(path, &kc("kp_v_per_nm"), kp)?,
+            ki_v_per_nm_s: non_negative(path, &kc("ki_v_per_nm_s"), ki)?,
+            max_voltage_v,
+            estimator_bandwidth_hz: bandwidth(bw)?,
+            feedforward: ff.then(|| MotorModel {
+                gkt_nm_per_a: d.gear_ratio * d.torque_constant_nm_per_a,
+                resistance_ohm: d.resistance_ohm,
+            }),
+        })
+    };
+    let target = |key: &str, t: TargetFile| -> Result<Command, ScenarioError> {
+        t.resolve()
+            .map_err(|(sub, why)| err(path, kc(&format!("{key}.{sub}")), why))
+    };
+    Ok(match file {
+        None => ControllerSpec::OpenLoop {
+            vin: command.clone(),
+            estimate: Some((p.b1_nms_per_rad, bandwidth(None)?)),
+        },
+        Some(ControllerFile::OpenLoop {
+            estimator_bandwidth_hz,
+        }) => ControllerSpec::OpenLoop {
+            vin: command.clone(),
+            estimate: Some((p.b1_nms_per_rad, bandwidth(estimator_bandwidth_hz)?)),
+        },
+        Some(ControllerFile::Torque {
+            kp_v_per_nm,
+            ki_v_per_nm_s,
+            max_voltage_v,
+            b1_nms_per_rad,
+            feedforward,
+            estimator_bandwidth_hz,
+            target_nm,
+        }) => ControllerSpec::Torque {
+            target_nm: target("target_nm", target_nm)?,
+            params: torque_loop(
+                kp_v_per_nm,
+                ki_v_per_nm_s,
+                max_voltage_v,
+                b1_nms_per_rad,
+                feedforward,
+                estimator_bandwidth_hz,
+            )?,
+        },
+        Some(ControllerFile::Impedance {
+            stiffness_nm_per_rad,
+            damping_nms_per_rad,
+            max_torque_nm,
+            target_rad,
+            kp_v_per_nm,
+            ki_v_per_nm_s,
+            max_voltage_v,
+            b1_nms_per_rad,
+            feedforward,
+            estimator_bandwidth_hz,
+        }) => ControllerSpec::Impedance {
+            law: ImpedanceParams {
+                stiffness_nm_per_rad: non_negative(
+                    path,
+                    &kc("stiffness_nm_per_rad"),
+                    stiffness_nm_per_rad,
+                )?,
+                damping_nms_per_rad: non_negative(
+                    path,
+                    &kc("damping_nms_per_rad"),
+                    damping_nms_per_rad,
+                )?,
+                max_torque_nm: optional_positive(
+                    path,
+                    &kc("max_torque_nm"),
+                    max_torque_nm.or(limits.max_torque_nm),
+                )?,
+                target_rad: target("target_rad", target_rad)?,
+            },
+            params: torque_loop(
+                kp_v_per_nm,
+                ki_v_per_nm_s,
+                max_voltage_v,
+                b1_nms_per_rad,
+                feedforward,
+                estimator_bandwidth_hz,
+            )?,
+        },
     })
 }
 
