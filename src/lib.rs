@@ -18,6 +18,7 @@ pub mod cli;
 pub mod model;
 pub mod output;
 pub mod physics;
+pub mod plot;
 pub mod record;
 pub mod runner;
 pub mod scenario;

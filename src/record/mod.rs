@@ -147,9 +147,14 @@ pub fn write_json(path: &Path, value: &serde_json::Value) -> Result<(), RecordEr
 
 /// Writes `text` as it is, atomically (for tables other modules format themselves).
 pub fn write_text(path: &Path, text: &str) -> Result<(), RecordError> {
+    write_bytes(path, text.as_bytes())
+}
+
+/// Writes `bytes` as they are, atomically (encoded images, for example).
+pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), RecordError> {
     write_atomically(path, |tmp| {
         write_new_file(path, tmp, |w| {
-            w.write_all(text.as_bytes())
+            w.write_all(bytes)
                 .map_err(|source| write_error(path, source))
         })
     })
