@@ -4,9 +4,9 @@
 //! [`Scenario`] is the immutable model it is stepped against. Nothing here does I/O: the
 //! caller gets a [`RunLog`] and decides what to write.
 
-use crate::actuator::{ActuatorModel, ActuatorOutputs, ActuatorState, JointLoad, Pending};
+use crate::actuator::{ActuatorOutputs, ActuatorState, JointLoad, Pending};
 use crate::physics::{DofLoad, Physics, PhysicsError};
-use crate::scenario::Scenario;
+use crate::scenario::{Backdrive, Scenario};
 
 /// A run that could not go on.
 #[derive(Debug, thiserror::Error)]
@@ -47,6 +47,20 @@ pub struct JointSample {
     pub theta2_rad: f64,
     /// Motor current, A.
     pub current_a: f64,
+    /// Dry drive friction torque on the rotor, N·m.
+    pub friction_nm: f64,
+    /// Torque the environment (backdrive) puts on the joint, N·m.
+    pub env_tau_nm: f64,
+    /// The environment's speed reference, rad/s (NaN without a speed backdrive).
+    pub env_speed_ref_rad_s: f64,
+    /// Electrical power into the actuator, W.
+    pub electrical_w: f64,
+    /// Mechanical power from the actuator into the joint, W.
+    pub mechanical_w: f64,
+    /// Power dissipated inside the actuator, W.
+    pub dissipated_w: f64,
+    /// Energy stored in the actuator, J.
+    pub stored_j: f64,
 }
 
 /// Everything a run logged: sample times and, per sample, one [`JointSample`] per joint.
@@ -77,6 +91,9 @@ pub struct Sim {
     pub t_s: f64,
     loads: Vec<DofLoad>,
     pending: Vec<Pending>,
+    env_tau: Vec<f64>,
+    base_friction: Vec<f64>,
+    friction: Vec<f64>,
 }
 
 /// Bound on any state magnitude: past it a run is called diverged even if still finite
@@ -91,6 +108,12 @@ impl Sim {
         let mut physics = Physics::build(&scn.robot, scn.gravity_m_s2, &q0, &qd0)?;
         let friction: Vec<f64> = scn.joints.iter().map(|j| j.friction_nm).collect();
         physics.set_dry_friction(&friction);
+        let armature: Vec<f64> = scn
+            .joints
+            .iter()
+            .map(|j| j.actuator.armature_kgm2())
+            .collect();
+        physics.set_armature(&armature);
         let actuators = scn
             .joints
             .iter()
@@ -103,6 +126,9 @@ impl Sim {
             t_s: 0.0,
             loads: vec![DofLoad::default(); n],
             pending: vec![Pending::None; n],
+            env_tau: vec![0.0; n],
+            base_friction: friction.clone(),
+            friction,
         })
     }
 
@@ -110,16 +136,28 @@ impl Sim {
     pub fn sample(&self, scn: &Scenario, j: usize) -> JointSample {
         let js = &scn.joints[j];
         let omega2 = self.physics.qd(j);
+        let theta2 = self.physics.q(j);
         let vin = js.command.value(self.t_s);
-        let o: ActuatorOutputs = js.actuator.outputs(&self.actuators[j], vin, omega2);
+        let o: ActuatorOutputs = js.actuator.outputs(&self.actuators[j], vin, omega2, theta2);
+        let p = js.actuator.power(&self.actuators[j], &o, omega2, theta2);
         JointSample {
             vin_v: o.vin_v,
             omega1_rad_s: o.omega1_rad_s,
             omega2_rad_s: omega2,
             tau_nm: o.tau_nm,
             theta1_rad: o.theta1_rad,
-            theta2_rad: self.physics.q(j),
+            theta2_rad: theta2,
             current_a: o.current_a,
+            friction_nm: o.friction_nm,
+            env_tau_nm: self.env_tau[j],
+            env_speed_ref_rad_s: match &js.backdrive {
+                Backdrive::Speed { profile, .. } => profile.value(self.t_s),
+                _ => f64::NAN,
+            },
+            electrical_w: p.electrical_w,
+            mechanical_w: p.mechanical_w,
+            dissipated_w: p.dissipated_w,
+            stored_j: p.stored_j,
         }
     }
 
@@ -128,34 +166,63 @@ impl Sim {
         let theta = scn.coupling.theta();
         let t0 = self.t_s;
         let t1 = t0 + h;
+        let mut friction_changed = false;
         for (j, js) in scn.joints.iter().enumerate() {
             let omega2 = self.physics.qd(j);
-            let (v0, v1) = saturated_pair(&js.actuator, js.command.value(t0), js.command.value(t1));
-            let v_theta = (1.0 - theta) * v0 + theta * v1;
+            let theta2 = self.physics.q(j);
+            let act = &js.actuator;
+            let v = (
+                act.saturate(js.command.value(t0)),
+                act.saturate(js.command.value(t1)),
+            );
             let (load, pending): (JointLoad, Pending) =
-                js.actuator
-                    .prepare(&self.actuators[j], v_theta, omega2, h, scn.coupling);
+                act.prepare(&self.actuators[j], v, omega2, theta2, h, scn.coupling);
             // The joint's own viscous damping, weighted like the actuator coupling.
             let b = js.damping_nms_per_rad;
-            self.loads[j] = DofLoad {
+            let mut dof = DofLoad {
                 force: load.force - (1.0 - theta) * b * omega2,
                 damping: load.damping + theta * b,
             };
+            match &js.backdrive {
+                Backdrive::None => {}
+                // A stiff, implicit speed servo: τ_env = D·(ω_ref(t1) − ω2⁺).
+                Backdrive::Speed {
+                    profile,
+                    servo_nms_per_rad,
+                } => {
+                    dof.force += servo_nms_per_rad * profile.value(t1);
+                    dof.damping += servo_nms_per_rad;
+                }
+                Backdrive::Torque(profile) => {
+                    dof.force += (1.0 - theta) * profile.value(t0) + theta * profile.value(t1);
+                }
+            }
+            self.loads[j] = dof;
             self.pending[j] = pending;
+            let f = self.base_friction[j] + act.joint_dry_friction_nm(omega2);
+            if f != self.friction[j] {
+                self.friction[j] = f;
+                friction_changed = true;
+            }
+        }
+        if friction_changed {
+            self.physics.set_dry_friction(&self.friction);
         }
         self.physics.step(h, &self.loads);
         self.t_s = t1;
         for (j, js) in scn.joints.iter().enumerate() {
             let omega2 = self.physics.qd(j);
-            let v1 = saturated_pair(&js.actuator, 0.0, js.command.value(t1)).1;
-            js.actuator.finish(
-                &mut self.actuators[j],
-                &self.pending[j],
-                omega2,
-                v1,
-                h,
-                scn.coupling,
-            );
+            let v1 = js.actuator.saturate(js.command.value(t1));
+            js.actuator
+                .finish(&mut self.actuators[j], &self.pending[j], omega2, v1, h);
+            self.env_tau[j] = match &js.backdrive {
+                Backdrive::None => 0.0,
+                Backdrive::Speed {
+                    profile,
+                    servo_nms_per_rad,
+                } => servo_nms_per_rad * (profile.value(t1) - omega2),
+                Backdrive::Torque(profile) => profile.value(t1),
+            };
         }
         self.check_finite(scn)
     }
@@ -168,8 +235,8 @@ impl Sim {
                 (
                     "gearbox speed omega1_rad_s",
                     match &self.actuators[j] {
-                        ActuatorState::Sva(s) => s.omega1_rad_s,
-                        ActuatorState::None => 0.0,
+                        ActuatorState::Rotor(s) => s.omega1_rad_s,
+                        _ => 0.0,
                     },
                 ),
             ];
@@ -186,13 +253,6 @@ impl Sim {
             }
         }
         Ok(())
-    }
-}
-
-fn saturated_pair(act: &ActuatorModel, v0: f64, v1: f64) -> (f64, f64) {
-    match act {
-        ActuatorModel::Sva(p) => (p.drive.saturate(v0), p.drive.saturate(v1)),
-        ActuatorModel::None => (0.0, 0.0),
     }
 }
 

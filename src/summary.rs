@@ -94,8 +94,14 @@ pub fn steady_comparisons(scn: &Scenario, log: &RunLog) -> Vec<SteadyComparison>
             .all(|&(a, b)| (a - b).abs() <= 1e-6 * a.abs().max(1e-12))
         });
         let vin = js.command.final_value().map(|v| p.drive.saturate(v));
+        // The closed form is the thesis's linear model on the bench rig: one joint, nothing
+        // back-driving it, no friction, limits or gearbox loss.
+        let linear = p.friction == crate::actuator::drive::DriveFriction::NONE
+            && p.drive.gearbox_efficiency == 1.0
+            && p.drive.current_limit_a.is_none()
+            && js.backdrive == crate::scenario::Backdrive::None;
         let analytic = match vin {
-            Some(v) if scn.joints.len() == 1 => {
+            Some(v) if scn.joints.len() == 1 && linear => {
                 let load = BenchLoad {
                     // Jl does not enter the steady state (eqs. 14–16).
                     jl_kgm2: 1.0,

@@ -63,7 +63,7 @@ pub fn damper_preset(name: &str) -> Option<f64> {
 }
 
 /// The thesis motor and gearbox (Table 1 plus the documented inertia estimates), with
-/// no inductance and no supply limit.
+/// no inductance, no supply or current limit and a lossless gearbox (the thesis's model).
 pub fn drive() -> MotorGearbox {
     MotorGearbox {
         gear_ratio: GEAR_RATIO,
@@ -73,6 +73,8 @@ pub fn drive() -> MotorGearbox {
         rotor_inertia_kgm2: ROTOR_INERTIA_KGM2,
         gearbox_inertia_kgm2: GEARBOX_INERTIA_KGM2,
         supply_voltage_v: None,
+        current_limit_a: None,
+        gearbox_efficiency: 1.0,
     }
 }
 
@@ -81,5 +83,6 @@ pub fn sva_b1h() -> SvaParams {
     SvaParams {
         drive: drive(),
         b1_nms_per_rad: TABLE3_NMS_PER_RAD[0].1,
+        friction: crate::actuator::drive::DriveFriction::NONE,
     }
 }

@@ -327,6 +327,21 @@ impl Physics {
         }
     }
 
+    /// Extra inertia on each DoF (kg·m² or kg): the reflected rotor inertia of a rigidly
+    /// geared actuator (MuJoCo's `armature`).
+    pub fn set_armature(&mut self, armature: &[f64]) {
+        let Some(mb) = self
+            .world
+            .multibody_joints
+            .get_multibody_mut(self.multibody)
+        else {
+            return;
+        };
+        for (i, &a) in self.assembly_ids.iter().enumerate() {
+            mb.armature_mut()[a] = armature[i];
+        }
+    }
+
     /// Advances the arm by `h` seconds with `loads[i]` acting on DoF `i`.
     pub fn step(&mut self, h: f64, loads: &[DofLoad]) {
         if self.dofs.is_empty() {

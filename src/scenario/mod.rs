@@ -3,13 +3,14 @@
 //!
 //! Unknown keys are rejected. Every error names the file, the key and the reason on one line.
 
-pub mod command;
+pub mod actuator;
+pub mod profile;
 
-use crate::actuator::sva::{MotorGearbox, SvaParams};
 use crate::actuator::{ActuatorModel, CouplingScheme};
 use crate::model::{load_urdf, ArmModel, JointId, JointKind};
 use crate::thesis;
-use command::{Command, CommandFile};
+use actuator::{ActuatorFile, ActuatorSpec};
+use profile::{Profile, ProfileFile};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -101,36 +102,41 @@ impl Default for OutputFile {
     }
 }
 
-/// `[joints.NAME.actuator]`.
+/// `[joints.NAME.command]`: what the controller commands.
 #[derive(Debug, Clone, Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
-pub enum ActuatorFile {
-    /// A passive joint.
+#[serde(deny_unknown_fields)]
+pub struct CommandFile {
+    /// The motor terminal voltage profile, V.
+    pub vin_v: ProfileFile,
+}
+
+/// `[joints.NAME.backdrive]`: the environment moving the joint (a patient, a test rig).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BackdriveFile {
+    /// Impose the joint speed (rad/s) through a stiff velocity servo.
+    pub speed_rad_s: Option<ProfileFile>,
+    /// Apply an external torque (N·m).
+    pub torque_nm: Option<ProfileFile>,
+    /// The speed servo's damping, N·m·s/rad (default 1e4: the servo's speed error is the
+    /// joint's other torques over this).
+    pub servo_damping_nms_per_rad: Option<f64>,
+}
+
+/// The resolved environment on a joint.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Backdrive {
+    /// Nothing acts from outside.
     None,
-    /// A series viscous actuator; every drive key defaults to the thesis rig (Table 1 and
-    /// the documented inertia estimates).
-    Sva {
-        /// Gear ratio g (default 837/13).
-        gear_ratio: Option<f64>,
-        /// KT, N·m/A (default 0.049).
-        torque_constant_nm_per_a: Option<f64>,
-        /// R, Ω (default 120).
-        resistance_ohm: Option<f64>,
-        /// L, H (default 0: neglected).
-        inductance_h: Option<f64>,
-        /// Jm, kg·m² (default 4.3e-7).
-        rotor_inertia_kgm2: Option<f64>,
-        /// Jg at the gearbox output, kg·m² (default 1.24e-4).
-        gearbox_inertia_kgm2: Option<f64>,
-        /// Supply limit on |Vin|, V (default none).
-        supply_voltage_v: Option<f64>,
-        /// B1, N·m·s/rad (give this or `b1_preset`).
-        b1_nms_per_rad: Option<f64>,
-        /// B1 by thesis Table 3 name: "B1H", "B1M", "B1L" (or any Table 3 damper).
-        b1_preset: Option<String>,
-        /// Initial gearbox output speed ω1, rad/s (default 0).
-        omega1_0_rad_s: Option<f64>,
+    /// A speed source: the environment torque is `servo·(ω_ref − ω2⁺)`.
+    Speed {
+        /// ω_ref(t), rad/s.
+        profile: Profile,
+        /// Servo damping, N·m·s/rad.
+        servo_nms_per_rad: f64,
     },
+    /// A torque source, N·m.
+    Torque(Profile),
 }
 
 /// `[joints.NAME]`.
@@ -149,15 +155,17 @@ pub struct JointFile {
     pub damping_preset: Option<String>,
     /// The actuator (default: none).
     pub actuator: Option<ActuatorFile>,
-    /// The Vin profile (default: 0 V).
+    /// The command (default: Vin = 0 V, the motor terminals shorted).
     pub command: Option<CommandFile>,
+    /// The environment back-driving the joint (default: none).
+    pub backdrive: Option<BackdriveFile>,
 }
 
 /// One axis of a `[sweep]` grid.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SweepAxisFile {
-    /// Dotted key into this scenario file, e.g. `joints.output_shaft.actuator.b1_preset`.
+    /// Dotted key into this scenario file, e.g. `joints.output_shaft.actuator.sva.b1_preset`.
     pub key: String,
     /// The values it takes (strings or numbers, as the key expects).
     pub values: Vec<toml::Value>,
@@ -222,12 +230,17 @@ pub struct JointSetup {
     pub damping_nms_per_rad: f64,
     /// Dry joint friction from the URDF, N·m.
     pub friction_nm: f64,
-    /// The actuator.
+    /// The actuator `run` uses.
     pub actuator: ActuatorModel,
+    /// Everything the scenario says about actuators on this joint, to build the others
+    /// (`svasim compare`).
+    pub spec: ActuatorSpec,
     /// Initial ω1 of the actuator, rad/s.
     pub omega1_0_rad_s: f64,
-    /// The Vin profile.
-    pub command: Command,
+    /// The Vin profile, V.
+    pub command: Profile,
+    /// The environment.
+    pub backdrive: Backdrive,
 }
 
 /// A validated scenario.
@@ -266,7 +279,7 @@ impl Scenario {
     }
 }
 
-fn err(file: &Path, key: impl Into<String>, reason: impl Into<String>) -> ScenarioError {
+pub(crate) fn err(file: &Path, key: impl Into<String>, reason: impl Into<String>) -> ScenarioError {
     // Messages from serde, toml and the URDF loader may carry line breaks; errors are one line.
     let one_line = |s: String| s.split_whitespace().collect::<Vec<_>>().join(" ");
     ScenarioError {
@@ -320,7 +333,7 @@ pub fn resolve_table(path: &Path, table: toml::Table) -> Result<Scenario, Scenar
     resolve(path, file)
 }
 
-fn positive(path: &Path, key: &str, v: f64) -> Result<f64, ScenarioError> {
+pub(crate) fn positive(path: &Path, key: &str, v: f64) -> Result<f64, ScenarioError> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
@@ -332,7 +345,7 @@ fn positive(path: &Path, key: &str, v: f64) -> Result<f64, ScenarioError> {
     }
 }
 
-fn non_negative(path: &Path, key: &str, v: f64) -> Result<f64, ScenarioError> {
+pub(crate) fn non_negative(path: &Path, key: &str, v: f64) -> Result<f64, ScenarioError> {
     if v.is_finite() && v >= 0.0 {
         Ok(v)
     } else {
@@ -344,7 +357,7 @@ fn non_negative(path: &Path, key: &str, v: f64) -> Result<f64, ScenarioError> {
     }
 }
 
-fn finite(path: &Path, key: &str, v: f64) -> Result<f64, ScenarioError> {
+pub(crate) fn finite(path: &Path, key: &str, v: f64) -> Result<f64, ScenarioError> {
     if v.is_finite() {
         Ok(v)
     } else {
@@ -352,7 +365,7 @@ fn finite(path: &Path, key: &str, v: f64) -> Result<f64, ScenarioError> {
     }
 }
 
-fn damper(path: &Path, key: &str, name: &str) -> Result<f64, ScenarioError> {
+pub(crate) fn damper(path: &Path, key: &str, name: &str) -> Result<f64, ScenarioError> {
     thesis::damper_preset(name).ok_or_else(|| {
         err(
             path,
@@ -473,96 +486,12 @@ pub fn resolve(path: &Path, file: ScenarioFile) -> Result<Scenario, ScenarioErro
             Some((None, Some(p))) => damper(path, &k("damping_preset"), p)?,
             _ => j.damping,
         };
-        let (actuator, omega1_0) = match jf.and_then(|f| f.actuator.clone()) {
-            None | Some(ActuatorFile::None) => (ActuatorModel::None, 0.0),
-            Some(ActuatorFile::Sva {
-                gear_ratio,
-                torque_constant_nm_per_a,
-                resistance_ohm,
-                inductance_h,
-                rotor_inertia_kgm2,
-                gearbox_inertia_kgm2,
-                supply_voltage_v,
-                b1_nms_per_rad,
-                b1_preset,
-                omega1_0_rad_s,
-            }) => {
-                let ka = |s: &str| k(&format!("actuator.{s}"));
-                let d = thesis::drive();
-                let drive = MotorGearbox {
-                    gear_ratio: positive(
-                        path,
-                        &ka("gear_ratio"),
-                        gear_ratio.unwrap_or(d.gear_ratio),
-                    )?,
-                    torque_constant_nm_per_a: positive(
-                        path,
-                        &ka("torque_constant_nm_per_a"),
-                        torque_constant_nm_per_a.unwrap_or(d.torque_constant_nm_per_a),
-                    )?,
-                    resistance_ohm: positive(
-                        path,
-                        &ka("resistance_ohm"),
-                        resistance_ohm.unwrap_or(d.resistance_ohm),
-                    )?,
-                    inductance_h: non_negative(
-                        path,
-                        &ka("inductance_h"),
-                        inductance_h.unwrap_or(d.inductance_h),
-                    )?,
-                    rotor_inertia_kgm2: non_negative(
-                        path,
-                        &ka("rotor_inertia_kgm2"),
-                        rotor_inertia_kgm2.unwrap_or(d.rotor_inertia_kgm2),
-                    )?,
-                    gearbox_inertia_kgm2: non_negative(
-                        path,
-                        &ka("gearbox_inertia_kgm2"),
-                        gearbox_inertia_kgm2.unwrap_or(d.gearbox_inertia_kgm2),
-                    )?,
-                    supply_voltage_v: match supply_voltage_v {
-                        Some(v) => Some(positive(path, &ka("supply_voltage_v"), v)?),
-                        None => None,
-                    },
-                };
-                if drive.jd_kgm2() <= 0.0 {
-                    return Err(err(
-                        path,
-                        ka("rotor_inertia_kgm2"),
-                        "rotor and gearbox inertia are both zero: Jd = Jg + g²·Jm must be positive",
-                    ));
-                }
-                let b1 = match (b1_nms_per_rad, b1_preset) {
-                    (Some(_), Some(_)) => {
-                        return Err(err(
-                            path,
-                            ka("b1_preset"),
-                            "give b1_nms_per_rad or b1_preset, not both",
-                        ))
-                    }
-                    (Some(b), None) => positive(path, &ka("b1_nms_per_rad"), b)?,
-                    (None, Some(p)) => damper(path, &ka("b1_preset"), &p)?,
-                    (None, None) => {
-                        return Err(err(
-                            path,
-                            ka("b1_nms_per_rad"),
-                            "an SVA needs its damper: give b1_nms_per_rad or b1_preset",
-                        ))
-                    }
-                };
-                let w10 = finite(path, &ka("omega1_0_rad_s"), omega1_0_rad_s.unwrap_or(0.0))?;
-                (
-                    ActuatorModel::Sva(SvaParams {
-                        drive,
-                        b1_nms_per_rad: b1,
-                    }),
-                    w10,
-                )
-            }
-        };
-        let command_file = jf
-            .and_then(|f| f.command.clone())
-            .unwrap_or(CommandFile::Constant { value_v: 0.0 });
+        let spec =
+            ActuatorSpec::resolve(path, &k("actuator"), jf.and_then(|f| f.actuator.as_ref()))?;
+        let actuator = spec
+            .model(spec.kind)
+            .map_err(|reason| err(path, k("actuator"), reason))?;
+        let omega1_0 = spec.omega1_0_rad_s;
         if actuator == ActuatorModel::None && jf.is_some_and(|f| f.command.is_some()) {
             return Err(err(
                 path,
@@ -570,8 +499,50 @@ pub fn resolve(path: &Path, file: ScenarioFile) -> Result<Scenario, ScenarioErro
                 "this joint has no actuator to command (add [joints.NAME.actuator])",
             ));
         }
-        let command = Command::new(command_file)
-            .map_err(|(key, why)| err(path, k(&format!("command.{key}")), why))?;
+        let command = match jf.and_then(|f| f.command.clone()) {
+            Some(c) => Profile::new(c.vin_v)
+                .map_err(|(key, why)| err(path, k(&format!("command.vin_v.{key}")), why))?,
+            None => Profile::zero(),
+        };
+        let backdrive = match jf.and_then(|f| f.backdrive.clone()) {
+            None => Backdrive::None,
+            Some(b) => {
+                let prof = |p: ProfileFile, name: &str| {
+                    Profile::new(p)
+                        .map_err(|(key, why)| err(path, k(&format!("backdrive.{name}.{key}")), why))
+                };
+                match (b.speed_rad_s, b.torque_nm) {
+                    (Some(_), Some(_)) => {
+                        return Err(err(
+                            path,
+                            k("backdrive"),
+                            "give speed_rad_s or torque_nm, not both",
+                        ))
+                    }
+                    (None, None) => {
+                        return Err(err(path, k("backdrive"), "needs speed_rad_s or torque_nm"))
+                    }
+                    (Some(sp), None) => Backdrive::Speed {
+                        profile: prof(sp, "speed_rad_s")?,
+                        servo_nms_per_rad: positive(
+                            path,
+                            &k("backdrive.servo_damping_nms_per_rad"),
+                            b.servo_damping_nms_per_rad.unwrap_or(1e4),
+                        )?,
+                    },
+                    (None, Some(tq)) => {
+                        if b.servo_damping_nms_per_rad.is_some() {
+                            return Err(err(
+                                path,
+                                k("backdrive.servo_damping_nms_per_rad"),
+                                "only a speed backdrive has a servo",
+                            ));
+                        }
+                        Backdrive::Torque(prof(tq, "torque_nm")?)
+                    }
+                }
+            }
+        };
         joints.push(JointSetup {
             joint: id,
             name: j.name.clone(),
@@ -580,8 +551,10 @@ pub fn resolve(path: &Path, file: ScenarioFile) -> Result<Scenario, ScenarioErro
             damping_nms_per_rad: damping,
             friction_nm: j.friction,
             actuator,
+            spec,
             omega1_0_rad_s: omega1_0,
             command,
+            backdrive,
         });
     }
 

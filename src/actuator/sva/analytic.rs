@@ -302,6 +302,8 @@ mod tests {
             rotor_inertia_kgm2: 4.3e-7,
             gearbox_inertia_kgm2: 1.24e-4,
             supply_voltage_v: None,
+            current_limit_a: None,
+            gearbox_efficiency: 1.0,
         }
     }
 
@@ -309,6 +311,7 @@ mod tests {
         SvaParams {
             drive: drive(resistance_ohm),
             b1_nms_per_rad: b1,
+            friction: super::super::params::DriveFriction::NONE,
         }
     }
 

@@ -1,0 +1,401 @@
+//! The motor + gearbox every actuator shares, its drive friction, and the θ-method step of
+//! a geared motor whose output shaft (the "rotor", state ω1, θ1 and, with inductance, the
+//! current) meets the joint through a series element.
+//!
+//! # The rotor equations (gearbox output side, SI)
+//! ```text
+//! θ1' = ω1
+//! L = 0:  Jd·ω1' = e·(g·KT/R·Vin − Beff·ω1) − bv·ω1 − τf + T_series     (thesis eq. 7)
+//! L > 0:  L·i'  = Vin − R·i − g·KT·ω1
+//!         Jd·ω1' = e·g·KT·i − bv·ω1 − τf + T_series
+//! ```
+//! with Jd = Jg + g²·Jm, Beff = (g·KT)²/R, e the gearbox efficiency factor (η when the motor
+//! drives, 1/η when the output drives the motor: the gearbox always loses power), bv the
+//! viscous drive friction, τf the dry friction and T_series the series element's torque on
+//! the rotor (−B1·(ω1 − ω2) for the SVA, −k·(θ1 − θ2) − c·(ω1 − ω2) for the SEA).
+//!
+//! # Dry friction without chatter or creep
+//! The friction torque is solved at velocity level each substep: the rotor first tries to
+//! stick (ω1⁺ = 0 exactly); the friction torque that needs is compared with the breakaway
+//! torque τs. If it is within, the rotor sticks — no creep, since ω1⁺ is exactly zero —
+//! otherwise it slides with the Coulomb torque τc opposing the motion that would result.
+
+use nalgebra::{Matrix3, Vector2, Vector3};
+
+/// A brushed DC motor with a gearbox, as seen from the gearbox output shaft.
+///
+/// Names follow MuJoCo's `dcmotor` where they fit (resistance, motor constant,
+/// inductance, saturation). Inductance zero means the electrical dynamics are
+/// neglected, as in the thesis (eq. 6).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MotorGearbox {
+    /// g: motor speed / gearbox output speed (thesis Table 1: 837/13).
+    pub gear_ratio: f64,
+    /// KT: torque constant, N·m/A; in SI also the back-EMF constant, V·s/rad.
+    pub torque_constant_nm_per_a: f64,
+    /// R: terminal resistance, Ω.
+    pub resistance_ohm: f64,
+    /// L: terminal inductance, H; 0 neglects it (current then follows voltage at once).
+    pub inductance_h: f64,
+    /// Jm: rotor inertia at the motor shaft, kg·m².
+    pub rotor_inertia_kgm2: f64,
+    /// Jg: gearbox inertia referred to its output shaft, kg·m².
+    pub gearbox_inertia_kgm2: f64,
+    /// Supply voltage limit: the commanded Vin is clamped to ±this, V. `None`: no limit.
+    pub supply_voltage_v: Option<f64>,
+    /// Amplifier current limit, A (with L = 0: the motor torque saturates at g·KT·this).
+    /// `None`: no limit.
+    pub current_limit_a: Option<f64>,
+    /// Gearbox efficiency η in (0, 1]: the share of power the gearbox passes on.
+    pub gearbox_efficiency: f64,
+}
+
+impl MotorGearbox {
+    /// Jd = Jg + g²·Jm, the motor + gearbox inertia at the gearbox output, kg·m².
+    pub fn jd_kgm2(&self) -> f64 {
+        self.gearbox_inertia_kgm2 + self.gear_ratio * self.gear_ratio * self.rotor_inertia_kgm2
+    }
+
+    /// g·KT, the torque constant seen at the gearbox output, N·m/A.
+    pub fn gk(&self) -> f64 {
+        self.gear_ratio * self.torque_constant_nm_per_a
+    }
+
+    /// Beff = (g·KT)²/R, the back-EMF damping at the gearbox output under voltage drive,
+    /// N·m·s/rad (eq. 7).
+    pub fn beff_nms_per_rad(&self) -> f64 {
+        self.gk() * self.gk() / self.resistance_ohm
+    }
+
+    /// g·KT/R: stall torque at the gearbox output per volt, N·m/V (eq. 7).
+    pub fn torque_per_volt_nm_per_v(&self) -> f64 {
+        self.gk() / self.resistance_ohm
+    }
+
+    /// The commanded voltage after the supply limit.
+    pub fn saturate(&self, vin_v: f64) -> f64 {
+        match self.supply_voltage_v {
+            Some(vmax) => vin_v.clamp(-vmax, vmax),
+            None => vin_v,
+        }
+    }
+
+    /// The efficiency factor on the motor torque: η when the motor delivers power to its
+    /// output (`power_w` ≥ 0), 1/η when the output drives the motor.
+    pub fn efficiency_factor(&self, power_w: f64) -> f64 {
+        if power_w >= 0.0 {
+            self.gearbox_efficiency
+        } else {
+            1.0 / self.gearbox_efficiency
+        }
+    }
+}
+
+/// Friction at the gearbox output (where the thesis found it dominates at low speed and low
+/// torque, section 5, figures 8–9).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DriveFriction {
+    /// τc: Coulomb (sliding) friction torque, N·m.
+    pub coulomb_nm: f64,
+    /// τs: static (breakaway) friction torque, N·m (≥ τc).
+    pub static_nm: f64,
+    /// bv: viscous drive friction, N·m·s/rad.
+    pub viscous_nms_per_rad: f64,
+}
+
+impl DriveFriction {
+    /// No friction.
+    pub const NONE: DriveFriction = DriveFriction {
+        coulomb_nm: 0.0,
+        static_nm: 0.0,
+        viscous_nms_per_rad: 0.0,
+    };
+
+    /// Whether there is any dry friction.
+    pub fn has_dry(&self) -> bool {
+        self.static_nm > 0.0 || self.coulomb_nm > 0.0
+    }
+}
+
+/// The series element between the rotor and the joint.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SeriesElement {
+    /// A viscous damper B1, N·m·s/rad (the SVA).
+    Damper {
+        /// B1.
+        b1: f64,
+    },
+    /// A torsional spring k, N·m/rad, with parallel damping c, N·m·s/rad (the SEA).
+    Spring {
+        /// k.
+        k: f64,
+        /// c.
+        c: f64,
+    },
+}
+
+impl SeriesElement {
+    /// Torque on the joint from rotor state x = [θ1, ω1, i] and joint state z = [ω2, θ2]:
+    /// `τ = cx·x + cz·z`.
+    fn output(&self) -> (Vector3<f64>, Vector2<f64>) {
+        match *self {
+            SeriesElement::Damper { b1 } => (Vector3::new(0.0, b1, 0.0), Vector2::new(-b1, 0.0)),
+            SeriesElement::Spring { k, c } => (Vector3::new(k, c, 0.0), Vector2::new(-c, -k)),
+        }
+    }
+
+    /// Power the element dissipates at rotor speed ω1 and joint speed ω2, W.
+    pub fn dissipation_w(&self, omega1: f64, omega2: f64) -> f64 {
+        let d = omega1 - omega2;
+        match *self {
+            SeriesElement::Damper { b1 } => b1 * d * d,
+            SeriesElement::Spring { c, .. } => c * d * d,
+        }
+    }
+
+    /// Energy the element stores, J.
+    pub fn stored_j(&self, theta1: f64, theta2: f64) -> f64 {
+        match *self {
+            SeriesElement::Damper { .. } => 0.0,
+            SeriesElement::Spring { k, .. } => 0.5 * k * (theta1 - theta2).powi(2),
+        }
+    }
+}
+
+/// The mutable rotor state (gearbox output side).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RotorState {
+    /// θ1, gearbox output angle, rad.
+    pub theta1_rad: f64,
+    /// ω1, gearbox output speed, rad/s.
+    pub omega1_rad_s: f64,
+    /// Motor current, A (a state when L > 0, else its quasi-static value).
+    pub current_a: f64,
+    /// Dry friction torque acting on the rotor over the last substep, N·m (positive opposes
+    /// positive ω1).
+    pub friction_nm: f64,
+    /// The efficiency factor used over the last substep.
+    pub efficiency_factor: f64,
+}
+
+const TH: usize = 0;
+const W: usize = 1;
+const I: usize = 2;
+
+/// A prepared substep: `x⁺ = p + q·ω2⁺`, and what finishing needs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RotorPending {
+    p: Vector3<f64>,
+    q: Vector3<f64>,
+    friction_nm: f64,
+    efficiency_factor: f64,
+    current_saturated: Option<f64>,
+}
+
+/// The joint load over the substep from a prepared rotor: `τ̄ = force − damping·ω2⁺`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AffineTorque {
+    /// Explicit part, N·m.
+    pub force: f64,
+    /// Implicit coefficient, N·m·s/rad.
+    pub damping: f64,
+}
+
+/// Everything the θ-step needs besides the state.
+pub struct RotorInputs {
+    /// Limited terminal voltage at the start and end of the substep, V.
+    pub vin_v: (f64, f64),
+    /// Joint speed ω2 and angle θ2 at the start of the substep.
+    pub omega2: f64,
+    /// θ2 at the start.
+    pub theta2: f64,
+    /// Substep, s.
+    pub h: f64,
+    /// θ of the θ-method.
+    pub theta: f64,
+}
+
+/// Prepares one θ-method substep of a rotor coupled to its joint by `series`.
+pub fn prepare(
+    drive: &MotorGearbox,
+    friction: &DriveFriction,
+    series: &SeriesElement,
+    s: &RotorState,
+    u: &RotorInputs,
+) -> (AffineTorque, RotorPending) {
+    let (h, th) = (u.h, u.theta);
+    let jd = drive.jd_kgm2();
+    let gk = drive.gk();
+    let inductive = drive.inductance_h > 0.0;
+    let v_theta = (1.0 - th) * u.vin_v.0 + th * u.vin_v.1;
+    let x = Vector3::new(s.theta1_rad, s.omega1_rad_s, s.current_a);
+
+    // Motor torque regime at the start of the substep: efficiency direction and current limit.
+    let i_now = if inductive {
+        s.current_a
+    } else {
+        (u.vin_v.0 - gk * s.omega1_rad_s) / drive.resistance_ohm
+    };
+    let e = drive.efficiency_factor(gk * i_now * s.omega1_rad_s);
+    let saturated = match drive.current_limit_a {
+        Some(imax) if !inductive && i_now.abs() > imax => Some(imax.copysign(i_now)),
+        _ => None,
+    };
+
+    let mut a = Matrix3::zeros();
+    let mut g0 = Vector3::zeros();
+    a[(TH, W)] = 1.0;
+    if inductive {
+        let l = drive.inductance_h;
+        a[(I, I)] = -drive.resistance_ohm / l;
+        a[(I, W)] = -gk / l;
+        g0[I] = v_theta / l;
+        a[(W, I)] = e * gk / jd;
+    } else if let Some(isat) = saturated {
+        g0[W] = e * gk * isat / jd;
+    } else {
+        a[(W, W)] = -e * drive.beff_nms_per_rad() / jd;
+        g0[W] = e * drive.torque_per_volt_nm_per_v() * v_theta / jd;
+    }
+    a[(W, W)] -= friction.viscous_nms_per_rad / jd;
+    // Series element: its torque on the rotor is −(cx·x + cz·z).
+    let (cx, cz) = series.output();
+    for c in 0..3 {
+        a[(W, c)] -= cx[c] / jd;
+    }
+    // z = [ω2, θ2]; at the end z⁺ = [0, θ2] + ω2⁺·[1, h] (rapier: θ2⁺ = θ2 + h·ω2⁺).
+    let mut e_z = nalgebra::Matrix3x2::zeros();
+    e_z[(W, 0)] = -cz[0] / jd;
+    e_z[(W, 1)] = -cz[1] / jd;
+    let z0 = Vector2::new(u.omega2, u.theta2);
+    let z_end_const = Vector2::new(0.0, u.theta2);
+    let z_end_slope = Vector2::new(1.0, h);
+
+    let id = Matrix3::identity();
+    let mut m = id - a * (th * h);
+    if !inductive {
+        // The current is algebraic: pin its slot so the 3×3 solve ignores it.
+        m.set_row(I, &nalgebra::RowVector3::new(0.0, 0.0, 1.0));
+    }
+    let mut r0 =
+        (id + a * ((1.0 - th) * h)) * x + g0 * h + e_z * ((1.0 - th) * z0 + th * z_end_const) * h;
+    let mut qv = e_z * z_end_slope * (h * th);
+    if !inductive {
+        r0[I] = 0.0;
+        qv[I] = 0.0;
+    }
+
+    let solve = |m: &Matrix3<f64>, r: &Vector3<f64>| m.lu().solve(r).unwrap_or(*r);
+    let mut friction_nm = 0.0;
+    if friction.has_dry() {
+        // Try sticking: ω1⁺ = 0, with the joint speed predicted unchanged.
+        let mut ms = m;
+        ms.set_row(W, &nalgebra::RowVector3::new(0.0, 1.0, 0.0));
+        let mut rs = r0 + qv * u.omega2;
+        rs[W] = 0.0;
+        let xs = solve(&ms, &rs);
+        let x_th = x * (1.0 - th) + xs * th;
+        let z_th = z0 * (1.0 - th) + (z_end_const + z_end_slope * u.omega2) * th;
+        let needed = jd * ((a * x_th + g0 + e_z * z_th)[W] + s.omega1_rad_s / h);
+        if needed.abs() <= friction.static_nm.max(friction.coulomb_nm) {
+            m = ms;
+            r0[W] = 0.0;
+            qv[W] = 0.0;
+            friction_nm = needed;
+        } else {
+            friction_nm = friction.coulomb_nm.copysign(needed);
+            r0[W] -= h * friction_nm / jd;
+        }
+    }
+    let lu = m.lu();
+    let p = lu.solve(&r0).unwrap_or(r0);
+    let q = lu.solve(&qv).unwrap_or(qv);
+    // τ̄ = cx·[(1−θ)x + θx⁺] + cz·[(1−θ)z0 + θz⁺], with x⁺ = p + q·ω2⁺.
+    let force = cx.dot(&(x * (1.0 - th) + p * th)) + cz.dot(&(z0 * (1.0 - th) + z_end_const * th));
+    let damping = -(th * cx.dot(&q) + th * cz.dot(&z_end_slope));
+    (
+        AffineTorque { force, damping },
+        RotorPending {
+            p,
+            q,
+            friction_nm,
+            efficiency_factor: e,
+            current_saturated: saturated,
+        },
+    )
+}
+
+/// Finishes the substep once the joint speed at its end is known; `vin_end_v` is the
+/// limited voltage at the end (for the quasi-static current).
+pub fn finish(
+    drive: &MotorGearbox,
+    s: &mut RotorState,
+    pe: &RotorPending,
+    omega2_new: f64,
+    vin_end_v: f64,
+) {
+    let x = pe.p + pe.q * omega2_new;
+    s.theta1_rad = x[TH];
+    s.omega1_rad_s = x[W];
+    s.current_a = if drive.inductance_h > 0.0 {
+        x[I]
+    } else if let Some(isat) = pe.current_saturated {
+        isat
+    } else {
+        (vin_end_v - drive.gk() * x[W]) / drive.resistance_ohm
+    };
+    s.friction_nm = pe.friction_nm;
+    s.efficiency_factor = pe.efficiency_factor;
+}
+
+/// The torque the series element puts on the joint, N·m.
+pub fn series_torque(series: &SeriesElement, s: &RotorState, omega2: f64, theta2: f64) -> f64 {
+    let (cx, cz) = series.output();
+    cx.dot(&Vector3::new(s.theta1_rad, s.omega1_rad_s, s.current_a))
+        + cz.dot(&Vector2::new(omega2, theta2))
+}
+
+/// Closed-form response of a rotor coupled through a linear series element of admittance
+/// `ke(s)` (torque per speed difference: B1 for a damper, k/s + c for a spring) to a bench
+/// load (Jl, B2), with a lossless gearbox and no dry friction:
+///
+/// ```text
+/// (s·Jd + Beff + bv)·ω1 = (g·KT/R)·Vin − ke·(ω1 − ω2)
+/// (s·Jl + B2)·ω2       = ke·(ω1 − ω2)
+/// ```
+///
+/// Returns (ω1/Vin, ω2/Vin, τ/Vin) with τ = ke·(ω1 − ω2). With ke = B1 this is the thesis's
+/// eqs. 10–12.
+pub fn series_transfer(
+    drive: &MotorGearbox,
+    viscous_nms_per_rad: f64,
+    ke: nalgebra::Complex<f64>,
+    jl_kgm2: f64,
+    b2_nms_per_rad: f64,
+    s: nalgebra::Complex<f64>,
+) -> (
+    nalgebra::Complex<f64>,
+    nalgebra::Complex<f64>,
+    nalgebra::Complex<f64>,
+) {
+    let rotor = s * drive.jd_kgm2() + drive.beff_nms_per_rad() + viscous_nms_per_rad;
+    let load = s * jl_kgm2 + b2_nms_per_rad;
+    let d = rotor * load + ke * (rotor + load);
+    let kv = drive.torque_per_volt_nm_per_v();
+    let w1 = (load + ke) * kv / d;
+    let w2 = ke * kv / d;
+    (w1, w2, ke * (w1 - w2))
+}
+
+/// Shorted-motor (Vin = 0) output impedance of a rotor behind a series element of
+/// admittance `ke(s)`: the torque the environment needs per joint speed,
+/// `Z = ke·(s·Jd + Beff + bv)/(s·Jd + Beff + bv + ke)` (thesis eq. 21 with ke = B1).
+pub fn series_impedance(
+    drive: &MotorGearbox,
+    viscous_nms_per_rad: f64,
+    ke: nalgebra::Complex<f64>,
+    s: nalgebra::Complex<f64>,
+) -> nalgebra::Complex<f64> {
+    let rotor = s * drive.jd_kgm2() + drive.beff_nms_per_rad() + viscous_nms_per_rad;
+    ke * rotor / (rotor + ke)
+}
