@@ -21,6 +21,7 @@ pub mod driver;
 pub mod model;
 pub mod output;
 pub mod physics;
+pub mod plot;
 pub mod prng;
 pub mod record;
 pub mod riglog;

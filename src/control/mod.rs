@@ -16,7 +16,7 @@ pub mod estimator;
 pub mod pi;
 
 use crate::driver::{JointCommand, JointMeasurement, Measurement};
-use crate::scenario::command::Command;
+use crate::scenario::profile::Profile as Command;
 use estimator::{DamperTorqueEstimator, TorqueEstimate};
 use pi::Pi;
 

@@ -13,7 +13,7 @@
 //! `write` advances the simulation by one period, so a loop runs as fast as the machine can.
 
 use super::{DriverError, Hardware, JointCommand, JointMeasurement, Measurement};
-use crate::actuator::{ActuatorModel, ActuatorState};
+use crate::actuator::ActuatorModel;
 use crate::prng::SplitMix64;
 use crate::runner::{JointSample, Sim};
 use crate::scenario::Scenario;
@@ -76,14 +76,18 @@ impl SimHardware {
     }
 
     /// The terminal voltage joint `j` gets under `cmd` with the actuator in `state`.
-    fn terminal_voltage(&self, j: usize, cmd: JointCommand, state: &ActuatorState) -> f64 {
-        match (cmd, &self.scn.joints[j].actuator, state) {
-            (JointCommand::Voltage(v), _, _) => v,
-            (JointCommand::Current(i), ActuatorModel::Sva(p), ActuatorState::Sva(s)) => {
-                let d = &p.drive;
-                d.resistance_ohm * i + d.gear_ratio * d.torque_constant_nm_per_a * s.omega1_rad_s
+    fn terminal_voltage(&self, j: usize, cmd: JointCommand, sim: &Sim) -> f64 {
+        let state = &sim.actuators[j];
+        let act = &self.scn.joints[j].actuator;
+        match (cmd, act.drive()) {
+            (JointCommand::Voltage(v), _) => v,
+            (JointCommand::Current(i), Some(d)) => {
+                let omega1 = act
+                    .outputs(state, 0.0, sim.physics.qd(j), sim.physics.q(j))
+                    .omega1_rad_s;
+                d.resistance_ohm * i + d.gear_ratio * d.torque_constant_nm_per_a * omega1
             }
-            (JointCommand::Current(_), _, _) => 0.0,
+            (JointCommand::Current(_), None) => 0.0,
         }
     }
 
@@ -146,7 +150,7 @@ impl Hardware for SimHardware {
         for s in 0..scn.substeps {
             let sim = self.sim()?;
             let vins: Vec<f64> = (0..scn.joints.len())
-                .map(|j| self.terminal_voltage(j, self.commands[j], &sim.actuators[j]))
+                .map(|j| self.terminal_voltage(j, self.commands[j], sim))
                 .collect();
             // Times from the step count, as in `runner::run`, so they do not drift.
             let t_end = k as f64 * scn.dt_s + (s + 1) as f64 * h;
@@ -185,7 +189,7 @@ impl SimHardware {
         let sim = self.sim()?;
         Ok((0..self.scn.joints.len())
             .map(|j| {
-                let v = self.terminal_voltage(j, self.commands[j], &sim.actuators[j]);
+                let v = self.terminal_voltage(j, self.commands[j], sim);
                 sim.sample_with(&self.scn, j, v)
             })
             .collect())
