@@ -6,9 +6,11 @@ use crate::control::ControlLaw;
 use crate::drive::{self, DriveOptions};
 use crate::driver::fake_drive::{self, FakeDriveConfig, FakeFaults};
 use crate::driver::{safety, DriverSpec};
+use crate::identify::{self, IdentifyOptions};
 use crate::model::load_urdf;
 use crate::output::{self, RunFiles};
 use crate::record;
+use crate::riglog::{Calibration, RigLog};
 use crate::runner::{self, Logging};
 use crate::scenario;
 use crate::summary;
@@ -90,6 +92,28 @@ pub enum Command {
         #[arg(long)]
         duration_s: Option<f64>,
     },
+    /// Identify a damper from a rig log (thesis section 3.2, Tables 2 and 3) with linear,
+    /// Coulomb + viscous and power-law fits; writes DIR/<log>.identify.json and .png.
+    Identify {
+        /// The rig log (CSV: t_s, <joint>.vin_v, <joint>.theta1_rad, [<joint>.theta2_rad],
+        /// <joint>.gage_v or <joint>.gage_nm).
+        log: PathBuf,
+        /// Gage calibration table, CSV gage_v,torque_nm (default LOG.calibration.csv if present).
+        #[arg(long)]
+        calibration: Option<PathBuf>,
+        /// The joint to identify (default: the only one with a gage).
+        #[arg(long)]
+        joint: Option<String>,
+        /// Median filter window on the gage signal, samples (the thesis: 20).
+        #[arg(long, default_value_t = 20)]
+        median_window: usize,
+        /// Fraction of each voltage step discarded as transient.
+        #[arg(long, default_value_t = 0.5)]
+        settle_fraction: f64,
+        /// Output folder.
+        #[arg(long, default_value = "runs")]
+        out: PathBuf,
+    },
     /// Measure simulation speed (steps per second) with and without recording.
     Bench {
         /// Scenarios to time.
@@ -114,6 +138,23 @@ pub fn main(cli: Cli) -> Result<ExitCode> {
             bind,
             calibration,
         } => cmd_drive(&scenario, &driver, &out, bind, calibration),
+        Command::Identify {
+            log,
+            calibration,
+            joint,
+            median_window,
+            settle_fraction,
+            out,
+        } => cmd_identify(
+            &log,
+            calibration.as_deref(),
+            &IdentifyOptions {
+                joint,
+                median_window,
+                settle_fraction,
+            },
+            &out,
+        ),
         Command::FakeDrive {
             scenario,
             listen,
@@ -196,6 +237,33 @@ fn cmd_drive(
         println!("wrote {}", p.display());
     }
     println!("wrote {}", files.summary.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_identify(
+    log: &Path,
+    calibration: Option<&Path>,
+    opts: &IdentifyOptions,
+    out: &Path,
+) -> Result<ExitCode> {
+    let rig = RigLog::read(log)?;
+    let cal_path = calibration
+        .map(Path::to_path_buf)
+        .or_else(|| RigLog::sidecar_calibration(log));
+    let cal = cal_path.as_deref().map(Calibration::read).transpose()?;
+    let id = identify::identify(&rig, cal.as_ref(), opts)?;
+    prepare_out_dir(out)?;
+    let stem = log
+        .file_stem()
+        .map_or_else(|| "log".into(), |s| s.to_string_lossy().into_owned());
+    let png = out.join(format!("{stem}.identify.png"));
+    let json = out.join(format!("{stem}.identify.json"));
+    id.figure().write_png(&png)?;
+    let mut value = id.json();
+    value["calibration"] = serde_json::json!(cal_path.map(|p| p.display().to_string()));
+    record::write_json(&json, &value)?;
+    print!("{}", id.table());
+    println!("wrote {}\nwrote {}", png.display(), json.display());
     Ok(ExitCode::SUCCESS)
 }
 

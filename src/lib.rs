@@ -18,6 +18,7 @@ pub mod cli;
 pub mod control;
 pub mod drive;
 pub mod driver;
+pub mod identify;
 pub mod model;
 pub mod output;
 pub mod physics;
