@@ -3,13 +3,15 @@
 //!
 //! Procedure, as the thesis describes it:
 //! 1. the damper's angular velocity by numerical differentiation of the encoder angle
-//!    (central differences; the slip angle θ1 − θ2 when both ends turn, θ1 when the far end
-//!    is held by the gage);
+//!    (over the same 20 following samples as the torque filter, see [`forward_difference`];
+//!    of the slip angle θ1 − θ2 when both ends turn, θ1 when the far end is held);
 //! 2. the torque signal cleaned with a median filter over a window of 20 following
 //!    samples (applied to the raw gage voltage, before calibration, as in the thesis);
 //! 3. gage voltage to torque through the maker's calibration table;
-//! 4. per voltage step of the stair (0, 4, 7, 10 V), a least-squares line through the
-//!    origin τ = B·ω over the step's steady samples: Table 2;
+//! 4. per voltage step of the stair (0, 4, 7, 10 V), the least-squares line through the
+//!    origin fitted to the step's steady mean point, B = τ̄/ω̄: Table 2 (the line through
+//!    the step's individual samples, Σ τω/Σ ω², is reported beside it; speed noise biases
+//!    it low);
 //! 5. one least-squares line through the origin over the steps' (ω, τ) points: Table 3.
 //!    (Table 3's printed values are reproduced by this fit of Table 2 to within 1.5 % for
 //!    all six dampers when the step speeds are in the ratio 1.5 : 4.5 : 7.5, i.e. a drive
@@ -75,8 +77,10 @@ pub struct StepFit {
     pub omega_mean_rad_s: f64,
     /// Mean torque, N·m.
     pub tau_mean_nm: f64,
-    /// Least-squares B = Σ τω / Σ ω², N·m·s/rad.
+    /// B = τ̄/ω̄ (Table 2), N·m·s/rad.
     pub b_nms_per_rad: f64,
+    /// B = Σ τω / Σ ω² over the step's samples, N·m·s/rad.
+    pub b_samples_nms_per_rad: f64,
 }
 
 /// A fitted model with its goodness of fit.
@@ -125,12 +129,24 @@ pub struct Identification {
     pub samples: Vec<(f64, f64)>,
 }
 
-/// dx/dt by central differences (one-sided at the ends).
-pub fn derivative(t: &[f64], x: &[f64]) -> Vec<f64> {
+/// dx/dt over the `window` following samples, (x[k+w] − x[k])/(t[k+w] − t[k]) (the window
+/// shrinks at the end; the last sample repeats the one before).
+///
+/// Over the same 20 samples as the torque's median filter, so that speed and torque
+/// describe the same interval. A two-sample difference of a quantised angle has a speed
+/// quantum q/dt (0.77 rad/s for 8192 counts at 2 kHz, more than the thesis's lowest
+/// plateau); the noise inflates Σω² and biases a least-squares B low by var(ω)/ω², which
+/// the longer baseline cuts by the window length squared.
+pub fn forward_difference(t: &[f64], x: &[f64], window: usize) -> Vec<f64> {
     let n = t.len();
+    let w = window.max(1);
     (0..n)
         .map(|k| {
-            let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
+            let (a, b) = if k + 1 < n {
+                (k, (k + w).min(n - 1))
+            } else {
+                (k - 1, k)
+            };
             (x[b] - x[a]) / (t[b] - t[a])
         })
         .collect()
@@ -333,7 +349,7 @@ pub fn identify(
             .collect(),
         None => joint.theta1_rad.clone(),
     };
-    let omega = derivative(t, &angle);
+    let omega = forward_difference(t, &angle, opts.median_window);
     // The median filter runs on the raw gage signal, as in the thesis; then calibration.
     let tau: Vec<f64> = match (&joint.gage_v, &joint.gage_nm, calibration) {
         (_, Some(nm), _) => median_following(nm, opts.median_window),
@@ -392,14 +408,17 @@ pub fn identify(
             continue;
         }
         let m = pts.len() as f64;
+        let omega_mean = pts.iter().map(|p| p.0).sum::<f64>() / m;
+        let tau_mean = pts.iter().map(|p| p.1).sum::<f64>() / m;
         steps.push(StepFit {
             vin_v: v[a],
             t_start_s: t0,
             t_end_s: t_end,
             samples: pts.len(),
-            omega_mean_rad_s: pts.iter().map(|p| p.0).sum::<f64>() / m,
-            tau_mean_nm: pts.iter().map(|p| p.1).sum::<f64>() / m,
-            b_nms_per_rad: line_through_origin(&pts),
+            omega_mean_rad_s: omega_mean,
+            tau_mean_nm: tau_mean,
+            b_nms_per_rad: tau_mean / omega_mean,
+            b_samples_nms_per_rad: line_through_origin(&pts),
         });
         samples.extend(pts);
     }

@@ -73,12 +73,15 @@ pub fn drive_series_log(log: &DriveLog) -> SeriesLog {
     )
 }
 
+/// A named getter of one quantity from a sample of type `S`.
+type ChannelOf<S> = (&'static str, fn(&S) -> f64);
+
 /// Per joint and channel, one series named `joints/<joint>/<channel>` and `<joint>.<channel>`.
 fn columns<S>(
     names: &[String],
     times_s: &[f64],
     samples: &[Vec<S>],
-    channels: &[(&'static str, fn(&S) -> f64)],
+    channels: &[ChannelOf<S>],
 ) -> SeriesLog {
     let mut series = Vec::new();
     for (j, name) in names.iter().enumerate() {

@@ -155,6 +155,7 @@ fn run_on(
     stop: &AtomicBool,
 ) -> Result<FakeDriveReport, DriverError> {
     let e = |why: std::io::Error| DriverError::hardware("fake-drive", why);
+    socket.set_nonblocking(true).map_err(e)?;
     let scn = &config.scenario;
     let n = scn.joints.len();
     let period = Duration::from_secs_f64(scn.dt_s);
@@ -189,48 +190,50 @@ fn run_on(
     let mut next = start;
     let mut k: u64 = 0;
     while !stop.load(Ordering::SeqCst) && config.max_periods.is_none_or(|m| k < m) {
-        // Listen until the next period boundary, recording every command as it arrives.
+        // Listen until the next period boundary, recording every command as it arrives
+        // (non-blocking, sleeping in slices: see `udp::POLL_SLICE`).
         loop {
-            let now = Instant::now();
-            if now >= next {
-                break;
-            }
-            socket
-                .set_read_timeout(Some((next - now).max(Duration::from_micros(10))))
-                .map_err(e)?;
             match socket.recv_from(&mut buf) {
-                Ok((len, from)) => match protocol::decode(&buf[..len]) {
-                    Ok(Packet::Hello { .. }) if host.is_none() || host == Some(from) => {
-                        host = Some(from);
-                    }
-                    Ok(Packet::Command { header, modes })
-                        if host == Some(from) && modes.len() == n =>
-                    {
-                        let newer =
-                            last_cmd_seq.is_none_or(|l| header.seq.wrapping_sub(l) as i32 > 0);
-                        if newer {
-                            last_cmd_seq = Some(header.seq);
-                            report.commands_received += 1;
-                            report
-                                .commands
-                                .push((start.elapsed().as_secs_f64(), modes.clone()));
-                            pending = Some((
-                                header.seq,
-                                modes,
-                                header.flags & protocol::FLAG_ENABLE != 0,
-                            ));
-                        } else {
-                            report.ignored += 1;
+                Ok((len, from)) => {
+                    match protocol::decode(&buf[..len]) {
+                        Ok(Packet::Hello { .. }) if host.is_none() || host == Some(from) => {
+                            host = Some(from);
                         }
+                        Ok(Packet::Command { header, modes })
+                            if host == Some(from) && modes.len() == n =>
+                        {
+                            let newer =
+                                last_cmd_seq.is_none_or(|l| header.seq.wrapping_sub(l) as i32 > 0);
+                            if newer {
+                                last_cmd_seq = Some(header.seq);
+                                report.commands_received += 1;
+                                report
+                                    .commands
+                                    .push((start.elapsed().as_secs_f64(), modes.clone()));
+                                pending = Some((
+                                    header.seq,
+                                    modes,
+                                    header.flags & protocol::FLAG_ENABLE != 0,
+                                ));
+                            } else {
+                                report.ignored += 1;
+                            }
+                        }
+                        _ => report.ignored += 1,
                     }
-                    _ => report.ignored += 1,
-                },
+                    continue;
+                }
                 Err(err)
                     if err.kind() == std::io::ErrorKind::WouldBlock
                         || err.kind() == std::io::ErrorKind::TimedOut
                         || err.kind() == std::io::ErrorKind::ConnectionRefused => {}
                 Err(err) => return Err(e(err)),
             }
+            let now = Instant::now();
+            if now >= next {
+                break;
+            }
+            std::thread::sleep((next - now).min(super::udp::POLL_SLICE));
         }
 
         // Apply the newest command (zero-order hold), or short the motors.

@@ -25,6 +25,9 @@ use std::collections::BTreeMap;
 use std::net::{SocketAddr, UdpSocket};
 use std::time::{Duration, Instant};
 
+/// The longest sleep while waiting for a packet.
+pub const POLL_SLICE: Duration = Duration::from_micros(100);
+
 /// How to reach the drive.
 #[derive(Debug, Clone, PartialEq)]
 pub struct UdpConfig {
@@ -213,29 +216,18 @@ impl UdpHardware {
 
     /// Receives until a fresh sample arrives or `deadline` passes; returns the newest
     /// fresh sample, draining anything already queued.
+    ///
+    /// The socket is non-blocking and the wait is slept in slices of at most 100 µs:
+    /// a socket receive timeout is counted in kernel ticks (4 ms at HZ = 250), far too
+    /// coarse for a 1 ms period, while a sleep is timed to tens of microseconds.
     fn receive_until(&mut self, deadline: Instant) -> Result<Option<Measurement>, DriverError> {
         let mut buf = [0u8; 1024];
         let mut fresh = None;
         loop {
-            let now = Instant::now();
-            let wait = if fresh.is_some() {
-                None // drain without waiting
-            } else if now >= deadline {
-                None
-            } else {
-                Some(deadline - now)
-            };
             let sock = self
                 .socket
                 .as_ref()
                 .ok_or_else(|| self.err("not configured"))?;
-            match wait {
-                None => sock.set_nonblocking(true),
-                Some(d) => sock
-                    .set_nonblocking(false)
-                    .and_then(|()| sock.set_read_timeout(Some(d.max(Duration::from_micros(10))))),
-            }
-            .map_err(|e| self.err(e))?;
             match sock.recv_from(&mut buf) {
                 Ok((len, from)) => {
                     let arrived = Instant::now();
@@ -243,24 +235,21 @@ impl UdpHardware {
                         self.last_fresh_at = Some(arrived);
                         fresh = Some(m);
                     }
+                    continue; // drain the queue
                 }
                 Err(e)
                     if e.kind() == std::io::ErrorKind::WouldBlock
-                        || e.kind() == std::io::ErrorKind::TimedOut =>
-                {
-                    if wait.is_none() {
-                        return Ok(fresh);
-                    }
-                }
-                // On Linux a previous send to a closed port shows up here; the drive is
-                // silent, which the watchdog handles.
-                Err(e) if e.kind() == std::io::ErrorKind::ConnectionRefused => {
-                    if wait.is_none() {
-                        return Ok(fresh);
-                    }
-                }
+                        || e.kind() == std::io::ErrorKind::TimedOut
+                        // On Linux a send to a closed port shows up on the next receive;
+                        // the drive is silent, which the watchdog handles.
+                        || e.kind() == std::io::ErrorKind::ConnectionRefused => {}
                 Err(e) => return Err(self.err(format!("receive failed: {e}"))),
             }
+            let now = Instant::now();
+            if fresh.is_some() || now >= deadline {
+                return Ok(fresh);
+            }
+            std::thread::sleep((deadline - now).min(POLL_SLICE));
         }
     }
 
@@ -315,6 +304,7 @@ impl Hardware for UdpHardware {
         }
         let sock = UdpSocket::bind(self.config.bind)
             .map_err(|e| self.err(format!("cannot bind {}: {e}", self.config.bind)))?;
+        sock.set_nonblocking(true).map_err(|e| self.err(e))?;
         self.socket = Some(sock);
         self.epoch = Instant::now();
         // Hello until the drive answers with a state for our joint count (≤ 0.5 s).
@@ -369,7 +359,7 @@ impl Hardware for UdpHardware {
         let modes = commands
             .iter()
             .map(|c| match *c {
-                JointCommand::Voltage(v) if v == 0.0 => Mode::Short,
+                JointCommand::Voltage(0.0) => Mode::Short,
                 JointCommand::Voltage(v) => Mode::Voltage(v as f32),
                 JointCommand::Current(a) => Mode::Current(a as f32),
             })

@@ -902,7 +902,7 @@ fn resolve_controller(
             ki_v_per_nm_s: non_negative(path, &kc("ki_v_per_nm_s"), ki)?,
             max_voltage_v,
             estimator_bandwidth_hz: bandwidth(bw)?,
-            feedforward: ff.then(|| MotorModel {
+            feedforward: ff.then_some(MotorModel {
                 gkt_nm_per_a: d.gear_ratio * d.torque_constant_nm_per_a,
                 resistance_ohm: d.resistance_ohm,
             }),

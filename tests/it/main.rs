@@ -3,9 +3,13 @@
 mod bench_rig;
 mod cli;
 mod common;
+mod drive;
 mod errors;
+mod identify;
 mod joint_torque;
 mod joints;
 mod multibody;
 mod recording;
+mod replay;
 mod table5;
+mod udp;

@@ -1,0 +1,190 @@
+//! The replay driver, and the same controller code on all four drivers.
+
+use crate::common::scratch;
+use crate::drive::{drive_with, scenario_with};
+use nalgebra::Vector2;
+use svasim::actuator::sva::analytic;
+use svasim::actuator::sva::BenchLoad;
+use svasim::actuator::ActuatorModel;
+use svasim::driver::fake_drive::{self, FakeDriveConfig, FakeFaults};
+use svasim::driver::DriverSpec;
+use svasim::output::{self, RunFiles};
+
+fn stair(substeps: i64) -> svasim::scenario::Scenario {
+    let stair = toml::toml! { type = "stair"
+    levels = [0.0, 4.0, 7.0, 10.0]
+    hold_s = 0.25 };
+    scenario_with(
+        "scenarios/thesis_step.toml",
+        &[
+            (
+                "joints.output_shaft.command.vin_v",
+                toml::Value::Table(stair),
+            ),
+            ("integration.substeps", toml::Value::Integer(substeps)),
+        ],
+    )
+}
+
+fn write_log(
+    dir: &std::path::Path,
+    name: &str,
+    log: &svasim::drive::DriveLog,
+) -> std::path::PathBuf {
+    let files = RunFiles::new(dir, name, false, true);
+    output::write_drive(
+        &files,
+        "svasim-test",
+        log,
+        &serde_json::json!({"complete": true}),
+    )
+    .unwrap();
+    files.csv.unwrap()
+}
+
+#[test]
+fn replay_of_a_simulated_log_reproduces_it_within_the_integration_error() {
+    let dir = scratch("replay");
+    // The "rig": the bench at 1 ms with 20 substeps, exact encoders and gage.
+    let rig = stair(20);
+    let rig_log = drive_with(&rig, DriverSpec::Sim, rig.n_steps()).unwrap();
+    let csv = write_log(&dir, "rig", &rig_log);
+
+    // Replayed with the same settings: the same numbers, to round-off (the replay takes its
+    // substep times from the log's, the simulator from the step count).
+    let same = drive_with(&rig, DriverSpec::Replay(csv.clone()), usize::MAX).unwrap();
+    let r = &same.report["driver"]["sim_minus_log"]["output_shaft"];
+    assert!(r["theta1_rad"]["max_abs"].as_f64().unwrap() < 1e-12, "{r}");
+    assert!(
+        r["tau_vs_gage_nm"]["max_abs"].as_f64().unwrap() < 1e-15,
+        "{r}"
+    );
+    assert_eq!(
+        same.periods,
+        rig.n_steps() - 1,
+        "one period per logged interval"
+    );
+
+    // Replayed with one substep: the difference is the integration error. Bound it
+    // independently with the exact solution of eq. 8 under the logged (held) voltages.
+    let coarse = stair(1);
+    let replay = drive_with(&coarse, DriverSpec::Replay(csv), usize::MAX).unwrap();
+    let r = &replay.report["driver"]["sim_minus_log"]["output_shaft"];
+    let tau_err = r["tau_vs_gage_nm"]["max_abs"].as_f64().unwrap();
+    let th2_err = r["theta2_rad"]["max_abs"].as_f64().unwrap();
+    let js = &coarse.joints[0];
+    let ActuatorModel::Sva(p) = js.actuator else {
+        panic!("an SVA")
+    };
+    let load = BenchLoad {
+        jl_kgm2: 1.0e-4,
+        b2_nms_per_rad: js.damping_nms_per_rad,
+    };
+    let mut x = Vector2::zeros();
+    let (mut e_rig, mut e_replay) = (0.0f64, 0.0f64);
+    for k in 0..rig_log.samples.len() {
+        let exact_tau = analytic::tau_from_state(p.b1_nms_per_rad, x);
+        e_rig = e_rig.max((rig_log.samples[k][0].measured.gage_nm.unwrap() - exact_tau).abs());
+        if let Some(t) = replay.samples.get(k).and_then(|s| s[0].truth) {
+            e_replay = e_replay.max((t.tau_nm - exact_tau).abs());
+        }
+        x = analytic::exact_response(
+            &p,
+            &load,
+            x,
+            rig_log.samples[k][0].written.value(),
+            rig.dt_s,
+        );
+    }
+    let steady = analytic::steady_state(&p, &load, 10.0).tau_nm;
+    println!(
+        "replay at 1 substep of a 20-substep log: max |τ_sim − τ_gage| = {tau_err:.3e} N·m ({:.3} % of the 10 V steady torque), \
+         max |Δθ2| = {th2_err:.3e} rad; against the exact solution: log {e_rig:.3e}, replay {e_replay:.3e} N·m",
+        100.0 * tau_err / steady
+    );
+    assert!(
+        tau_err <= e_rig + e_replay + 1e-12,
+        "{tau_err} > {e_rig} + {e_replay}"
+    );
+    assert!(tau_err < 0.005 * steady, "{tau_err}");
+    assert!(
+        e_rig < 0.2 * e_replay,
+        "the 20-substep log must be the accurate one"
+    );
+}
+
+#[test]
+fn the_same_controller_runs_unchanged_on_sim_mock_replay_and_udp() {
+    let dir = scratch("four-drivers");
+    let scn = scenario_with("scenarios/bench_torque_step.toml", &[]);
+    // sim
+    let sim = drive_with(&scn, DriverSpec::Sim, scn.n_steps()).unwrap();
+    let csv = write_log(&dir, "bench", &sim);
+    // mock: commands mirrored to states (θ1 turning at 0.2 rad/s per volt, the output
+    // held); the loop closes on them
+    let mock_scn = scenario_with(
+        "scenarios/bench_torque_step.toml",
+        &[("drive.mock_rad_s_per_v", 0.2.into())],
+    );
+    let mock = drive_with(&mock_scn, DriverSpec::Mock, 300).unwrap();
+    for k in 1..mock.periods {
+        let echoed = mock.samples[k][0].measured.applied_vin_v.unwrap();
+        assert_eq!(echoed, mock.samples[k - 1][0].written.value(), "period {k}");
+    }
+    // replay of the sim log: fed the same measurements, the controller must give the
+    // very commands it gave on the simulator.
+    let replay = drive_with(&scn, DriverSpec::Replay(csv), usize::MAX).unwrap();
+    let r = &replay.report["driver"]["sim_minus_log"]["output_shaft"];
+    assert_eq!(r["controller_minus_logged_vin_v"]["max_abs"], 0.0, "{r}");
+    assert_eq!(
+        r["controller_minus_logged_vin_v"]["samples"],
+        scn.n_steps() - 1
+    );
+    // udp to the fake drive simulating the same bench (real time, 0.2 s)
+    let fake = fake_drive::spawn(FakeDriveConfig {
+        scenario: scn.clone(),
+        listen: "127.0.0.1:0".parse().unwrap(),
+        counts_per_rev: 1 << 16,
+        watchdog_periods: 50,
+        max_periods: Some(2000),
+        faults: FakeFaults::default(),
+    })
+    .unwrap();
+    let udp = {
+        let _rt = crate::udp::REALTIME
+            .lock()
+            .unwrap_or_else(|e| e.into_inner());
+        let tolerant = scenario_with(
+            "scenarios/bench_torque_step.toml",
+            // This test is about the controller, not timing: a stalled test machine must
+            // not trip the watchdog (its latency has its own test in udp.rs).
+            &[
+                ("drive.watchdog_missed_periods", toml::Value::Integer(50)),
+                ("drive.stale_after_periods", toml::Value::Integer(50)),
+            ],
+        );
+        drive_with(&tolerant, DriverSpec::Udp(fake.addr), 200).unwrap()
+    };
+    fake.stop().unwrap();
+    for (name, log) in [
+        ("sim", &sim),
+        ("mock", &mock),
+        ("replay", &replay),
+        ("udp", &udp),
+    ] {
+        assert!(log.periods >= 200, "{name}");
+        assert!(log.events.is_empty(), "{name}: {:?}", log.events);
+        let after_step: Vec<f64> = log.samples[150..200]
+            .iter()
+            .map(|s| s[0].control.tau_nm)
+            .collect();
+        let mean = after_step.iter().sum::<f64>() / after_step.len() as f64;
+        // Each closes the loop on its own measurements: the estimate reaches the target.
+        assert!((mean / 0.005 - 1.0).abs() < 0.25, "{name}: τ̂ {mean}");
+        println!("{name}: τ̂ over 0.15–0.2 s = {:.3} mN·m", 1e3 * mean);
+    }
+    // On the sim, the udp drive and the replay, the same physics: the torques agree.
+    let tau_at = |log: &svasim::drive::DriveLog, k: usize| log.samples[k][0].control.tau_nm;
+    assert!((tau_at(&sim, 199) - tau_at(&replay, 199)).abs() < 1e-15);
+    assert!((tau_at(&sim, 199) - tau_at(&udp, 199)).abs() < 0.1 * 0.005);
+}
