@@ -891,7 +891,7 @@ fn resolve_controller(
                 return Err(err(
                     path,
                     kc("max_voltage_v"),
-                    "the torque loop needs an output limit for its anti-windup: set controller.max_voltage_v, limits.max_voltage_v or actuator.supply_voltage_v",
+                    "the torque loop needs an output limit for its anti-windup: set controller.max_voltage_v, limits.max_voltage_v or actuator.drive.supply_voltage_v",
                 ))
             }
         };

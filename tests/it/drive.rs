@@ -393,3 +393,84 @@ fn impedance_control_renders_the_virtual_spring() {
         100.0 * (stiffness / k - 1.0)
     );
 }
+
+#[test]
+fn drive_cli_writes_the_recording_and_refuses_bad_drivers_in_one_line() {
+    use crate::common::{scratch, svasim};
+    let out = scratch("drive-cli");
+    let o = out.to_str().unwrap();
+    let (ok, stdout, stderr) = svasim(&[
+        "drive",
+        "scenarios/bench_torque_step.toml",
+        "--driver",
+        "sim",
+        "--out",
+        o,
+    ]);
+    assert!(ok, "{stderr}");
+    assert!(
+        stdout.contains("torque step") && stdout.contains("rise"),
+        "{stdout}"
+    );
+    let csv = std::fs::read_to_string(out.join("bench_torque_step.drive-sim.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    for col in [
+        "t_s",
+        "output_shaft.vin_v",
+        "output_shaft.theta1_rad",
+        "output_shaft.tau_ref_nm",
+        "output_shaft.true_tau_nm",
+    ] {
+        assert!(
+            header.split(',').any(|c| c == col),
+            "{col} missing in {header}"
+        );
+    }
+    assert_eq!(csv.lines().count(), 1 + 1000);
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("bench_torque_step.drive-sim.summary.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(summary["complete"], true);
+    assert!(
+        summary["joints"]["output_shaft"]["torque_step"]["rise_time_s"]
+            .as_f64()
+            .unwrap()
+            > 0.0
+    );
+    let recorded =
+        svasim::record::read_rrd_scalars(&out.join("bench_torque_step.drive-sim.rrd")).unwrap();
+    assert!(
+        recorded
+            .keys()
+            .any(|k| k.contains("output_shaft") && k.ends_with("tau_ref_nm")),
+        "{:?}",
+        recorded.keys()
+    );
+
+    for (driver, needle) in [
+        ("bogus", "unknown driver 'bogus'"),
+        ("replay:/no/such/log.csv", "/no/such/log.csv"),
+        ("udp://not-a-host", "not HOST:PORT"),
+    ] {
+        let bad = scratch("drive-cli-bad");
+        let (ok, _, stderr) = svasim(&[
+            "drive",
+            "scenarios/bench_torque_step.toml",
+            "--driver",
+            driver,
+            "--out",
+            bad.to_str().unwrap(),
+        ]);
+        assert!(!ok, "{driver}");
+        assert_eq!(stderr.lines().count(), 1, "{stderr}");
+        assert!(
+            stderr.starts_with("error: ") && stderr.contains(needle),
+            "{driver}: {stderr}"
+        );
+        assert!(
+            std::fs::read_dir(&bad).unwrap().next().is_none(),
+            "{driver} left output"
+        );
+    }
+}
