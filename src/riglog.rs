@@ -80,6 +80,15 @@ pub struct RigLog {
     pub ignored_columns: Vec<String>,
 }
 
+/// The lines of a CSV text that carry data or a header, with their 1-based numbers:
+/// blank lines and `#` comments are skipped.
+fn data_lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim_start().starts_with('#') && !l.trim().is_empty())
+        .map(|(i, l)| (i + 1, l))
+}
+
 /// The quantities a rig log may carry per joint, and whether each is required.
 const QUANTITIES: [(&str, bool); 6] = [
     ("vin_v", true),
@@ -95,10 +104,7 @@ impl RigLog {
     pub fn read(path: &Path) -> Result<RigLog, RigLogError> {
         let text =
             std::fs::read_to_string(path).map_err(|e| error(path, "(file)", e.to_string()))?;
-        let mut lines = text
-            .lines()
-            .enumerate()
-            .filter(|(_, l)| !l.trim_start().starts_with('#') && !l.trim().is_empty());
+        let mut lines = data_lines(&text);
         let (_, header) = lines
             .next()
             .ok_or_else(|| error(path, "(file)", "no header line: the log is empty"))?;
@@ -113,12 +119,12 @@ impl RigLog {
         let mut columns: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
         let mut line_numbers = Vec::new();
         for (i, line) in lines {
-            line_numbers.push(i + 1);
+            line_numbers.push(i);
             let fields: Vec<&str> = line.split(',').collect();
             if fields.len() != names.len() {
                 return Err(error(
                     path,
-                    format!("line {}", i + 1),
+                    format!("line {i}"),
                     format!("{} fields, the header has {}", fields.len(), names.len()),
                 ));
             }
@@ -126,7 +132,7 @@ impl RigLog {
                 let v: f64 = f.trim().parse().map_err(|_| {
                     error(
                         path,
-                        format!("line {}, column '{}'", i + 1, names[c]),
+                        format!("line {i}, column '{}'", names[c]),
                         format!("'{}' is not a number", f.trim()),
                     )
                 })?;
@@ -281,16 +287,13 @@ impl Calibration {
     pub fn read(path: &Path) -> Result<Calibration, RigLogError> {
         let text =
             std::fs::read_to_string(path).map_err(|e| error(path, "(file)", e.to_string()))?;
-        let mut lines = text
-            .lines()
-            .enumerate()
-            .filter(|(_, l)| !l.trim_start().starts_with('#') && !l.trim().is_empty());
+        let mut lines = data_lines(&text);
         match lines.next() {
             Some((_, h)) if h.replace(' ', "") == "gage_v,torque_nm" => {}
             Some((i, h)) => {
                 return Err(error(
                     path,
-                    format!("line {}", i + 1),
+                    format!("line {i}"),
                     format!("the header must be 'gage_v,torque_nm', got '{h}'"),
                 ))
             }
@@ -309,7 +312,7 @@ impl Calibration {
                 _ => {
                     return Err(error(
                         path,
-                        format!("line {}", i + 1),
+                        format!("line {i}"),
                         format!("expected two finite numbers gage_v,torque_nm, got '{l}'"),
                     ))
                 }

@@ -167,61 +167,50 @@ pub struct JointFile {
     pub limits: Option<LimitsFile>,
 }
 
-/// `[joints.NAME.controller]`: what `svasim drive` runs on this joint.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
-pub enum ControllerFile {
+/// The kinds of `[joints.NAME.controller]`.
+#[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerKind {
     /// The joint's `command` profile, open loop (the default).
-    OpenLoop {
-        /// Bandwidth of the logged torque estimate's differentiators, Hz (default
-        /// `drive.estimator_bandwidth_hz`).
-        estimator_bandwidth_hz: Option<f64>,
-    },
+    #[default]
+    OpenLoop,
     /// Damper-torque feedback (PI with anti-windup) to `target_nm`.
-    Torque {
-        /// Proportional gain, V/(N·m).
-        kp_v_per_nm: f64,
-        /// Integral gain, V/(N·m·s) (default 0).
-        #[serde(default)]
-        ki_v_per_nm_s: f64,
-        /// Output limit |Vin|, V (default `limits.max_voltage_v`, else the supply voltage).
-        max_voltage_v: Option<f64>,
-        /// B1 the estimate assumes, N·m·s/rad (default: the actuator's).
-        b1_nms_per_rad: Option<f64>,
-        /// Model feedforward from the actuator's motor (default true).
-        #[serde(default = "default_true")]
-        feedforward: bool,
-        /// Encoder differentiator bandwidth, Hz (default `drive.estimator_bandwidth_hz`).
-        estimator_bandwidth_hz: Option<f64>,
-        /// τ_ref(t), N·m.
-        target_nm: ProfileFile,
-    },
+    Torque,
     /// Joint impedance τ_ref = K·(θ_ref − θ2) − D·ω̂2 on the damper-torque loop.
-    Impedance {
-        /// K, N·m/rad.
-        stiffness_nm_per_rad: f64,
-        /// D, N·m·s/rad (default 0).
-        #[serde(default)]
-        damping_nms_per_rad: f64,
-        /// |τ_ref| limit, N·m (default `limits.max_torque_nm`).
-        max_torque_nm: Option<f64>,
-        /// θ_ref(t), rad.
-        target_rad: ProfileFile,
-        /// Torque loop: proportional gain, V/(N·m).
-        kp_v_per_nm: f64,
-        /// Torque loop: integral gain, V/(N·m·s) (default 0).
-        #[serde(default)]
-        ki_v_per_nm_s: f64,
-        /// Torque loop: output limit |Vin|, V.
-        max_voltage_v: Option<f64>,
-        /// B1 the estimate assumes, N·m·s/rad (default: the actuator's).
-        b1_nms_per_rad: Option<f64>,
-        /// Model feedforward (default true).
-        #[serde(default = "default_true")]
-        feedforward: bool,
-        /// Encoder differentiator bandwidth, Hz.
-        estimator_bandwidth_hz: Option<f64>,
-    },
+    Impedance,
+}
+
+/// `[joints.NAME.controller]`: what `svasim drive` runs on this joint. One table for all
+/// kinds (the torque-loop keys are shared by `torque` and `impedance`); a key that the
+/// kind does not use is an error.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerFile {
+    /// `"open_loop"`, `"torque"` or `"impedance"`.
+    #[serde(rename = "type")]
+    pub kind: ControllerKind,
+    /// Torque loop: proportional gain, V/(N·m) (required for closed loops).
+    pub kp_v_per_nm: Option<f64>,
+    /// Torque loop: integral gain, V/(N·m·s) (default 0).
+    pub ki_v_per_nm_s: Option<f64>,
+    /// Torque loop: output limit |Vin|, V (default `limits.max_voltage_v`, else the supply).
+    pub max_voltage_v: Option<f64>,
+    /// B1 the estimate assumes, N·m·s/rad (default: the actuator's).
+    pub b1_nms_per_rad: Option<f64>,
+    /// Model feedforward from the actuator's drive (default true).
+    pub feedforward: Option<bool>,
+    /// Encoder differentiator bandwidth, Hz (default `drive.estimator_bandwidth_hz`).
+    pub estimator_bandwidth_hz: Option<f64>,
+    /// Torque: τ_ref(t), N·m.
+    pub target_nm: Option<ProfileFile>,
+    /// Impedance: K, N·m/rad.
+    pub stiffness_nm_per_rad: Option<f64>,
+    /// Impedance: D, N·m·s/rad (default 0).
+    pub damping_nms_per_rad: Option<f64>,
+    /// Impedance: |τ_ref| limit, N·m (default `limits.max_torque_nm`).
+    pub max_torque_nm: Option<f64>,
+    /// Impedance: θ_ref(t), rad.
+    pub target_rad: Option<ProfileFile>,
 }
 
 /// `[joints.NAME.limits]`: what the safety layer enforces on this joint.
@@ -835,31 +824,58 @@ fn resolve_controller(
     default_bandwidth_hz: f64,
 ) -> Result<ControllerSpec, ScenarioError> {
     let kc = |s: &str| k(&format!("controller.{s}"));
-    let file = jf.and_then(|f| f.controller.clone());
-    let sva = match actuator {
-        ActuatorModel::Sva(p) => Some(*p),
-        _ => None,
+    let given = jf.and_then(|f| f.controller.clone());
+    let f = given.clone().unwrap_or_default();
+    // Keys each kind leaves unused: an error rather than silently ignored.
+    let torque_keys = [
+        ("kp_v_per_nm", f.kp_v_per_nm.is_some()),
+        ("ki_v_per_nm_s", f.ki_v_per_nm_s.is_some()),
+        ("max_voltage_v", f.max_voltage_v.is_some()),
+        ("b1_nms_per_rad", f.b1_nms_per_rad.is_some()),
+        ("feedforward", f.feedforward.is_some()),
+    ];
+    let impedance_keys = [
+        ("stiffness_nm_per_rad", f.stiffness_nm_per_rad.is_some()),
+        ("damping_nms_per_rad", f.damping_nms_per_rad.is_some()),
+        ("max_torque_nm", f.max_torque_nm.is_some()),
+        ("target_rad", f.target_rad.is_some()),
+    ];
+    let unused: Vec<&str> = match f.kind {
+        ControllerKind::OpenLoop => torque_keys
+            .iter()
+            .chain(&impedance_keys)
+            .chain(&[("target_nm", f.target_nm.is_some())])
+            .filter(|k| k.1)
+            .map(|k| k.0)
+            .collect(),
+        ControllerKind::Torque => impedance_keys.iter().filter(|k| k.1).map(|k| k.0).collect(),
+        ControllerKind::Impedance => [("target_nm", f.target_nm.is_some())]
+            .iter()
+            .filter(|k| k.1)
+            .map(|k| k.0)
+            .collect(),
     };
-    let bandwidth = |bw: Option<f64>| -> Result<f64, ScenarioError> {
-        positive(
+    if let Some(key) = unused.first() {
+        return Err(err(
             path,
-            &kc("estimator_bandwidth_hz"),
-            bw.unwrap_or(default_bandwidth_hz),
-        )
-    };
-    let closed_loop = matches!(
-        file,
-        Some(ControllerFile::Torque { .. }) | Some(ControllerFile::Impedance { .. })
-    );
-    if closed_loop && jf.is_some_and(|f| f.command.is_some()) {
+            kc(key),
+            format!("is not a key of a controller of type {:?}", f.kind),
+        ));
+    }
+    if f.kind != ControllerKind::OpenLoop && jf.is_some_and(|f| f.command.is_some()) {
         return Err(err(
             path,
             k("command"),
             "a torque or impedance controller computes Vin itself: remove the command profile or use type = \"open_loop\"",
         ));
     }
-    let Some(p) = sva else {
-        if file.is_some() {
+    let bandwidth = positive(
+        path,
+        &kc("estimator_bandwidth_hz"),
+        f.estimator_bandwidth_hz.unwrap_or(default_bandwidth_hz),
+    )?;
+    let ActuatorModel::Sva(p) = actuator else {
+        if given.is_some() {
             return Err(err(
                 path,
                 k("controller"),
@@ -877,108 +893,86 @@ fn resolve_controller(
             },
         });
     };
-    // The shared keys of the torque loop, checked once for both closed-loop controllers.
-    let torque_loop = |kp: f64,
-                       ki: f64,
-                       vmax: Option<f64>,
-                       b1: Option<f64>,
-                       ff: bool,
-                       bw: Option<f64>|
-     -> Result<TorqueLoopParams, ScenarioError> {
-        let max_voltage_v = match vmax.or(limits.max_voltage_v) {
-            Some(v) => positive(path, &kc("max_voltage_v"), v)?,
-            None => {
-                return Err(err(
-                    path,
-                    kc("max_voltage_v"),
-                    "the torque loop needs an output limit for its anti-windup: set controller.max_voltage_v, limits.max_voltage_v or actuator.drive.supply_voltage_v",
-                ))
-            }
-        };
-        let d = &p.drive;
-        Ok(TorqueLoopParams {
-            b1_nms_per_rad: positive(path, &kc("b1_nms_per_rad"), b1.unwrap_or(p.b1_nms_per_rad))?,
-            kp_v_per_nm: non_negative(path, &kc("kp_v_per_nm"), kp)?,
-            ki_v_per_nm_s: non_negative(path, &kc("ki_v_per_nm_s"), ki)?,
-            max_voltage_v,
-            estimator_bandwidth_hz: bandwidth(bw)?,
-            feedforward: ff.then_some(MotorModel {
-                gkt_nm_per_a: d.gear_ratio * d.torque_constant_nm_per_a,
-                resistance_ohm: d.resistance_ohm,
-            }),
+    if f.kind == ControllerKind::OpenLoop {
+        return Ok(ControllerSpec::OpenLoop {
+            vin: command.clone(),
+            estimate: Some((p.b1_nms_per_rad, bandwidth)),
+        });
+    }
+    let required = |key: &str, v: Option<f64>| {
+        v.ok_or_else(|| {
+            err(
+                path,
+                kc(key),
+                format!("is required for a {:?} controller", f.kind),
+            )
         })
     };
-    let target = |key: &str, t: ProfileFile| -> Result<Profile, ScenarioError> {
+    let max_voltage_v = match f.max_voltage_v.or(limits.max_voltage_v) {
+        Some(v) => positive(path, &kc("max_voltage_v"), v)?,
+        None => {
+            return Err(err(
+                path,
+                kc("max_voltage_v"),
+                "the torque loop needs an output limit for its anti-windup: set controller.max_voltage_v, limits.max_voltage_v or actuator.drive.supply_voltage_v",
+            ))
+        }
+    };
+    let d = &p.drive;
+    let params = TorqueLoopParams {
+        b1_nms_per_rad: positive(
+            path,
+            &kc("b1_nms_per_rad"),
+            f.b1_nms_per_rad.unwrap_or(p.b1_nms_per_rad),
+        )?,
+        kp_v_per_nm: non_negative(
+            path,
+            &kc("kp_v_per_nm"),
+            required("kp_v_per_nm", f.kp_v_per_nm)?,
+        )?,
+        ki_v_per_nm_s: non_negative(path, &kc("ki_v_per_nm_s"), f.ki_v_per_nm_s.unwrap_or(0.0))?,
+        max_voltage_v,
+        estimator_bandwidth_hz: bandwidth,
+        feedforward: f.feedforward.unwrap_or(true).then_some(MotorModel {
+            gkt_nm_per_a: d.gear_ratio * d.torque_constant_nm_per_a,
+            resistance_ohm: d.resistance_ohm,
+        }),
+    };
+    let target = |key: &str, t: Option<ProfileFile>| -> Result<Profile, ScenarioError> {
+        let t = t.ok_or_else(|| {
+            err(
+                path,
+                kc(key),
+                format!("is required for a {:?} controller", f.kind),
+            )
+        })?;
         Profile::new(t).map_err(|(sub, why)| err(path, kc(&format!("{key}.{sub}")), why))
     };
-    Ok(match file {
-        None => ControllerSpec::OpenLoop {
-            vin: command.clone(),
-            estimate: Some((p.b1_nms_per_rad, bandwidth(None)?)),
+    Ok(match f.kind {
+        ControllerKind::Torque => ControllerSpec::Torque {
+            target_nm: target("target_nm", f.target_nm.clone())?,
+            params,
         },
-        Some(ControllerFile::OpenLoop {
-            estimator_bandwidth_hz,
-        }) => ControllerSpec::OpenLoop {
-            vin: command.clone(),
-            estimate: Some((p.b1_nms_per_rad, bandwidth(estimator_bandwidth_hz)?)),
-        },
-        Some(ControllerFile::Torque {
-            kp_v_per_nm,
-            ki_v_per_nm_s,
-            max_voltage_v,
-            b1_nms_per_rad,
-            feedforward,
-            estimator_bandwidth_hz,
-            target_nm,
-        }) => ControllerSpec::Torque {
-            target_nm: target("target_nm", target_nm)?,
-            params: torque_loop(
-                kp_v_per_nm,
-                ki_v_per_nm_s,
-                max_voltage_v,
-                b1_nms_per_rad,
-                feedforward,
-                estimator_bandwidth_hz,
-            )?,
-        },
-        Some(ControllerFile::Impedance {
-            stiffness_nm_per_rad,
-            damping_nms_per_rad,
-            max_torque_nm,
-            target_rad,
-            kp_v_per_nm,
-            ki_v_per_nm_s,
-            max_voltage_v,
-            b1_nms_per_rad,
-            feedforward,
-            estimator_bandwidth_hz,
-        }) => ControllerSpec::Impedance {
+        _ => ControllerSpec::Impedance {
             law: ImpedanceParams {
                 stiffness_nm_per_rad: non_negative(
                     path,
                     &kc("stiffness_nm_per_rad"),
-                    stiffness_nm_per_rad,
+                    required("stiffness_nm_per_rad", f.stiffness_nm_per_rad)?,
                 )?,
                 damping_nms_per_rad: non_negative(
                     path,
                     &kc("damping_nms_per_rad"),
-                    damping_nms_per_rad,
+                    f.damping_nms_per_rad.unwrap_or(0.0),
                 )?,
                 max_torque_nm: optional_positive(
                     path,
                     &kc("max_torque_nm"),
-                    max_torque_nm.or(limits.max_torque_nm),
+                    f.max_torque_nm.or(limits.max_torque_nm),
                 )?,
-                target_rad: target("target_rad", target_rad)?,
+                target_rad: target("target_rad", f.target_rad.clone())?,
             },
-            params: torque_loop(
-                kp_v_per_nm,
-                ki_v_per_nm_s,
-                max_voltage_v,
-                b1_nms_per_rad,
-                feedforward,
-                estimator_bandwidth_hz,
-            )?,
+            params,
         },
     })
 }
