@@ -2,9 +2,11 @@
 //! files for a user is here or in [`crate::output`].
 
 use crate::bench;
+use crate::compare;
 use crate::model::load_urdf;
 use crate::output::{self, RunFiles};
 use crate::record;
+use crate::record::SeriesLog;
 use crate::runner::{self, Logging};
 use crate::scenario;
 use crate::summary;
@@ -45,6 +47,53 @@ pub enum Command {
         #[arg(long, default_value = "runs")]
         out: PathBuf,
     },
+    /// Run a scenario once per actuator kind (every actuated joint swapped, all else
+    /// equal); writes DIR/<name>.rrd (variants under <actuator>/…), DIR/<name>.<actuator>.csv
+    /// and DIR/<name>.compare.json, and prints the metrics side by side.
+    Compare {
+        /// The scenario file (TOML).
+        scenario: PathBuf,
+        /// Comma-separated actuator kinds: sva, stiff, sea, ideal, none.
+        #[arg(long, default_value = "sva,stiff,sea,ideal")]
+        actuators: String,
+        /// Output folder.
+        #[arg(long, default_value = "runs")]
+        out: PathBuf,
+    },
+    /// Measure the output impedance Z = τ/ω at a joint by back-driving it in simulation
+    /// (sinusoids, or constant speeds with --mode speed); writes a CSV, a Bode plot (PNG
+    /// and SVG) and prints the table beside the closed form.
+    Impedance {
+        /// The scenario file (TOML).
+        scenario: PathBuf,
+        /// The joint to back-drive.
+        #[arg(long)]
+        joint: String,
+        /// `frequency` (sinusoids from fmin to fmax) or `speed` (constant speeds).
+        #[arg(long, default_value = "frequency")]
+        mode: String,
+        /// Lowest frequency, Hz (frequency mode) or speed, rad/s (speed mode).
+        #[arg(long, default_value_t = 0.1)]
+        fmin: f64,
+        /// Highest frequency, Hz (frequency mode) or speed, rad/s (speed mode).
+        #[arg(long, default_value_t = 50.0)]
+        fmax: f64,
+        /// Number of frequencies (log-spaced) or speeds (evenly spaced).
+        #[arg(long, default_value_t = 15)]
+        points: usize,
+        /// Back-driving speed amplitude, rad/s (frequency mode).
+        #[arg(long, default_value_t = 1.0)]
+        amplitude: f64,
+        /// Comma-separated actuator kinds.
+        #[arg(long, default_value = "sva,stiff,sea")]
+        actuators: String,
+        /// Run the scenario's own command instead of shorting the motor.
+        #[arg(long)]
+        under_command: bool,
+        /// Output folder.
+        #[arg(long, default_value = "runs")]
+        out: PathBuf,
+    },
     /// Validate URDF (.urdf) and scenario (.toml) files without running them.
     Check {
         /// Files to check.
@@ -68,6 +117,34 @@ pub fn main(cli: Cli) -> Result<ExitCode> {
         Command::Run { scenario, out } => cmd_run(&scenario, &out),
         Command::Sweep { scenario, out } => cmd_sweep(&scenario, &out),
         Command::Check { files } => Ok(cmd_check(&files)),
+        Command::Compare {
+            scenario,
+            actuators,
+            out,
+        } => cmd_compare(&scenario, &actuators, &out),
+        Command::Impedance {
+            scenario,
+            joint,
+            mode,
+            fmin,
+            fmax,
+            points,
+            amplitude,
+            actuators,
+            under_command,
+            out,
+        } => crate::impedance_cli::run(&crate::impedance_cli::Request {
+            scenario,
+            joint,
+            mode,
+            fmin,
+            fmax,
+            points,
+            amplitude,
+            actuators,
+            under_command,
+            out,
+        }),
         Command::Bench { scenarios, repeat } => {
             let report = bench::run(&scenarios, repeat.max(1))?;
             print!("{}", report.table());
@@ -77,7 +154,7 @@ pub fn main(cli: Cli) -> Result<ExitCode> {
 }
 
 /// Fails early, before a run, when the output folder cannot be created.
-fn prepare_out_dir(out: &Path) -> Result<()> {
+pub(crate) fn prepare_out_dir(out: &Path) -> Result<()> {
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
     if !out.is_dir() {
@@ -110,6 +187,40 @@ fn cmd_run(path: &Path, out: &Path) -> Result<ExitCode> {
         println!("wrote {}", p.display());
     }
     println!("wrote {}", files.summary.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_compare(path: &Path, actuators: &str, out: &Path) -> Result<ExitCode> {
+    let kinds = compare::parse_kinds(actuators)?;
+    let scn = scenario::load(path)?;
+    for &k in &kinds {
+        compare::variant(&scn, k)?;
+    }
+    prepare_out_dir(out)?;
+    let variants = compare::run(&scn, &kinds)?;
+    let mut columns = SeriesLog::default();
+    for v in &variants {
+        let cols = output::series_log_prefixed(&v.log, v.kind.name());
+        record::write_csv(
+            &out.join(format!("{}.{}.csv", scn.name, v.kind.name())),
+            &output::series_log(&v.log),
+        )?;
+        columns.times_s = cols.times_s;
+        columns.series.extend(cols.series);
+    }
+    let rrd = out.join(format!("{}.rrd", scn.name));
+    record::write_rrd(&rrd, "svasim", &columns)?;
+    let json_path = out.join(format!("{}.compare.json", scn.name));
+    record::write_json(&json_path, &compare::json(&scn, &variants))?;
+    print!("{}", compare::table(&scn, &variants));
+    for v in &variants {
+        println!(
+            "wrote {}",
+            out.join(format!("{}.{}.csv", scn.name, v.kind.name()))
+                .display()
+        );
+    }
+    println!("wrote {}\nwrote {}", rrd.display(), json_path.display());
     Ok(ExitCode::SUCCESS)
 }
 

@@ -15,8 +15,12 @@
 pub mod actuator;
 pub mod bench;
 pub mod cli;
+pub mod compare;
+pub mod impedance;
+pub mod impedance_cli;
 pub mod model;
 pub mod output;
+pub mod par;
 pub mod physics;
 pub mod plot;
 pub mod record;

@@ -26,12 +26,23 @@ pub fn entity_path(joint: &str, channel: &str) -> String {
 
 /// The run's samples as columns for the recorder.
 pub fn series_log(log: &RunLog) -> SeriesLog {
+    series_log_prefixed(log, "")
+}
+
+/// The same, with every entity path under `prefix/` (one variant of a comparison); the
+/// CSV column names carry the prefix too, so columns of variants never clash.
+pub fn series_log_prefixed(log: &RunLog, prefix: &str) -> SeriesLog {
     let mut series = Vec::new();
+    let (pp, cp) = if prefix.is_empty() {
+        (String::new(), String::new())
+    } else {
+        (format!("{prefix}/"), format!("{prefix}."))
+    };
     for (j, name) in log.joint_names.iter().enumerate() {
         for (ch, get) in JOINT_CHANNELS {
             series.push(Series {
-                entity_path: entity_path(name, ch),
-                csv_column: format!("{name}.{ch}"),
+                entity_path: format!("{pp}{}", entity_path(name, ch)),
+                csv_column: format!("{cp}{name}.{ch}"),
                 values: log.samples.iter().map(|s| get(&s[j])).collect(),
             });
         }

@@ -139,7 +139,7 @@ impl Sim {
         let theta2 = self.physics.q(j);
         let vin = js.command.value(self.t_s);
         let o: ActuatorOutputs = js.actuator.outputs(&self.actuators[j], vin, omega2, theta2);
-        let p = js.actuator.power(&self.actuators[j], &o, omega2, theta2);
+        let p = js.actuator.power(&self.actuators[j], &o, omega2);
         JointSample {
             vin_v: o.vin_v,
             omega1_rad_s: o.omega1_rad_s,
@@ -169,14 +169,13 @@ impl Sim {
         let mut friction_changed = false;
         for (j, js) in scn.joints.iter().enumerate() {
             let omega2 = self.physics.qd(j);
-            let theta2 = self.physics.q(j);
             let act = &js.actuator;
             let v = (
                 act.saturate(js.command.value(t0)),
                 act.saturate(js.command.value(t1)),
             );
             let (load, pending): (JointLoad, Pending) =
-                act.prepare(&self.actuators[j], v, omega2, theta2, h, scn.coupling);
+                act.prepare(&self.actuators[j], v, omega2, h, scn.coupling);
             // The joint's own viscous damping, weighted like the actuator coupling.
             let b = js.damping_nms_per_rad;
             let mut dof = DofLoad {
@@ -213,8 +212,15 @@ impl Sim {
         for (j, js) in scn.joints.iter().enumerate() {
             let omega2 = self.physics.qd(j);
             let v1 = js.actuator.saturate(js.command.value(t1));
-            js.actuator
-                .finish(&mut self.actuators[j], &self.pending[j], omega2, v1, h);
+            let theta2 = self.physics.q(j);
+            js.actuator.finish(
+                &mut self.actuators[j],
+                &self.pending[j],
+                omega2,
+                theta2,
+                v1,
+                h,
+            );
             self.env_tau[j] = match &js.backdrive {
                 Backdrive::None => 0.0,
                 Backdrive::Speed {

@@ -46,6 +46,11 @@ pub struct SteadyComparison {
     /// Whether the run had settled: the last sample differs from the one a tenth of the
     /// run earlier by less than 1e-6 relative.
     pub settled: bool,
+    /// Under a speed backdrive: the impedance the environment feels at the end,
+    /// −τ/ω2 (N·m·s/rad).
+    pub backdrive_impedance_nms_per_rad: Option<f64>,
+    /// Eq. 21 at s = 0, B1·Beff/(B1 + Beff) (N·m·s/rad).
+    pub z_eq21_dc_nms_per_rad: f64,
 }
 
 /// Relative error `(sim − exact)/exact` (absolute when exact = 0).
@@ -124,6 +129,13 @@ pub fn steady_comparisons(scn: &Scenario, log: &RunLog) -> Vec<SteadyComparison>
             simulated: steady_of(&last),
             analytic,
             settled,
+            backdrive_impedance_nms_per_rad: match js.backdrive {
+                crate::scenario::Backdrive::Speed { .. } if last.omega2_rad_s != 0.0 => {
+                    Some(-last.tau_nm / last.omega2_rad_s)
+                }
+                _ => None,
+            },
+            z_eq21_dc_nms_per_rad: analytic::impedance_shorted_dc(&p),
         });
     }
     out
@@ -203,6 +215,8 @@ pub fn comparison_json(c: &SteadyComparison) -> Value {
         "settled": c.settled,
         "simulated": steady_json(&c.simulated),
         "analytic_eqs_14_17": c.analytic.as_ref().map(steady_json),
+        "backdrive_impedance_nms_per_rad": c.backdrive_impedance_nms_per_rad,
+        "z_eq21_dc_nms_per_rad": c.z_eq21_dc_nms_per_rad,
     });
     if let Some(a) = &c.analytic {
         v["rel_error"] = json!({

@@ -80,11 +80,13 @@ pub fn expand(path: &Path) -> Result<(Scenario, Vec<GridPoint>), SweepError> {
         .into());
     }
     if let Some(r) = &sweep.reference {
-        if r != "thesis_table4" {
+        if r != "thesis_table4" && r != "thesis_within_1_percent" {
             return Err(ScenarioError {
                 file: path.display().to_string(),
                 key: "sweep.reference".into(),
-                reason: format!("unknown reference '{r}' (known: thesis_table4)"),
+                reason: format!(
+                    "unknown reference '{r}' (known: thesis_table4, thesis_within_1_percent)"
+                ),
             }
             .into());
         }
@@ -125,45 +127,15 @@ pub fn expand(path: &Path) -> Result<(Scenario, Vec<GridPoint>), SweepError> {
     Ok((base, points))
 }
 
-/// Runs every point of the grid, on as many threads as the machine has (results in grid
-/// order whatever the thread count).
+/// Runs every point of the grid in parallel (results in grid order).
 pub fn run(path: &Path) -> Result<SweepResult, SweepError> {
     let (base, points) = expand(path)?;
     let sweep = base
         .sweep
         .clone()
         .unwrap_or_else(|| unreachable!("expand checked"));
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(points.len())
-        .max(1);
-    let mut results: Vec<Option<Result<SweepPoint, SweepError>>> =
-        (0..points.len()).map(|_| None).collect();
-    std::thread::scope(|s| {
-        let chunks: Vec<Vec<usize>> = (0..threads)
-            .map(|t| (t..points.len()).step_by(threads).collect())
-            .collect();
-        let handles: Vec<_> = chunks
-            .into_iter()
-            .map(|idx| {
-                let points = &points;
-                s.spawn(move || {
-                    idx.into_iter()
-                        .map(|i| (i, run_point(&points[i].0, &points[i].1)))
-                        .collect::<Vec<_>>()
-                })
-            })
-            .collect();
-        for h in handles {
-            for (i, r) in h.join().expect("sweep worker does not panic") {
-                results[i] = Some(r);
-            }
-        }
-    });
-    let points = results
-        .into_iter()
-        .map(|r| r.expect("every point ran"))
-        .collect::<Result<Vec<_>, _>>()?;
+    let results = crate::par::map(&points, |(settings, scn)| run_point(settings, scn));
+    let points = results.into_iter().collect::<Result<Vec<_>, _>>()?;
     Ok(SweepResult {
         name: base.name,
         keys: sweep.axis.iter().map(|a| a.key.clone()).collect(),
@@ -326,8 +298,72 @@ impl SweepResult {
             s.push('\n');
             s.push_str(&t.render());
         }
+        if self.reference.as_deref() == Some("thesis_within_1_percent") {
+            s.push('\n');
+            s.push_str(&self.within_1_percent_table());
+        }
         s
     }
+
+    /// The thesis's claim that the shorted SVA's steady impedance is within 1 % of B1,
+    /// checked point by point: simulated Z = −τ/ω under the speed backdrive, eq. 21's Z(0)
+    /// and their shortfall from B1.
+    pub fn within_1_percent(&self) -> Vec<WithinOnePercent> {
+        self.points
+            .iter()
+            .flat_map(|p| {
+                p.steady.iter().filter_map(move |c| {
+                    c.backdrive_impedance_nms_per_rad.map(|z| WithinOnePercent {
+                        settings: p.settings.clone(),
+                        b1_nms_per_rad: c.b1_nms_per_rad,
+                        z_simulated_nms_per_rad: z,
+                        z_eq21_nms_per_rad: c.z_eq21_dc_nms_per_rad,
+                    })
+                })
+            })
+            .collect()
+    }
+
+    fn within_1_percent_table(&self) -> String {
+        let mut s = String::from(
+            "Thesis, section 5: the shorted SVA's steady impedance is \"within 1 %\" of B1.\n",
+        );
+        s.push_str(&format!(
+            "{:<34} {:>12} {:>14} {:>14} {:>10} {:>10}\n",
+            "point", "B1", "Z simulated", "Z eq. 21", "Z/B1 - 1", "within 1%"
+        ));
+        for w in self.within_1_percent() {
+            let point = w
+                .settings
+                .iter()
+                .map(|(k, v)| format!("{}={v}", k.rsplit('.').next().unwrap_or(k)))
+                .collect::<Vec<_>>()
+                .join(" ");
+            let short = w.z_simulated_nms_per_rad / w.b1_nms_per_rad - 1.0;
+            s.push_str(&format!(
+                "{point:<34} {:>12.4e} {:>14.6e} {:>14.6e} {:>9.2}% {:>10}\n",
+                w.b1_nms_per_rad,
+                w.z_simulated_nms_per_rad,
+                w.z_eq21_nms_per_rad,
+                100.0 * short,
+                if short.abs() <= 0.01 { "yes" } else { "no" }
+            ));
+        }
+        s
+    }
+}
+
+/// One row of the "within 1 %" check.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WithinOnePercent {
+    /// The sweep point.
+    pub settings: Vec<(String, String)>,
+    /// B1, N·m·s/rad.
+    pub b1_nms_per_rad: f64,
+    /// Simulated −τ/ω, N·m·s/rad.
+    pub z_simulated_nms_per_rad: f64,
+    /// Eq. 21 at s = 0, N·m·s/rad.
+    pub z_eq21_nms_per_rad: f64,
 }
 
 /// The simulated 3 × 3 grid of ω2/ω1 beside Wiltsie's Tables 4–6.

@@ -20,7 +20,7 @@
 //! torque τs. If it is within, the rotor sticks — no creep, since ω1⁺ is exactly zero —
 //! otherwise it slides with the Coulomb torque τc opposing the motion that would result.
 
-use nalgebra::{Matrix3, Vector2, Vector3};
+use nalgebra::{Matrix3, Vector3};
 
 /// A brushed DC motor with a gearbox, as seen from the gearbox output shaft.
 ///
@@ -135,12 +135,21 @@ pub enum SeriesElement {
 }
 
 impl SeriesElement {
-    /// Torque on the joint from rotor state x = [θ1, ω1, i] and joint state z = [ω2, θ2]:
-    /// `τ = cx·x + cz·z`.
-    fn output(&self) -> (Vector3<f64>, Vector2<f64>) {
+    /// Torque on the joint from the rotor state x = [angle, ω1, i] and the joint speed ω2:
+    /// `τ = cx·x + cz·ω2`. The angle state is θ1 for the damper and the twist φ for the
+    /// spring.
+    fn output(&self) -> (Vector3<f64>, f64) {
         match *self {
-            SeriesElement::Damper { b1 } => (Vector3::new(0.0, b1, 0.0), Vector2::new(-b1, 0.0)),
-            SeriesElement::Spring { k, c } => (Vector3::new(k, c, 0.0), Vector2::new(-c, -k)),
+            SeriesElement::Damper { b1 } => (Vector3::new(0.0, b1, 0.0), -b1),
+            SeriesElement::Spring { k, c } => (Vector3::new(k, c, 0.0), -c),
+        }
+    }
+
+    /// The coefficient of ω2 in the angle state's derivative (φ' = ω1 − ω2 for the spring).
+    fn angle_rate_from_omega2(&self) -> f64 {
+        match self {
+            SeriesElement::Damper { .. } => 0.0,
+            SeriesElement::Spring { .. } => -1.0,
         }
     }
 
@@ -153,11 +162,11 @@ impl SeriesElement {
         }
     }
 
-    /// Energy the element stores, J.
-    pub fn stored_j(&self, theta1: f64, theta2: f64) -> f64 {
+    /// Energy the element stores at wind-up `twist`, J.
+    pub fn stored_j(&self, twist: f64) -> f64 {
         match *self {
             SeriesElement::Damper { .. } => 0.0,
-            SeriesElement::Spring { k, .. } => 0.5 * k * (theta1 - theta2).powi(2),
+            SeriesElement::Spring { k, .. } => 0.5 * k * twist * twist,
         }
     }
 }
@@ -167,6 +176,10 @@ impl SeriesElement {
 pub struct RotorState {
     /// θ1, gearbox output angle, rad.
     pub theta1_rad: f64,
+    /// φ = θ1 − θ2, the spring's wind-up, rad (a state of its own for the SEA, integrated
+    /// with the same θ-method as ω1 so that the spring sees a second-order twist; the joint
+    /// angle itself comes from the multibody's first-order position update).
+    pub twist_rad: f64,
     /// ω1, gearbox output speed, rad/s.
     pub omega1_rad_s: f64,
     /// Motor current, A (a state when L > 0, else its quasi-static value).
@@ -205,10 +218,8 @@ pub struct AffineTorque {
 pub struct RotorInputs {
     /// Limited terminal voltage at the start and end of the substep, V.
     pub vin_v: (f64, f64),
-    /// Joint speed ω2 and angle θ2 at the start of the substep.
+    /// Joint speed ω2 at the start of the substep.
     pub omega2: f64,
-    /// θ2 at the start.
-    pub theta2: f64,
     /// Substep, s.
     pub h: f64,
     /// θ of the θ-method.
@@ -228,7 +239,11 @@ pub fn prepare(
     let gk = drive.gk();
     let inductive = drive.inductance_h > 0.0;
     let v_theta = (1.0 - th) * u.vin_v.0 + th * u.vin_v.1;
-    let x = Vector3::new(s.theta1_rad, s.omega1_rad_s, s.current_a);
+    let angle = match series {
+        SeriesElement::Damper { .. } => s.theta1_rad,
+        SeriesElement::Spring { .. } => s.twist_rad,
+    };
+    let x = Vector3::new(angle, s.omega1_rad_s, s.current_a);
 
     // Motor torque regime at the start of the substep: efficiency direction and current limit.
     let i_now = if inductive {
@@ -263,13 +278,12 @@ pub fn prepare(
     for c in 0..3 {
         a[(W, c)] -= cx[c] / jd;
     }
-    // z = [ω2, θ2]; at the end z⁺ = [0, θ2] + ω2⁺·[1, h] (rapier: θ2⁺ = θ2 + h·ω2⁺).
-    let mut e_z = nalgebra::Matrix3x2::zeros();
-    e_z[(W, 0)] = -cz[0] / jd;
-    e_z[(W, 1)] = -cz[1] / jd;
-    let z0 = Vector2::new(u.omega2, u.theta2);
-    let z_end_const = Vector2::new(0.0, u.theta2);
-    let z_end_slope = Vector2::new(1.0, h);
+    // How ω2 enters the rotor equations: through the series element on ω1' and, for the
+    // spring, on the twist rate.
+    let mut e_z = Vector3::zeros();
+    e_z[W] = -cz / jd;
+    e_z[TH] = series.angle_rate_from_omega2();
+    let z0 = u.omega2;
 
     let id = Matrix3::identity();
     let mut m = id - a * (th * h);
@@ -277,9 +291,8 @@ pub fn prepare(
         // The current is algebraic: pin its slot so the 3×3 solve ignores it.
         m.set_row(I, &nalgebra::RowVector3::new(0.0, 0.0, 1.0));
     }
-    let mut r0 =
-        (id + a * ((1.0 - th) * h)) * x + g0 * h + e_z * ((1.0 - th) * z0 + th * z_end_const) * h;
-    let mut qv = e_z * z_end_slope * (h * th);
+    let mut r0 = (id + a * ((1.0 - th) * h)) * x + g0 * h + e_z * ((1.0 - th) * z0 * h);
+    let mut qv = e_z * (h * th);
     if !inductive {
         r0[I] = 0.0;
         qv[I] = 0.0;
@@ -295,8 +308,7 @@ pub fn prepare(
         rs[W] = 0.0;
         let xs = solve(&ms, &rs);
         let x_th = x * (1.0 - th) + xs * th;
-        let z_th = z0 * (1.0 - th) + (z_end_const + z_end_slope * u.omega2) * th;
-        let needed = jd * ((a * x_th + g0 + e_z * z_th)[W] + s.omega1_rad_s / h);
+        let needed = jd * ((a * x_th + g0 + e_z * z0)[W] + s.omega1_rad_s / h);
         if needed.abs() <= friction.static_nm.max(friction.coulomb_nm) {
             m = ms;
             r0[W] = 0.0;
@@ -310,9 +322,9 @@ pub fn prepare(
     let lu = m.lu();
     let p = lu.solve(&r0).unwrap_or(r0);
     let q = lu.solve(&qv).unwrap_or(qv);
-    // τ̄ = cx·[(1−θ)x + θx⁺] + cz·[(1−θ)z0 + θz⁺], with x⁺ = p + q·ω2⁺.
-    let force = cx.dot(&(x * (1.0 - th) + p * th)) + cz.dot(&(z0 * (1.0 - th) + z_end_const * th));
-    let damping = -(th * cx.dot(&q) + th * cz.dot(&z_end_slope));
+    // τ̄ = cx·[(1−θ)x + θx⁺] + cz·[(1−θ)ω2 + θω2⁺], with x⁺ = p + q·ω2⁺.
+    let force = cx.dot(&(x * (1.0 - th) + p * th)) + cz * (1.0 - th) * z0;
+    let damping = -(th * cx.dot(&q) + th * cz);
     (
         AffineTorque { force, damping },
         RotorPending {
@@ -329,13 +341,21 @@ pub fn prepare(
 /// limited voltage at the end (for the quasi-static current).
 pub fn finish(
     drive: &MotorGearbox,
+    series: &SeriesElement,
     s: &mut RotorState,
     pe: &RotorPending,
     omega2_new: f64,
+    theta2_new: f64,
     vin_end_v: f64,
 ) {
     let x = pe.p + pe.q * omega2_new;
-    s.theta1_rad = x[TH];
+    match series {
+        SeriesElement::Damper { .. } => s.theta1_rad = x[TH],
+        SeriesElement::Spring { .. } => {
+            s.twist_rad = x[TH];
+            s.theta1_rad = theta2_new + x[TH];
+        }
+    }
     s.omega1_rad_s = x[W];
     s.current_a = if drive.inductance_h > 0.0 {
         x[I]
@@ -349,10 +369,13 @@ pub fn finish(
 }
 
 /// The torque the series element puts on the joint, N·m.
-pub fn series_torque(series: &SeriesElement, s: &RotorState, omega2: f64, theta2: f64) -> f64 {
+pub fn series_torque(series: &SeriesElement, s: &RotorState, omega2: f64) -> f64 {
     let (cx, cz) = series.output();
-    cx.dot(&Vector3::new(s.theta1_rad, s.omega1_rad_s, s.current_a))
-        + cz.dot(&Vector2::new(omega2, theta2))
+    let angle = match series {
+        SeriesElement::Damper { .. } => s.theta1_rad,
+        SeriesElement::Spring { .. } => s.twist_rad,
+    };
+    cx.dot(&Vector3::new(angle, s.omega1_rad_s, s.current_a)) + cz * omega2
 }
 
 /// Closed-form response of a rotor coupled through a linear series element of admittance

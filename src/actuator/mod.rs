@@ -248,6 +248,7 @@ impl ActuatorModel {
             }),
             ActuatorModel::Sva(_) | ActuatorModel::Sea(_) => ActuatorState::Rotor(RotorState {
                 theta1_rad,
+                twist_rad: 0.0,
                 omega1_rad_s,
                 current_a: 0.0,
                 friction_nm: 0.0,
@@ -256,7 +257,7 @@ impl ActuatorModel {
         }
     }
 
-    /// Prepares a substep of length `h` from the joint speed and angle now and the limited
+    /// Prepares a substep of length `h` from the joint speed now and the limited
     /// voltages at the start and end of the substep; returns the joint load and what
     /// [`ActuatorModel::finish`] needs.
     pub fn prepare(
@@ -264,7 +265,6 @@ impl ActuatorModel {
         state: &ActuatorState,
         vin_v: (f64, f64),
         omega2: f64,
-        theta2: f64,
         h: f64,
         scheme: CouplingScheme,
     ) -> (JointLoad, Pending) {
@@ -291,7 +291,6 @@ impl ActuatorModel {
                 let u = RotorInputs {
                     vin_v,
                     omega2,
-                    theta2,
                     h,
                     theta,
                 };
@@ -308,12 +307,13 @@ impl ActuatorModel {
         }
     }
 
-    /// Finishes the substep once the joint speed at its end, `omega2_new`, is known.
+    /// Finishes the substep once the joint speed and angle at its end are known.
     pub fn finish(
         &self,
         state: &mut ActuatorState,
         pending: &Pending,
         omega2_new: f64,
+        theta2_new: f64,
         vin_end_v: f64,
         h: f64,
     ) {
@@ -322,8 +322,8 @@ impl ActuatorModel {
                 p.finish(s, pe, omega2_new, vin_end_v, h)
             }
             (_, ActuatorState::Rotor(s), Pending::Rotor(pe)) => {
-                if let Some((d, _, _)) = self.rotor() {
-                    drive::finish(d, s, pe, omega2_new, vin_end_v);
+                if let Some((d, _, series)) = self.rotor() {
+                    drive::finish(d, &series, s, pe, omega2_new, theta2_new, vin_end_v);
                 }
             }
             _ => {}
@@ -359,7 +359,7 @@ impl ActuatorModel {
             },
             (_, ActuatorState::Rotor(s)) => {
                 let tau = self.rotor().map_or(0.0, |(_, _, series)| {
-                    drive::series_torque(&series, s, omega2, theta2)
+                    drive::series_torque(&series, s, omega2)
                 });
                 ActuatorOutputs {
                     vin_v: vin,
@@ -375,13 +375,7 @@ impl ActuatorModel {
     }
 
     /// Power flows and stored energy at the reported state (see [`PowerFlows`]).
-    pub fn power(
-        &self,
-        state: &ActuatorState,
-        o: &ActuatorOutputs,
-        omega2: f64,
-        theta2: f64,
-    ) -> PowerFlows {
+    pub fn power(&self, state: &ActuatorState, o: &ActuatorOutputs, omega2: f64) -> PowerFlows {
         let mech = o.tau_nm * omega2;
         match (self, state) {
             (ActuatorModel::Ideal(_), _) => PowerFlows {
@@ -418,7 +412,7 @@ impl ActuatorModel {
                         + f.viscous_nms_per_rad * w1 * w1,
                     stored_j: 0.5 * d.jd_kgm2() * w1 * w1
                         + 0.5 * d.inductance_h * i * i
-                        + series.stored_j(s.theta1_rad, theta2),
+                        + series.stored_j(s.twist_rad),
                 }
             }
             _ => PowerFlows::default(),

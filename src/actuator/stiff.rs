@@ -42,8 +42,10 @@ pub struct StiffState {
     pub current_a: f64,
     /// The motor torque at the gearbox output at the end of the last substep, N·m.
     pub motor_torque_nm: f64,
-    /// Joint acceleration over the last substep, rad/s² (for the reported torque).
+    /// Joint acceleration at the end of the last substep, rad/s² (for the reported torque).
     pub accel_rad_s2: f64,
+    /// ω2 at the start of the last substep (the history of the acceleration estimate).
+    pub omega2_prev: Option<f64>,
     /// The efficiency factor of the last substep.
     pub efficiency_factor: f64,
 }
@@ -144,7 +146,14 @@ impl StiffParams {
         };
         s.efficiency_factor = pe.efficiency_factor;
         s.motor_torque_nm = pe.efficiency_factor * d.gk() * s.current_a;
-        s.accel_rad_s2 = (omega2_new - pe.omega2_old) / h;
+        // The acceleration at the sample time, for the reflected-inertia reaction Jd·ω2':
+        // the second-order backward difference (BDF2) once there is history, so the reported
+        // torque is not half a step late (which would show as a phase lag of ω·h/2).
+        s.accel_rad_s2 = match s.omega2_prev {
+            Some(w_prev) => (3.0 * omega2_new - 4.0 * pe.omega2_old + w_prev) / (2.0 * h),
+            None => (omega2_new - pe.omega2_old) / h,
+        };
+        s.omega2_prev = Some(pe.omega2_old);
     }
 
     /// The torque the actuator exerts on the link, N·m (see the module docs).

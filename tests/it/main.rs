@@ -1,5 +1,6 @@
 //! svasim's integration tests: one binary, a module per concern.
 
+mod actuators;
 mod bench_rig;
 mod cli;
 mod common;
