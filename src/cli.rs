@@ -63,37 +63,7 @@ pub enum Command {
     /// Measure the output impedance Z = τ/ω at a joint by back-driving it in simulation
     /// (sinusoids, or constant speeds with --mode speed); writes a CSV, a Bode plot (PNG
     /// and SVG) and prints the table beside the closed form.
-    Impedance {
-        /// The scenario file (TOML).
-        scenario: PathBuf,
-        /// The joint to back-drive.
-        #[arg(long)]
-        joint: String,
-        /// `frequency` (sinusoids from fmin to fmax) or `speed` (constant speeds).
-        #[arg(long, default_value = "frequency")]
-        mode: String,
-        /// Lowest frequency, Hz (frequency mode) or speed, rad/s (speed mode).
-        #[arg(long, default_value_t = 0.1)]
-        fmin: f64,
-        /// Highest frequency, Hz (frequency mode) or speed, rad/s (speed mode).
-        #[arg(long, default_value_t = 50.0)]
-        fmax: f64,
-        /// Number of frequencies (log-spaced) or speeds (evenly spaced).
-        #[arg(long, default_value_t = 15)]
-        points: usize,
-        /// Back-driving speed amplitude, rad/s (frequency mode).
-        #[arg(long, default_value_t = 1.0)]
-        amplitude: f64,
-        /// Comma-separated actuator kinds.
-        #[arg(long, default_value = "sva,stiff,sea")]
-        actuators: String,
-        /// Run the scenario's own command instead of shorting the motor.
-        #[arg(long)]
-        under_command: bool,
-        /// Output folder.
-        #[arg(long, default_value = "runs")]
-        out: PathBuf,
-    },
+    Impedance(crate::impedance_cli::Request),
     /// Validate URDF (.urdf) and scenario (.toml) files without running them.
     Check {
         /// Files to check.
@@ -122,29 +92,7 @@ pub fn main(cli: Cli) -> Result<ExitCode> {
             actuators,
             out,
         } => cmd_compare(&scenario, &actuators, &out),
-        Command::Impedance {
-            scenario,
-            joint,
-            mode,
-            fmin,
-            fmax,
-            points,
-            amplitude,
-            actuators,
-            under_command,
-            out,
-        } => crate::impedance_cli::run(&crate::impedance_cli::Request {
-            scenario,
-            joint,
-            mode,
-            fmin,
-            fmax,
-            points,
-            amplitude,
-            actuators,
-            under_command,
-            out,
-        }),
+        Command::Impedance(req) => crate::impedance_cli::run(&req),
         Command::Bench { scenarios, repeat } => {
             let report = bench::run(&scenarios, repeat.max(1))?;
             print!("{}", report.table());

@@ -14,27 +14,36 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// The command line of `svasim impedance`.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, clap::Args)]
 pub struct Request {
-    /// Scenario file.
+    /// The scenario file (TOML).
     pub scenario: PathBuf,
-    /// Joint name.
+    /// The joint to back-drive.
+    #[arg(long)]
     pub joint: String,
-    /// "frequency" or "speed".
+    /// `frequency` (sinusoids from fmin to fmax) or `speed` (constant speeds).
+    #[arg(long, default_value = "frequency")]
     pub mode: String,
-    /// Lowest frequency (Hz) or speed (rad/s).
+    /// Lowest frequency, Hz (frequency mode) or speed, rad/s (speed mode).
+    #[arg(long, default_value_t = 0.1)]
     pub fmin: f64,
-    /// Highest frequency (Hz) or speed (rad/s).
+    /// Highest frequency, Hz (frequency mode) or speed, rad/s (speed mode).
+    #[arg(long, default_value_t = 50.0)]
     pub fmax: f64,
-    /// Number of points.
+    /// Number of frequencies (log-spaced) or speeds (evenly spaced).
+    #[arg(long, default_value_t = 15)]
     pub points: usize,
-    /// Speed amplitude in frequency mode, rad/s.
+    /// Back-driving speed amplitude, rad/s (frequency mode).
+    #[arg(long, default_value_t = 1.0)]
     pub amplitude: f64,
-    /// Actuator kinds, comma-separated.
+    /// Comma-separated actuator kinds.
+    #[arg(long, default_value = "sva,stiff,sea")]
     pub actuators: String,
-    /// Keep the scenario's command.
+    /// Run the scenario's own command instead of shorting the motor.
+    #[arg(long)]
     pub under_command: bool,
     /// Output folder.
+    #[arg(long, default_value = "runs")]
     pub out: PathBuf,
 }
 

@@ -315,21 +315,22 @@ impl Physics {
     /// Dry friction (N·m or N) on each DoF, solved by rapier as a bounded constraint
     /// (URDF `<dynamics friction>`, MuJoCo's `frictionloss`).
     pub fn set_dry_friction(&mut self, friction: &[f64]) {
-        let Some(mb) = self
-            .world
-            .multibody_joints
-            .get_multibody_mut(self.multibody)
-        else {
-            return;
-        };
-        for (i, &a) in self.assembly_ids.iter().enumerate() {
-            mb.frictions_mut()[a] = friction[i];
-        }
+        self.set_per_dof(friction, Multibody::frictions_mut);
     }
 
     /// Extra inertia on each DoF (kg·m² or kg): the reflected rotor inertia of a rigidly
     /// geared actuator (MuJoCo's `armature`).
     pub fn set_armature(&mut self, armature: &[f64]) {
+        self.set_per_dof(armature, Multibody::armature_mut);
+    }
+
+    /// Writes one value per DoF (in our DoF order) into one of the multibody's per-DoF
+    /// vectors, which rapier indexes by assembly id.
+    fn set_per_dof(
+        &mut self,
+        values: &[f64],
+        field: fn(&mut Multibody) -> &mut nalgebra::DVector<f64>,
+    ) {
         let Some(mb) = self
             .world
             .multibody_joints
@@ -337,8 +338,9 @@ impl Physics {
         else {
             return;
         };
+        let v = field(mb);
         for (i, &a) in self.assembly_ids.iter().enumerate() {
-            mb.armature_mut()[a] = armature[i];
+            v[a] = values[i];
         }
     }
 
