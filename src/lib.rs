@@ -24,6 +24,7 @@ pub mod par;
 pub mod physics;
 pub mod plot;
 pub mod record;
+pub mod reference;
 pub mod runner;
 pub mod scenario;
 pub mod summary;

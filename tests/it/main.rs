@@ -9,4 +9,5 @@ mod joint_torque;
 mod joints;
 mod multibody;
 mod recording;
+mod reference;
 mod table5;
