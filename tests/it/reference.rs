@@ -34,8 +34,8 @@ fn free_swing_error(robot: &str, dt: f64) -> f64 {
         for _ in 0..per {
             reference.rk4_step(&mut qr, &mut vr, &vec![0.0; n], h_ref);
         }
-        for i in 0..n {
-            err = err.max((ph.q(i) - qr[i]).abs());
+        for (i, q_ref) in qr.iter().enumerate() {
+            err = err.max((ph.q(i) - q_ref).abs());
         }
     }
     err
