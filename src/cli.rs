@@ -2,6 +2,7 @@
 //! files for a user is here or in [`crate::output`].
 
 use crate::bench;
+use crate::compare;
 use crate::control::ControlLaw;
 use crate::drive::{self, DriveOptions};
 use crate::driver::fake_drive::{self, FakeDriveConfig, FakeFaults};
@@ -10,6 +11,7 @@ use crate::identify::{self, IdentifyOptions};
 use crate::model::load_urdf;
 use crate::output::{self, RunFiles};
 use crate::record;
+use crate::record::SeriesLog;
 use crate::riglog::{Calibration, RigLog};
 use crate::runner::{self, Logging};
 use crate::scenario;
@@ -51,6 +53,23 @@ pub enum Command {
         #[arg(long, default_value = "runs")]
         out: PathBuf,
     },
+    /// Run a scenario once per actuator kind (every actuated joint swapped, all else
+    /// equal); writes DIR/<name>.rrd (variants under <actuator>/…), DIR/<name>.<actuator>.csv
+    /// and DIR/<name>.compare.json, and prints the metrics side by side.
+    Compare {
+        /// The scenario file (TOML).
+        scenario: PathBuf,
+        /// Comma-separated actuator kinds: sva, stiff, sea, ideal, none.
+        #[arg(long, default_value = "sva,stiff,sea,ideal")]
+        actuators: String,
+        /// Output folder.
+        #[arg(long, default_value = "runs")]
+        out: PathBuf,
+    },
+    /// Measure the output impedance Z = τ/ω at a joint by back-driving it in simulation
+    /// (sinusoids, or constant speeds with --mode speed); writes a CSV, a Bode plot (PNG
+    /// and SVG) and prints the table beside the closed form.
+    Impedance(crate::impedance_cli::Request),
     /// Validate URDF (.urdf) and scenario (.toml) files without running them.
     Check {
         /// Files to check.
@@ -161,6 +180,12 @@ pub fn main(cli: Cli) -> Result<ExitCode> {
             counts_per_rev,
             duration_s,
         } => cmd_fake_drive(&scenario, listen, counts_per_rev, duration_s),
+        Command::Compare {
+            scenario,
+            actuators,
+            out,
+        } => cmd_compare(&scenario, &actuators, &out),
+        Command::Impedance(req) => crate::impedance_cli::run(&req),
         Command::Bench { scenarios, repeat } => {
             let report = bench::run(&scenarios, repeat.max(1))?;
             print!("{}", report.table());
@@ -170,7 +195,7 @@ pub fn main(cli: Cli) -> Result<ExitCode> {
 }
 
 /// Fails early, before a run, when the output folder cannot be created.
-fn prepare_out_dir(out: &Path) -> Result<()> {
+pub(crate) fn prepare_out_dir(out: &Path) -> Result<()> {
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
     if !out.is_dir() {
@@ -308,6 +333,40 @@ fn cmd_fake_drive(
         report.ignored,
         report.mean_period_s
     );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_compare(path: &Path, actuators: &str, out: &Path) -> Result<ExitCode> {
+    let kinds = compare::parse_kinds(actuators)?;
+    let scn = scenario::load(path)?;
+    for &k in &kinds {
+        compare::variant(&scn, k)?;
+    }
+    prepare_out_dir(out)?;
+    let variants = compare::run(&scn, &kinds)?;
+    let mut columns = SeriesLog::default();
+    for v in &variants {
+        let cols = output::series_log_prefixed(&v.log, v.kind.name());
+        record::write_csv(
+            &out.join(format!("{}.{}.csv", scn.name, v.kind.name())),
+            &output::series_log(&v.log),
+        )?;
+        columns.times_s = cols.times_s;
+        columns.series.extend(cols.series);
+    }
+    let rrd = out.join(format!("{}.rrd", scn.name));
+    record::write_rrd(&rrd, "svasim", &columns)?;
+    let json_path = out.join(format!("{}.compare.json", scn.name));
+    record::write_json(&json_path, &compare::json(&scn, &variants))?;
+    print!("{}", compare::table(&scn, &variants));
+    for v in &variants {
+        println!(
+            "wrote {}",
+            out.join(format!("{}.{}.csv", scn.name, v.kind.name()))
+                .display()
+        );
+    }
+    println!("wrote {}\nwrote {}", rrd.display(), json_path.display());
     Ok(ExitCode::SUCCESS)
 }
 

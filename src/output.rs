@@ -27,7 +27,14 @@ pub fn entity_path(joint: &str, channel: &str) -> String {
 
 /// The run's samples as columns for the recorder.
 pub fn series_log(log: &RunLog) -> SeriesLog {
+    series_log_prefixed(log, "")
+}
+
+/// The same, with every entity path under `prefix/` (one variant of a comparison); the
+/// CSV column names carry the prefix too, so columns of variants never clash.
+pub fn series_log_prefixed(log: &RunLog, prefix: &str) -> SeriesLog {
     columns(
+        prefix,
         &log.joint_names,
         &log.times_s,
         &log.samples,
@@ -66,6 +73,7 @@ pub const DRIVE_CHANNELS: [DriveChannel; 13] = [
 /// A drive run's samples as columns for the recorder.
 pub fn drive_series_log(log: &DriveLog) -> SeriesLog {
     columns(
+        "",
         &log.joint_names,
         &log.times_s,
         &log.samples,
@@ -76,19 +84,26 @@ pub fn drive_series_log(log: &DriveLog) -> SeriesLog {
 /// A named getter of one quantity from a sample of type `S`.
 type ChannelOf<S> = (&'static str, fn(&S) -> f64);
 
-/// Per joint and channel, one series named `joints/<joint>/<channel>` and `<joint>.<channel>`.
+/// Per joint and channel, one series named `[prefix/]joints/<joint>/<channel>` and
+/// `[prefix.]<joint>.<channel>`.
 fn columns<S>(
+    prefix: &str,
     names: &[String],
     times_s: &[f64],
     samples: &[Vec<S>],
     channels: &[ChannelOf<S>],
 ) -> SeriesLog {
+    let (pp, cp) = if prefix.is_empty() {
+        (String::new(), String::new())
+    } else {
+        (format!("{prefix}/"), format!("{prefix}."))
+    };
     let mut series = Vec::new();
     for (j, name) in names.iter().enumerate() {
         for (ch, get) in channels {
             series.push(Series {
-                entity_path: entity_path(name, ch),
-                csv_column: format!("{name}.{ch}"),
+                entity_path: format!("{pp}{}", entity_path(name, ch)),
+                csv_column: format!("{cp}{name}.{ch}"),
                 values: samples.iter().map(|s| get(&s[j])).collect(),
             });
         }

@@ -146,7 +146,7 @@ impl Sim {
         let o: ActuatorOutputs = js
             .actuator
             .outputs(&self.actuators[j], vin_v, omega2, theta2);
-        let p = js.actuator.power(&self.actuators[j], &o, omega2, theta2);
+        let p = js.actuator.power(&self.actuators[j], &o, omega2);
         JointSample {
             vin_v: o.vin_v,
             omega1_rad_s: o.omega1_rad_s,
@@ -187,11 +187,10 @@ impl Sim {
         let mut friction_changed = false;
         for (j, js) in scn.joints.iter().enumerate() {
             let omega2 = self.physics.qd(j);
-            let theta2 = self.physics.q(j);
             let act = &js.actuator;
             let v = (act.saturate(vin(j, t0)), act.saturate(vin(j, t1)));
             let (load, pending): (JointLoad, Pending) =
-                act.prepare(&self.actuators[j], v, omega2, theta2, h, scn.coupling);
+                act.prepare(&self.actuators[j], v, omega2, h, scn.coupling);
             // The joint's own viscous damping, weighted like the actuator coupling.
             let b = js.damping_nms_per_rad;
             let mut dof = DofLoad {
@@ -228,8 +227,15 @@ impl Sim {
         for (j, js) in scn.joints.iter().enumerate() {
             let omega2 = self.physics.qd(j);
             let v1 = js.actuator.saturate(vin(j, t1));
-            js.actuator
-                .finish(&mut self.actuators[j], &self.pending[j], omega2, v1, h);
+            let theta2 = self.physics.q(j);
+            js.actuator.finish(
+                &mut self.actuators[j],
+                &self.pending[j],
+                omega2,
+                theta2,
+                v1,
+                h,
+            );
             self.env_tau[j] = match &js.backdrive {
                 Backdrive::None => 0.0,
                 Backdrive::Speed {

@@ -1,5 +1,6 @@
 //! svasim's integration tests: one binary, a module per concern.
 
+mod actuators;
 mod bench_rig;
 mod cli;
 mod common;
@@ -10,6 +11,7 @@ mod joint_torque;
 mod joints;
 mod multibody;
 mod recording;
+mod reference;
 mod replay;
 mod table5;
 mod udp;
