@@ -204,8 +204,29 @@ pub(crate) fn prepare_out_dir(out: &Path) -> Result<()> {
     Ok(())
 }
 
+/// `run` and `compare` apply the open-loop command; a closed-loop controller would be
+/// silently skipped there, so it is refused with a pointer to `drive`.
+fn refuse_closed_loop(scn: &scenario::Scenario, command: &str) -> Result<()> {
+    use crate::control::ControllerSpec;
+    if let Some(js) = scn.joints.iter().find(|j| {
+        matches!(
+            j.controller,
+            ControllerSpec::Torque { .. } | ControllerSpec::Impedance { .. }
+        )
+    }) {
+        bail!(
+            "{}: joints.{}.controller: `svasim {command}` applies the open-loop command only; run this closed-loop controller with `svasim drive {} --driver sim`",
+            scn.source.display(),
+            js.name,
+            scn.source.display()
+        );
+    }
+    Ok(())
+}
+
 fn cmd_run(path: &Path, out: &Path) -> Result<ExitCode> {
     let scn = scenario::load(path)?;
+    refuse_closed_loop(&scn, "run")?;
     prepare_out_dir(out)?;
     let started = Instant::now();
     let log = runner::run(&scn, Logging::Every(scn.output.log_every_n_steps))?;
@@ -339,6 +360,7 @@ fn cmd_fake_drive(
 fn cmd_compare(path: &Path, actuators: &str, out: &Path) -> Result<ExitCode> {
     let kinds = compare::parse_kinds(actuators)?;
     let scn = scenario::load(path)?;
+    refuse_closed_loop(&scn, "compare")?;
     for &k in &kinds {
         compare::variant(&scn, k)?;
     }

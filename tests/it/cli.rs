@@ -48,19 +48,40 @@ fn every_shipped_scenario_checks_and_runs() {
         let (ok, _, stderr) = svasim(&["check", &s]);
         assert!(ok, "{s}: {stderr}");
         let out = scratch(&format!("run-{}", s.replace('/', "_")));
-        let (ok, stdout, stderr) = svasim(&["run", &s, "--out", out.to_str().unwrap()]);
-        assert!(ok, "{s}: {stderr}");
-        assert!(stdout.contains("wrote"), "{s}: {stdout}");
         let stem = std::path::Path::new(&s)
             .file_stem()
             .unwrap()
             .to_string_lossy()
             .into_owned();
+        let (ok, stdout, stderr) = svasim(&["run", &s, "--out", out.to_str().unwrap()]);
+        let summary_file = if ok {
+            format!("{stem}.summary.json")
+        } else {
+            // A closed-loop scenario is refused by `run`, in one line naming the controller
+            // and the command that runs it.
+            assert!(
+                stderr.contains(".controller:") && stderr.contains("svasim drive"),
+                "{s}: {stderr}"
+            );
+            assert_eq!(std::fs::read_dir(&out).unwrap().count(), 0);
+            let (ok, _, stderr) = svasim(&[
+                "drive",
+                &s,
+                "--driver",
+                "sim",
+                "--out",
+                out.to_str().unwrap(),
+            ]);
+            assert!(ok, "{s}: {stderr}");
+            format!("{stem}.drive-sim.summary.json")
+        };
+        assert!(!ok || stdout.contains("wrote"), "{s}: {stdout}");
         let summary: serde_json::Value = serde_json::from_str(
-            &std::fs::read_to_string(out.join(format!("{stem}.summary.json"))).unwrap(),
+            &std::fs::read_to_string(out.join(&summary_file))
+                .unwrap_or_else(|e| panic!("{s}: {summary_file}: {e}")),
         )
         .unwrap();
-        assert_eq!(summary["complete"], true);
+        assert_eq!(summary["complete"], true, "{s}");
     }
 }
 
