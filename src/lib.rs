@@ -16,6 +16,7 @@ pub mod actuator;
 pub mod bench;
 pub mod cli;
 pub mod model;
+pub mod monitor;
 pub mod output;
 pub mod physics;
 pub mod record;

@@ -1,8 +1,16 @@
-//! Turning a run into files: the recording, the CSV and the summary. The edge between the
-//! pure simulation and the file system.
+//! Turning a run into files and pictures: the recording (geometry, poses, time series,
+//! events and the viewer layout), the CSV and the summary. The edge between the pure
+//! simulation and the file system: [`RunWriter`] is the runner's [`Sink`] for `svasim run`.
 
-use crate::record::{self, RecordError, Series, SeriesLog};
-use crate::runner::{JointSample, RunLog};
+use crate::model::{ArmModel, DrawnShape, DrawnVisual, Geometry};
+use crate::monitor::Event;
+use crate::record::{
+    self, Body, CsvStream, Layout, Pose, RecordError, RecordingLayout, RrdStream, RrdTarget, Scene,
+    Series, SeriesLog, SeriesSpec, Shape, ShapeKind, View, ViewKind, Viewer,
+};
+use crate::runner::{self, Frame, JointSample, Logging, RunLog, Sink, SinkError};
+use crate::scenario::Scenario;
+use nalgebra::Isometry3;
 use std::path::{Path, PathBuf};
 
 /// A logged quantity: its name suffix and how to read it from a sample.
@@ -19,9 +27,29 @@ pub const JOINT_CHANNELS: [Channel; 6] = [
     ("theta2_rad", |s| s.theta2_rad),
 ];
 
+/// Per-joint quantities in the recording only (the CSV keeps its documented columns).
+pub const RECORDING_ONLY_CHANNELS: [Channel; 1] = [("current_a", |s| s.current_a)];
+
+/// Entity path of the 3-D space.
+pub const WORLD: &str = "world";
+/// Entity path under which each robot link is a body: `world/robot/<link>`.
+pub const ROBOT: &str = "world/robot";
+/// Entity path of joint-limit events (text log entries).
+pub const LIMIT_EVENTS: &str = "events/limits";
+/// Reserved for the patient issue: interaction force series per cuff, `cuffs/<cuff>/…`.
+pub const CUFFS: &str = "cuffs";
+/// Reserved: impedance estimates per joint, `impedance/<joint>/…`.
+pub const IMPEDANCE: &str = "impedance";
+
 /// The entity path of a joint channel in the recording.
 pub fn entity_path(joint: &str, channel: &str) -> String {
     format!("joints/{joint}/{channel}")
+}
+
+/// The entity path of a link's body: `world/robot/<link>` (the link name escaped as one
+/// path part).
+pub fn link_entity_path(link: &str) -> String {
+    record::entity_path_of(&["world", "robot", link])
 }
 
 /// The run's samples as columns for the recorder.
@@ -64,20 +92,390 @@ impl RunFiles {
     }
 }
 
-/// Writes the recording, the CSV and the summary (each atomically; the summary last, so
-/// a summary on disk means the other files were written).
-pub fn write_run(
-    files: &RunFiles,
-    app_id: &str,
-    log: &RunLog,
-    summary: &serde_json::Value,
-) -> Result<(), RecordError> {
-    let columns = series_log(log);
-    if let Some(p) = &files.rrd {
-        record::write_rrd(p, app_id, &columns)?;
+fn pose(iso: &Isometry3<f64>) -> Pose {
+    let t = iso.translation.vector;
+    let q = iso.rotation.quaternion().coords;
+    Pose {
+        translation_m: [t.x, t.y, t.z],
+        rotation_xyzw: [q.x, q.y, q.z, q.w],
     }
-    if let Some(p) = &files.csv {
-        record::write_csv(p, &columns)?;
+}
+
+/// Colour of a visual the URDF gives none: a neutral light grey-blue.
+const DEFAULT_RGBA: [u8; 4] = [160, 170, 185, 255];
+/// Colour of an equivalent-inertia box standing in for a missing mesh: translucent orange,
+/// so it is not mistaken for the real part.
+const STAND_IN_RGBA: [u8; 4] = [235, 140, 40, 150];
+
+fn rgba8(c: [f64; 4]) -> [u8; 4] {
+    c.map(|x| (x.clamp(0.0, 1.0) * 255.0).round() as u8)
+}
+
+/// The 3-D scene of `model`: one body per link at `world/robot/<link>`, with its visuals
+/// (resolved by [`ArmModel::resolve_visuals`]) as `visual/<k>` (or `inertia_box` for a
+/// stand-in). Links that move get a pose per logged row; the others one static pose, their
+/// world pose at q = 0.
+pub fn scene(model: &ArmModel, drawn: &[Vec<DrawnVisual>]) -> Scene {
+    let moving = model.moving_links();
+    // World poses at q = 0, for the links that never move.
+    let mut at_zero = vec![Isometry3::identity(); model.links.len()];
+    for j in &model.joints {
+        at_zero[j.child.0] = at_zero[j.parent.0] * j.origin;
     }
+    let bodies = model
+        .links
+        .iter()
+        .enumerate()
+        .map(|(l, link)| {
+            let mut k = 0;
+            let shapes = drawn[l]
+                .iter()
+                .map(|v| {
+                    let name = if v.stand_in {
+                        "inertia_box".to_string()
+                    } else {
+                        k += 1;
+                        format!("visual/{}", k - 1)
+                    };
+                    let kind = match &v.shape {
+                        DrawnShape::Mesh {
+                            path,
+                            format,
+                            scale,
+                        } => ShapeKind::Mesh {
+                            path: path.clone(),
+                            media_type: format.media_type(),
+                            scale: [scale.x, scale.y, scale.z],
+                        },
+                        DrawnShape::Primitive(g) => primitive(g),
+                    };
+                    let rgba = match (v.stand_in, v.rgba) {
+                        (true, _) => STAND_IN_RGBA,
+                        (false, Some(c)) => rgba8(c),
+                        (false, None) => DEFAULT_RGBA,
+                    };
+                    Shape {
+                        name,
+                        pose: pose(&v.origin),
+                        kind,
+                        rgba,
+                    }
+                })
+                .collect();
+            Body {
+                entity_path: link_entity_path(&link.name),
+                moving: moving[l],
+                pose: pose(&at_zero[l]),
+                shapes,
+            }
+        })
+        .collect();
+    Scene {
+        root: WORLD.into(),
+        bodies,
+    }
+}
+
+fn primitive(g: &Geometry) -> ShapeKind {
+    match *g {
+        Geometry::Box { size_m } => ShapeKind::Box {
+            half_size_m: [size_m.x / 2.0, size_m.y / 2.0, size_m.z / 2.0],
+        },
+        Geometry::Cylinder { radius_m, length_m } => ShapeKind::Cylinder { radius_m, length_m },
+        Geometry::Capsule { radius_m, length_m } => ShapeKind::Capsule { radius_m, length_m },
+        Geometry::Sphere { radius_m } => ShapeKind::Sphere { radius_m },
+        // Meshes arrive resolved, as `DrawnShape::Mesh`; a bare URI here would be a bug
+        // upstream, and an empty box shows it without failing the run.
+        Geometry::Mesh { .. } => ShapeKind::Box {
+            half_size_m: [0.0; 3],
+        },
+    }
+}
+
+/// Titles of the panels of the layout, for tests and the README.
+pub mod panels {
+    /// The 3-D view.
+    pub const ARM: &str = "Arm (3-D)";
+    /// Actuator torque on each joint.
+    pub const TORQUE: &str = "Actuator torque τ (N·m)";
+    /// Gearbox output and joint speeds.
+    pub const SPEEDS: &str = "Speeds ω1 (gearbox), ω2 (joint) (rad/s)";
+    /// Interaction force per cuff (empty until a run has cuffs).
+    pub const CUFF_FORCE: &str = "Interaction force per cuff (N)";
+    /// Impedance where a run measures it (empty otherwise).
+    pub const IMPEDANCE: &str = "Impedance";
+    /// Motor voltage and current.
+    pub const MOTOR: &str = "Motor: Vin (V), current (A)";
+    /// Angles.
+    pub const ANGLES: &str = "Angles θ1 (gearbox), θ2 (joint) (rad)";
+    /// Events.
+    pub const EVENTS: &str = "Events";
+}
+
+/// The layout a run's recording opens with: the arm in 3-D above the event log on the left;
+/// on the right actuator torque and ω1/ω2 plots, and tabs for the cuff forces, impedance,
+/// motor voltage and current, and angles.
+pub fn layout(joints: &[String]) -> Layout {
+    let series = |channels: &[&str]| -> Vec<String> {
+        joints
+            .iter()
+            .flat_map(|j| {
+                channels
+                    .iter()
+                    .map(move |c| format!("/{}", entity_path(j, c)))
+            })
+            .collect()
+    };
+    let plot = |name: &str, contents: Vec<String>| {
+        Layout::View(View {
+            kind: ViewKind::TimeSeries,
+            name: name.into(),
+            origin: "/".into(),
+            contents,
+        })
+    };
+    let left = Layout::Vertical(vec![
+        (
+            Layout::View(View {
+                kind: ViewKind::Spatial3D,
+                name: panels::ARM.into(),
+                origin: format!("/{WORLD}"),
+                contents: vec![format!("/{WORLD}")],
+            }),
+            3.0,
+        ),
+        (
+            Layout::View(View {
+                kind: ViewKind::TextLog,
+                name: panels::EVENTS.into(),
+                origin: "/events".into(),
+                contents: vec!["/events".into()],
+            }),
+            1.0,
+        ),
+    ]);
+    let right = Layout::Vertical(vec![
+        (plot(panels::TORQUE, series(&["tau_nm"])), 1.0),
+        (
+            plot(panels::SPEEDS, series(&["omega1_rad_s", "omega2_rad_s"])),
+            1.0,
+        ),
+        (
+            Layout::Tabs(vec![
+                plot(panels::CUFF_FORCE, vec![format!("/{CUFFS}")]),
+                plot(panels::IMPEDANCE, vec![format!("/{IMPEDANCE}")]),
+                plot(panels::MOTOR, series(&["vin_v", "current_a"])),
+                plot(panels::ANGLES, series(&["theta1_rad", "theta2_rad"])),
+            ]),
+            1.0,
+        ),
+    ]);
+    Layout::Horizontal(vec![(left, 1.2), (right, 1.0)])
+}
+
+/// At most this many samples are kept in memory for the summary (its settling check looks a
+/// tenth of the run back), so memory does not grow with the run's length.
+const SUMMARY_SAMPLES: usize = 1000;
+
+/// At most this many events are kept for the summary.
+const SUMMARY_EVENTS: usize = 100;
+
+/// The runner's sink for `svasim run`: streams each frame to the recording and the CSV as it
+/// comes, keeps a bounded sample of the run for the summary, and collects events.
+pub struct RunWriter {
+    rrd: Option<RrdStream>,
+    csv: Option<CsvStream>,
+    moving: Vec<usize>,
+    scalars: Vec<f64>,
+    csv_row: Vec<f64>,
+    poses: Vec<Pose>,
+    summary_every: usize,
+    summary: RunLog,
+    /// Whether the last sample kept for the summary is off the summary grid (the latest
+    /// frame, kept until the next one replaces it).
+    trailing: bool,
+    samples: usize,
+    events: Vec<Event>,
+    events_total: usize,
+}
+
+/// What a finished [`RunWriter`] hands back.
+#[derive(Debug)]
+pub struct Written {
+    /// A bounded sample of the run (the last frame included) for the summary.
+    pub summary_log: RunLog,
+    /// Frames written.
+    pub samples: usize,
+    /// The first events (up to 100).
+    pub events: Vec<Event>,
+    /// All events.
+    pub events_total: usize,
+    /// A warning from the live viewer, if it did not take all the data.
+    pub viewer_warning: Option<String>,
+}
+
+impl RunWriter {
+    /// Opens the outputs of a run of `scn` logged every `every` steps: the recording (to
+    /// `files.rrd` and/or `viewer`), with the robot drawn from `drawn`, and the CSV.
+    pub fn create(
+        files: &RunFiles,
+        scn: &Scenario,
+        drawn: &[Vec<DrawnVisual>],
+        viewer: Viewer,
+        every: usize,
+    ) -> Result<Self, RecordError> {
+        let names: Vec<String> = scn.joints.iter().map(|j| j.name.clone()).collect();
+        let mut series = Vec::new();
+        for name in &names {
+            for (ch, _) in JOINT_CHANNELS.iter().chain(&RECORDING_ONLY_CHANNELS) {
+                series.push(SeriesSpec {
+                    entity_path: entity_path(name, ch),
+                    label: format!("{name}.{ch}"),
+                });
+            }
+        }
+        let scene = scene(&scn.robot, drawn);
+        let moving: Vec<usize> = scene
+            .bodies
+            .iter()
+            .enumerate()
+            .filter(|(_, b)| b.moving)
+            .map(|(l, _)| l)
+            .collect();
+        let target = RrdTarget {
+            file: files.rrd.clone(),
+            viewer,
+        };
+        let rrd = if target.file.is_some() || target.viewer != Viewer::None {
+            let layout = RecordingLayout {
+                series,
+                scene,
+                blueprint: Some(layout(&names)),
+            };
+            Some(RrdStream::create(&target, "svasim", &scn.name, &layout)?)
+        } else {
+            None
+        };
+        let csv = match &files.csv {
+            Some(p) => {
+                let columns: Vec<String> = names
+                    .iter()
+                    .flat_map(|n| JOINT_CHANNELS.iter().map(move |(c, _)| format!("{n}.{c}")))
+                    .collect();
+                let refs: Vec<&str> = columns.iter().map(String::as_str).collect();
+                Some(CsvStream::create(p, &refs)?)
+            }
+            None => None,
+        };
+        let frames = scn.n_steps() / every.max(1) + 1;
+        Ok(RunWriter {
+            rrd,
+            csv,
+            moving,
+            scalars: Vec::new(),
+            csv_row: Vec::new(),
+            poses: Vec::new(),
+            summary_every: every.max(1) * frames.div_ceil(SUMMARY_SAMPLES).max(1),
+            summary: RunLog::for_scenario(scn),
+            trailing: false,
+            samples: 0,
+            events: Vec::new(),
+            events_total: 0,
+        })
+    }
+
+    /// Completes every file (each renamed over its target only now).
+    pub fn finish(mut self) -> Result<Written, RecordError> {
+        let viewer_warning = match self.rrd.take() {
+            Some(r) => r.finish()?,
+            None => None,
+        };
+        if let Some(c) = self.csv.take() {
+            c.finish()?;
+        }
+        Ok(Written {
+            summary_log: self.summary,
+            samples: self.samples,
+            events: self.events,
+            events_total: self.events_total,
+            viewer_warning,
+        })
+    }
+}
+
+impl Sink for RunWriter {
+    fn wants_link_poses(&self) -> bool {
+        self.rrd.is_some() && !self.moving.is_empty()
+    }
+
+    fn frame(&mut self, frame: &Frame) -> Result<(), SinkError> {
+        self.samples += 1;
+        if let Some(rrd) = &mut self.rrd {
+            self.scalars.clear();
+            for s in frame.joints {
+                for (_, get) in JOINT_CHANNELS.iter().chain(&RECORDING_ONLY_CHANNELS) {
+                    self.scalars.push(get(s));
+                }
+            }
+            self.poses.clear();
+            self.poses
+                .extend(self.moving.iter().map(|&l| pose(&frame.link_poses[l])));
+            rrd.push(frame.step as i64, frame.t_s, &self.scalars, &self.poses)?;
+        }
+        if let Some(csv) = &mut self.csv {
+            self.csv_row.clear();
+            for s in frame.joints {
+                self.csv_row
+                    .extend(JOINT_CHANNELS.iter().map(|(_, get)| get(s)));
+            }
+            csv.row(frame.t_s, &self.csv_row)?;
+        }
+        if self.trailing {
+            self.summary.times_s.pop();
+            self.summary.samples.pop();
+        }
+        self.trailing = frame.step % self.summary_every != 0;
+        self.summary.times_s.push(frame.t_s);
+        self.summary.samples.push(frame.joints.to_vec());
+        Ok(())
+    }
+
+    fn event(&mut self, event: &Event) -> Result<(), SinkError> {
+        self.events_total += 1;
+        if self.events.len() < SUMMARY_EVENTS {
+            self.events.push(event.clone());
+        }
+        if let Some(rrd) = &mut self.rrd {
+            rrd.event(
+                &format!("events/{}", event.source),
+                event.step as i64,
+                event.t_s,
+                event.level.as_str(),
+                &event.text,
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// Writes the summary JSON atomically (last, so a summary on disk means the other files of
+/// the run are complete).
+pub fn write_summary(files: &RunFiles, summary: &serde_json::Value) -> Result<(), RecordError> {
     record::write_json(&files.summary, summary)
+}
+
+/// Runs `scn` logged every `every` steps, streaming its recording and CSV to `files` (and
+/// `viewer`) as it goes; on any error no output file is left behind.
+pub fn run_to_files(
+    scn: &Scenario,
+    files: &RunFiles,
+    drawn: &[Vec<DrawnVisual>],
+    viewer: Viewer,
+    every: usize,
+) -> anyhow::Result<Written> {
+    let every_u32 = u32::try_from(every)
+        .map_err(|_| anyhow::anyhow!("the logging interval of {every} steps is too long"))?;
+    let mut writer = RunWriter::create(files, scn, drawn, viewer, every)?;
+    runner::run_with(scn, Logging::Every(every_u32), &mut writer)?;
+    Ok(writer.finish()?)
 }

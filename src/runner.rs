@@ -1,12 +1,15 @@
 //! The fixed-step loop: command → actuators → physics → actuators finish → record.
 //!
 //! [`Sim`] is the mutable state of one run (the multibody and every actuator state); the
-//! [`Scenario`] is the immutable model it is stepped against. Nothing here does I/O: the
-//! caller gets a [`RunLog`] and decides what to write.
+//! [`Scenario`] is the immutable model it is stepped against. Nothing here does I/O: each
+//! logged sample goes to a [`Sink`] as a [`Frame`], and what a sink does with it (keep it in
+//! a [`RunLog`], stream it to files or a viewer) is decided at the edge.
 
 use crate::actuator::{ActuatorModel, ActuatorOutputs, ActuatorState, JointLoad, Pending};
+use crate::monitor::{Event, LimitMonitor};
 use crate::physics::{DofLoad, Physics, PhysicsError};
 use crate::scenario::Scenario;
+use nalgebra::Isometry3;
 
 /// A run that could not go on.
 #[derive(Debug, thiserror::Error)]
@@ -28,6 +31,40 @@ pub enum RunError {
         /// Its value.
         value: f64,
     },
+    /// The sink (a file or viewer writer) failed; its message names the file.
+    #[error("{0}")]
+    Sink(SinkError),
+}
+
+/// What a [`Sink`] fails with: its own error, boxed so the runner never sees file types.
+pub type SinkError = Box<dyn std::error::Error + Send + Sync>;
+
+/// One logged sample of the whole arm.
+#[derive(Debug, Clone, Copy)]
+pub struct Frame<'a> {
+    /// Step index: 0 is the initial state, k the state after k steps of `dt_s`.
+    pub step: usize,
+    /// Simulated time, s.
+    pub t_s: f64,
+    /// One sample per scenario joint, in scenario order.
+    pub joints: &'a [JointSample],
+    /// World pose of every link, by `LinkId` index (the root included); empty unless the
+    /// sink asked for poses ([`Sink::wants_link_poses`]).
+    pub link_poses: &'a [Isometry3<f64>],
+}
+
+/// Receives what a run logs: frames at the logging rate and events when they happen.
+pub trait Sink {
+    /// Whether frames should carry link poses (costs a copy per link per frame).
+    fn wants_link_poses(&self) -> bool {
+        false
+    }
+    /// A logged sample.
+    fn frame(&mut self, frame: &Frame) -> Result<(), SinkError>;
+    /// An event (a limit crossed, …) at the step it happened, logged or not.
+    fn event(&mut self, _event: &Event) -> Result<(), SinkError> {
+        Ok(())
+    }
 }
 
 /// The per-joint quantities logged at each sample.
@@ -60,7 +97,23 @@ pub struct RunLog {
     pub samples: Vec<Vec<JointSample>>,
 }
 
+impl Sink for RunLog {
+    fn frame(&mut self, frame: &Frame) -> Result<(), SinkError> {
+        self.times_s.push(frame.t_s);
+        self.samples.push(frame.joints.to_vec());
+        Ok(())
+    }
+}
+
 impl RunLog {
+    /// An empty log for the joints of `scn`.
+    pub fn for_scenario(scn: &Scenario) -> Self {
+        RunLog {
+            joint_names: scn.joints.iter().map(|j| j.name.clone()).collect(),
+            ..Default::default()
+        }
+    }
+
     /// The last sample of joint `j`.
     pub fn last(&self, j: usize) -> Option<JointSample> {
         self.samples.last().map(|s| s[j])
@@ -205,29 +258,57 @@ pub enum Logging {
     Every(u32),
 }
 
-/// Runs `scn` from its initial state to `duration_s`.
+/// Runs `scn` from its initial state to `duration_s` and keeps the logged samples in memory.
 pub fn run(scn: &Scenario, logging: Logging) -> Result<RunLog, RunError> {
+    let mut log = RunLog::for_scenario(scn);
+    if let Logging::Every(n) = logging {
+        let capacity = scn.n_steps() / n as usize + 2;
+        log.times_s.reserve(capacity);
+        log.samples.reserve(capacity);
+    }
+    run_with(scn, logging, &mut log)?;
+    Ok(log)
+}
+
+/// Runs `scn` from its initial state to `duration_s`, handing each logged sample to `sink`
+/// as it is taken (so a long run needs no more memory than a short one) and every event at
+/// the step it happens. With [`Logging::Every`]`(n)` the frames are steps 0, n, 2n, …; with
+/// [`Logging::FinalOnly`] the final state alone.
+pub fn run_with(scn: &Scenario, logging: Logging, sink: &mut dyn Sink) -> Result<(), RunError> {
     let mut sim = Sim::new(scn)?;
     let n_steps = scn.n_steps();
     let h = scn.dt_s / scn.substeps as f64;
-    let mut log = RunLog {
-        joint_names: scn.joints.iter().map(|j| j.name.clone()).collect(),
-        ..Default::default()
+    let n_links = scn.robot.links.len();
+    let mut poses = Vec::with_capacity(if sink.wants_link_poses() { n_links } else { 0 });
+    let mut samples = vec![JointSample::default(); scn.joints.len()];
+    let mut monitor = LimitMonitor::new(scn);
+    let check_every_step = monitor.is_active();
+    let mut events = Vec::new();
+    let mut emit = |sim: &Sim, k: usize, samples: &mut Vec<JointSample>, log: bool| {
+        for (j, s) in samples.iter_mut().enumerate() {
+            *s = sim.sample(scn, j);
+        }
+        events.clear();
+        monitor.check(k, sim.t_s, samples, &mut events);
+        for e in &events {
+            sink.event(e).map_err(RunError::Sink)?;
+        }
+        if log {
+            poses.clear();
+            if sink.wants_link_poses() {
+                poses.extend((0..n_links).map(|l| sim.physics.link_pose(l)));
+            }
+            sink.frame(&Frame {
+                step: k,
+                t_s: sim.t_s,
+                joints: samples,
+                link_poses: &poses,
+            })
+            .map_err(RunError::Sink)?;
+        }
+        Ok::<(), RunError>(())
     };
-    let capacity = match logging {
-        Logging::FinalOnly => 1,
-        Logging::Every(n) => n_steps / n as usize + 2,
-    };
-    log.times_s.reserve(capacity);
-    log.samples.reserve(capacity);
-    let record = |sim: &Sim, log: &mut RunLog| {
-        log.times_s.push(sim.t_s);
-        log.samples
-            .push((0..scn.joints.len()).map(|j| sim.sample(scn, j)).collect());
-    };
-    if let Logging::Every(_) = logging {
-        record(&sim, &mut log);
-    }
+    emit(&sim, 0, &mut samples, matches!(logging, Logging::Every(_)))?;
     for k in 1..=n_steps {
         for s in 0..scn.substeps {
             // Times are recomputed from the step count so they do not drift by round-off.
@@ -236,14 +317,18 @@ pub fn run(scn: &Scenario, logging: Logging) -> Result<RunLog, RunError> {
             sim.substep(scn, hh)?;
             sim.t_s = t_end;
         }
-        if let Logging::Every(n) = logging {
-            if k % n as usize == 0 {
-                record(&sim, &mut log);
-            }
+        let log = match logging {
+            Logging::Every(n) => k % n as usize == 0,
+            Logging::FinalOnly => k == n_steps,
+        };
+        // Limits are checked at every step, so events carry the time they happened even
+        // when the step is not logged; with no limits to check, unlogged steps cost nothing.
+        if log || check_every_step {
+            emit(&sim, k, &mut samples, log)?;
         }
     }
-    if logging == Logging::FinalOnly {
-        record(&sim, &mut log);
+    if n_steps == 0 && logging == Logging::FinalOnly {
+        emit(&sim, 0, &mut samples, true)?;
     }
-    Ok(log)
+    Ok(())
 }

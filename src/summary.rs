@@ -209,10 +209,12 @@ pub fn comparison_json(c: &SteadyComparison) -> Value {
     v
 }
 
-/// `<name>.summary.json`.
+/// `<name>.summary.json`; `log` needs only its last sample, `samples` is the number of
+/// samples the run logged.
 pub fn summary_json(
     scn: &Scenario,
     log: &RunLog,
+    samples: usize,
     cmp: &[SteadyComparison],
     wall_time_s: f64,
 ) -> Value {
@@ -246,7 +248,7 @@ pub fn summary_json(
         "substeps": scn.substeps,
         "coupling": format!("{:?}", scn.coupling),
         "steps": scn.n_steps(),
-        "samples": log.times_s.len(),
+        "samples": samples,
         "wall_time_s": wall_time_s,
         "complete": true,
         "joints": Value::Object(joints),

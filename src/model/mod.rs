@@ -5,8 +5,13 @@
 //! `urdf` submodule) is the only reader of `urdf-rs` types.
 
 mod urdf;
+mod visual;
 
 pub use urdf::{load_urdf, parse_urdf_str, ModelError};
+pub use visual::{
+    resolve_mesh_uri, DrawnShape, DrawnVisual, Geometry, MeshFormat, MeshProblem, MeshWarning,
+    PackagePath, Visual,
+};
 
 use nalgebra::{Isometry3, Matrix3, Unit, Vector3};
 use std::path::PathBuf;
@@ -39,6 +44,8 @@ pub struct Link {
     /// Mass properties; `None` for a link with no `<inertial>`: allowed where the group
     /// of links welded to it by fixed joints has mass (or is fixed to the root).
     pub inertial: Option<Inertial>,
+    /// What the link looks like (its `<visual>` elements, in URDF order).
+    pub visuals: Vec<Visual>,
 }
 
 /// Joint types svasim simulates.
@@ -149,6 +156,17 @@ impl ArmModel {
     /// The link by id.
     pub fn link(&self, id: LinkId) -> &Link {
         &self.links[id.0]
+    }
+
+    /// Whether a link moves relative to the root: some joint on its path to the root has a
+    /// degree of freedom. Indexed by `LinkId`.
+    pub fn moving_links(&self) -> Vec<bool> {
+        let mut moving = vec![false; self.links.len()];
+        // Joints are in topological order, so a parent is settled before its children.
+        for j in &self.joints {
+            moving[j.child.0] = moving[j.parent.0] || j.kind.ndofs() == 1;
+        }
+        moving
     }
 
     /// Ids of the joints that have a degree of freedom, in model order.

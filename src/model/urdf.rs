@@ -5,7 +5,7 @@
 //! Everything the simulator relies on is therefore checked here, once, so that the
 //! physics code can trust the model without re-validating it.
 
-use super::{ArmModel, Inertial, Joint, JointKind, Link, LinkId, PositionLimit};
+use super::{ArmModel, Geometry, Inertial, Joint, JointKind, Link, LinkId, PositionLimit, Visual};
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -224,15 +224,33 @@ pub fn parse_urdf_str(text: &str, source: &Path) -> Result<ArmModel, ModelError>
         }
     }
 
+    // As in urdfdom, a material defined (with a colour) inside one visual can be named by
+    // others; the robot-level definitions come first.
+    let named_materials: Vec<urdf_rs::Material> = robot
+        .materials
+        .iter()
+        .chain(
+            robot
+                .links
+                .iter()
+                .flat_map(|l| l.visual.iter().filter_map(|v| v.material.as_ref())),
+        )
+        .filter(|m| m.color.is_some())
+        .cloned()
+        .collect();
     let links = robot
         .links
         .iter()
         .zip(inertials)
-        .map(|(l, inertial)| Link {
-            name: l.name.clone(),
-            inertial,
+        .map(|(l, inertial)| {
+            Ok(Link {
+                name: l.name.clone(),
+                inertial,
+                visuals: convert_visuals(l, &named_materials)
+                    .map_err(|reason| bad(link_el(&l.name), reason))?,
+            })
         })
-        .collect();
+        .collect::<Result<Vec<_>, _>>()?;
     let mut slots: Vec<Option<Joint>> = joints.into_iter().map(Some).collect();
     let joints = order.iter().filter_map(|&ji| slots[ji].take()).collect();
     Ok(ArmModel {
@@ -399,6 +417,110 @@ fn convert_joint(
         (joint.damping, joint.friction) = (d.damping, d.friction);
     }
     Ok(joint)
+}
+
+/// The `<visual>` elements of a link, checked: finite origins, positive finite sizes,
+/// non-zero finite mesh scales, colours in 0…1. A `<material>` without its own colour takes
+/// that of the first of `materials` (robot-level ones first) of the same name.
+fn convert_visuals(
+    l: &urdf_rs::Link,
+    materials: &[urdf_rs::Material],
+) -> Result<Vec<Visual>, String> {
+    l.visual
+        .iter()
+        .enumerate()
+        .map(|(k, v)| {
+            let what = |s: &str| format!("<visual> {k} {s}");
+            let xyz = finite_vec(&v.origin.xyz, &what("origin xyz"))?;
+            let rpy = finite_vec(&v.origin.rpy, &what("origin rpy"))?;
+            let size = |x: f64, name: &str| {
+                if x.is_finite() && x > 0.0 {
+                    Ok(x)
+                } else {
+                    Err(format!(
+                        "{} must be positive and finite, got {x}",
+                        what(name)
+                    ))
+                }
+            };
+            let geometry = match &v.geometry {
+                urdf_rs::Geometry::Box { size: s } => Geometry::Box {
+                    size_m: Vector3::new(
+                        size(s[0], "box size x")?,
+                        size(s[1], "box size y")?,
+                        size(s[2], "box size z")?,
+                    ),
+                },
+                urdf_rs::Geometry::Cylinder { radius, length } => Geometry::Cylinder {
+                    radius_m: size(*radius, "cylinder radius")?,
+                    length_m: size(*length, "cylinder length")?,
+                },
+                urdf_rs::Geometry::Capsule { radius, length } => Geometry::Capsule {
+                    radius_m: size(*radius, "capsule radius")?,
+                    length_m: size(*length, "capsule length")?,
+                },
+                urdf_rs::Geometry::Sphere { radius } => Geometry::Sphere {
+                    radius_m: size(*radius, "sphere radius")?,
+                },
+                urdf_rs::Geometry::Mesh { filename, scale } => {
+                    let scale = match scale {
+                        Some(s) => finite_vec(s, &what("mesh scale"))?,
+                        None => Vector3::repeat(1.0),
+                    };
+                    if filename.trim().is_empty() {
+                        return Err(what("mesh has an empty filename"));
+                    }
+                    if scale.iter().any(|&x| x == 0.0) {
+                        return Err(format!(
+                            "{} must not be zero, got [{} {} {}]",
+                            what("mesh scale"),
+                            scale.x,
+                            scale.y,
+                            scale.z
+                        ));
+                    }
+                    Geometry::Mesh {
+                        uri: filename.trim().to_string(),
+                        scale,
+                    }
+                }
+            };
+            let colour = v.material.as_ref().and_then(|m| {
+                m.color.clone().or_else(|| {
+                    materials
+                        .iter()
+                        .find(|g| g.name == m.name)
+                        .and_then(|g| g.color.clone())
+                })
+            });
+            let rgba = match colour {
+                Some(c) => {
+                    let c = c.rgba;
+                    if c.iter().any(|x| !(0.0..=1.0).contains(x)) {
+                        return Err(format!(
+                            "{} rgba must be 4 numbers in 0…1, got [{} {} {} {}]",
+                            what("material"),
+                            c[0],
+                            c[1],
+                            c[2],
+                            c[3]
+                        ));
+                    }
+                    Some([c[0], c[1], c[2], c[3]])
+                }
+                None => None,
+            };
+            Ok(Visual {
+                name: v.name.clone(),
+                origin: Isometry3::from_parts(
+                    Translation3::from(xyz),
+                    UnitQuaternion::from_euler_angles(rpy.x, rpy.y, rpy.z),
+                ),
+                geometry,
+                rgba,
+            })
+        })
+        .collect()
 }
 
 /// `Ok(None)` when the link has no `<inertial>`: urdf-rs then reports mass 0 and a zero

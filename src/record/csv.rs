@@ -1,60 +1,121 @@
 //! CSV tables of a [`SeriesLog`].
 
 use std::collections::HashSet;
-use std::io::Write as _;
+use std::fs;
+use std::io::{self, Write as _};
 use std::path::Path;
 
-use super::{write_atomically, write_error, write_new_file, RecordError, SeriesLog};
+use super::{write_error, RecordError, SeriesLog, TempFile};
 
 /// Name of the time column, first in every table.
 const TIME_COLUMN: &str = "t_s";
 
-/// Writes `log` as a CSV table, atomically.
-///
-/// The header is `t_s,<csv_column>...`, then one line per sample, `\n`-terminated.
-/// Numbers are written with Rust's `{:?}` float formatting: the shortest text that parses
-/// back to the identical `f64` (`0.001`, `1.0`, `1e-7`, `-0.0`), so a round trip through
-/// `str::parse::<f64>` (or Python's `float`) is exact. Non-finite values are written as
-/// `NaN`, `inf` and `-inf`, which Rust, Python, NumPy and pandas all read back.
-/// A column name containing a comma, quote or line break is quoted (RFC 4180).
+/// Writes `log` as a CSV table, atomically (see [`CsvStream`] for the format).
 ///
 /// Errors if a series has not one value per sample time, or if two columns share a name
 /// (including `t_s`), since readers would silently rename or drop one of them.
 pub fn write_csv(path: &Path, log: &SeriesLog) -> Result<(), RecordError> {
-    let invalid = |reason: String| RecordError::InvalidLog {
-        path: path.to_owned(),
-        reason,
-    };
-    log.check_lengths().map_err(invalid)?;
-    let mut seen = HashSet::from([TIME_COLUMN]);
-    for s in &log.series {
-        if !seen.insert(s.csv_column.as_str()) {
-            return Err(invalid(format!(
-                "CSV column {:?} appears more than once",
-                s.csv_column
-            )));
+    log.check_lengths()
+        .map_err(|reason| RecordError::InvalidLog {
+            path: path.to_owned(),
+            reason,
+        })?;
+    let columns: Vec<&str> = log.series.iter().map(|s| s.csv_column.as_str()).collect();
+    let mut csv = CsvStream::create(path, &columns)?;
+    let mut row = vec![0.0; log.series.len()];
+    for (k, &t) in log.times_s.iter().enumerate() {
+        for (v, s) in row.iter_mut().zip(&log.series) {
+            *v = s.values[k];
         }
+        csv.row(t, &row)?;
+    }
+    csv.finish()
+}
+
+/// A CSV table written row by row to a temporary file and renamed over the target by
+/// [`CsvStream::finish`]; dropped unfinished, it leaves nothing behind.
+///
+/// The header is `t_s,<column>...`, then one line per row, `\n`-terminated. Numbers are
+/// written with Rust's `{:?}` float formatting: the shortest text that parses back to the
+/// identical `f64` (`0.001`, `1.0`, `1e-7`, `-0.0`), so a round trip through
+/// `str::parse::<f64>` (or Python's `float`) is exact. Non-finite values are written as
+/// `NaN`, `inf` and `-inf`, which Rust, Python, NumPy and pandas all read back.
+/// A column name containing a comma, quote or line break is quoted (RFC 4180).
+#[derive(Debug)]
+pub struct CsvStream {
+    w: io::BufWriter<fs::File>,
+    columns: usize,
+    tmp: TempFile,
+}
+
+impl CsvStream {
+    /// Starts a table with these value columns (after `t_s`). Errors if two columns share a
+    /// name (including `t_s`), since readers would silently rename or drop one of them.
+    pub fn create(path: &Path, columns: &[&str]) -> Result<Self, RecordError> {
+        let mut seen = HashSet::from([TIME_COLUMN]);
+        for c in columns {
+            if !seen.insert(c) {
+                return Err(RecordError::InvalidLog {
+                    path: path.to_owned(),
+                    reason: format!("CSV column {c:?} appears more than once"),
+                });
+            }
+        }
+        let tmp = TempFile::new(path)?;
+        // `create_new`: a stale or foreign file at the temporary name is never overwritten.
+        let file = fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp.tmp)
+            .map_err(|source| write_error(path, source))?;
+        let mut csv = CsvStream {
+            w: io::BufWriter::with_capacity(1 << 16, file),
+            columns: columns.len(),
+            tmp,
+        };
+        let mut header = TIME_COLUMN.to_string();
+        for c in columns {
+            header.push(',');
+            header.push_str(&quoted(c));
+        }
+        header.push('\n');
+        csv.write(header.as_bytes())?;
+        Ok(csv)
     }
 
-    write_atomically(path, |tmp| {
-        write_new_file(path, tmp, |w| {
-            let io = |source: std::io::Error| write_error(path, source);
-            w.write_all(TIME_COLUMN.as_bytes()).map_err(io)?;
-            for s in &log.series {
-                w.write_all(b",").map_err(io)?;
-                w.write_all(quoted(&s.csv_column).as_bytes()).map_err(io)?;
-            }
-            w.write_all(b"\n").map_err(io)?;
-            for (row, t) in log.times_s.iter().enumerate() {
-                write!(w, "{t:?}").map_err(io)?;
-                for s in &log.series {
-                    write!(w, ",{:?}", s.values[row]).map_err(io)?;
-                }
-                w.write_all(b"\n").map_err(io)?;
-            }
-            Ok(())
-        })
-    })
+    fn write(&mut self, bytes: &[u8]) -> Result<(), RecordError> {
+        self.w
+            .write_all(bytes)
+            .map_err(|source| write_error(&self.tmp.target, source))
+    }
+
+    /// Appends one row: the time and one value per column.
+    pub fn row(&mut self, t_s: f64, values: &[f64]) -> Result<(), RecordError> {
+        if values.len() != self.columns {
+            return Err(RecordError::InvalidLog {
+                path: self.tmp.target.clone(),
+                reason: format!(
+                    "a row has {} values for {} columns",
+                    values.len(),
+                    self.columns
+                ),
+            });
+        }
+        let io = |source| write_error(&self.tmp.target, source);
+        write!(self.w, "{t_s:?}").map_err(io)?;
+        for v in values {
+            write!(self.w, ",{v:?}").map_err(io)?;
+        }
+        self.w.write_all(b"\n").map_err(io)
+    }
+
+    /// Flushes, syncs and renames the table over its target.
+    pub fn finish(mut self) -> Result<(), RecordError> {
+        self.w
+            .flush()
+            .map_err(|source| write_error(&self.tmp.target, source))?;
+        self.tmp.commit()
+    }
 }
 
 /// Quotes a header field only when CSV requires it, so ordinary names stay readable.

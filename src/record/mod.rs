@@ -10,7 +10,10 @@
 //! left untouched.
 
 mod csv;
+mod read;
 mod rrd;
+mod scene;
+mod stream;
 
 use std::ffi::OsString;
 use std::fs;
@@ -18,8 +21,15 @@ use std::io::{self, Write as _};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
-pub use self::csv::write_csv;
-pub use self::rrd::{canonical_entity_path, read_rrd_scalars, write_rrd, SIM_TIME, STEP};
+pub use self::csv::{write_csv, CsvStream};
+pub use self::read::{
+    read_rrd, read_rrd_scalars, RrdContents, StaticShape, TextEntry, TransformRow,
+};
+pub use self::rrd::{canonical_entity_path, entity_path_of, write_rrd, SIM_TIME, STEP};
+pub use self::scene::{Body, Layout, Pose, Scene, Shape, ShapeKind, View, ViewKind};
+pub use self::stream::{
+    viewer_on_path, RecordingLayout, RrdStream, RrdTarget, SeriesSpec, Viewer, VIEWER_INSTALL,
+};
 
 /// One logged time series.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -121,6 +131,16 @@ pub enum RecordError {
         /// The underlying error.
         source: io::Error,
     },
+    /// A mesh file to embed in the recording could not be read.
+    #[error("cannot write {}: cannot read mesh {}: {source}", path.display(), asset.display())]
+    Asset {
+        /// The requested target.
+        path: PathBuf,
+        /// The mesh file.
+        asset: PathBuf,
+        /// The underlying error.
+        source: io::Error,
+    },
     /// The file is not a readable rerun recording.
     #[error("cannot read {}: not a valid rerun recording: {message}", path.display())]
     Decode {
@@ -175,54 +195,85 @@ fn write_error(path: &Path, source: io::Error) -> RecordError {
 /// in parallel threads and may write to the same directory).
 static TMP_COUNTER: AtomicU64 = AtomicU64::new(0);
 
+/// A hidden temporary file next to a target, renamed over the target by
+/// [`TempFile::commit`] and removed when dropped uncommitted (on an error, a panic or an
+/// interrupted run), so the target is either fully replaced or left untouched.
+#[derive(Debug)]
+pub(crate) struct TempFile {
+    /// The requested target (named in every error).
+    pub(crate) target: PathBuf,
+    /// The temporary file (does not exist yet when created).
+    pub(crate) tmp: PathBuf,
+    dir: PathBuf,
+    committed: bool,
+}
+
+impl TempFile {
+    /// Chooses a fresh temporary path next to `path`, creating the target's folder.
+    pub(crate) fn new(path: &Path) -> Result<Self, RecordError> {
+        let Some(file_name) = path.file_name() else {
+            return Err(RecordError::InvalidPath {
+                path: path.to_owned(),
+                reason: "the path does not end in a file name",
+            });
+        };
+        let dir = match path.parent() {
+            Some(parent) if !parent.as_os_str().is_empty() => parent.to_owned(),
+            _ => PathBuf::from("."),
+        };
+        fs::create_dir_all(&dir).map_err(|source| RecordError::CreateDir {
+            path: path.to_owned(),
+            dir: dir.clone(),
+            source,
+        })?;
+        let mut tmp_name = OsString::from(".");
+        tmp_name.push(file_name);
+        tmp_name.push(format!(
+            ".tmp-{}-{}",
+            std::process::id(),
+            TMP_COUNTER.fetch_add(1, Ordering::Relaxed)
+        ));
+        Ok(TempFile {
+            target: path.to_owned(),
+            tmp: dir.join(tmp_name),
+            dir,
+            committed: false,
+        })
+    }
+
+    /// Syncs the temporary file and renames it over the target.
+    pub(crate) fn commit(mut self) -> Result<(), RecordError> {
+        let path = self.target.clone();
+        sync_file(&self.tmp)
+            .and_then(|()| fs::rename(&self.tmp, &path))
+            .map_err(|source| write_error(&path, source))?;
+        self.committed = true;
+        // Makes the rename itself durable. Best effort: not every platform or file system
+        // can sync a directory, and the data is already complete on disk.
+        if let Ok(d) = fs::File::open(&self.dir) {
+            let _ = d.sync_all();
+        }
+        Ok(())
+    }
+}
+
+impl Drop for TempFile {
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = fs::remove_file(&self.tmp);
+        }
+    }
+}
+
 /// Runs `write` on a fresh temporary path next to `path`, then syncs the result and renames
 /// it over `path`. On any error the temporary file is removed. Errors name `path`.
 fn write_atomically(
     path: &Path,
     write: impl FnOnce(&Path) -> Result<(), RecordError>,
 ) -> Result<(), RecordError> {
-    let Some(file_name) = path.file_name() else {
-        return Err(RecordError::InvalidPath {
-            path: path.to_owned(),
-            reason: "the path does not end in a file name",
-        });
-    };
-    let dir = match path.parent() {
-        Some(parent) if !parent.as_os_str().is_empty() => parent.to_owned(),
-        _ => PathBuf::from("."),
-    };
-    fs::create_dir_all(&dir).map_err(|source| RecordError::CreateDir {
-        path: path.to_owned(),
-        dir: dir.clone(),
-        source,
-    })?;
-
-    let mut tmp_name = OsString::from(".");
-    tmp_name.push(file_name);
-    tmp_name.push(format!(
-        ".tmp-{}-{}",
-        std::process::id(),
-        TMP_COUNTER.fetch_add(1, Ordering::Relaxed)
-    ));
-    let tmp = dir.join(tmp_name);
-
-    let result = write(&tmp)
-        .and_then(|()| sync_file(&tmp).map_err(|source| write_error(path, source)))
-        .and_then(|()| fs::rename(&tmp, path).map_err(|source| write_error(path, source)));
-    match result {
-        Ok(()) => {
-            // Makes the rename itself durable. Best effort: not every platform or file
-            // system can sync a directory, and the data is already complete on disk.
-            if let Ok(d) = fs::File::open(&dir) {
-                let _ = d.sync_all();
-            }
-            Ok(())
-        }
-        Err(err) => {
-            let _ = fs::remove_file(&tmp);
-            Err(err)
-        }
-    }
+    let tmp = TempFile::new(path)?;
+    write(&tmp.tmp)?;
+    tmp.commit()
 }
 
 /// Syncs a file written by someone else (rerun's writer thread). Opened for writing

@@ -1,36 +1,38 @@
-//! Rerun `.rrd` recordings of a [`SeriesLog`], and reading their scalars back.
+//! Rerun `.rrd` recordings of a [`SeriesLog`] in one call, and the pieces the streaming
+//! writer and the reader share.
 
-use std::collections::{BTreeMap, HashSet};
 use std::fs::File;
-use std::io::{BufReader, Read as _, Seek as _, SeekFrom};
+use std::io::{Read as _, Seek as _, SeekFrom};
 use std::path::Path;
 
-use rerun::external::re_log_encoding::{Decodable as _, DecoderApp, StreamFooter};
-use rerun::log::{Chunk, LogMsg};
-use rerun::{
-    ApplicationId, EntityPath, RecordingStream, RecordingStreamBuilder, Scalars, SeriesLines,
-    TimeColumn, TimelineName,
-};
+use rerun::external::re_log_encoding::{Decodable as _, StreamFooter};
+use rerun::{EntityPath, EntityPathPart};
 
-use super::{one_line, write_atomically, RecordError, SeriesLog};
+use super::stream::{RecordingLayout, RrdStream, RrdTarget, SeriesSpec};
+use super::{one_line, RecordError, SeriesLog};
 
 /// Name of the duration timeline holding the simulated time of each sample.
 pub const SIM_TIME: &str = "sim_time";
-/// Name of the sequence timeline holding the sample index (0, 1, 2, …).
+/// Name of the sequence timeline holding the step index of each sample (0, n, 2n, … when
+/// logging every n-th step).
 pub const STEP: &str = "step";
 
 /// Rows per `send_columns` call: large enough that per-call overhead vanishes (logging row
-/// by row costs ~85 µs per step), small enough that chunks stay cheap for the viewer.
-const ROWS_PER_CHUNK: usize = 1000;
-
-/// Largest |time| in seconds that fits rerun's timeline, which stores signed nanoseconds.
-const MAX_ABS_TIME_S: f64 = i64::MAX as f64 / 1e9;
+/// by row costs ~85 µs per step), small enough that chunks stay cheap for the viewer and
+/// memory stays flat however long the run.
+pub(super) const ROWS_PER_CHUNK: usize = 1000;
 
 /// The canonical form rerun gives an entity path, as used for the keys of
-/// [`read_rrd_scalars`]: a leading `/`, parts separated by single slashes, special
+/// [`super::read_rrd`]: a leading `/`, parts separated by single slashes, special
 /// characters escaped (`joints/elbow/q` → `/joints/elbow/q`).
 pub fn canonical_entity_path(path: &str) -> String {
     EntityPath::from(path).to_string()
+}
+
+/// The entity path made of these parts, each taken literally (a `/` or space in a link
+/// name is escaped, not a separator), in canonical form.
+pub fn entity_path_of(parts: &[&str]) -> String {
+    EntityPath::new(parts.iter().map(|p| EntityPathPart::new(*p)).collect()).to_string()
 }
 
 /// Writes `log` as a Rerun recording, atomically.
@@ -44,103 +46,47 @@ pub fn canonical_entity_path(path: &str) -> String {
 /// Errors if `app_id` is empty, a series has not one value per sample time, an entity path
 /// is malformed or used twice, or a time is not finite or beyond ±9.2e9 s.
 pub fn write_rrd(path: &Path, app_id: &str, log: &SeriesLog) -> Result<(), RecordError> {
-    let invalid = |reason: String| RecordError::InvalidLog {
-        path: path.to_owned(),
-        reason,
-    };
-    let app_id = ApplicationId::try_new(app_id).map_err(|err| invalid(err.to_string()))?;
-    let entities = checked_entities(log).map_err(invalid)?;
-
-    write_atomically(path, |tmp| {
-        let rerun_error = |message: String| RecordError::Rerun {
+    log.check_lengths()
+        .map_err(|reason| RecordError::InvalidLog {
             path: path.to_owned(),
-            message,
-        };
-        record(tmp, app_id, log, &entities).map_err(rerun_error)?;
-        check_footer(tmp).map_err(|reason| {
-            rerun_error(format!(
-                "the recording was not finished properly ({reason})"
-            ))
-        })
-    })
-}
-
-/// Validates `log` for recording and parses its entity paths.
-fn checked_entities(log: &SeriesLog) -> Result<Vec<EntityPath>, String> {
-    log.check_lengths()?;
-    if let Some(t) = log
-        .times_s
-        .iter()
-        .find(|t| !t.is_finite() || t.abs() >= MAX_ABS_TIME_S)
-    {
-        return Err(format!("sample time {t} s cannot be recorded"));
+            reason,
+        })?;
+    if let Some(t) = log.times_s.iter().find(|t| !t.is_finite()) {
+        return Err(RecordError::InvalidLog {
+            path: path.to_owned(),
+            reason: format!("sample time {t} s cannot be recorded"),
+        });
     }
-    let mut seen = HashSet::new();
-    log.series
-        .iter()
-        .map(|s| {
-            // Strict parsing: a forgiving parse would silently rewrite the path, and the
-            // reader would then not find the series under the name it was logged as.
-            let entity = EntityPath::parse_strict(&s.entity_path)
-                .map_err(|err| format!("bad entity path {:?}: {}", s.entity_path, one_line(err)))?;
-            if !seen.insert(entity.clone()) {
-                return Err(format!("entity path {:?} is used twice", s.entity_path));
-            }
-            Ok(entity)
-        })
-        .collect()
-}
-
-/// Records `log` into a new file at `tmp` and returns once rerun has closed it.
-fn record(
-    tmp: &Path,
-    app_id: ApplicationId,
-    log: &SeriesLog,
-    entities: &[EntityPath],
-) -> Result<(), String> {
-    // `enabled(true)`: the `RERUN=off` environment variable must not turn a requested
-    // recording into an empty file.
-    let rec: RecordingStream = RecordingStreamBuilder::new(app_id)
-        .enabled(true)
-        .save(tmp)
-        .map_err(one_line)?;
-
-    for (series, entity) in log.series.iter().zip(entities) {
-        rec.log_static(
-            entity.clone(),
-            &SeriesLines::new().with_names([series.csv_column.as_str()]),
-        )
-        .map_err(one_line)?;
-    }
-
-    let n = log.times_s.len();
-    let mut start = 0;
-    while start < n {
-        let end = (start + ROWS_PER_CHUNK).min(n);
-        // Time columns hold their data behind `Arc`s, so cloning them per series is cheap.
-        let sim_time = TimeColumn::new_duration_secs(SIM_TIME, log.times_s[start..end].to_vec());
-        let step = TimeColumn::new_sequence(STEP, (start..end).map(|k| k as i64));
-        for (series, entity) in log.series.iter().zip(entities) {
-            let scalars = Scalars::new(series.values[start..end].iter().copied())
-                .columns_of_unit_batches()
-                .map_err(one_line)?;
-            rec.send_columns(entity.clone(), [sim_time.clone(), step.clone()], scalars)
-                .map_err(one_line)?;
+    let layout = RecordingLayout {
+        series: log
+            .series
+            .iter()
+            .map(|s| SeriesSpec {
+                entity_path: s.entity_path.clone(),
+                label: s.csv_column.clone(),
+            })
+            .collect(),
+        ..Default::default()
+    };
+    let target = RrdTarget {
+        file: Some(path.to_owned()),
+        ..Default::default()
+    };
+    let mut stream = RrdStream::create(&target, app_id, app_id, &layout)?;
+    let mut row = vec![0.0; log.series.len()];
+    for (k, &t) in log.times_s.iter().enumerate() {
+        for (v, s) in row.iter_mut().zip(&log.series) {
+            *v = s.values[k];
         }
-        start = end;
+        stream.push(k as i64, t, &row, &[])?;
     }
-
-    rec.flush_blocking().map_err(one_line)?;
-    // Dropping the last handle shuts down the batcher and the file writer thread, which
-    // writes the footer; only then is the file complete.
-    drop(rec);
-    Ok(())
+    stream.finish().map(|_| ())
 }
 
 /// Checks that the file ends in rerun's stream footer. The writer thread only logs errors
 /// it meets after the last flush (e.g. while writing the footer), so this is how a failure
 /// there becomes an error instead of a truncated file under the final name.
-fn check_footer(path: &Path) -> Result<(), String> {
+pub(super) fn check_footer(path: &Path) -> Result<(), String> {
     let mut file = File::open(path).map_err(one_line)?;
     let len = file.metadata().map_err(one_line)?.len();
     let size = StreamFooter::ENCODED_SIZE_BYTES;
@@ -156,70 +102,10 @@ fn check_footer(path: &Path) -> Result<(), String> {
         .map_err(|err| format!("no stream footer: {}", one_line(err)))
 }
 
-/// Reads every `Scalars` row of a recording, with its [`SIM_TIME`] in seconds.
-///
-/// Decodes the file with rerun's own decoder and returns, per entity (keyed by
-/// [`canonical_entity_path`]), the `(sim_time_s, value)` rows sorted by time (stably, so
-/// rows at equal times keep their recorded order). The blueprint store, static data and
-/// rows without a [`SIM_TIME`] are skipped. A file that does not end in rerun's stream
-/// footer (truncated, or still being written) is an error rather than a short result. Times come back as `nanoseconds / 1e9`, i.e. the
-/// written time rounded to 1 ns; values come back bit for bit, NaN included. A row holding
-/// several scalars yields one entry per scalar.
-pub fn read_rrd_scalars(path: &Path) -> Result<BTreeMap<String, Vec<(f64, f64)>>, RecordError> {
-    let decode_error = |message: String| RecordError::Decode {
-        path: path.to_owned(),
-        message,
-    };
-    let file = File::open(path).map_err(|source| RecordError::Read {
-        path: path.to_owned(),
-        source,
-    })?;
-    // The decoder stops quietly at the end of its input even mid-message, so a truncated or
-    // unfinished file would read as a shorter recording. Rerun writes the stream footer
-    // last; requiring it turns such a file into an error.
-    check_footer(path).map_err(|reason| decode_error(format!("incomplete file ({reason})")))?;
-
-    let scalars = Scalars::descriptor_scalars().component;
-    let sim_time = TimelineName::from_static_str(SIM_TIME);
-    let mut out: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
-
-    for msg in DecoderApp::decode_lazy(BufReader::with_capacity(1 << 16, file)) {
-        let msg = msg.map_err(one_line).map_err(decode_error)?;
-        let LogMsg::ArrowMsg(store_id, arrow_msg) = msg else {
-            continue;
-        };
-        if !store_id.is_recording() {
-            continue;
-        }
-        let chunk = Chunk::from_arrow_msg(&arrow_msg)
-            .map_err(one_line)
-            .map_err(decode_error)?;
-        if chunk.is_static()
-            || !chunk.components().contains_component(scalars)
-            || !chunk.timelines().contains_key(&sim_time)
-        {
-            continue;
-        }
-        let rows = out.entry(chunk.entity_path().to_string()).or_default();
-        // Both iterators skip the same null rows, so they stay aligned.
-        let times = chunk.iter_component_indices(sim_time, scalars);
-        let values = chunk.iter_slices::<f64>(scalars);
-        for ((time, _row_id), batch) in times.zip(values) {
-            let t = time.as_i64() as f64 / 1e9;
-            rows.extend(batch.iter().map(|&v| (t, v)));
-        }
-    }
-
-    for rows in out.values_mut() {
-        rows.sort_by(|a, b| a.0.total_cmp(&b.0));
-    }
-    Ok(out)
-}
-
 #[cfg(test)]
 mod tests {
     use super::super::test_util::{entries, scratch_dir};
-    use super::super::Series;
+    use super::super::{read_rrd_scalars, Series};
     use super::*;
 
     fn sample_log(n: usize) -> SeriesLog {
