@@ -265,7 +265,15 @@ fn crawl_for_package(dir: &Path, name: &str, depth: usize) -> Vec<PathBuf> {
 
 /// The `<name>` of `dir/package.xml`, if that file exists and states one.
 fn package_xml_name(dir: &Path) -> Option<String> {
-    let text = std::fs::read_to_string(dir.join("package.xml")).ok()?;
+    let raw = std::fs::read_to_string(dir.join("package.xml")).ok()?;
+    // Comments may mention `<name>` too; only the element counts.
+    let mut text = String::with_capacity(raw.len());
+    let mut rest = raw.as_str();
+    while let Some(i) = rest.find("<!--") {
+        text.push_str(&rest[..i]);
+        rest = rest[i..].find("-->").map_or("", |j| &rest[i + j + 3..]);
+    }
+    text.push_str(rest);
     let start = text.find("<name>")? + "<name>".len();
     let end = text[start..].find("</name>")? + start;
     Some(text[start..end].trim().to_string())
@@ -481,7 +489,7 @@ mod tests {
         std::fs::create_dir_all(d.join("b/src/renamed/meshes")).unwrap();
         std::fs::write(
             d.join("b/src/renamed/package.xml"),
-            "<package><name> xml_pkg </name></package>",
+            "<!-- not this <name>x</name> --><package><name> xml_pkg </name></package>",
         )
         .unwrap();
         std::fs::write(d.join("b/src/renamed/meshes/m.obj"), "v 0 0 0\n").unwrap();

@@ -42,3 +42,46 @@ pub fn svasim(args: &[&str]) -> (bool, String, String) {
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
 }
+
+/// Runs the svasim binary with `args` and extra environment variables; returns (exit
+/// success, stdout, stderr).
+pub fn svasim_env(args: &[&str], env: &[(&str, &std::ffi::OsStr)]) -> (bool, String, String) {
+    let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_svasim"));
+    cmd.args(args).current_dir(root());
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    let out = cmd.output().expect("the svasim binary runs");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// Copies the folder `from` into `to` (created), recursively.
+pub fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let target = to.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            copy_dir(&e.path(), &target);
+        } else {
+            std::fs::copy(e.path(), target).unwrap();
+        }
+    }
+}
+
+/// A copy of a shipped scenario in `dir` with its robot path made absolute and `edits`
+/// (`(from, to)` text replacements) applied; returns its path.
+pub fn scenario_copy(dir: &Path, shipped: &str, edits: &[(&str, &str)]) -> PathBuf {
+    let mut text = std::fs::read_to_string(at(shipped)).unwrap();
+    text = text.replace("\"../robots/", &format!("\"{}/robots/", root().display()));
+    for (from, to) in edits {
+        assert!(text.contains(from), "{shipped} has no {from:?}");
+        text = text.replace(from, to);
+    }
+    let name = Path::new(shipped).file_name().unwrap().to_string_lossy();
+    write(dir, &name, &text)
+}

@@ -9,3 +9,4 @@ mod joints;
 mod multibody;
 mod recording;
 mod table5;
+mod visuals;

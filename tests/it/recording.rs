@@ -1,7 +1,12 @@
 //! The .rrd that `run` writes, decoded with rerun's own decoder.
 
-use crate::common::{scratch, svasim};
+use crate::common::{at, scenario_copy, scratch, svasim};
+use nalgebra::Isometry3;
+use svasim::model::{ArmModel, JointKind};
+use svasim::output::link_entity_path;
 use svasim::record;
+use svasim::runner::{self, Frame, Logging, Sink, SinkError};
+use svasim::scenario;
 
 #[test]
 fn the_recording_holds_every_documented_path_with_one_row_per_step() {
@@ -36,5 +41,220 @@ fn the_recording_holds_every_documented_path_with_one_row_per_step() {
             );
             assert_eq!(v, rows[k][c], "{path} row {k}");
         }
+    }
+}
+
+/// World pose of every link by forward kinematics of the joint coordinates `q` (one per
+/// moving joint, in model order), computed here from the model's joint origins and axes:
+/// child = parent · origin · motion(axis, q).
+fn forward_kinematics(model: &ArmModel, q: &[f64]) -> Vec<Isometry3<f64>> {
+    let mut world = vec![Isometry3::identity(); model.links.len()];
+    let mut k = 0;
+    for j in &model.joints {
+        let motion = match j.kind {
+            JointKind::Fixed => Isometry3::identity(),
+            JointKind::Prismatic => {
+                Isometry3::translation(j.axis.x * q[k], j.axis.y * q[k], j.axis.z * q[k])
+            }
+            JointKind::Revolute | JointKind::Continuous => {
+                Isometry3::rotation(j.axis.into_inner() * q[k])
+            }
+        };
+        if j.kind != JointKind::Fixed {
+            k += 1;
+        }
+        world[j.child.0] = world[j.parent.0] * j.origin * motion;
+    }
+    world
+}
+
+/// Keeps every frame's joint angles and link poses.
+#[derive(Default)]
+struct Capture {
+    frames: Vec<(Vec<f64>, Vec<Isometry3<f64>>)>,
+}
+
+impl Sink for Capture {
+    fn wants_link_poses(&self) -> bool {
+        true
+    }
+    fn frame(&mut self, f: &Frame) -> Result<(), SinkError> {
+        let q = f.joints.iter().map(|s| s.theta2_rad).collect();
+        self.frames.push((q, f.link_poses.to_vec()));
+        Ok(())
+    }
+}
+
+#[test]
+fn link_poses_agree_with_forward_kinematics_of_the_joint_angles_to_1e_9() {
+    let mut scn = scenario::load(&at("scenarios/arm4_sva.toml")).unwrap();
+    scn.duration_s = 2.0;
+    let mut cap = Capture::default();
+    runner::run_with(&scn, Logging::Every(1), &mut cap).unwrap();
+    assert_eq!(cap.frames.len(), 2001);
+    let (mut worst_t, mut worst_r): (f64, f64) = (0.0, 0.0);
+    for (q, poses) in &cap.frames {
+        let fk = forward_kinematics(&scn.robot, q);
+        for (p, e) in poses.iter().zip(&fk) {
+            worst_t = worst_t.max((p.translation.vector - e.translation.vector).norm());
+            worst_r = worst_r.max(p.rotation.angle_to(&e.rotation));
+        }
+    }
+    println!("link poses vs FK over 2 s of arm4: {worst_t:.2e} m, {worst_r:.2e} rad");
+    assert!(
+        worst_t < 1e-9 && worst_r < 1e-9,
+        "{worst_t} m, {worst_r} rad"
+    );
+    // The arm moved, so the comparison is not of the initial pose only.
+    let spread = cap.frames.iter().map(|f| f.0[1]).fold(f64::NAN, f64::max)
+        - cap.frames.iter().map(|f| f.0[1]).fold(f64::NAN, f64::min);
+    assert!(spread > 0.2, "shoulder flexion moved only {spread} rad");
+}
+
+#[test]
+fn the_arm_recording_holds_geometry_poses_scalars_events_and_the_blueprint() {
+    let dir = scratch("arm4-rrd");
+    let scn_path = scenario_copy(
+        &dir,
+        "scenarios/arm4_sva.toml",
+        &[("duration_s = 10.0", "duration_s = 2.0")],
+    );
+    let out = dir.join("out");
+    let (ok, stdout, stderr) = svasim(&[
+        "run",
+        scn_path.to_str().unwrap(),
+        "--log-hz",
+        "200",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{stderr}");
+    assert!(!stderr.contains("warning"), "{stderr}");
+    let rec = record::read_rrd(&out.join("arm4_sva.rrd")).unwrap();
+    let scn = scenario::load(&scn_path).unwrap();
+    let model = &scn.robot;
+    let dt = scn.dt_s;
+    let steps: Vec<i64> = (0..=2000).step_by(5).collect();
+
+    // Static geometry for every link (each of arm4's links has visuals).
+    let moving = model.moving_links();
+    for (l, link) in model.links.iter().enumerate() {
+        assert!(!link.visuals.is_empty(), "{}", link.name);
+        let body = link_entity_path(&link.name);
+        for k in 0..link.visuals.len() {
+            let p = format!("{body}/visual/{k}");
+            assert_eq!(rec.shapes.get(&p).map(Vec::len), Some(1), "{p}");
+        }
+        let rows = &rec.transforms[&body];
+        if moving[l] {
+            // One pose per logged step, at the logged times and steps.
+            let got: Vec<i64> = rows.iter().map(|r| r.step.unwrap()).collect();
+            assert_eq!(got, steps, "{body}");
+            for r in rows {
+                let t = r.t_s.unwrap();
+                assert!((t - r.step.unwrap() as f64 * dt).abs() < 1e-9, "{body} {t}");
+            }
+        } else {
+            assert_eq!(rows.len(), 1, "{body}");
+            assert_eq!(rows[0].t_s, None, "{body}: static");
+        }
+    }
+    assert_eq!(
+        moving.iter().filter(|m| **m).count(),
+        5,
+        "4 moving links + the handle"
+    );
+
+    // The documented scalar paths, one row per logged step.
+    let mut rows_at = None;
+    for j in &scn.joints {
+        for ch in [
+            "vin_v",
+            "omega1_rad_s",
+            "omega2_rad_s",
+            "tau_nm",
+            "theta1_rad",
+            "theta2_rad",
+            "current_a",
+        ] {
+            let p = format!("/joints/{}/{ch}", j.name);
+            let s = rec.scalars.get(&p).unwrap_or_else(|| panic!("{p} missing"));
+            assert_eq!(s.len(), steps.len(), "{p}");
+            rows_at.get_or_insert_with(|| s.iter().map(|r| r.0).collect::<Vec<_>>());
+        }
+    }
+    assert_eq!(rec.scalars.len(), 4 * 7, "{:?}", rec.scalars.keys());
+
+    // Logged poses are rerun's f32 rounding of the forward kinematics of the logged angles.
+    let thetas: Vec<&Vec<(f64, f64)>> = scn
+        .joints
+        .iter()
+        .map(|j| &rec.scalars[&format!("/joints/{}/theta2_rad", j.name)])
+        .collect();
+    let mut worst: f64 = 0.0;
+    for (k, _) in steps.iter().enumerate() {
+        let q: Vec<f64> = thetas.iter().map(|s| s[k].1).collect();
+        let fk = forward_kinematics(model, &q);
+        for (l, link) in model.links.iter().enumerate() {
+            if !moving[l] {
+                continue;
+            }
+            let r = &rec.transforms[&link_entity_path(&link.name)][k];
+            let t = r.translation.unwrap();
+            let e = fk[l].translation.vector;
+            for i in 0..3 {
+                worst = worst.max((t[i] as f64 - e[i]).abs());
+            }
+            let [x, y, z, w] = r.quaternion.unwrap().map(f64::from);
+            let got =
+                nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+            assert!(
+                got.angle_to(&fk[l].rotation) < 1e-6,
+                "{} step {k}",
+                link.name
+            );
+        }
+    }
+    println!("logged (f32) link positions vs FK of the logged angles: {worst:.2e} m");
+    assert!(worst < 2e-7, "{worst}");
+
+    // Limit events as text entries at the times they happened (arm4 touches the shoulder
+    // rotation end stop), the same the run printed.
+    let events: Vec<_> = rec
+        .texts
+        .iter()
+        .filter(|t| t.entity_path == "/events/limits")
+        .collect();
+    assert!(!events.is_empty(), "no events; stdout:\n{stdout}");
+    for e in &events {
+        let t = e.t_s.unwrap();
+        assert!(
+            stdout.contains(&format!(
+                "event at t = {t:.4} s: {}: {}",
+                e.level.as_deref().unwrap(),
+                e.text
+            )),
+            "{t} {}",
+            e.text
+        );
+    }
+
+    // The blueprint: the 3-D view, the plots (placeholders included) and the event log.
+    use svasim::output::panels;
+    for (class, name) in [
+        ("3D", panels::ARM),
+        ("TimeSeries", panels::TORQUE),
+        ("TimeSeries", panels::SPEEDS),
+        ("TimeSeries", panels::CUFF_FORCE),
+        ("TimeSeries", panels::IMPEDANCE),
+        ("TimeSeries", panels::MOTOR),
+        ("TimeSeries", panels::ANGLES),
+        ("TextLog", panels::EVENTS),
+    ] {
+        assert!(
+            rec.views.iter().any(|v| v.0 == class && v.1 == name),
+            "no {class} view {name:?} in {:?}",
+            rec.views
+        );
     }
 }
