@@ -1015,6 +1015,98 @@ mod tests {
     }
 
     #[test]
+    fn visuals_keep_geometry_origin_scale_and_colour() {
+        let body = format!(
+            r#"<material name="red"><color rgba="1 0 0 1"/></material>
+            <link name="b"><visual><geometry><box size="0.1 0.2 0.3"/></geometry>
+              <material name="red"/></visual></link>
+            <link name="c"><inertial><mass value="1"/><inertia {UNIT_I}/></inertial>
+              <visual name="v0"><origin xyz="0.1 0 0" rpy="0 1.5707963267948966 0"/>
+                <geometry><cylinder radius="0.02" length="0.3"/></geometry>
+                <material name="own"><color rgba="0 0.5 1 0.5"/></material></visual>
+              <visual><geometry><sphere radius="0.05"/></geometry><material name="own"/></visual>
+              <visual><geometry><capsule radius="0.01" length="0.04"/></geometry></visual>
+              <visual><geometry><mesh filename=" package://p/m.stl "/></geometry></visual>
+              <visual><geometry><mesh filename="m.obj" scale="2 3 4"/></geometry></visual>
+            </link>{}"#,
+            joint("j", "revolute", "b", "c", LIM)
+        );
+        let m = parse(&body).unwrap();
+        let b = &m.links[0].visuals;
+        assert_eq!(b.len(), 1);
+        assert_eq!(
+            b[0].geometry,
+            Geometry::Box {
+                size_m: Vector3::new(0.1, 0.2, 0.3)
+            }
+        );
+        assert_eq!(
+            b[0].rgba,
+            Some([1.0, 0.0, 0.0, 1.0]),
+            "robot-level material"
+        );
+        let c = &m.links[1].visuals;
+        assert_eq!(c.len(), 5);
+        assert_eq!(c[0].name.as_deref(), Some("v0"));
+        assert_eq!(c[0].origin.translation.vector, Vector3::new(0.1, 0.0, 0.0));
+        assert!((c[0].origin.rotation.angle() - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        assert_eq!(
+            c[0].geometry,
+            Geometry::Cylinder {
+                radius_m: 0.02,
+                length_m: 0.3
+            }
+        );
+        assert_eq!(
+            c[1].rgba,
+            Some([0.0, 0.5, 1.0, 0.5]),
+            "named by another visual"
+        );
+        assert_eq!(c[1].geometry, Geometry::Sphere { radius_m: 0.05 });
+        assert_eq!(
+            c[2].geometry,
+            Geometry::Capsule {
+                radius_m: 0.01,
+                length_m: 0.04
+            }
+        );
+        assert_eq!(c[2].rgba, None);
+        assert_eq!(
+            c[3].geometry,
+            Geometry::Mesh {
+                uri: "package://p/m.stl".into(),
+                scale: Vector3::repeat(1.0)
+            }
+        );
+        assert_eq!(
+            c[4].geometry,
+            Geometry::Mesh {
+                uri: "m.obj".into(),
+                scale: Vector3::new(2.0, 3.0, 4.0)
+            }
+        );
+        assert_eq!(m.moving_links(), [false, true]);
+    }
+
+    #[test]
+    fn rejects_bad_visuals() {
+        let one = |v: &str| format!("<link name=\"b\"><visual>{v}</visual></link>");
+        #[rustfmt::skip]
+        let cases = [
+            (one(r#"<geometry><box size="0.1 -1 0.1"/></geometry>"#), "<visual> 0 box size y must be positive"),
+            (one(r#"<geometry><cylinder radius="0" length="1"/></geometry>"#), "cylinder radius must be positive"),
+            (one(r#"<geometry><sphere radius="nan"/></geometry>"#), "sphere radius must be positive"),
+            (one(r#"<geometry><mesh filename="a.stl" scale="1 0 1"/></geometry>"#), "mesh scale must not be zero"),
+            (one(r#"<geometry><mesh filename=""/></geometry>"#), "mesh has an empty filename"),
+            (one(r#"<origin xyz="0 nan 0"/><geometry><sphere radius="1"/></geometry>"#), "<visual> 0 origin xyz has a non-finite"),
+            (one(r#"<geometry><sphere radius="1"/></geometry><material name="x"><color rgba="2 0 0 1"/></material>"#), "material rgba must be 4 numbers in 0…1"),
+        ];
+        for (body, reason) in cases {
+            rejects(&body, &["link 'b'", reason]);
+        }
+    }
+
+    #[test]
     fn reports_parse_and_io_errors_on_one_line() {
         let err = |text: &str| {
             parse_urdf_str(text, Path::new("x.urdf"))

@@ -131,3 +131,152 @@ fn sweep_writes_csv_and_json_and_prints_the_thesis_tables() {
     assert_eq!(json["points"].as_array().unwrap().len(), 9);
     assert!(json["thesis_comparison"]["simulated_ratio"].is_array());
 }
+
+#[test]
+fn log_hz_decimates_the_csv_and_the_recording() {
+    let out = scratch("log-hz");
+    let (ok, stdout, stderr) = svasim(&[
+        "run",
+        "scenarios/thesis_step.toml",
+        "--log-hz",
+        "100",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("101 samples logged"), "{stdout}");
+    let csv = std::fs::read_to_string(out.join("thesis_step.csv")).unwrap();
+    let times: Vec<f64> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(times.len(), 101);
+    for (k, t) in times.iter().enumerate() {
+        assert!((t - k as f64 * 0.01).abs() < 1e-12, "row {k}: {t}");
+    }
+    let rec = svasim::record::read_rrd(&out.join("thesis_step.rrd")).unwrap();
+    assert!(rec.scalars.values().all(|s| s.len() == 101));
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("thesis_step.summary.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(summary["samples"], 101);
+    assert_eq!(summary["log_every_n_steps"], 10);
+
+    for bad in ["0", "-5", "nan"] {
+        let (ok, _, stderr) = svasim(&[
+            "run",
+            "scenarios/thesis_step.toml",
+            &format!("--log-hz={bad}"),
+            "--out",
+            out.join("bad").to_str().unwrap(),
+        ]);
+        assert!(!ok);
+        assert_eq!(stderr.lines().count(), 1, "{stderr}");
+        assert!(
+            stderr.contains("--log-hz: must be a positive number"),
+            "{stderr}"
+        );
+        assert!(!out.join("bad").exists());
+    }
+}
+
+#[test]
+fn spawn_without_a_viewer_says_how_to_install_one_and_still_writes_the_file() {
+    let out = scratch("spawn");
+    // An empty PATH: no `rerun` anywhere.
+    let empty = scratch("spawn-empty-path");
+    let (ok, stdout, stderr) = crate::common::svasim_env(
+        &[
+            "run",
+            "scenarios/thesis_step.toml",
+            "--spawn",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &[("PATH", empty.as_os_str())],
+    );
+    assert!(ok, "{stderr}");
+    assert!(stderr.contains("pip install rerun-sdk==0.36.3"), "{stderr}");
+    assert!(
+        stderr.contains("rerun ") && stderr.contains("thesis_step.rrd"),
+        "{stderr}"
+    );
+    assert!(stdout.contains("wrote"), "{stdout}");
+    svasim::record::read_rrd(&out.join("thesis_step.rrd")).unwrap();
+}
+
+#[test]
+fn a_bad_viewer_url_is_a_one_line_error_and_leaves_no_output() {
+    let out = scratch("connect");
+    let (ok, _, stderr) = svasim(&[
+        "run",
+        "scenarios/thesis_step.toml",
+        "--connect",
+        "http://localhost:1/nope",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!ok);
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(stderr.contains("not a rerun proxy URL"), "{stderr}");
+    assert!(std::fs::read_dir(&out).unwrap().next().is_none());
+}
+
+#[test]
+fn crossing_a_urdf_limit_is_an_event_at_the_step_it_happens() {
+    // The bench rig's URDF velocity limit lowered to 1 rad/s: the 10 V step's joint speed
+    // (steady 1.44 rad/s) crosses it once, on the way up.
+    let dir = scratch("limit-event");
+    let urdf = std::fs::read_to_string(at("robots/sva_bench.urdf"))
+        .unwrap()
+        .replace("velocity=\"15.2\"", "velocity=\"1.0\"");
+    crate::common::write(&dir, "bench.urdf", &urdf);
+    let toml = std::fs::read_to_string(at("scenarios/thesis_step.toml"))
+        .unwrap()
+        .replace("../robots/sva_bench.urdf", "bench.urdf");
+    let path = crate::common::write(&dir, "thesis_step.toml", &toml);
+    let out = dir.join("out");
+    let (ok, stdout, stderr) = svasim(&[
+        "run",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{stderr}");
+    let csv = std::fs::read_to_string(out.join("thesis_step.csv")).unwrap();
+    let first = csv
+        .lines()
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .map(|v| v.parse::<f64>().unwrap())
+                .collect::<Vec<_>>()
+        })
+        .find(|r| r[3].abs() > 1.0)
+        .expect("ω2 passes 1 rad/s");
+    let rec = svasim::record::read_rrd(&out.join("thesis_step.rrd")).unwrap();
+    assert_eq!(rec.texts.len(), 1, "{:?}", rec.texts);
+    let e = &rec.texts[0];
+    assert_eq!(e.entity_path, "/events/limits");
+    assert_eq!(e.level.as_deref(), Some("WARN"));
+    assert!(
+        (e.t_s.unwrap() - first[0]).abs() < 1e-9,
+        "{:?} vs t = {}",
+        e.t_s,
+        first[0]
+    );
+    assert!(
+        e.text.contains("joint 'output_shaft'") && e.text.contains("|omega2_rad_s|"),
+        "{}",
+        e.text
+    );
+    assert!(stdout.contains(&e.text), "{stdout}");
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("thesis_step.summary.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(summary["events_total"], 1);
+    assert_eq!(summary["events"][0]["text"], e.text.as_str());
+}
