@@ -2,8 +2,9 @@
 <!--
   arm4: a 4-DOF upper-limb exoskeleton of the ARMin III / ArmeoPower class (3 actuated
   shoulder DOF + elbow flexion; Nef, Guidali, Riener 2009), reduced to its serial chain for
-  svasim: a stand with the shoulder centre 1.30 m above the floor, then
-    shoulder_abduction  about x  (positive lifts the arm sideways, towards +y)
+  svasim: a wall-mounted frame with the shoulder centre 1.30 m above the floor, then
+    shoulder_abduction  about -x (positive lifts the arm sideways, towards -y: a right arm,
+                        x forwards, y towards the body's midline, z up)
     shoulder_flexion    about -y (positive lifts the arm forwards, towards +x)
     shoulder_rotation   about z  (humeral internal/external rotation, along the upper arm)
     elbow_flexion       about -y (positive bends the forearm forwards)
@@ -30,20 +31,22 @@
   <material name="link_orange"><color rgba="0.90 0.55 0.15 1"/></material>
   <material name="cuff_teal"><color rgba="0.15 0.65 0.60 0.9"/></material>
 
+  <!-- The frame: a wall plate on the medial side (+y) of the shoulder, a short post and a
+       boom that carries the abduction housing at the shoulder centre (drawn only). -->
   <link name="stand">
-    <visual name="foot">
-      <origin xyz="0 -0.25 0.02" rpy="0 0 0"/>
-      <geometry><box size="0.60 0.60 0.04"/></geometry>
+    <visual name="wall_plate">
+      <origin xyz="0 0.30 1.25" rpy="0 0 0"/>
+      <geometry><box size="0.24 0.02 0.50"/></geometry>
       <material name="frame_grey"/>
     </visual>
-    <visual name="column">
-      <origin xyz="0 -0.25 0.67" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.05" length="1.26"/></geometry>
+    <visual name="post">
+      <origin xyz="0 0.25 1.30" rpy="1.5707963267948966 0 0"/>
+      <geometry><cylinder radius="0.035" length="0.10"/></geometry>
       <material name="frame_grey"/>
     </visual>
     <visual name="boom">
-      <origin xyz="0 -0.125 1.30" rpy="1.5707963267948966 0 0"/>
-      <geometry><cylinder radius="0.03" length="0.25"/></geometry>
+      <origin xyz="0 0.125 1.30" rpy="0 0 0"/>
+      <geometry><box size="0.04 0.15 0.04"/></geometry>
       <material name="frame_grey"/>
     </visual>
   </link>
@@ -64,7 +67,7 @@
     <parent link="stand"/>
     <child link="abduction_housing"/>
     <origin xyz="0 0 1.30" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/>
+    <axis xyz="-1 0 0"/>
     <limit lower="-0.35" upper="2.0" effort="40" velocity="3"/>
     <dynamics damping="0.02" friction="0"/>
   </joint>

@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use rerun::blueprint::{
-    Blueprint, ContainerLike, Horizontal, Spatial3DView, Tabs, TextLogView, TimeSeriesView,
-    Vertical,
+    Blueprint, ContainerLike, Horizontal, Spatial3DView, Tabs, TextLogView, TimePanel,
+    TimeSeriesView, Vertical,
 };
 use rerun::external::re_uri::RedapUri;
 use rerun::sink::{FileSink, GrpcSink};
@@ -486,7 +486,7 @@ impl Drop for RrdStream {
     }
 }
 
-/// The rerun blueprint of a layout.
+/// The rerun blueprint of a layout, on the [`SIM_TIME`] timeline.
 fn blueprint(layout: &Layout) -> Blueprint {
     fn container(l: &Layout) -> ContainerLike {
         match l {
@@ -523,7 +523,9 @@ fn blueprint(layout: &Layout) -> Blueprint {
             }
         }
     }
+    // The viewer would otherwise pick the `step` timeline; plots read better in seconds.
     Blueprint::new(container(layout))
         .with_auto_layout(false)
         .with_auto_views(false)
+        .with_time_panel(TimePanel::new().with_timeline(SIM_TIME))
 }
