@@ -18,9 +18,11 @@ pub const SIM_TIME: &str = "sim_time";
 pub const STEP: &str = "step";
 
 /// Rows per `send_columns` call: large enough that per-call overhead vanishes (logging row
-/// by row costs ~85 µs per step), small enough that chunks stay cheap for the viewer and
-/// memory stays flat however long the run.
-pub(super) const ROWS_PER_CHUNK: usize = 1000;
+/// by row costs ~85 µs per step) and that rerun's file writer, which keeps a few kB of
+/// index per chunk until the footer is written, grows by only ~20 kB per simulated second
+/// of a 4-joint arm at 1 kHz; small enough that one chunk (≈1.5 MB) is all a run buffers.
+/// 4096 is also the chunk size rerun compacts to.
+pub(super) const ROWS_PER_CHUNK: usize = 4096;
 
 /// The canonical form rerun gives an entity path, as used for the keys of
 /// [`super::read_rrd`]: a leading `/`, parts separated by single slashes, special
@@ -143,7 +145,7 @@ mod tests {
     #[test]
     fn round_trip_is_exact() {
         let dir = scratch_dir("rrd");
-        let log = sample_log(2500);
+        let log = sample_log(9000);
         let path = dir.join("new/sub/run.rrd");
         write_rrd(&path, "svasim-test", &log).unwrap();
         assert_eq!(entries(&dir.join("new/sub")), ["run.rrd"]);

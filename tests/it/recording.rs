@@ -117,14 +117,15 @@ fn the_arm_recording_holds_geometry_poses_scalars_events_and_the_blueprint() {
     let scn_path = scenario_copy(
         &dir,
         "scenarios/arm4_sva.toml",
-        &[("duration_s = 10.0", "duration_s = 2.0")],
+        &[("duration_s = 10.0", "duration_s = 5.0")],
     );
     let out = dir.join("out");
     let (ok, stdout, stderr) = svasim(&[
         "run",
         scn_path.to_str().unwrap(),
+        // Full rate, stated as a rate: 5001 rows, more than one chunk.
         "--log-hz",
-        "200",
+        "1000",
         "--out",
         out.to_str().unwrap(),
     ]);
@@ -134,7 +135,7 @@ fn the_arm_recording_holds_geometry_poses_scalars_events_and_the_blueprint() {
     let scn = scenario::load(&scn_path).unwrap();
     let model = &scn.robot;
     let dt = scn.dt_s;
-    let steps: Vec<i64> = (0..=2000).step_by(5).collect();
+    let steps: Vec<i64> = (0..=5000).collect();
 
     // Static geometry for every link (each of arm4's links has visuals).
     let moving = model.moving_links();
