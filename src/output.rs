@@ -434,7 +434,7 @@ impl Sink for RunWriter {
             self.summary.times_s.pop();
             self.summary.samples.pop();
         }
-        self.trailing = frame.step % self.summary_every != 0;
+        self.trailing = !frame.step.is_multiple_of(self.summary_every);
         self.summary.times_s.push(frame.t_s);
         self.summary.samples.push(frame.joints.to_vec());
         Ok(())

@@ -227,11 +227,11 @@ pub fn read_rrd(path: &Path) -> Result<RrdContents, RecordError> {
             let q: Vec<Option<[f32; 4]>> = column(chunk, quaternion);
             let s: Vec<Option<[f32; 3]>> = column(chunk, scale);
             let rows = out.transforms.entry(entity.clone()).or_default();
-            for r in 0..tr.len() {
+            for (r, &translation) in tr.iter().enumerate() {
                 rows.push(TransformRow {
                     t_s: t.get(r).copied().flatten().map(|ns| ns as f64 / 1e9),
                     step: k.get(r).copied().flatten(),
-                    translation: tr[r],
+                    translation,
                     quaternion: q.get(r).copied().flatten(),
                     scale: s.get(r).copied().flatten(),
                 });
