@@ -34,8 +34,9 @@ pub const RECORDING_ONLY_CHANNELS: [Channel; 1] = [("current_a", |s| s.current_a
 pub const WORLD: &str = "world";
 /// Entity path under which each robot link is a body: `world/robot/<link>`.
 pub const ROBOT: &str = "world/robot";
-/// Entity path of joint-limit events (text log entries).
-pub const LIMIT_EVENTS: &str = "events/limits";
+/// Entity path under which events are text log entries: `events/<source>`, e.g.
+/// `events/limits`.
+pub const EVENTS: &str = "events";
 /// Reserved for the patient issue: interaction force series per cuff, `cuffs/<cuff>/…`.
 pub const CUFFS: &str = "cuffs";
 /// Reserved: impedance estimates per joint, `impedance/<joint>/…`.
@@ -130,7 +131,7 @@ pub fn scene(model: &ArmModel, drawn: &[Vec<DrawnVisual>]) -> Scene {
             let mut k = 0;
             let shapes = drawn[l]
                 .iter()
-                .map(|v| {
+                .filter_map(|v| {
                     let name = if v.stand_in {
                         "inertia_box".to_string()
                     } else {
@@ -147,19 +148,19 @@ pub fn scene(model: &ArmModel, drawn: &[Vec<DrawnVisual>]) -> Scene {
                             media_type: format.media_type(),
                             scale: [scale.x, scale.y, scale.z],
                         },
-                        DrawnShape::Primitive(g) => primitive(g),
+                        DrawnShape::Primitive(g) => primitive(g)?,
                     };
                     let rgba = match (v.stand_in, v.rgba) {
                         (true, _) => STAND_IN_RGBA,
                         (false, Some(c)) => rgba8(c),
                         (false, None) => DEFAULT_RGBA,
                     };
-                    Shape {
+                    Some(Shape {
                         name,
                         pose: pose(&v.origin),
                         kind,
                         rgba,
-                    }
+                    })
                 })
                 .collect();
             Body {
@@ -176,20 +177,18 @@ pub fn scene(model: &ArmModel, drawn: &[Vec<DrawnVisual>]) -> Scene {
     }
 }
 
-fn primitive(g: &Geometry) -> ShapeKind {
-    match *g {
+/// The recorder's form of a primitive; `None` for a mesh URI, which
+/// [`ArmModel::resolve_visuals`] never leaves in a `DrawnShape::Primitive`.
+fn primitive(g: &Geometry) -> Option<ShapeKind> {
+    Some(match *g {
         Geometry::Box { size_m } => ShapeKind::Box {
             half_size_m: [size_m.x / 2.0, size_m.y / 2.0, size_m.z / 2.0],
         },
         Geometry::Cylinder { radius_m, length_m } => ShapeKind::Cylinder { radius_m, length_m },
         Geometry::Capsule { radius_m, length_m } => ShapeKind::Capsule { radius_m, length_m },
         Geometry::Sphere { radius_m } => ShapeKind::Sphere { radius_m },
-        // Meshes arrive resolved, as `DrawnShape::Mesh`; a bare URI here would be a bug
-        // upstream, and an empty box shows it without failing the run.
-        Geometry::Mesh { .. } => ShapeKind::Box {
-            half_size_m: [0.0; 3],
-        },
-    }
+        Geometry::Mesh { .. } => return None,
+    })
 }
 
 /// Titles of the panels of the layout, for tests and the README.
@@ -248,8 +247,8 @@ pub fn layout(joints: &[String]) -> Layout {
             Layout::View(View {
                 kind: ViewKind::TextLog,
                 name: panels::EVENTS.into(),
-                origin: "/events".into(),
-                contents: vec!["/events".into()],
+                origin: format!("/{EVENTS}"),
+                contents: vec![format!("/{EVENTS}")],
             }),
             1.0,
         ),
@@ -447,7 +446,7 @@ impl Sink for RunWriter {
         }
         if let Some(rrd) = &mut self.rrd {
             rrd.event(
-                &format!("events/{}", event.source),
+                &format!("{EVENTS}/{}", event.source),
                 event.step as i64,
                 event.t_s,
                 event.level.as_str(),
