@@ -429,13 +429,19 @@ impl Sink for RunWriter {
             }
             csv.row(frame.t_s, &self.csv_row)?;
         }
-        if self.trailing {
-            self.summary.times_s.pop();
-            self.summary.samples.pop();
+        // The latest frame replaces a trailing (off-grid) one in place: no allocation per
+        // frame, and the summary always ends with the last frame.
+        match (self.trailing, self.summary.samples.last_mut()) {
+            (true, Some(last)) => {
+                last.copy_from_slice(frame.joints);
+                *self.summary.times_s.last_mut().expect("same length") = frame.t_s;
+            }
+            _ => {
+                self.summary.times_s.push(frame.t_s);
+                self.summary.samples.push(frame.joints.to_vec());
+            }
         }
         self.trailing = !frame.step.is_multiple_of(self.summary_every);
-        self.summary.times_s.push(frame.t_s);
-        self.summary.samples.push(frame.joints.to_vec());
         Ok(())
     }
 
@@ -477,4 +483,42 @@ pub fn run_to_files(
     let mut writer = RunWriter::create(files, scn, drawn, viewer, every)?;
     runner::run_with(scn, Logging::Every(every_u32), &mut writer)?;
     Ok(writer.finish()?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_summary_keeps_a_bounded_sample_ending_with_the_last_frame() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/thesis_step.toml");
+        let mut scn = crate::scenario::load(&path).unwrap();
+        scn.duration_s = 5.0;
+        let files = RunFiles::new(Path::new("unused"), "x", false, false);
+        let mut w = RunWriter::create(&files, &scn, &[vec![], vec![]], Viewer::None, 1).unwrap();
+        // 5001 frames, the last off the summary grid of every 6th step.
+        let mut joints = [JointSample::default()];
+        for k in 0..=5000 {
+            joints[0].tau_nm = k as f64;
+            let f = Frame {
+                step: k,
+                t_s: k as f64 * 1e-3,
+                joints: &joints,
+                link_poses: &[],
+            };
+            w.frame(&f).unwrap();
+        }
+        let done = w.finish().unwrap();
+        let log = done.summary_log;
+        assert_eq!(done.samples, 5001);
+        assert!(
+            log.times_s.len() <= SUMMARY_SAMPLES + 1,
+            "{}",
+            log.times_s.len()
+        );
+        let taus: Vec<f64> = log.samples.iter().map(|s| s[0].tau_nm).collect();
+        assert_eq!(taus.last(), Some(&5000.0));
+        let grid: Vec<f64> = (0..=4998).step_by(6).map(|k| k as f64).collect();
+        assert_eq!(taus[..taus.len() - 1], grid[..]);
+    }
 }
