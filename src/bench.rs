@@ -54,6 +54,26 @@ pub struct BenchCase {
     pub median_s: f64,
     /// Median wall time of the same scenario with recording off, s.
     pub off_s: f64,
+    /// Mean CPU time per run of the whole process (rerun's writer threads included), s,
+    /// where the platform tells (Linux `/proc`).
+    pub cpu_s: Option<f64>,
+    /// Mean CPU time per run of the simulating thread alone, s: the critical path when
+    /// rerun's threads have a core of their own.
+    pub main_cpu_s: Option<f64>,
+}
+
+/// CPU time (user + system) of the process and of the calling thread, s, from Linux's
+/// `/proc` (in clock ticks of 10 ms, so it is summed over all repetitions).
+fn cpu_times() -> Option<(f64, f64)> {
+    let ticks = |path: &str| -> Option<f64> {
+        let text = std::fs::read_to_string(path).ok()?;
+        // Fields after the parenthesised command name; utime and stime are the 14th and
+        // 15th fields of the whole line.
+        let rest = &text[text.rfind(')')? + 2..];
+        let f: Vec<&str> = rest.split_whitespace().collect();
+        Some((f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?) / 100.0)
+    };
+    Some((ticks("/proc/self/stat")?, ticks("/proc/thread-self/stat")?))
 }
 
 impl BenchCase {
@@ -104,6 +124,7 @@ pub fn run(paths: &[PathBuf], repeat: usize) -> Result<BenchReport> {
             let files = RunFiles::new(&dir, "bench", true, csv);
             let mut times = Vec::with_capacity(repeat);
             let mut samples = 1;
+            let cpu0 = cpu_times();
             for _ in 0..repeat {
                 let t0 = Instant::now();
                 if recording == Recording::Off {
@@ -114,6 +135,9 @@ pub fn run(paths: &[PathBuf], repeat: usize) -> Result<BenchReport> {
                 }
                 times.push(t0.elapsed().as_secs_f64());
             }
+            let cpu = cpu_times()
+                .zip(cpu0)
+                .map(|(b, a)| ((b.0 - a.0) / repeat as f64, (b.1 - a.1) / repeat as f64));
             let median_s = median(times);
             if recording == Recording::Off {
                 off_s = median_s;
@@ -126,6 +150,8 @@ pub fn run(paths: &[PathBuf], repeat: usize) -> Result<BenchReport> {
                 samples,
                 median_s,
                 off_s,
+                cpu_s: cpu.map(|c| c.0),
+                main_cpu_s: cpu.map(|c| c.1),
             });
         }
     }
@@ -140,31 +166,39 @@ impl BenchReport {
     /// The printed table.
     pub fn table(&self) -> String {
         let mut s = format!(
-            "{:<16} {:>6} {:>13} {:>7} {:>8} {:>10} {:>11} {:>8} {:>9}\n",
+            "{:<12} {:>6} {:>13} {:>7} {:>8} {:>10} {:>8} {:>9} {:>7} {:>11}\n",
             "scenario",
             "joints",
             "recording",
             "steps",
             "samples",
             "median s",
-            "steps/s",
             "µs/step",
-            "overhead"
+            "overhead",
+            "cpu s",
+            "main cpu s"
         );
+        let opt = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.3}"));
         for c in &self.cases {
             s.push_str(&format!(
-                "{:<16} {:>6} {:>13} {:>7} {:>8} {:>10.4} {:>11.0} {:>8.2} {:>8.1}%\n",
+                "{:<12} {:>6} {:>13} {:>7} {:>8} {:>10.4} {:>8.2} {:>8.1}% {:>7} {:>11}\n",
                 c.scenario,
                 c.joints,
                 c.recording.label(),
                 c.steps,
                 c.samples,
                 c.median_s,
-                c.steps_per_s(),
                 1e6 / c.steps_per_s(),
-                100.0 * c.overhead()
+                100.0 * c.overhead(),
+                opt(c.cpu_s),
+                opt(c.main_cpu_s)
             ));
         }
+        s.push_str(
+            "overhead: median wall time over recording off. cpu s: mean CPU per run, all \
+             threads (rerun encodes and compresses on its own); main cpu s: the simulating \
+             thread alone.\n",
+        );
         s
     }
 }
