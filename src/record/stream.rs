@@ -309,7 +309,8 @@ impl RrdStream {
                         // rerun's capsule runs from its origin along +z; URDF's is centred.
                         &Capsules3D::from_lengths_and_radii([*length_m as f32], [*radius_m as f32])
                             .with_translations([[0.0, 0.0, -(*length_m as f32) / 2.0]])
-                            .with_colors([colour]),
+                            .with_colors([colour])
+                            .with_fill_mode(FillMode::Solid),
                     ),
                     ShapeKind::Sphere { radius_m } => rec.log_static(
                         path.clone(),
