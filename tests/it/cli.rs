@@ -56,10 +56,7 @@ fn every_shipped_scenario_checks_and_runs() {
             .unwrap()
             .to_string_lossy()
             .into_owned();
-        let summary: serde_json::Value = serde_json::from_str(
-            &std::fs::read_to_string(out.join(format!("{stem}.summary.json"))).unwrap(),
-        )
-        .unwrap();
+        let summary = crate::common::read_json(&out.join(format!("{stem}.summary.json")));
         assert_eq!(summary["complete"], true);
     }
 }
@@ -100,10 +97,7 @@ fn run_writes_the_documented_csv_and_prints_the_steady_state() {
     assert!((nums[0] - b1 / (b1 + b2)).abs() < 1e-6, "{ratio_row}");
     assert!((nums[1] - b1 / (b1 + b2)).abs() < 1e-6, "{ratio_row}");
     // The summary carries the same comparison.
-    let summary: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(out.join("thesis_step.summary.json")).unwrap(),
-    )
-    .unwrap();
+    let summary = crate::common::read_json(&out.join("thesis_step.summary.json"));
     let rel = summary["joints"]["output_shaft"]["steady_state"]["rel_error"]["tau"]
         .as_f64()
         .unwrap();
@@ -124,10 +118,7 @@ fn sweep_writes_csv_and_json_and_prints_the_thesis_tables() {
     assert!(stdout.contains("cf. thesis Table 6"), "{stdout}");
     let csv = std::fs::read_to_string(out.join("thesis_damper_grid.sweep.csv")).unwrap();
     assert_eq!(csv.lines().count(), 10);
-    let json: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(out.join("thesis_damper_grid.sweep.json")).unwrap(),
-    )
-    .unwrap();
+    let json = crate::common::read_json(&out.join("thesis_damper_grid.sweep.json"));
     assert_eq!(json["points"].as_array().unwrap().len(), 9);
     assert!(json["thesis_comparison"]["simulated_ratio"].is_array());
 }
@@ -157,10 +148,7 @@ fn log_hz_decimates_the_csv_and_the_recording() {
     }
     let rec = svasim::record::read_rrd(&out.join("thesis_step.rrd")).unwrap();
     assert!(rec.scalars.values().all(|s| s.len() == 101));
-    let summary: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(out.join("thesis_step.summary.json")).unwrap(),
-    )
-    .unwrap();
+    let summary = crate::common::read_json(&out.join("thesis_step.summary.json"));
     assert_eq!(summary["samples"], 101);
     assert_eq!(summary["log_every_n_steps"], 10);
 
@@ -273,10 +261,7 @@ fn crossing_a_urdf_limit_is_an_event_at_the_step_it_happens() {
         e.text
     );
     assert!(stdout.contains(&e.text), "{stdout}");
-    let summary: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(out.join("thesis_step.summary.json")).unwrap(),
-    )
-    .unwrap();
+    let summary = crate::common::read_json(&out.join("thesis_step.summary.json"));
     assert_eq!(summary["events_total"], 1);
     assert_eq!(summary["events"][0]["text"], e.text.as_str());
 }

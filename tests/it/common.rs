@@ -85,3 +85,8 @@ pub fn scenario_copy(dir: &Path, shipped: &str, edits: &[(&str, &str)]) -> PathB
     let name = Path::new(shipped).file_name().unwrap().to_string_lossy();
     write(dir, &name, &text)
 }
+
+/// Parses a JSON file written by a run.
+pub fn read_json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
