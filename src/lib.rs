@@ -23,6 +23,7 @@ pub mod identify;
 pub mod impedance;
 pub mod impedance_cli;
 pub mod model;
+pub mod monitor;
 pub mod output;
 pub mod par;
 pub mod physics;

@@ -5,7 +5,7 @@
 //! Everything the simulator relies on is therefore checked here, once, so that the
 //! physics code can trust the model without re-validating it.
 
-use super::{ArmModel, Inertial, Joint, JointKind, Link, LinkId, PositionLimit};
+use super::{ArmModel, Geometry, Inertial, Joint, JointKind, Link, LinkId, PositionLimit, Visual};
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -224,15 +224,33 @@ pub fn parse_urdf_str(text: &str, source: &Path) -> Result<ArmModel, ModelError>
         }
     }
 
+    // As in urdfdom, a material defined (with a colour) inside one visual can be named by
+    // others; the robot-level definitions come first.
+    let named_materials: Vec<urdf_rs::Material> = robot
+        .materials
+        .iter()
+        .chain(
+            robot
+                .links
+                .iter()
+                .flat_map(|l| l.visual.iter().filter_map(|v| v.material.as_ref())),
+        )
+        .filter(|m| m.color.is_some())
+        .cloned()
+        .collect();
     let links = robot
         .links
         .iter()
         .zip(inertials)
-        .map(|(l, inertial)| Link {
-            name: l.name.clone(),
-            inertial,
+        .map(|(l, inertial)| {
+            Ok(Link {
+                name: l.name.clone(),
+                inertial,
+                visuals: convert_visuals(l, &named_materials)
+                    .map_err(|reason| bad(link_el(&l.name), reason))?,
+            })
         })
-        .collect();
+        .collect::<Result<Vec<_>, _>>()?;
     let mut slots: Vec<Option<Joint>> = joints.into_iter().map(Some).collect();
     let joints = order.iter().filter_map(|&ji| slots[ji].take()).collect();
     Ok(ArmModel {
@@ -399,6 +417,110 @@ fn convert_joint(
         (joint.damping, joint.friction) = (d.damping, d.friction);
     }
     Ok(joint)
+}
+
+/// The `<visual>` elements of a link, checked: finite origins, positive finite sizes,
+/// non-zero finite mesh scales, colours in 0…1. A `<material>` without its own colour takes
+/// that of the first of `materials` (robot-level ones first) of the same name.
+fn convert_visuals(
+    l: &urdf_rs::Link,
+    materials: &[urdf_rs::Material],
+) -> Result<Vec<Visual>, String> {
+    l.visual
+        .iter()
+        .enumerate()
+        .map(|(k, v)| {
+            let what = |s: &str| format!("<visual> {k} {s}");
+            let xyz = finite_vec(&v.origin.xyz, &what("origin xyz"))?;
+            let rpy = finite_vec(&v.origin.rpy, &what("origin rpy"))?;
+            let size = |x: f64, name: &str| {
+                if x.is_finite() && x > 0.0 {
+                    Ok(x)
+                } else {
+                    Err(format!(
+                        "{} must be positive and finite, got {x}",
+                        what(name)
+                    ))
+                }
+            };
+            let geometry = match &v.geometry {
+                urdf_rs::Geometry::Box { size: s } => Geometry::Box {
+                    size_m: Vector3::new(
+                        size(s[0], "box size x")?,
+                        size(s[1], "box size y")?,
+                        size(s[2], "box size z")?,
+                    ),
+                },
+                urdf_rs::Geometry::Cylinder { radius, length } => Geometry::Cylinder {
+                    radius_m: size(*radius, "cylinder radius")?,
+                    length_m: size(*length, "cylinder length")?,
+                },
+                urdf_rs::Geometry::Capsule { radius, length } => Geometry::Capsule {
+                    radius_m: size(*radius, "capsule radius")?,
+                    length_m: size(*length, "capsule length")?,
+                },
+                urdf_rs::Geometry::Sphere { radius } => Geometry::Sphere {
+                    radius_m: size(*radius, "sphere radius")?,
+                },
+                urdf_rs::Geometry::Mesh { filename, scale } => {
+                    let scale = match scale {
+                        Some(s) => finite_vec(s, &what("mesh scale"))?,
+                        None => Vector3::repeat(1.0),
+                    };
+                    if filename.trim().is_empty() {
+                        return Err(what("mesh has an empty filename"));
+                    }
+                    if scale.iter().any(|&x| x == 0.0) {
+                        return Err(format!(
+                            "{} must not be zero, got [{} {} {}]",
+                            what("mesh scale"),
+                            scale.x,
+                            scale.y,
+                            scale.z
+                        ));
+                    }
+                    Geometry::Mesh {
+                        uri: filename.trim().to_string(),
+                        scale,
+                    }
+                }
+            };
+            let colour = v.material.as_ref().and_then(|m| {
+                m.color.clone().or_else(|| {
+                    materials
+                        .iter()
+                        .find(|g| g.name == m.name)
+                        .and_then(|g| g.color.clone())
+                })
+            });
+            let rgba = match colour {
+                Some(c) => {
+                    let c = c.rgba;
+                    if c.iter().any(|x| !(0.0..=1.0).contains(x)) {
+                        return Err(format!(
+                            "{} rgba must be 4 numbers in 0…1, got [{} {} {} {}]",
+                            what("material"),
+                            c[0],
+                            c[1],
+                            c[2],
+                            c[3]
+                        ));
+                    }
+                    Some([c[0], c[1], c[2], c[3]])
+                }
+                None => None,
+            };
+            Ok(Visual {
+                name: v.name.clone(),
+                origin: Isometry3::from_parts(
+                    Translation3::from(xyz),
+                    UnitQuaternion::from_euler_angles(rpy.x, rpy.y, rpy.z),
+                ),
+                geometry,
+                rgba,
+            })
+        })
+        .collect()
 }
 
 /// `Ok(None)` when the link has no `<inertial>`: urdf-rs then reports mass 0 and a zero
@@ -890,6 +1012,98 @@ mod tests {
             msg.contains("joint 'knee': a revolute joint needs finite lower and upper"),
             "{msg}"
         );
+    }
+
+    #[test]
+    fn visuals_keep_geometry_origin_scale_and_colour() {
+        let body = format!(
+            r#"<material name="red"><color rgba="1 0 0 1"/></material>
+            <link name="b"><visual><geometry><box size="0.1 0.2 0.3"/></geometry>
+              <material name="red"/></visual></link>
+            <link name="c"><inertial><mass value="1"/><inertia {UNIT_I}/></inertial>
+              <visual name="v0"><origin xyz="0.1 0 0" rpy="0 1.5707963267948966 0"/>
+                <geometry><cylinder radius="0.02" length="0.3"/></geometry>
+                <material name="own"><color rgba="0 0.5 1 0.5"/></material></visual>
+              <visual><geometry><sphere radius="0.05"/></geometry><material name="own"/></visual>
+              <visual><geometry><capsule radius="0.01" length="0.04"/></geometry></visual>
+              <visual><geometry><mesh filename=" package://p/m.stl "/></geometry></visual>
+              <visual><geometry><mesh filename="m.obj" scale="2 3 4"/></geometry></visual>
+            </link>{}"#,
+            joint("j", "revolute", "b", "c", LIM)
+        );
+        let m = parse(&body).unwrap();
+        let b = &m.links[0].visuals;
+        assert_eq!(b.len(), 1);
+        assert_eq!(
+            b[0].geometry,
+            Geometry::Box {
+                size_m: Vector3::new(0.1, 0.2, 0.3)
+            }
+        );
+        assert_eq!(
+            b[0].rgba,
+            Some([1.0, 0.0, 0.0, 1.0]),
+            "robot-level material"
+        );
+        let c = &m.links[1].visuals;
+        assert_eq!(c.len(), 5);
+        assert_eq!(c[0].name.as_deref(), Some("v0"));
+        assert_eq!(c[0].origin.translation.vector, Vector3::new(0.1, 0.0, 0.0));
+        assert!((c[0].origin.rotation.angle() - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        assert_eq!(
+            c[0].geometry,
+            Geometry::Cylinder {
+                radius_m: 0.02,
+                length_m: 0.3
+            }
+        );
+        assert_eq!(
+            c[1].rgba,
+            Some([0.0, 0.5, 1.0, 0.5]),
+            "named by another visual"
+        );
+        assert_eq!(c[1].geometry, Geometry::Sphere { radius_m: 0.05 });
+        assert_eq!(
+            c[2].geometry,
+            Geometry::Capsule {
+                radius_m: 0.01,
+                length_m: 0.04
+            }
+        );
+        assert_eq!(c[2].rgba, None);
+        assert_eq!(
+            c[3].geometry,
+            Geometry::Mesh {
+                uri: "package://p/m.stl".into(),
+                scale: Vector3::repeat(1.0)
+            }
+        );
+        assert_eq!(
+            c[4].geometry,
+            Geometry::Mesh {
+                uri: "m.obj".into(),
+                scale: Vector3::new(2.0, 3.0, 4.0)
+            }
+        );
+        assert_eq!(m.moving_links(), [false, true]);
+    }
+
+    #[test]
+    fn rejects_bad_visuals() {
+        let one = |v: &str| format!("<link name=\"b\"><visual>{v}</visual></link>");
+        #[rustfmt::skip]
+        let cases = [
+            (one(r#"<geometry><box size="0.1 -1 0.1"/></geometry>"#), "<visual> 0 box size y must be positive"),
+            (one(r#"<geometry><cylinder radius="0" length="1"/></geometry>"#), "cylinder radius must be positive"),
+            (one(r#"<geometry><sphere radius="nan"/></geometry>"#), "sphere radius must be positive"),
+            (one(r#"<geometry><mesh filename="a.stl" scale="1 0 1"/></geometry>"#), "mesh scale must not be zero"),
+            (one(r#"<geometry><mesh filename=""/></geometry>"#), "mesh has an empty filename"),
+            (one(r#"<origin xyz="0 nan 0"/><geometry><sphere radius="1"/></geometry>"#), "<visual> 0 origin xyz has a non-finite"),
+            (one(r#"<geometry><sphere radius="1"/></geometry><material name="x"><color rgba="2 0 0 1"/></material>"#), "material rgba must be 4 numbers in 0…1"),
+        ];
+        for (body, reason) in cases {
+            rejects(&body, &["link 'b'", reason]);
+        }
     }
 
     #[test]

@@ -15,3 +15,4 @@ mod reference;
 mod replay;
 mod table5;
 mod udp;
+mod visuals;
