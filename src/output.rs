@@ -557,6 +557,32 @@ pub fn run_to_files(
     Ok(writer.finish()?)
 }
 
+/// Writes a drive run's recording, CSV and summary (each atomically; the summary last, so a
+/// summary on disk means the other files were written).
+pub fn write_drive(
+    files: &RunFiles,
+    app_id: &str,
+    log: &DriveLog,
+    summary: &serde_json::Value,
+) -> Result<(), RecordError> {
+    write_columns(files, app_id, &drive_series_log(log), summary)
+}
+
+fn write_columns(
+    files: &RunFiles,
+    app_id: &str,
+    columns: &SeriesLog,
+    summary: &serde_json::Value,
+) -> Result<(), RecordError> {
+    if let Some(p) = &files.rrd {
+        record::write_rrd(p, app_id, columns)?;
+    }
+    if let Some(p) = &files.csv {
+        record::write_csv(p, columns)?;
+    }
+    record::write_json(&files.summary, summary)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -593,40 +619,4 @@ mod tests {
         let grid: Vec<f64> = (0..=4998).step_by(6).map(|k| k as f64).collect();
         assert_eq!(taus[..taus.len() - 1], grid[..]);
     }
-}
-
-/// Writes the recording, the CSV and the summary (each atomically; the summary last, so
-/// a summary on disk means the other files were written).
-pub fn write_run(
-    files: &RunFiles,
-    app_id: &str,
-    log: &RunLog,
-    summary: &serde_json::Value,
-) -> Result<(), RecordError> {
-    write_columns(files, app_id, &series_log(log), summary)
-}
-
-/// [`write_run`] for a drive run.
-pub fn write_drive(
-    files: &RunFiles,
-    app_id: &str,
-    log: &DriveLog,
-    summary: &serde_json::Value,
-) -> Result<(), RecordError> {
-    write_columns(files, app_id, &drive_series_log(log), summary)
-}
-
-fn write_columns(
-    files: &RunFiles,
-    app_id: &str,
-    columns: &SeriesLog,
-    summary: &serde_json::Value,
-) -> Result<(), RecordError> {
-    if let Some(p) = &files.rrd {
-        record::write_rrd(p, app_id, columns)?;
-    }
-    if let Some(p) = &files.csv {
-        record::write_csv(p, columns)?;
-    }
-    record::write_json(&files.summary, summary)
 }
