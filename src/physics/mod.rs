@@ -64,16 +64,49 @@ struct DofMap {
     anchor_child: DVec3,
 }
 
-/// The mutable rigid-body state of one arm (rapier's world) with the map from model joints
-/// to multibody degrees of freedom.
-pub struct Physics {
-    world: PhysicsWorld,
-    multibody: MultibodyIndex,
+/// Which articulated body of a [`Physics`] world: the robot is `ArmId(0)` (built by
+/// [`Physics::build`]); further arms (the patient) come from [`Physics::add_arm`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ArmId(pub usize);
+
+impl ArmId {
+    /// The first arm, the robot.
+    pub const ROBOT: ArmId = ArmId(0);
+}
+
+/// A world-frame force and torque on one link of one arm for the next step: the force acts
+/// at `point_m` (world), the torque is a free couple.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinkWrench {
+    /// The arm.
+    pub arm: ArmId,
+    /// The link (a `LinkId` index of that arm's model).
+    pub link: usize,
+    /// Application point in the world, m.
+    pub point_m: [f64; 3],
+    /// Force, N (world frame).
+    pub force_n: [f64; 3],
+    /// Couple, N·m (world frame).
+    pub torque_nm: [f64; 3],
+}
+
+/// One articulated body inside the world: its multibody and the map from model joints to
+/// its degrees of freedom.
+struct ArmBody {
+    multibody: Option<MultibodyIndex>,
     dofs: Vec<DofMap>,
     /// Rigid body of each model link, by `LinkId` index.
     link_bodies: Vec<RigidBodyHandle>,
-    /// Scratch buffer so a step allocates nothing.
     assembly_ids: Vec<usize>,
+}
+
+/// The mutable rigid-body state of the arms (one rapier world: the robot and, optionally,
+/// further independent multibodies such as the patient's arm) with the map from model
+/// joints to multibody degrees of freedom. The arms interact only through the
+/// [`LinkWrench`]es the caller applies (the cuffs).
+pub struct Physics {
+    world: PhysicsWorld,
+    arms: Vec<ArmBody>,
 }
 
 fn v3(v: &Vector3<f64>) -> DVec3 {
@@ -98,9 +131,113 @@ fn x_to_axis(axis: &Vector3<f64>) -> UnitQuaternion<f64> {
     })
 }
 
+/// Inserts the bodies and joints of `model` into `world` (root fixed at the world origin).
+fn insert_arm(world: &mut PhysicsWorld, model: &ArmModel) -> Result<ArmBody, PhysicsError> {
+    // World poses at q = 0, so bodies start where forward kinematics will put them.
+    let mut link_world: Vec<Isometry3<f64>> = vec![Isometry3::identity(); model.links.len()];
+    let mut link_bodies: Vec<Option<RigidBodyHandle>> = vec![None; model.links.len()];
+    let root = world.insert_body(
+        RigidBodyBuilder::fixed()
+            .pose(Pose::IDENTITY)
+            .can_sleep(false),
+    );
+    link_bodies[model.root.0] = Some(root);
+
+    let mut dofs = Vec::new();
+    for (ji, joint) in model.joints.iter().enumerate() {
+        let parent_world = link_world[joint.parent.0];
+        let child_world = parent_world * joint.origin;
+        link_world[joint.child.0] = child_world;
+        let mut builder = RigidBodyBuilder::dynamic()
+            .pose(pose(&child_world))
+            .can_sleep(false);
+        if let Some(inertial) = &model.link(joint.child).inertial {
+            let i = &inertial.inertia_kgm2;
+            let inertia = DMat3::from_cols(
+                DVec3::new(i[(0, 0)], i[(1, 0)], i[(2, 0)]),
+                DVec3::new(i[(0, 1)], i[(1, 1)], i[(2, 1)]),
+                DVec3::new(i[(0, 2)], i[(1, 2)], i[(2, 2)]),
+            );
+            builder = builder.additional_mass_properties(MassProperties::with_inertia_matrix(
+                v3(&inertial.com_m),
+                inertial.mass_kg,
+                inertia,
+            ));
+        }
+        let child = world.insert_body(builder);
+        link_bodies[joint.child.0] = Some(child);
+        let parent = link_bodies[joint.parent.0].expect("topological order: parent first");
+
+        let ra = x_to_axis(joint.axis.as_ref());
+        let frame1 = pose(&(joint.origin * ra));
+        let frame2 = Pose::from_rotation(quat(&ra));
+        let mask = match joint.kind {
+            JointKind::Revolute | JointKind::Continuous => JointAxesMask::LOCKED_REVOLUTE_AXES,
+            JointKind::Prismatic => JointAxesMask::LOCKED_PRISMATIC_AXES,
+            JointKind::Fixed => JointAxesMask::LOCKED_FIXED_AXES,
+        };
+        let mut gj = GenericJointBuilder::new(mask)
+            .local_frame1(frame1)
+            .local_frame2(frame2)
+            .contacts_enabled(false);
+        if let Some(lim) = joint.limit {
+            if joint.kind != JointKind::Continuous {
+                let axis = if joint.kind == JointKind::Prismatic {
+                    JointAxis::LinX
+                } else {
+                    JointAxis::AngX
+                };
+                gj = gj.limits(axis, [lim.lower, lim.upper]);
+            }
+        }
+        world
+            .multibody_joints
+            .insert(parent, child, gj.build(), true)
+            .ok_or_else(|| PhysicsError::InsertRefused {
+                robot: model.source.display().to_string(),
+                joint: joint.name.clone(),
+            })?;
+        if joint.kind.ndofs() == 1 {
+            dofs.push(DofMap {
+                joint: JointId(ji),
+                kind: joint.kind,
+                child,
+                parent,
+                link_id: 0,
+                axis_child: v3(joint.axis.as_ref()),
+                anchor_child: DVec3::ZERO,
+            });
+        }
+    }
+    let link_bodies: Vec<RigidBodyHandle> =
+        link_bodies.into_iter().map(|h| h.unwrap_or(root)).collect();
+
+    let multibody = model.joints.first().and_then(|j| {
+        world
+            .multibody_joints
+            .rigid_body_link(link_bodies[j.child.0])
+            .map(|l| l.multibody)
+    });
+    for d in &mut dofs {
+        d.link_id = world
+            .multibody_joints
+            .rigid_body_link(d.child)
+            .map(|l| l.id)
+            .unwrap_or(0);
+    }
+    let n = dofs.len();
+    Ok(ArmBody {
+        multibody,
+        dofs,
+        link_bodies,
+        assembly_ids: vec![0; n],
+    })
+}
+
 impl Physics {
-    /// Builds the multibody of `model` under `gravity_m_s2`, with every moving joint at
-    /// `q0[i]`, `qd0[i]` (in the order of [`ArmModel::moving_joints`]).
+    /// Builds the multibody of `model` (the robot, [`ArmId::ROBOT`]) under `gravity_m_s2`,
+    /// with every moving joint at `q0[i]`, `qd0[i]` (in the order of
+    /// [`ArmModel::moving_joints`]).
     pub fn build(
         model: &ArmModel,
         gravity_m_s2: [f64; 3],
@@ -110,185 +247,124 @@ impl Physics {
         let mut world = PhysicsWorld::new();
         world.gravity = DVec3::new(gravity_m_s2[0], gravity_m_s2[1], gravity_m_s2[2]);
         world.integration_parameters.num_solver_iterations = 1;
-
-        // World poses at q = 0, so bodies start where forward kinematics will put them.
-        let mut link_world: Vec<Isometry3<f64>> = vec![Isometry3::identity(); model.links.len()];
-        let mut link_bodies: Vec<Option<RigidBodyHandle>> = vec![None; model.links.len()];
-        let root = world.insert_body(
-            RigidBodyBuilder::fixed()
-                .pose(Pose::IDENTITY)
-                .can_sleep(false),
-        );
-        link_bodies[model.root.0] = Some(root);
-
-        let mut dofs = Vec::new();
-        for (ji, joint) in model.joints.iter().enumerate() {
-            let parent_world = link_world[joint.parent.0];
-            let child_world = parent_world * joint.origin;
-            link_world[joint.child.0] = child_world;
-            let mut builder = RigidBodyBuilder::dynamic()
-                .pose(pose(&child_world))
-                .can_sleep(false);
-            if let Some(inertial) = &model.link(joint.child).inertial {
-                let i = &inertial.inertia_kgm2;
-                let inertia = DMat3::from_cols(
-                    DVec3::new(i[(0, 0)], i[(1, 0)], i[(2, 0)]),
-                    DVec3::new(i[(0, 1)], i[(1, 1)], i[(2, 1)]),
-                    DVec3::new(i[(0, 2)], i[(1, 2)], i[(2, 2)]),
-                );
-                builder = builder.additional_mass_properties(MassProperties::with_inertia_matrix(
-                    v3(&inertial.com_m),
-                    inertial.mass_kg,
-                    inertia,
-                ));
-            }
-            let child = world.insert_body(builder);
-            link_bodies[joint.child.0] = Some(child);
-            let parent = link_bodies[joint.parent.0].expect("topological order: parent first");
-
-            let ra = x_to_axis(joint.axis.as_ref());
-            let frame1 = pose(&(joint.origin * ra));
-            let frame2 = Pose::from_rotation(quat(&ra));
-            let mask = match joint.kind {
-                JointKind::Revolute | JointKind::Continuous => JointAxesMask::LOCKED_REVOLUTE_AXES,
-                JointKind::Prismatic => JointAxesMask::LOCKED_PRISMATIC_AXES,
-                JointKind::Fixed => JointAxesMask::LOCKED_FIXED_AXES,
-            };
-            let mut gj = GenericJointBuilder::new(mask)
-                .local_frame1(frame1)
-                .local_frame2(frame2)
-                .contacts_enabled(false);
-            if let Some(lim) = joint.limit {
-                if joint.kind != JointKind::Continuous {
-                    let axis = if joint.kind == JointKind::Prismatic {
-                        JointAxis::LinX
-                    } else {
-                        JointAxis::AngX
-                    };
-                    gj = gj.limits(axis, [lim.lower, lim.upper]);
-                }
-            }
-            world
-                .multibody_joints
-                .insert(parent, child, gj.build(), true)
-                .ok_or_else(|| PhysicsError::InsertRefused {
-                    robot: model.source.display().to_string(),
-                    joint: joint.name.clone(),
-                })?;
-            if joint.kind.ndofs() == 1 {
-                dofs.push(DofMap {
-                    joint: JointId(ji),
-                    kind: joint.kind,
-                    child,
-                    parent,
-                    link_id: 0,
-                    axis_child: v3(joint.axis.as_ref()),
-                    anchor_child: DVec3::ZERO,
-                });
-            }
-        }
-        let link_bodies: Vec<RigidBodyHandle> =
-            link_bodies.into_iter().map(|h| h.unwrap_or(root)).collect();
-
-        let multibody = world
-            .multibody_joints
-            .rigid_body_link(link_bodies[model.joints.first().map_or(model.root.0, |j| j.child.0)])
-            .map(|l| l.multibody)
-            .unwrap_or(MultibodyIndex(Default::default()));
-        let n = dofs.len();
         let mut physics = Physics {
             world,
-            multibody,
-            dofs,
-            link_bodies,
-            assembly_ids: vec![0; n],
+            arms: Vec::new(),
         };
-        if model.joints.is_empty() {
-            return Ok(physics);
-        }
-        for d in &mut physics.dofs {
-            d.link_id = physics
-                .world
-                .multibody_joints
-                .rigid_body_link(d.child)
-                .map(|l| l.id)
-                .unwrap_or(0);
-        }
-        // rapier counts a fixed root as a free 6-DoF root until the first step; a dt = 0 step
-        // settles the DoF layout (and mass properties) before any index is read.
-        physics.world.integration_parameters.dt = 0.0;
-        physics.world.step();
-        physics.refresh_assembly_ids();
-        physics.set_state(q0, qd0);
+        physics.add_arm(model, q0, qd0)?;
         Ok(physics)
     }
 
-    fn mb(&self) -> &Multibody {
-        self.world
-            .multibody_joints
-            .get_multibody(self.multibody)
-            .expect("multibody exists while Physics lives")
+    /// Adds a further, independent articulated body (root fixed at the world origin; place
+    /// it with the first joint's origin) in the same world, under the same gravity.
+    pub fn add_arm(
+        &mut self,
+        model: &ArmModel,
+        q0: &[f64],
+        qd0: &[f64],
+    ) -> Result<ArmId, PhysicsError> {
+        let arm = insert_arm(&mut self.world, model)?;
+        let id = ArmId(self.arms.len());
+        self.arms.push(arm);
+        if model.joints.is_empty() {
+            return Ok(id);
+        }
+        // rapier counts a fixed root as a free 6-DoF root until the first step; a dt = 0 step
+        // settles the DoF layout (and mass properties) before any index is read. It moves
+        // nothing already in the world.
+        self.world.integration_parameters.dt = 0.0;
+        self.world.step();
+        for a in 0..self.arms.len() {
+            self.refresh_assembly_ids(ArmId(a));
+        }
+        self.set_arm_state(id, q0, qd0);
+        Ok(id)
     }
 
-    fn mb_mut(&mut self) -> &mut Multibody {
-        self.world
-            .multibody_joints
-            .get_multibody_mut(self.multibody)
-            .expect("multibody exists while Physics lives")
+    fn mb(&self, arm: ArmId) -> Option<&Multibody> {
+        self.arms[arm.0]
+            .multibody
+            .and_then(|m| self.world.multibody_joints.get_multibody(m))
     }
 
-    fn refresh_assembly_ids(&mut self) {
-        for i in 0..self.dofs.len() {
-            let link_id = self.dofs[i].link_id;
-            self.assembly_ids[i] = self.mb().link(link_id).map_or(0, |l| l.assembly_id());
+    fn refresh_assembly_ids(&mut self, arm: ArmId) {
+        for i in 0..self.arms[arm.0].dofs.len() {
+            let link_id = self.arms[arm.0].dofs[i].link_id;
+            let a = self
+                .mb(arm)
+                .and_then(|mb| mb.link(link_id))
+                .map_or(0, |l| l.assembly_id());
+            self.arms[arm.0].assembly_ids[i] = a;
         }
     }
 
-    /// Number of degrees of freedom (moving joints).
+    /// Number of degrees of freedom (moving joints) of the robot.
     pub fn ndofs(&self) -> usize {
-        self.dofs.len()
+        self.arms[0].dofs.len()
     }
 
-    /// The model joint of each degree of freedom, in order.
+    /// Number of degrees of freedom of `arm`.
+    pub fn arm_ndofs(&self, arm: ArmId) -> usize {
+        self.arms[arm.0].dofs.len()
+    }
+
+    /// The model joint of each degree of freedom of the robot, in order.
     pub fn dof_joints(&self) -> impl Iterator<Item = JointId> + '_ {
-        self.dofs.iter().map(|d| d.joint)
+        self.arms[0].dofs.iter().map(|d| d.joint)
     }
 
-    /// Sets joint positions and velocities (rad or m, rad/s or m/s), one per DoF, and updates
-    /// the link poses.
+    /// Sets the robot's joint positions and velocities (rad or m, rad/s or m/s), one per
+    /// DoF, and updates the link poses.
     pub fn set_state(&mut self, q: &[f64], qd: &[f64]) {
-        if self.dofs.is_empty() {
+        self.set_arm_state(ArmId::ROBOT, q, qd);
+    }
+
+    /// Sets the joint positions and velocities of `arm`, one per DoF.
+    pub fn set_arm_state(&mut self, arm: ArmId, q: &[f64], qd: &[f64]) {
+        let body = &self.arms[arm.0];
+        let Some(index) = body.multibody else {
+            return;
+        };
+        if body.dofs.is_empty() {
             return;
         }
-        let current: Vec<f64> = (0..self.dofs.len()).map(|i| self.q(i)).collect();
-        let nd = self.mb().ndofs();
-        let mut disp = vec![0.0; nd];
-        for i in 0..self.dofs.len() {
-            disp[self.assembly_ids[i]] = q[i] - current[i];
+        let current: Vec<f64> = (0..body.dofs.len()).map(|i| self.arm_q(arm, i)).collect();
+        let ids = self.arms[arm.0].assembly_ids.clone();
+        let world = &mut self.world;
+        let mb = world
+            .multibody_joints
+            .get_multibody_mut(index)
+            .expect("multibody exists");
+        let mut disp = vec![0.0; mb.ndofs()];
+        for (i, &a) in ids.iter().enumerate() {
+            disp[a] = q[i] - current[i];
         }
-        let ids = self.assembly_ids.clone();
-        let mb = self.mb_mut();
         mb.apply_displacements(&disp);
         let mut v = mb.generalized_velocity_mut();
         v.fill(0.0);
         for (i, &a) in ids.iter().enumerate() {
             v[a] = qd[i];
         }
-        let world = &mut self.world;
-        let mb = world
-            .multibody_joints
-            .get_multibody_mut(self.multibody)
-            .expect("multibody exists");
         mb.forward_kinematics(&world.bodies, false);
         mb.update_rigid_bodies(&mut world.bodies, true);
     }
 
-    /// Joint coordinate of DoF `i`: rad (revolute) or m (prismatic).
+    /// Joint coordinate of the robot's DoF `i`: rad (revolute) or m (prismatic).
     pub fn q(&self, i: usize) -> f64 {
-        let d = &self.dofs[i];
+        self.arm_q(ArmId::ROBOT, i)
+    }
+
+    /// Joint velocity of the robot's DoF `i`: rad/s or m/s.
+    pub fn qd(&self, i: usize) -> f64 {
+        self.arm_qd(ArmId::ROBOT, i)
+    }
+
+    /// Joint coordinate of DoF `i` of `arm`.
+    pub fn arm_q(&self, arm: ArmId, i: usize) -> f64 {
+        let d = &self.arms[arm.0].dofs[i];
         let c = self
-            .mb()
-            .link(d.link_id)
+            .mb(arm)
+            .and_then(|mb| mb.link(d.link_id))
             .map_or([0.0; 6], |l| l.joint.coords());
         match d.kind {
             JointKind::Prismatic => c[0],
@@ -296,14 +372,21 @@ impl Physics {
         }
     }
 
-    /// Joint velocity of DoF `i`: rad/s or m/s.
-    pub fn qd(&self, i: usize) -> f64 {
-        self.mb().generalized_velocity()[self.assembly_ids[i]]
+    /// Joint velocity of DoF `i` of `arm`.
+    pub fn arm_qd(&self, arm: ArmId, i: usize) -> f64 {
+        self.mb(arm).map_or(0.0, |mb| {
+            mb.generalized_velocity()[self.arms[arm.0].assembly_ids[i]]
+        })
     }
 
-    /// World pose of a model link (by `LinkId` index).
+    /// World pose of a robot link (by `LinkId` index).
     pub fn link_pose(&self, link: usize) -> Isometry3<f64> {
-        let p = self.world.bodies[self.link_bodies[link]].position();
+        self.arm_link_pose(ArmId::ROBOT, link)
+    }
+
+    /// World pose of a link of `arm` (by `LinkId` index of its model).
+    pub fn arm_link_pose(&self, arm: ArmId, link: usize) -> Isometry3<f64> {
+        let p = self.world.bodies[self.arms[arm.0].link_bodies[link]].position();
         let t = p.translation;
         let r = p.rotation;
         Isometry3::from_parts(
@@ -312,63 +395,86 @@ impl Physics {
         )
     }
 
-    /// Dry friction (N·m or N) on each DoF, solved by rapier as a bounded constraint
+    /// Dry friction (N·m or N) on each robot DoF, solved by rapier as a bounded constraint
     /// (URDF `<dynamics friction>`, MuJoCo's `frictionloss`).
     pub fn set_dry_friction(&mut self, friction: &[f64]) {
-        let Some(mb) = self
-            .world
-            .multibody_joints
-            .get_multibody_mut(self.multibody)
+        let arm = &self.arms[0];
+        let Some(mb) = arm
+            .multibody
+            .and_then(|m| self.world.multibody_joints.get_multibody_mut(m))
         else {
             return;
         };
-        for (i, &a) in self.assembly_ids.iter().enumerate() {
+        for (i, &a) in arm.assembly_ids.iter().enumerate() {
             mb.frictions_mut()[a] = friction[i];
         }
     }
 
-    /// Extra inertia on each DoF (kg·m² or kg): the reflected rotor inertia of a rigidly
-    /// geared actuator (MuJoCo's `armature`).
+    /// Extra inertia on each robot DoF (kg·m² or kg): the reflected rotor inertia of a
+    /// rigidly geared actuator (MuJoCo's `armature`).
     pub fn set_armature(&mut self, armature: &[f64]) {
-        let Some(mb) = self
-            .world
-            .multibody_joints
-            .get_multibody_mut(self.multibody)
+        let arm = &self.arms[0];
+        let Some(mb) = arm
+            .multibody
+            .and_then(|m| self.world.multibody_joints.get_multibody_mut(m))
         else {
             return;
         };
-        for (i, &a) in self.assembly_ids.iter().enumerate() {
+        for (i, &a) in arm.assembly_ids.iter().enumerate() {
             mb.armature_mut()[a] = armature[i];
         }
     }
 
-    /// Advances the arm by `h` seconds with `loads[i]` acting on DoF `i`.
+    /// Advances the robot alone by `h` seconds with `loads[i]` acting on DoF `i` (every
+    /// other arm gets no load).
     pub fn step(&mut self, h: f64, loads: &[DofLoad]) {
-        if self.dofs.is_empty() {
+        self.step_arms(h, &[loads], &[]);
+    }
+
+    /// Advances the world by `h` seconds: `loads[a][i]` acts on DoF `i` of arm `a` (arms
+    /// past `loads.len()` get none), and every wrench on its link.
+    pub fn step_arms(&mut self, h: f64, loads: &[&[DofLoad]], wrenches: &[LinkWrench]) {
+        if self.arms.iter().all(|a| a.dofs.is_empty()) {
             return;
         }
-        for &b in &self.link_bodies {
-            if let Some(rb) = self.world.bodies.get_mut(b) {
-                rb.reset_forces(false);
-                rb.reset_torques(false);
+        for arm in &self.arms {
+            for &b in &arm.link_bodies {
+                if let Some(rb) = self.world.bodies.get_mut(b) {
+                    rb.reset_forces(false);
+                    rb.reset_torques(false);
+                }
             }
         }
-        for (i, load) in loads.iter().enumerate() {
-            let d = self.dofs[i];
-            apply_joint_force(&mut self.world.bodies, &d, load.force);
-        }
-        // The damping vector is rebuilt every substep because the actuators' implicit
-        // coefficients change with the state; rapier folds h·damping into its mass matrix.
-        if let Some(mb) = self
-            .world
-            .multibody_joints
-            .get_multibody_mut(self.multibody)
-        {
-            let damping = mb.damping_mut();
-            damping.fill(0.0);
-            for (i, &a) in self.assembly_ids.iter().enumerate() {
-                damping[a] = loads[i].damping;
+        for (a, arm) in self.arms.iter().enumerate() {
+            let arm_loads = loads.get(a).copied().unwrap_or(&[]);
+            for (i, load) in arm_loads.iter().enumerate() {
+                apply_joint_force(&mut self.world.bodies, &arm.dofs[i], load.force);
             }
+            // The damping vector is rebuilt every substep because the actuators' implicit
+            // coefficients change with the state; rapier folds h·damping into its mass
+            // matrix.
+            if let Some(mb) = arm
+                .multibody
+                .and_then(|m| self.world.multibody_joints.get_multibody_mut(m))
+            {
+                let damping = mb.damping_mut();
+                damping.fill(0.0);
+                for (i, &id) in arm.assembly_ids.iter().enumerate() {
+                    damping[id] = arm_loads.get(i).map_or(0.0, |l| l.damping);
+                }
+            }
+        }
+        for w in wrenches {
+            let b = self.arms[w.arm.0].link_bodies[w.link];
+            let rb = &mut self.world.bodies[b];
+            if rb.is_fixed() {
+                continue;
+            }
+            let [px, py, pz] = w.point_m;
+            let [fx, fy, fz] = w.force_n;
+            let [tx, ty, tz] = w.torque_nm;
+            rb.add_force_at_point(DVec3::new(fx, fy, fz), DVec3::new(px, py, pz), false);
+            rb.add_torque(DVec3::new(tx, ty, tz), false);
         }
         self.world.integration_parameters.dt = h;
         self.world.step();
