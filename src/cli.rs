@@ -170,7 +170,15 @@ fn cmd_run(path: &Path, out: &Path) -> Result<ExitCode> {
     let log = runner::run(&scn, Logging::Every(scn.output.log_every_n_steps))?;
     let wall = started.elapsed().as_secs_f64();
     let cmp = summary::steady_comparisons(&scn, &log);
-    let json = summary::summary_json(&scn, &log, &cmp, wall);
+    let safety = crate::metrics::evaluate(&scn, &log);
+    let reference = crate::metrics::reference_run(&scn)?;
+    let json = summary::summary_json(
+        &scn,
+        &log,
+        &cmp,
+        wall,
+        scn.patient.as_ref().map(|_| (&safety, reference.as_ref())),
+    );
     let files = RunFiles::new(out, &scn.name, scn.output.rrd, scn.output.csv);
     output::write_run(&files, "svasim", &log, &json)?;
     println!(
@@ -183,6 +191,15 @@ fn cmd_run(path: &Path, out: &Path) -> Result<ExitCode> {
         wall
     );
     print!("{}", summary::steady_table(&cmp));
+    if scn.patient.is_some() {
+        print!("{}", crate::metrics::table(&scn, &safety));
+        if let Some(r) = &reference {
+            let (max, rms) = crate::metrics::path_deviation(&log, r);
+            println!(
+                "hand path deviation from the unassisted reach: max {max:.4e} m, rms {rms:.4e} m"
+            );
+        }
+    }
     for p in [&files.rrd, &files.csv].into_iter().flatten() {
         println!("wrote {}", p.display());
     }
@@ -198,6 +215,7 @@ fn cmd_compare(path: &Path, actuators: &str, out: &Path) -> Result<ExitCode> {
     }
     prepare_out_dir(out)?;
     let variants = compare::run(&scn, &kinds)?;
+    let reference = crate::metrics::reference_run(&scn)?;
     let mut columns = SeriesLog::default();
     for v in &variants {
         let cols = output::series_log_prefixed(&v.log, v.kind.name());
@@ -211,8 +229,20 @@ fn cmd_compare(path: &Path, actuators: &str, out: &Path) -> Result<ExitCode> {
     let rrd = out.join(format!("{}.rrd", scn.name));
     record::write_rrd(&rrd, "svasim", &columns)?;
     let json_path = out.join(format!("{}.compare.json", scn.name));
-    record::write_json(&json_path, &compare::json(&scn, &variants))?;
+    record::write_json(
+        &json_path,
+        &compare::json(&scn, &variants, reference.as_ref()),
+    )?;
     print!("{}", compare::table(&scn, &variants));
+    if let Some(r) = &reference {
+        for v in &variants {
+            let (max, rms) = crate::metrics::path_deviation(&v.log, r);
+            println!(
+                "{}: hand path deviation from the unassisted reach: max {max:.4e} m, rms {rms:.4e} m",
+                v.kind.name()
+            );
+        }
+    }
     for v in &variants {
         println!(
             "wrote {}",

@@ -161,6 +161,8 @@ pub struct Variant {
     pub log: RunLog,
     /// Metrics per joint (in scenario joint order).
     pub metrics: Vec<JointMetrics>,
+    /// The patient's safety metrics and verdict (empty without a patient).
+    pub safety: crate::metrics::SafetyReport,
 }
 
 /// Runs every variant.
@@ -183,13 +185,32 @@ pub fn run(scn: &Scenario, kinds: &[ActuatorKind]) -> Result<Vec<Variant>, Compa
             let metrics = (0..v.joints.len())
                 .map(|j| joint_metrics(&log, j))
                 .collect();
-            Ok(Variant { kind, log, metrics })
+            let safety = crate::metrics::evaluate(&v, &log);
+            Ok(Variant {
+                kind,
+                log,
+                metrics,
+                safety,
+            })
         })
         .collect()
 }
 
-/// `<name>.compare.json`: every metric keyed by actuator name, then joint.
-pub fn json(scn: &Scenario, variants: &[Variant]) -> Value {
+/// `<name>.compare.json`: every metric keyed by actuator name, then joint; with a patient,
+/// `safety` keyed by actuator name (verdict, cuffs, patient joints and, given the
+/// unassisted `reference` run, transparency).
+pub fn json(scn: &Scenario, variants: &[Variant], reference: Option<&RunLog>) -> Value {
+    let mut safety = serde_json::Map::new();
+    if scn.patient.is_some() {
+        for v in variants {
+            safety.insert(
+                v.kind.name().into(),
+                Value::Object(crate::metrics::patient_json(
+                    scn, &v.log, &v.safety, reference,
+                )),
+            );
+        }
+    }
     let mut by_kind = serde_json::Map::new();
     for v in variants {
         let mut joints = serde_json::Map::new();
@@ -207,6 +228,7 @@ pub fn json(scn: &Scenario, variants: &[Variant]) -> Value {
         "scenario_file": scn.source.display().to_string(),
         "actuators": variants.iter().map(|v| v.kind.name()).collect::<Vec<_>>(),
         "metrics": Value::Object(by_kind),
+        "safety": if scn.patient.is_some() { Value::Object(safety) } else { Value::Null },
         "complete": true,
     })
 }
@@ -233,6 +255,12 @@ pub fn table(scn: &Scenario, variants: &[Variant]) -> String {
                 }
             }
             s.push('\n');
+        }
+    }
+    if scn.patient.is_some() {
+        for v in variants {
+            s.push_str(&format!("safety, actuator {}\n", v.kind.name()));
+            s.push_str(&crate::metrics::table(scn, &v.safety));
         }
     }
     s

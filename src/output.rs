@@ -47,6 +47,52 @@ pub fn series_log_prefixed(log: &RunLog, prefix: &str) -> SeriesLog {
             });
         }
     }
+    // The patient: per cuff the force on the patient (world x, y, z and magnitude), per
+    // patient joint its angle, speed and interaction torque, and the hand position.
+    let mut push = |entity: String, column: String, values: Vec<f64>| {
+        series.push(Series {
+            entity_path: format!("{pp}{entity}"),
+            csv_column: format!("{cp}{column}"),
+            values,
+        })
+    };
+    for (c, name) in log.cuff_names.iter().enumerate() {
+        for (a, axis) in ["x", "y", "z"].iter().enumerate() {
+            push(
+                format!("cuffs/{name}/force_{axis}_n"),
+                format!("cuff.{name}.force_{axis}_n"),
+                log.cuffs.iter().map(|s| s[c].force_n[a]).collect(),
+            );
+        }
+        push(
+            format!("cuffs/{name}/force_n"),
+            format!("cuff.{name}.force_n"),
+            log.cuffs.iter().map(|s| s[c].force_magnitude_n()).collect(),
+        );
+    }
+    for (i, name) in log.patient_joint_names.iter().enumerate() {
+        let channels: [(&str, fn(&crate::runner::PatientSample) -> f64); 3] = [
+            ("q_rad", |s| s.q_rad),
+            ("qd_rad_s", |s| s.qd_rad_s),
+            ("interaction_nm", |s| s.interaction_nm),
+        ];
+        for (ch, get) in channels {
+            push(
+                format!("patient/{name}/{ch}"),
+                format!("patient.{name}.{ch}"),
+                log.patient.iter().map(|s| get(&s[i])).collect(),
+            );
+        }
+    }
+    if !log.hand_m.is_empty() {
+        for (a, axis) in ["x", "y", "z"].iter().enumerate() {
+            push(
+                format!("patient/hand/{axis}_m"),
+                format!("patient.hand.{axis}_m"),
+                log.hand_m.iter().map(|h| h[a]).collect(),
+            );
+        }
+    }
     SeriesLog {
         times_s: log.times_s.clone(),
         series,

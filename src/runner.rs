@@ -5,8 +5,12 @@
 //! caller gets a [`RunLog`] and decides what to write.
 
 use crate::actuator::{ActuatorOutputs, ActuatorState, JointLoad, Pending};
-use crate::physics::{DofLoad, Physics, PhysicsError};
+use crate::control::{ControlLaw, Controller, Measurement};
+use crate::cuff::{CuffState, CuffWrench};
+use crate::patient::{self, behaviour, PatientState};
+use crate::physics::{ArmId, DofLoad, LinkWrench, Physics, PhysicsError};
 use crate::scenario::{Backdrive, Scenario};
+use nalgebra::{Point3, Vector3};
 
 /// A run that could not go on.
 #[derive(Debug, thiserror::Error)]
@@ -63,7 +67,40 @@ pub struct JointSample {
     pub stored_j: f64,
 }
 
-/// Everything a run logged: sample times and, per sample, one [`JointSample`] per joint.
+/// What one cuff does at a sample.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct CuffSample {
+    /// Force on the patient segment, N (world; the robot gets the opposite).
+    pub force_n: [f64; 3],
+    /// Couple on the patient segment, N·m (world).
+    pub torque_nm: [f64; 3],
+    /// Power the cuff force puts into the patient segment, F·v_p, W.
+    pub power_w: f64,
+}
+
+impl CuffSample {
+    /// |F|, N.
+    pub fn force_magnitude_n(&self) -> f64 {
+        Vector3::from(self.force_n).norm()
+    }
+}
+
+/// One patient joint at a sample.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PatientSample {
+    /// Angle, rad.
+    pub q_rad: f64,
+    /// Speed, rad/s.
+    pub qd_rad_s: f64,
+    /// Torque the cuffs put on this joint (Jᵀ of the cuff wrenches), N·m.
+    pub interaction_nm: f64,
+    /// Torque of the patient's behaviours (voluntary, reflex, spasm, tremor), N·m.
+    pub behaviour_nm: f64,
+}
+
+/// Everything a run logged: sample times and, per sample, one [`JointSample`] per joint
+/// (and, with a patient, one [`CuffSample`] per cuff, one [`PatientSample`] per patient
+/// joint and the hand position).
 #[derive(Debug, Clone, Default)]
 pub struct RunLog {
     /// Joint names, in the order of the samples.
@@ -72,6 +109,16 @@ pub struct RunLog {
     pub times_s: Vec<f64>,
     /// `samples[k][j]`: sample k of joint j.
     pub samples: Vec<Vec<JointSample>>,
+    /// Cuff names.
+    pub cuff_names: Vec<String>,
+    /// `cuffs[k][c]`: sample k of cuff c.
+    pub cuffs: Vec<Vec<CuffSample>>,
+    /// Patient joint names.
+    pub patient_joint_names: Vec<String>,
+    /// `patient[k][i]`: sample k of patient joint i.
+    pub patient: Vec<Vec<PatientSample>>,
+    /// The patient's hand end point (3rd metacarpale) at each sample, m (world).
+    pub hand_m: Vec<[f64; 3]>,
 }
 
 impl RunLog {
@@ -79,6 +126,24 @@ impl RunLog {
     pub fn last(&self, j: usize) -> Option<JointSample> {
         self.samples.last().map(|s| s[j])
     }
+}
+
+/// The mutable state of the patient in a run.
+pub struct PatientSim {
+    /// Its multibody.
+    pub arm: ArmId,
+    /// Delay lines.
+    pub state: PatientState,
+    /// One state per cuff.
+    pub cuffs: Vec<CuffState>,
+    /// The cuff wrenches of the last substep.
+    pub wrenches: Vec<CuffWrench>,
+    /// Behaviour torque per joint over the last substep, N·m.
+    pub behaviour_nm: Vec<f64>,
+    /// Interaction torque per joint over the last substep, N·m.
+    pub interaction_nm: Vec<f64>,
+    loads: Vec<DofLoad>,
+    link_wrenches: Vec<LinkWrench>,
 }
 
 /// The mutable state of one run.
@@ -94,6 +159,11 @@ pub struct Sim {
     env_tau: Vec<f64>,
     base_friction: Vec<f64>,
     friction: Vec<f64>,
+    /// The voltage the controller holds on each joint over the current step, V (only
+    /// with a controller).
+    vin_held: Vec<f64>,
+    /// The patient, if the scenario has one.
+    pub patient: Option<PatientSim>,
 }
 
 /// Bound on any state magnitude: past it a run is called diverged even if still finite
@@ -120,6 +190,29 @@ impl Sim {
             .map(|j| j.actuator.initial_state(j.omega1_0_rad_s, j.q0))
             .collect();
         let n = scn.joints.len();
+        let patient = match &scn.patient {
+            None => None,
+            Some(p) => {
+                let q0: Vec<f64> = p.model.joints.iter().map(|j| j.q0_rad).collect();
+                let arm = physics.add_arm(&p.model.arm, &q0, &vec![0.0; q0.len()])?;
+                let cuffs = p
+                    .cuffs
+                    .iter()
+                    .map(|c| CuffState::strap(c, &physics, arm))
+                    .collect();
+                let nj = q0.len();
+                Some(PatientSim {
+                    arm,
+                    state: PatientState::new(&p.model),
+                    cuffs,
+                    wrenches: vec![CuffWrench::default(); p.cuffs.len()],
+                    behaviour_nm: vec![0.0; nj],
+                    interaction_nm: vec![0.0; nj],
+                    loads: vec![DofLoad::default(); nj],
+                    link_wrenches: Vec::new(),
+                })
+            }
+        };
         Ok(Sim {
             physics,
             actuators,
@@ -129,7 +222,133 @@ impl Sim {
             env_tau: vec![0.0; n],
             base_friction: friction.clone(),
             friction,
+            vin_held: vec![0.0; n],
+            patient,
         })
+    }
+
+    /// The command voltage of joint `j` at `t`: the controller's held voltage, or the
+    /// scenario's profile.
+    fn command(&self, scn: &Scenario, j: usize, t: f64) -> f64 {
+        if scn.controller.is_some() {
+            self.vin_held[j]
+        } else {
+            scn.joints[j].command.value(t)
+        }
+    }
+
+    /// Runs the controller once (start of a control period): reads the robot's joint
+    /// angles and speeds and each actuator's encoder, and holds the voltages it returns.
+    pub fn control(&mut self, scn: &Scenario) {
+        let Some(ctrl) = &scn.controller else {
+            return;
+        };
+        for (j, js) in scn.joints.iter().enumerate() {
+            self.vin_held[j] = self.control_voltage(ctrl, scn, j, js);
+        }
+    }
+
+    fn control_voltage(
+        &self,
+        ctrl: &Controller,
+        scn: &Scenario,
+        j: usize,
+        js: &crate::scenario::JointSetup,
+    ) -> f64 {
+        let Some(drive) = js.actuator.drive() else {
+            return 0.0;
+        };
+        if ctrl.law == ControlLaw::Zero {
+            return 0.0;
+        }
+        let omega2 = self.physics.qd(j);
+        let o = js
+            .actuator
+            .outputs(&self.actuators[j], 0.0, omega2, self.physics.q(j));
+        let m = Measurement {
+            q_rad: self.physics.q(j),
+            qd_rad_s: omega2,
+            omega1_rad_s: o.omega1_rad_s,
+        };
+        let tau = ctrl.desired_torque(j, self.t_s, &m);
+        let _ = scn;
+        Controller::voltage(
+            tau,
+            drive.torque_per_volt_nm_per_v(),
+            drive.gk(),
+            m.omega1_rad_s,
+        )
+    }
+
+    /// The cuff wrenches and the patient's joint loads for the next substep at `t`.
+    fn prepare_patient(&mut self, scn: &Scenario, t: f64) {
+        let (Some(ps), Some(setup)) = (self.patient.as_mut(), scn.patient.as_ref()) else {
+            return;
+        };
+        let model = &setup.model;
+        ps.link_wrenches.clear();
+        for (c, cm) in setup.cuffs.iter().enumerate() {
+            let w = ps.cuffs[c].wrench(cm, &self.physics, ps.arm);
+            ps.wrenches[c] = w;
+            ps.link_wrenches.extend(w.link_wrenches(cm, ps.arm));
+        }
+        behaviour::torques(model, &ps.state, t, &mut ps.behaviour_nm);
+        for (i, pj) in model.joints.iter().enumerate() {
+            let q = self.physics.arm_q(ps.arm, i);
+            let qd = self.physics.arm_qd(ps.arm, i);
+            let (force, damping) = pj.passive.load(q, qd);
+            ps.loads[i] = DofLoad {
+                force: force + ps.behaviour_nm[i],
+                damping,
+            };
+            // Jᵀ of the cuff wrenches: joint i (about its child link's z axis, at its
+            // origin) carries every cuff on a segment distal of it (the planar chain:
+            // upper arm = link 1, forearm = 2, hand = 3; joint i moves links > i).
+            let child = patient::segment_link(crate::patient::anthropometry::Segment::ALL[i]).0;
+            let frame = self.physics.arm_link_pose(ps.arm, child);
+            let axis = frame.rotation * Vector3::z();
+            let origin = frame.translation.vector;
+            ps.interaction_nm[i] = setup
+                .cuffs
+                .iter()
+                .zip(&ps.wrenches)
+                .filter(|(cm, _)| cm.patient_link >= child)
+                .map(|(_, w)| {
+                    axis.dot(&((w.patient_point_m - origin).cross(&w.force_n) + w.torque_nm))
+                })
+                .sum();
+        }
+    }
+
+    /// The cuff samples, patient samples and hand position now.
+    pub fn patient_sample(
+        &self,
+        scn: &Scenario,
+    ) -> Option<(Vec<CuffSample>, Vec<PatientSample>, [f64; 3])> {
+        let (ps, setup) = (self.patient.as_ref()?, scn.patient.as_ref()?);
+        let a = |v: Vector3<f64>| [v.x, v.y, v.z];
+        let cuffs = ps
+            .wrenches
+            .iter()
+            .map(|w| CuffSample {
+                force_n: a(w.force_n),
+                torque_nm: a(w.torque_nm),
+                power_w: w.force_n.dot(&w.patient_velocity_m_s),
+            })
+            .collect();
+        let joints = (0..setup.model.joints.len())
+            .map(|i| PatientSample {
+                q_rad: self.physics.arm_q(ps.arm, i),
+                qd_rad_s: self.physics.arm_qd(ps.arm, i),
+                interaction_nm: ps.interaction_nm[i],
+                behaviour_nm: ps.behaviour_nm[i],
+            })
+            .collect();
+        let hand = self.physics.arm_link_pose(
+            ps.arm,
+            patient::segment_link(crate::patient::anthropometry::Segment::Hand).0,
+        ) * Point3::from(setup.model.hand_tip_m());
+        Some((cuffs, joints, [hand.x, hand.y, hand.z]))
     }
 
     /// The logged quantities of joint `j` now.
@@ -137,7 +356,7 @@ impl Sim {
         let js = &scn.joints[j];
         let omega2 = self.physics.qd(j);
         let theta2 = self.physics.q(j);
-        let vin = js.command.value(self.t_s);
+        let vin = self.command(scn, j, self.t_s);
         let o: ActuatorOutputs = js.actuator.outputs(&self.actuators[j], vin, omega2, theta2);
         let p = js.actuator.power(&self.actuators[j], &o, omega2);
         JointSample {
@@ -171,8 +390,8 @@ impl Sim {
             let omega2 = self.physics.qd(j);
             let act = &js.actuator;
             let v = (
-                act.saturate(js.command.value(t0)),
-                act.saturate(js.command.value(t1)),
+                act.saturate(self.command(scn, j, t0)),
+                act.saturate(self.command(scn, j, t1)),
             );
             let (load, pending): (JointLoad, Pending) =
                 act.prepare(&self.actuators[j], v, omega2, h, scn.coupling);
@@ -207,11 +426,26 @@ impl Sim {
         if friction_changed {
             self.physics.set_dry_friction(&self.friction);
         }
-        self.physics.step(h, &self.loads);
+        self.prepare_patient(scn, t0);
+        match self.patient.as_ref() {
+            Some(ps) => self
+                .physics
+                .step_arms(h, &[&self.loads, &ps.loads], &ps.link_wrenches),
+            None => self.physics.step(h, &self.loads),
+        }
         self.t_s = t1;
+        if let (Some(ps), Some(setup)) = (self.patient.as_mut(), scn.patient.as_ref()) {
+            for (c, cm) in setup.cuffs.iter().enumerate() {
+                ps.cuffs[c].update(cm, &self.physics, ps.arm, h);
+            }
+            let n = setup.model.joints.len();
+            let q: Vec<f64> = (0..n).map(|i| self.physics.arm_q(ps.arm, i)).collect();
+            let qd: Vec<f64> = (0..n).map(|i| self.physics.arm_qd(ps.arm, i)).collect();
+            ps.state.record(t1, &q, &qd);
+        }
         for (j, js) in scn.joints.iter().enumerate() {
             let omega2 = self.physics.qd(j);
-            let v1 = js.actuator.saturate(js.command.value(t1));
+            let v1 = js.actuator.saturate(self.command(scn, j, t1));
             let theta2 = self.physics.q(j);
             js.actuator.finish(
                 &mut self.actuators[j],
@@ -234,6 +468,25 @@ impl Sim {
     }
 
     fn check_finite(&self, scn: &Scenario) -> Result<(), RunError> {
+        if let (Some(ps), Some(setup)) = (self.patient.as_ref(), scn.patient.as_ref()) {
+            for (i, pj) in setup.model.joints.iter().enumerate() {
+                let checks: [(&'static str, f64); 2] = [
+                    ("angle q_rad", self.physics.arm_q(ps.arm, i)),
+                    ("speed qd_rad_s", self.physics.arm_qd(ps.arm, i)),
+                ];
+                for (quantity, value) in checks {
+                    if !value.is_finite() || value.abs() > DIVERGENCE_BOUND {
+                        return Err(RunError::Diverged {
+                            scenario: scn.source.display().to_string(),
+                            t_s: self.t_s,
+                            joint: format!("patient.{}", pj.name),
+                            quantity,
+                            value,
+                        });
+                    }
+                }
+            }
+        }
         for (j, js) in scn.joints.iter().enumerate() {
             let checks: [(&'static str, f64); 3] = [
                 ("angle theta2_rad", self.physics.q(j)),
@@ -280,6 +533,10 @@ pub fn run(scn: &Scenario, logging: Logging) -> Result<RunLog, RunError> {
         joint_names: scn.joints.iter().map(|j| j.name.clone()).collect(),
         ..Default::default()
     };
+    if let Some(p) = &scn.patient {
+        log.cuff_names = p.cuffs.iter().map(|c| c.name.clone()).collect();
+        log.patient_joint_names = p.model.joints.iter().map(|j| j.name.clone()).collect();
+    }
     let capacity = match logging {
         Logging::FinalOnly => 1,
         Logging::Every(n) => n_steps / n as usize + 2,
@@ -290,11 +547,17 @@ pub fn run(scn: &Scenario, logging: Logging) -> Result<RunLog, RunError> {
         log.times_s.push(sim.t_s);
         log.samples
             .push((0..scn.joints.len()).map(|j| sim.sample(scn, j)).collect());
+        if let Some((c, p, hand)) = sim.patient_sample(scn) {
+            log.cuffs.push(c);
+            log.patient.push(p);
+            log.hand_m.push(hand);
+        }
     };
     if let Logging::Every(_) = logging {
         record(&sim, &mut log);
     }
     for k in 1..=n_steps {
+        sim.control(scn);
         for s in 0..scn.substeps {
             // Times are recomputed from the step count so they do not drift by round-off.
             let t_end = (k - 1) as f64 * scn.dt_s + (s + 1) as f64 * h;

@@ -230,11 +230,16 @@ pub fn comparison_json(c: &SteadyComparison) -> Value {
 }
 
 /// `<name>.summary.json`.
+///
+/// With a patient, `safety` (its report) and `reference` (the unassisted run, when the
+/// patient reaches) add the top-level `verdict`, `cuffs`, `patient_joints` and
+/// `transparency`.
 pub fn summary_json(
     scn: &Scenario,
     log: &RunLog,
     cmp: &[SteadyComparison],
     wall_time_s: f64,
+    safety: Option<(&crate::metrics::SafetyReport, Option<&RunLog>)>,
 ) -> Value {
     let mut joints = serde_json::Map::new();
     for (j, js) in scn.joints.iter().enumerate() {
@@ -257,7 +262,7 @@ pub fn summary_json(
         }
         joints.insert(js.name.clone(), v);
     }
-    json!({
+    let mut out = json!({
         "scenario": scn.name,
         "scenario_file": scn.source.display().to_string(),
         "robot_file": scn.robot.source.display().to_string(),
@@ -270,5 +275,9 @@ pub fn summary_json(
         "wall_time_s": wall_time_s,
         "complete": true,
         "joints": Value::Object(joints),
-    })
+    });
+    if let (Some((report, reference)), Value::Object(o)) = (safety, &mut out) {
+        o.extend(crate::metrics::patient_json(scn, log, report, reference));
+    }
+    out
 }

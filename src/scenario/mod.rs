@@ -4,6 +4,7 @@
 //! Unknown keys are rejected. Every error names the file, the key and the reason on one line.
 
 pub mod actuator;
+pub mod patient;
 pub mod profile;
 
 use crate::actuator::{ActuatorModel, CouplingScheme};
@@ -209,6 +210,15 @@ pub struct ScenarioFile {
     pub joints: BTreeMap<String, JointFile>,
     /// An optional parameter grid for `svasim sweep`.
     pub sweep: Option<SweepFile>,
+    /// The patient's arm (default: none).
+    pub patient: Option<patient::PatientFile>,
+    /// Straps between robot links and patient segments.
+    #[serde(default)]
+    pub cuffs: Vec<patient::CuffFile>,
+    /// The robot's controller (default: none, each joint follows its `command.vin_v`).
+    pub controller: Option<patient::ControllerFile>,
+    /// Safety-limit overrides.
+    pub safety: Option<patient::SafetyFile>,
 }
 
 fn default_gravity() -> [f64; 3] {
@@ -270,6 +280,25 @@ pub struct Scenario {
     pub joints: Vec<JointSetup>,
     /// The sweep grid, if declared.
     pub sweep: Option<SweepFile>,
+    /// The patient and the cuffs, if any.
+    pub patient: Option<patient::PatientSetup>,
+    /// The robot controller, if any (it replaces the `command.vin_v` profiles).
+    pub controller: Option<crate::control::Controller>,
+    /// Safety limits for the verdict.
+    pub safety: crate::metrics::SafetyLimits,
+}
+
+impl Scenario {
+    /// The same scenario with the patient unstrapped (no cuffs): the patient's unassisted
+    /// movement, the reference of the transparency figures.
+    pub fn without_cuffs(&self) -> Scenario {
+        let mut s = self.clone();
+        if let Some(p) = s.patient.as_mut() {
+            p.cuffs.clear();
+        }
+        s.safety.cuffs.clear();
+        s
+    }
 }
 
 impl Scenario {
@@ -558,7 +587,43 @@ pub fn resolve(path: &Path, file: ScenarioFile) -> Result<Scenario, ScenarioErro
         });
     }
 
+    if !file.cuffs.is_empty() && file.patient.is_none() {
+        return Err(err(path, "cuffs", "cuffs need a [patient] to strap to"));
+    }
+    let q0_of = |name: &str| joints.iter().find(|j| j.name == name).map(|j| j.q0);
+    let patient = match &file.patient {
+        Some(pf) => Some(patient::resolve_patient(
+            path,
+            pf,
+            &file.cuffs,
+            &robot,
+            &q0_of,
+        )?),
+        None => None,
+    };
+    let controller = match &file.controller {
+        Some(cf) => {
+            if let Some(j) = file.joints.iter().find(|(_, j)| j.command.is_some()) {
+                return Err(err(
+                    path,
+                    format!("joints.{}.command", j.0),
+                    "a [controller] sets the voltages: remove the command profile",
+                ));
+            }
+            let names: Vec<(String, f64)> = joints.iter().map(|j| (j.name.clone(), j.q0)).collect();
+            Some(patient::resolve_controller(path, cf, &names)?)
+        }
+        None => None,
+    };
+    let safety = patient::resolve_safety(
+        path,
+        &file.safety.clone().unwrap_or_default(),
+        patient.as_ref().map_or(&[][..], |p| &p.cuffs[..]),
+    )?;
     Ok(Scenario {
+        patient,
+        controller,
+        safety,
         name,
         description: file.description,
         source: path.to_path_buf(),

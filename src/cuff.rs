@@ -1,0 +1,260 @@
+//! Cuffs: compliant straps between a robot link and a patient segment.
+//!
+//! A cuff is a 6-D spring–damper between a point/frame on the robot link and one on the
+//! patient segment. With x_r, x_p the two attachment points in the world and Q the rotation
+//! from the patient's cuff frame to the robot's (identity when strapped):
+//! F = k·(x_r − x_p) + c·(ẋ_r − ẋ_p) on the patient (at x_p), −F on the robot (at x_r);
+//! T = k_θ·φ + c_θ·φ̇ on the patient, −T on the robot, φ = the rotation vector of Q (world).
+//! The two forces act at points a |x_r − x_p| apart, so the pair's net moment is
+//! (x_r − x_p)×F: second order in the cuff's stretch.
+//!
+//! Default stiffness: the ISO/TS 15066 Table A.3 body-model constants of the region (upper
+//! arm 30 N/mm, lower arm 40 N/mm, hand 75 N/mm; sheet §4.1 [V]). Default damping
+//! c = 2·ζ·√(k·m_H), ζ = 0.3, m_H the Table A.3 effective mass (3, 2, 0.6 kg). Default
+//! rotational stiffness k_θ = k·w²/4 for a strap of width w = 0.08 m, c_θ = c·w²/4.
+//!
+//! Integration: the spring–damper is explicit (evaluated once per substep from the poses
+//! after the last substep; the relative velocity is the backward difference of the
+//! stretch over that substep, exactly the velocity rapier's symplectic Euler used to move
+//! the poses). Stable while ω·h < 2 with ω = √(k/m_eff): for the shipped scenarios
+//! (forearm cuff 40 N/mm on a ≈ 1 kg effective mass, ω ≈ 200 rad/s) h = 1 ms gives
+//! ω·h ≈ 0.2; see the README for the measured limits.
+
+use crate::physics::{ArmId, LinkWrench, Physics};
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+
+/// An ISO/TS 15066 body region a cuff sits on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BodyRegion {
+    /// Upper arms and elbow joints.
+    UpperArm,
+    /// Lower arms and wrist joints.
+    Forearm,
+    /// Hands and fingers.
+    Hand,
+}
+
+impl BodyRegion {
+    /// The scenario name.
+    pub fn name(self) -> &'static str {
+        match self {
+            BodyRegion::UpperArm => "upper_arm",
+            BodyRegion::Forearm => "forearm",
+            BodyRegion::Hand => "hand",
+        }
+    }
+
+    /// The region with this name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        [BodyRegion::UpperArm, BodyRegion::Forearm, BodyRegion::Hand]
+            .into_iter()
+            .find(|r| r.name() == name)
+    }
+
+    /// ISO/TS 15066 Table A.3 effective spring constant, N/m.
+    pub fn iso_stiffness_n_per_m(self) -> f64 {
+        match self {
+            BodyRegion::UpperArm => 30e3,
+            BodyRegion::Forearm => 40e3,
+            BodyRegion::Hand => 75e3,
+        }
+    }
+
+    /// ISO/TS 15066 Table A.3 effective mass, kg.
+    pub fn iso_mass_kg(self) -> f64 {
+        match self {
+            BodyRegion::UpperArm => 3.0,
+            BodyRegion::Forearm => 2.0,
+            BodyRegion::Hand => 0.6,
+        }
+    }
+
+    /// ISO/TS 15066 Table A.2 quasi-static force limit, N (transient: twice this).
+    pub fn iso_force_limit_n(self) -> f64 {
+        match self {
+            BodyRegion::UpperArm => 150.0,
+            BodyRegion::Forearm => 160.0,
+            BodyRegion::Hand => 140.0,
+        }
+    }
+
+    /// ISO/TS 15066 Table A.2 quasi-static pressure limit, N/cm² (the lowest of the
+    /// region's specific areas: deltoid 190, forearm muscle / arm nerve 180, back of the
+    /// hand / thenar eminence 200); transient: twice this.
+    pub fn iso_pressure_limit_n_per_cm2(self) -> f64 {
+        match self {
+            BodyRegion::UpperArm => 190.0,
+            BodyRegion::Forearm => 180.0,
+            BodyRegion::Hand => 200.0,
+        }
+    }
+}
+
+/// A cuff (immutable).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CuffModel {
+    /// Name.
+    pub name: String,
+    /// Body region.
+    pub region: BodyRegion,
+    /// Robot link (`LinkId` index of the robot model).
+    pub robot_link: usize,
+    /// Attachment point in the robot link frame, m.
+    pub robot_point_m: Vector3<f64>,
+    /// Patient link (`LinkId` index of the patient arm model).
+    pub patient_link: usize,
+    /// Attachment point in the patient link frame, m (as stated; strapping moves it onto
+    /// the robot's point, see [`CuffState::strap`]).
+    pub patient_point_m: Vector3<f64>,
+    /// k, N/m.
+    pub stiffness_n_per_m: f64,
+    /// c, N·s/m.
+    pub damping_ns_per_m: f64,
+    /// k_θ, N·m/rad.
+    pub rot_stiffness_nm_per_rad: f64,
+    /// c_θ, N·m·s/rad.
+    pub rot_damping_nms_per_rad: f64,
+    /// Contact area the force spreads over, cm² (pressure = |F| / area).
+    pub contact_area_cm2: f64,
+}
+
+impl CuffModel {
+    /// The default damping of a cuff of stiffness `k` on `region` (ζ = 0.3 on the ISO
+    /// effective mass), N·s/m.
+    pub fn default_damping_ns_per_m(region: BodyRegion, k: f64) -> f64 {
+        2.0 * 0.3 * (k * region.iso_mass_kg()).sqrt()
+    }
+
+    /// w²/4 for the default strap width w = 0.08 m, m²: k_θ = k·w²/4.
+    pub const ROT_FACTOR_M2: f64 = 0.08 * 0.08 / 4.0;
+}
+
+/// The state of one cuff: where it is strapped and its stretch one substep ago.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CuffState {
+    /// The patient attachment point after strapping, in the patient link frame, m.
+    pub patient_point_m: Vector3<f64>,
+    /// Rest rotation: the robot link's orientation relative to the patient link's at
+    /// strapping (R_p⁻¹·R_r).
+    pub rest_rel: UnitQuaternion<f64>,
+    /// Distance between the stated attachment points at strapping, m.
+    pub misalignment_m: f64,
+    /// Stretch x_r − x_p after the last substep, m (world).
+    pub dx_m: Vector3<f64>,
+    /// Rotation vector φ after the last substep, rad (world).
+    pub phi_rad: Vector3<f64>,
+    /// Relative velocity over the last substep, m/s.
+    pub dv_m_s: Vector3<f64>,
+    /// φ̇ over the last substep, rad/s.
+    pub dphi_rad_s: Vector3<f64>,
+    /// Patient attachment point after the last substep, m (world).
+    pub xp_m: Vector3<f64>,
+    /// Its velocity over the last substep, m/s.
+    pub vp_m_s: Vector3<f64>,
+}
+
+/// What a cuff does over the next substep.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct CuffWrench {
+    /// Force on the patient, N (world); −this on the robot.
+    pub force_n: Vector3<f64>,
+    /// Couple on the patient, N·m (world); −this on the robot.
+    pub torque_nm: Vector3<f64>,
+    /// Patient attachment point, m (world).
+    pub patient_point_m: Vector3<f64>,
+    /// Robot attachment point, m (world).
+    pub robot_point_m: Vector3<f64>,
+    /// Velocity of the patient attachment point over the last substep, m/s.
+    pub patient_velocity_m_s: Vector3<f64>,
+}
+
+fn poses(phys: &Physics, m: &CuffModel, patient: ArmId) -> (Isometry3<f64>, Isometry3<f64>) {
+    (
+        phys.link_pose(m.robot_link),
+        phys.arm_link_pose(patient, m.patient_link),
+    )
+}
+
+impl CuffState {
+    /// Straps the cuff where the bodies are now: the patient attachment point is moved onto
+    /// the robot's, and the current relative orientation becomes the rest, so the cuff
+    /// starts unloaded.
+    pub fn strap(m: &CuffModel, phys: &Physics, patient: ArmId) -> Self {
+        let (r, p) = poses(phys, m, patient);
+        let xr = r * nalgebra::Point3::from(m.robot_point_m);
+        let xp = p * nalgebra::Point3::from(m.patient_point_m);
+        CuffState {
+            patient_point_m: (p.inverse() * xr).coords,
+            rest_rel: p.rotation.inverse() * r.rotation,
+            misalignment_m: (xr - xp).norm(),
+            dx_m: Vector3::zeros(),
+            phi_rad: Vector3::zeros(),
+            dv_m_s: Vector3::zeros(),
+            dphi_rad_s: Vector3::zeros(),
+            xp_m: xr.coords,
+            vp_m_s: Vector3::zeros(),
+        }
+    }
+
+    /// The stretch (x_r − x_p, φ) and the two attachment points in the world now.
+    fn stretch(&self, m: &CuffModel, phys: &Physics, patient: ArmId) -> [Vector3<f64>; 4] {
+        let (r, p) = poses(phys, m, patient);
+        let xr = (r * nalgebra::Point3::from(m.robot_point_m)).coords;
+        let xp = (p * nalgebra::Point3::from(self.patient_point_m)).coords;
+        // Q maps the patient's cuff frame onto the robot's: R_r·(R_p·rest)⁻¹, in the world.
+        let q = r.rotation * (p.rotation * self.rest_rel).inverse();
+        [xr - xp, q.scaled_axis(), xr, xp]
+    }
+
+    /// Updates the stretch and its rate after a substep of length `h` (`h = 0`: only the
+    /// stretch, e.g. right after strapping or in a static check).
+    pub fn update(&mut self, m: &CuffModel, phys: &Physics, patient: ArmId, h: f64) {
+        let [dx, phi, _, xp] = self.stretch(m, phys, patient);
+        if h > 0.0 {
+            self.dv_m_s = (dx - self.dx_m) / h;
+            self.dphi_rad_s = (phi - self.phi_rad) / h;
+            self.vp_m_s = (xp - self.xp_m) / h;
+        }
+        self.xp_m = xp;
+        self.dx_m = dx;
+        self.phi_rad = phi;
+    }
+
+    /// The cuff's wrench for the next substep.
+    pub fn wrench(&self, m: &CuffModel, phys: &Physics, patient: ArmId) -> CuffWrench {
+        let [_, _, xr, xp] = self.stretch(m, phys, patient);
+        let force = self.dx_m * m.stiffness_n_per_m + self.dv_m_s * m.damping_ns_per_m;
+        let torque =
+            self.phi_rad * m.rot_stiffness_nm_per_rad + self.dphi_rad_s * m.rot_damping_nms_per_rad;
+        CuffWrench {
+            force_n: force,
+            torque_nm: torque,
+            patient_point_m: xp,
+            robot_point_m: xr,
+            patient_velocity_m_s: self.vp_m_s,
+        }
+    }
+}
+
+impl CuffWrench {
+    /// The two link wrenches (patient, robot): equal and opposite.
+    pub fn link_wrenches(&self, m: &CuffModel, patient: ArmId) -> [LinkWrench; 2] {
+        let a = |v: Vector3<f64>| [v.x, v.y, v.z];
+        [
+            LinkWrench {
+                arm: patient,
+                link: m.patient_link,
+                point_m: a(self.patient_point_m),
+                force_n: a(self.force_n),
+                torque_nm: a(self.torque_nm),
+            },
+            LinkWrench {
+                arm: ArmId::ROBOT,
+                link: m.robot_link,
+                point_m: a(self.robot_point_m),
+                force_n: a(-self.force_n),
+                torque_nm: a(-self.torque_nm),
+            },
+        ]
+    }
+}

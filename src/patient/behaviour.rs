@@ -1,0 +1,242 @@
+//! What the patient does on top of the passive arm. Each behaviour gives a generalised
+//! torque on one or more patient joints (N·m, flexion positive); the behaviours of a
+//! scenario are summed. Delayed quantities are read from the [`PatientState`] delay line.
+
+use super::PatientModel;
+use std::collections::VecDeque;
+
+/// A minimum-jerk reach in joint space (Flash & Hogan 1985; sheet §5.5):
+/// q_d(t) = q_a + (q_b − q_a)·(10τ³ − 15τ⁴ + 6τ⁵), τ = (t − t0)/T clamped to [0, 1],
+/// tracked by the patient's own joint torques
+/// τ = sat_S( τ_ff + Kp·(q_d(t) − q(t − d)) + Kd·(q̇_d(t) − q̇(t − d)) ),
+/// with τ_ff = M(q_d)·q̈_d + C(q_d, q̇_d) the arm's own inverse dynamics (its internal
+/// model; planar layout), d the feedback delay (default 60 ms, the lumped delay of
+/// Crevecoeur 2013, §5.3) and S the strength limit per joint.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reach {
+    /// Start time t0, s.
+    pub start_s: f64,
+    /// Duration T, s.
+    pub duration_s: f64,
+    /// q_a per patient joint, rad (the initial angles).
+    pub from_rad: Vec<f64>,
+    /// q_b per patient joint, rad.
+    pub to_rad: Vec<f64>,
+    /// Kp, N·m/rad.
+    pub kp_nm_per_rad: f64,
+    /// Kd, N·m·s/rad.
+    pub kd_nms_per_rad: f64,
+    /// d, s.
+    pub delay_s: f64,
+    /// S, N·m (|τ| ≤ S).
+    pub strength_nm: f64,
+}
+
+impl Reach {
+    /// q_d, q̇_d, q̈_d of joint `j` at `t`.
+    pub fn desired(&self, j: usize, t: f64) -> (f64, f64, f64) {
+        let tau = ((t - self.start_s) / self.duration_s).clamp(0.0, 1.0);
+        let d = self.to_rad[j] - self.from_rad[j];
+        let s = tau.powi(3) * (10.0 - 15.0 * tau + 6.0 * tau * tau);
+        let (sd, sdd) = if tau > 0.0 && tau < 1.0 {
+            (
+                30.0 * tau * tau * (1.0 - tau).powi(2) / self.duration_s,
+                60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / self.duration_s.powi(2),
+            )
+        } else {
+            (0.0, 0.0)
+        };
+        (self.from_rad[j] + d * s, d * sd, d * sdd)
+    }
+}
+
+/// The stretch-reflex threshold (λ) model of spasticity (Feldman; Levin & Feldman 2003;
+/// sheet §5.4) on one joint's flexors. With θ the flexion angle (0 = straight), the flexors
+/// lengthen as θ falls, and the reflex is recruited when θ(t − d) drops below the dynamic
+/// threshold λ = γ + μ·v, v = −θ̇(t − d) the stretch speed:
+/// τ = k·(λ − θ(t − d))⁺ + b·v⁺ while recruited, 0 otherwise (flexion positive).
+/// Defaults: γ = 73.37° − 5.70°·MAS (read as a flexion angle: check the sign convention
+/// against Levin & Feldman before relying on it), μ = 0.25 s, k and b the McCrea 2003
+/// values at that MAS, d = 30 ms (short-latency stretch reflex 20–30 ms [R]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Spasticity {
+    /// Patient joint index.
+    pub joint: usize,
+    /// γ, rad.
+    pub gamma_rad: f64,
+    /// μ, s.
+    pub mu_s: f64,
+    /// k, N·m/rad.
+    pub stiffness_nm_per_rad: f64,
+    /// b, N·m·s/rad.
+    pub damping_nms_per_rad: f64,
+    /// d, s.
+    pub delay_s: f64,
+}
+
+/// A spasm: an involuntary torque pulse on one joint, a raised-cosine rise over `rise_s`
+/// from `onset_s`, held at `peak_nm`, and a raised-cosine fall over `rise_s` ending at
+/// `onset_s + duration_s`:
+/// τ(t) = P·½(1 − cos(π·(t − t0)/t_r)) rising, P held, P·½(1 + cos(π·(t − t1 + t_r)/t_r))
+/// falling (t1 = t0 + duration).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Spasm {
+    /// Patient joint index.
+    pub joint: usize,
+    /// t0, s.
+    pub onset_s: f64,
+    /// t_r, s.
+    pub rise_s: f64,
+    /// P, N·m (flexion positive).
+    pub peak_nm: f64,
+    /// Total duration (≥ 2·t_r), s.
+    pub duration_s: f64,
+}
+
+impl Spasm {
+    /// τ(t), N·m.
+    pub fn torque(&self, t: f64) -> f64 {
+        let dt = t - self.onset_s;
+        let t1 = self.duration_s;
+        if dt <= 0.0 || dt >= t1 {
+            return 0.0;
+        }
+        let r = self.rise_s;
+        let shape = if dt < r {
+            0.5 * (1.0 - (std::f64::consts::PI * dt / r).cos())
+        } else if dt > t1 - r {
+            0.5 * (1.0 + (std::f64::consts::PI * (dt - t1 + r) / r).cos())
+        } else {
+            1.0
+        };
+        self.peak_nm * shape
+    }
+}
+
+/// Tremor: τ = A·sin(2π·f·(t − t0)) on one joint from t0 on (pathological tremor 4–8 Hz).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tremor {
+    /// Patient joint index.
+    pub joint: usize,
+    /// A, N·m.
+    pub amplitude_nm: f64,
+    /// f, Hz.
+    pub frequency_hz: f64,
+    /// t0, s.
+    pub start_s: f64,
+}
+
+/// One behaviour of a scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Behaviour {
+    /// Voluntary minimum-jerk reach.
+    Reach(Reach),
+    /// Velocity-dependent stretch reflex.
+    Spasticity(Spasticity),
+    /// Torque pulse.
+    Spasm(Spasm),
+    /// Sinusoidal torque.
+    Tremor(Tremor),
+}
+
+impl Behaviour {
+    /// The longest delay it reads, s.
+    pub fn delay_s(&self) -> f64 {
+        match self {
+            Behaviour::Reach(r) => r.delay_s,
+            Behaviour::Spasticity(s) => s.delay_s,
+            _ => 0.0,
+        }
+    }
+}
+
+/// The mutable patient state beyond the multibody: a delay line of (t, q, q̇) samples.
+#[derive(Debug, Clone, Default)]
+pub struct PatientState {
+    history: VecDeque<(f64, Vec<f64>, Vec<f64>)>,
+    max_delay_s: f64,
+}
+
+impl PatientState {
+    /// The initial state: the delay line holds the initial angles (the arm at rest before
+    /// t = 0).
+    pub fn new(model: &PatientModel) -> Self {
+        let q0: Vec<f64> = model.joints.iter().map(|j| j.q0_rad).collect();
+        let n = q0.len();
+        let mut history = VecDeque::new();
+        history.push_back((0.0, q0, vec![0.0; n]));
+        PatientState {
+            history,
+            max_delay_s: model
+                .behaviours
+                .iter()
+                .map(Behaviour::delay_s)
+                .fold(0.0, f64::max),
+        }
+    }
+
+    /// Appends the joint state at time `t`, dropping what no delay needs any more.
+    pub fn record(&mut self, t: f64, q: &[f64], qd: &[f64]) {
+        self.history.push_back((t, q.to_vec(), qd.to_vec()));
+        while self.history.len() > 2 && self.history[1].0 <= t - self.max_delay_s {
+            self.history.pop_front();
+        }
+    }
+
+    /// (q, q̇) of joint `j` at `t` (the latest sample at or before `t`; the oldest sample
+    /// before the start).
+    pub fn delayed(&self, j: usize, t: f64) -> (f64, f64) {
+        let s = self
+            .history
+            .iter()
+            .rev()
+            .find(|s| s.0 <= t + 1e-12)
+            .unwrap_or(&self.history[0]);
+        (s.1[j], s.2[j])
+    }
+}
+
+/// Sum of the behaviour torques on each joint at time `t` (`out` is overwritten).
+pub fn torques(model: &PatientModel, state: &PatientState, t: f64, out: &mut [f64]) {
+    out.fill(0.0);
+    for b in &model.behaviours {
+        match b {
+            Behaviour::Reach(r) => {
+                let n = out.len().min(2);
+                let mut qd = [0.0; 2];
+                let mut vd = [0.0; 2];
+                let mut ad = [0.0; 2];
+                for j in 0..n {
+                    (qd[j], vd[j], ad[j]) = r.desired(j, t);
+                }
+                let ff = if n == 2 {
+                    model.planar_dynamics(&qd, &vd, &ad)
+                } else {
+                    [0.0; 2]
+                };
+                for j in 0..n {
+                    let (q, v) = state.delayed(j, t - r.delay_s);
+                    let tau =
+                        ff[j] + r.kp_nm_per_rad * (qd[j] - q) + r.kd_nms_per_rad * (vd[j] - v);
+                    out[j] += tau.clamp(-r.strength_nm, r.strength_nm);
+                }
+            }
+            Behaviour::Spasticity(s) => {
+                let (q, v) = state.delayed(s.joint, t - s.delay_s);
+                let stretch = -v;
+                let lambda = s.gamma_rad + s.mu_s * stretch;
+                if q < lambda {
+                    out[s.joint] += s.stiffness_nm_per_rad * (lambda - q)
+                        + s.damping_nms_per_rad * stretch.max(0.0);
+                }
+            }
+            Behaviour::Spasm(s) => out[s.joint] += s.torque(t),
+            Behaviour::Tremor(tr) => {
+                if t >= tr.start_s {
+                    out[tr.joint] += tr.amplitude_nm
+                        * (2.0 * std::f64::consts::PI * tr.frequency_hz * (t - tr.start_s)).sin();
+                }
+            }
+        }
+    }
+}

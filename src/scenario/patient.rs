@@ -1,0 +1,649 @@
+//! `[patient]`, `[[cuffs]]`, `[controller]` and `[safety]`: the patient arm, its straps to
+//! the robot, the robot's controller and the safety limits, resolved into the immutable
+//! models of [`crate::patient`], [`crate::cuff`], [`crate::control`] and
+//! [`crate::metrics`].
+
+use super::profile::{Profile, ProfileFile};
+use super::{err, finite, non_negative, positive, ScenarioError};
+use crate::control::{ControlLaw, Controller, JointGains};
+use crate::cuff::{BodyRegion, CuffModel};
+use crate::metrics::{CuffLimits, SafetyLimits};
+use crate::model::ArmModel;
+use crate::patient::anthropometry::{self, Segment, Sex};
+use crate::patient::behaviour::{Reach, Spasm, Spasticity, Tremor};
+use crate::patient::{self, Behaviour, PatientJoint, PatientModel};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// `[patient.joints.NAME]`: overrides of the passive joint and the initial state.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PatientJointFile {
+    /// Initial angle, rad (default: the robot joint of the same name's q0, else 0).
+    pub q0_rad: Option<f64>,
+    /// Passive stiffness K, N·m/rad (default McCrea 2003 at `mas`).
+    pub stiffness_nm_per_rad: Option<f64>,
+    /// Passive damping B, N·m·s/rad (default McCrea 2003 at `mas`).
+    pub damping_nms_per_rad: Option<f64>,
+    /// Rest angle of K, rad (default q0: relaxed where strapped).
+    pub rest_rad: Option<f64>,
+    /// Anatomical range [lower, upper], rad.
+    pub rom_rad: Option<[f64; 2]>,
+    /// End-stop stiffness, N·m/rad (default 50).
+    pub stop_stiffness_nm_per_rad: Option<f64>,
+    /// End-stop damping, N·m·s/rad (default 1).
+    pub stop_damping_nms_per_rad: Option<f64>,
+}
+
+/// `[[patient.behaviours]]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum BehaviourFile {
+    /// Minimum-jerk reach to `to_rad`.
+    Reach {
+        /// Start, s.
+        start_s: f64,
+        /// Duration, s.
+        duration_s: f64,
+        /// Goal angle per patient joint, rad (joints not named stay at q0).
+        to_rad: BTreeMap<String, f64>,
+        /// Kp, N·m/rad (default 4).
+        kp_nm_per_rad: Option<f64>,
+        /// Kd, N·m·s/rad (default 0.3).
+        kd_nms_per_rad: Option<f64>,
+        /// Feedback delay, s (default 0.06).
+        delay_s: Option<f64>,
+        /// Strength limit, N·m (default 20).
+        strength_nm: Option<f64>,
+    },
+    /// Stretch-reflex threshold model.
+    Spasticity {
+        /// The joint.
+        joint: String,
+        /// γ, rad (default 73.37° − 5.70°·MAS).
+        gamma_rad: Option<f64>,
+        /// μ, s (default 0.25).
+        mu_s: Option<f64>,
+        /// Reflex stiffness, N·m/rad (default McCrea at MAS).
+        stiffness_nm_per_rad: Option<f64>,
+        /// Reflex damping, N·m·s/rad (default McCrea at MAS).
+        damping_nms_per_rad: Option<f64>,
+        /// Reflex delay, s (default 0.03).
+        delay_s: Option<f64>,
+    },
+    /// A torque pulse.
+    Spasm {
+        /// The joint.
+        joint: String,
+        /// Onset, s.
+        onset_s: f64,
+        /// Rise (and fall) time, s.
+        rise_s: f64,
+        /// Peak torque, N·m (flexion positive).
+        peak_nm: f64,
+        /// Total duration, s (≥ 2·rise_s).
+        duration_s: f64,
+    },
+    /// Sinusoidal torque.
+    Tremor {
+        /// The joint.
+        joint: String,
+        /// Amplitude, N·m.
+        amplitude_nm: f64,
+        /// Frequency, Hz (pathological tremor 4–8 Hz).
+        frequency_hz: f64,
+        /// Start, s (default 0).
+        #[serde(default)]
+        start_s: f64,
+    },
+}
+
+/// `[patient]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PatientFile {
+    /// Body mass, kg.
+    pub mass_kg: f64,
+    /// Height, m.
+    pub height_m: f64,
+    /// "male" or "female".
+    pub sex: String,
+    /// Modified Ashworth Score 0–4 (default 0) for the passive and reflex defaults.
+    #[serde(default)]
+    pub mas: f64,
+    /// Shoulder joint centre in the world, m (default the origin).
+    #[serde(default)]
+    pub shoulder_position_m: [f64; 3],
+    /// Upper arm, forearm, hand lengths, m (default de Leva's means scaled by height).
+    pub segment_lengths_m: Option<[f64; 3]>,
+    /// Per joint (`shoulder`, `elbow`).
+    #[serde(default)]
+    pub joints: BTreeMap<String, PatientJointFile>,
+    /// Behaviours (default: relaxed).
+    #[serde(default)]
+    pub behaviours: Vec<BehaviourFile>,
+}
+
+/// `[[cuffs]]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CuffFile {
+    /// Name.
+    pub name: String,
+    /// Body region: "upper_arm", "forearm", "hand".
+    pub region: String,
+    /// Robot link name (URDF).
+    pub robot_link: String,
+    /// Point in the robot link frame, m.
+    pub robot_point_m: [f64; 3],
+    /// Patient segment: "upper_arm", "forearm", "hand" (default the region).
+    pub patient_segment: Option<String>,
+    /// Distance along the segment from its proximal joint, m (default half its length).
+    pub patient_position_m: Option<f64>,
+    /// k, N/m (default ISO/TS 15066 Table A.3 for the region).
+    pub stiffness_n_per_m: Option<f64>,
+    /// c, N·s/m (default 2·0.3·√(k·m_H)).
+    pub damping_ns_per_m: Option<f64>,
+    /// k_θ, N·m/rad (default k·0.08²/4).
+    pub rot_stiffness_nm_per_rad: Option<f64>,
+    /// c_θ, N·m·s/rad (default c·0.08²/4).
+    pub rot_damping_nms_per_rad: Option<f64>,
+    /// Contact area, cm² (default 40).
+    pub contact_area_cm2: Option<f64>,
+}
+
+/// `[controller.joints.NAME]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerJointFile {
+    /// K, N·m/rad.
+    pub stiffness_nm_per_rad: f64,
+    /// D, N·m·s/rad (default 0).
+    #[serde(default)]
+    pub damping_nms_per_rad: f64,
+    /// q_ref(t), rad (default: constant at the joint's q0).
+    pub reference_rad: Option<ProfileFile>,
+    /// Assist-as-needed band, rad (default 0).
+    #[serde(default)]
+    pub band_rad: f64,
+}
+
+/// `[controller]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerFile {
+    /// "zero", "zero_torque", "impedance", "passive_rom", "assist_as_needed".
+    #[serde(rename = "type")]
+    pub law: String,
+    /// Per robot joint.
+    #[serde(default)]
+    pub joints: BTreeMap<String, ControllerJointFile>,
+}
+
+/// `[safety.cuffs.NAME]`: limit overrides of one cuff.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SafetyCuffFile {
+    /// Quasi-static force limit, N (default ISO/TS 15066 Table A.2; transient 2×).
+    pub force_limit_n: Option<f64>,
+    /// Quasi-static pressure limit, N/cm² (default Table A.2; transient 2×).
+    pub pressure_limit_n_per_cm2: Option<f64>,
+    /// Limit on the energy transferred into the patient, J (default the transient
+    /// (2F)²/(2k) of Annex A with the ISO k).
+    pub energy_limit_j: Option<f64>,
+}
+
+/// `[safety]`.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SafetyFile {
+    /// Peak patient joint speed limit, rad/s (default 4.71 = 270°/s, the fast Tardieu
+    /// stretch).
+    pub joint_speed_limit_rad_s: Option<f64>,
+    /// How far past the anatomical range a joint may go, rad (default 0.0873 = 5°).
+    pub rom_tolerance_rad: Option<f64>,
+    /// Peak interaction torque limit at any patient joint, N·m (default none).
+    pub interaction_torque_limit_nm: Option<f64>,
+    /// A force above the quasi-static limit for longer than this is a quasi-static
+    /// violation, s (default 0.5).
+    pub quasi_static_after_s: Option<f64>,
+    /// Per cuff.
+    #[serde(default)]
+    pub cuffs: BTreeMap<String, SafetyCuffFile>,
+}
+
+/// The patient part of a scenario, resolved.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PatientSetup {
+    /// The patient.
+    pub model: PatientModel,
+    /// The cuffs.
+    pub cuffs: Vec<CuffModel>,
+}
+
+fn sex(path: &Path, s: &str) -> Result<Sex, ScenarioError> {
+    match s {
+        "male" => Ok(Sex::Male),
+        "female" => Ok(Sex::Female),
+        _ => Err(err(
+            path,
+            "patient.sex",
+            format!("'{s}' must be \"male\" or \"female\" (the de Leva 1996 columns)"),
+        )),
+    }
+}
+
+/// Resolves `[patient]` and `[[cuffs]]` against the robot; `robot_q0` gives the initial
+/// angle of each robot joint by name.
+pub fn resolve_patient(
+    path: &Path,
+    file: &PatientFile,
+    cuffs: &[CuffFile],
+    robot: &ArmModel,
+    robot_q0: &dyn Fn(&str) -> Option<f64>,
+) -> Result<PatientSetup, ScenarioError> {
+    let mass = positive(path, "patient.mass_kg", file.mass_kg)?;
+    let height = positive(path, "patient.height_m", file.height_m)?;
+    let sex = sex(path, &file.sex)?;
+    if !(0.0..=4.0).contains(&file.mas) {
+        return Err(err(
+            path,
+            "patient.mas",
+            format!("{} must be a Modified Ashworth Score in [0, 4]", file.mas),
+        ));
+    }
+    for (i, x) in file.shoulder_position_m.iter().enumerate() {
+        finite(path, &format!("patient.shoulder_position_m[{i}]"), *x)?;
+    }
+    if let Some(l) = file.segment_lengths_m {
+        for (i, x) in l.iter().enumerate() {
+            positive(path, &format!("patient.segment_lengths_m[{i}]"), *x)?;
+        }
+    }
+    let segments = anthropometry::segments(mass, height, sex, file.segment_lengths_m);
+    let arm = patient::planar_arm(&segments, file.shoulder_position_m);
+    for name in file.joints.keys() {
+        if !PatientModel::PLANAR_JOINTS.contains(&name.as_str()) {
+            return Err(err(
+                path,
+                format!("patient.joints.{name}"),
+                format!(
+                    "no patient joint of that name (joints: {})",
+                    PatientModel::PLANAR_JOINTS.join(", ")
+                ),
+            ));
+        }
+    }
+    let mut joints = Vec::new();
+    for name in PatientModel::PLANAR_JOINTS {
+        let k = |s: &str| format!("patient.joints.{name}.{s}");
+        let jf = file.joints.get(name).cloned().unwrap_or_default();
+        let q0 = match jf.q0_rad {
+            Some(q) => finite(path, &k("q0_rad"), q)?,
+            None => robot_q0(name).unwrap_or(0.0),
+        };
+        let mut p = patient::default_passive(name, file.mas, mass, q0);
+        if let Some(v) = jf.stiffness_nm_per_rad {
+            p.stiffness_nm_per_rad = non_negative(path, &k("stiffness_nm_per_rad"), v)?;
+        }
+        if let Some(v) = jf.damping_nms_per_rad {
+            p.damping_nms_per_rad = non_negative(path, &k("damping_nms_per_rad"), v)?;
+        }
+        if let Some(v) = jf.rest_rad {
+            p.rest_rad = finite(path, &k("rest_rad"), v)?;
+        }
+        if let Some([lo, hi]) = jf.rom_rad {
+            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                return Err(err(
+                    path,
+                    k("rom_rad"),
+                    format!("[{lo}, {hi}] must be finite with lower < upper"),
+                ));
+            }
+            p.rom_rad = [lo, hi];
+        }
+        if let Some(v) = jf.stop_stiffness_nm_per_rad {
+            p.stop_stiffness_nm_per_rad = non_negative(path, &k("stop_stiffness_nm_per_rad"), v)?;
+        }
+        if let Some(v) = jf.stop_damping_nms_per_rad {
+            p.stop_damping_nms_per_rad = non_negative(path, &k("stop_damping_nms_per_rad"), v)?;
+        }
+        joints.push(PatientJoint {
+            name: name.into(),
+            passive: p,
+            q0_rad: q0,
+        });
+    }
+    let joint_of = |key: &str, name: &str| -> Result<usize, ScenarioError> {
+        joints.iter().position(|j| j.name == name).ok_or_else(|| {
+            err(
+                path,
+                key,
+                format!(
+                    "no patient joint '{name}' (joints: {})",
+                    PatientModel::PLANAR_JOINTS.join(", ")
+                ),
+            )
+        })
+    };
+    let mut behaviours = Vec::new();
+    for (i, b) in file.behaviours.iter().enumerate() {
+        let k = |s: &str| format!("patient.behaviours[{i}].{s}");
+        behaviours.push(match b {
+            BehaviourFile::Reach {
+                start_s,
+                duration_s,
+                to_rad,
+                kp_nm_per_rad,
+                kd_nms_per_rad,
+                delay_s,
+                strength_nm,
+            } => {
+                let mut to: Vec<f64> = joints.iter().map(|j| j.q0_rad).collect();
+                for (name, v) in to_rad {
+                    let j = joint_of(&k("to_rad"), name)?;
+                    to[j] = finite(path, &k(&format!("to_rad.{name}")), *v)?;
+                }
+                Behaviour::Reach(Reach {
+                    start_s: non_negative(path, &k("start_s"), *start_s)?,
+                    duration_s: positive(path, &k("duration_s"), *duration_s)?,
+                    from_rad: joints.iter().map(|j| j.q0_rad).collect(),
+                    to_rad: to,
+                    kp_nm_per_rad: non_negative(
+                        path,
+                        &k("kp_nm_per_rad"),
+                        kp_nm_per_rad.unwrap_or(4.0),
+                    )?,
+                    kd_nms_per_rad: non_negative(
+                        path,
+                        &k("kd_nms_per_rad"),
+                        kd_nms_per_rad.unwrap_or(0.3),
+                    )?,
+                    delay_s: non_negative(path, &k("delay_s"), delay_s.unwrap_or(0.06))?,
+                    strength_nm: positive(path, &k("strength_nm"), strength_nm.unwrap_or(20.0))?,
+                })
+            }
+            BehaviourFile::Spasticity {
+                joint,
+                gamma_rad,
+                mu_s,
+                stiffness_nm_per_rad,
+                damping_nms_per_rad,
+                delay_s,
+            } => Behaviour::Spasticity(Spasticity {
+                joint: joint_of(&k("joint"), joint)?,
+                gamma_rad: finite(
+                    path,
+                    &k("gamma_rad"),
+                    gamma_rad.unwrap_or((73.37 - 5.70 * file.mas).to_radians()),
+                )?,
+                mu_s: non_negative(path, &k("mu_s"), mu_s.unwrap_or(0.25))?,
+                stiffness_nm_per_rad: non_negative(
+                    path,
+                    &k("stiffness_nm_per_rad"),
+                    stiffness_nm_per_rad
+                        .unwrap_or(patient::mccrea_stiffness_nm_per_rad(file.mas, mass)),
+                )?,
+                damping_nms_per_rad: non_negative(
+                    path,
+                    &k("damping_nms_per_rad"),
+                    damping_nms_per_rad
+                        .unwrap_or(patient::mccrea_damping_nms_per_rad(file.mas, mass)),
+                )?,
+                delay_s: non_negative(path, &k("delay_s"), delay_s.unwrap_or(0.03))?,
+            }),
+            BehaviourFile::Spasm {
+                joint,
+                onset_s,
+                rise_s,
+                peak_nm,
+                duration_s,
+            } => {
+                let rise = positive(path, &k("rise_s"), *rise_s)?;
+                let dur = positive(path, &k("duration_s"), *duration_s)?;
+                if dur < 2.0 * rise {
+                    return Err(err(
+                        path,
+                        k("duration_s"),
+                        format!(
+                            "{dur} s is shorter than rise and fall (2 × rise_s = {} s)",
+                            2.0 * rise
+                        ),
+                    ));
+                }
+                Behaviour::Spasm(Spasm {
+                    joint: joint_of(&k("joint"), joint)?,
+                    onset_s: non_negative(path, &k("onset_s"), *onset_s)?,
+                    rise_s: rise,
+                    peak_nm: finite(path, &k("peak_nm"), *peak_nm)?,
+                    duration_s: dur,
+                })
+            }
+            BehaviourFile::Tremor {
+                joint,
+                amplitude_nm,
+                frequency_hz,
+                start_s,
+            } => Behaviour::Tremor(Tremor {
+                joint: joint_of(&k("joint"), joint)?,
+                amplitude_nm: finite(path, &k("amplitude_nm"), *amplitude_nm)?,
+                frequency_hz: positive(path, &k("frequency_hz"), *frequency_hz)?,
+                start_s: non_negative(path, &k("start_s"), *start_s)?,
+            }),
+        });
+    }
+    let mut resolved_cuffs = Vec::new();
+    for (i, c) in cuffs.iter().enumerate() {
+        let k = |s: &str| format!("cuffs[{i}].{s}");
+        if resolved_cuffs.iter().any(|r: &CuffModel| r.name == c.name) {
+            return Err(err(path, k("name"), format!("'{}' given twice", c.name)));
+        }
+        let region = BodyRegion::from_name(&c.region).ok_or_else(|| {
+            err(
+                path,
+                k("region"),
+                format!("'{}' is not one of upper_arm, forearm, hand", c.region),
+            )
+        })?;
+        let robot_link = robot.link_id(&c.robot_link).ok_or_else(|| {
+            err(
+                path,
+                k("robot_link"),
+                format!("no link '{}' in {}", c.robot_link, robot.source.display()),
+            )
+        })?;
+        if robot_link == robot.root {
+            return Err(err(path, k("robot_link"), "is the robot's fixed root"));
+        }
+        for (a, x) in c.robot_point_m.iter().enumerate() {
+            finite(path, &k(&format!("robot_point_m[{a}]")), *x)?;
+        }
+        let seg_name = c.patient_segment.as_deref().unwrap_or(region.name());
+        let seg = Segment::from_name(seg_name).ok_or_else(|| {
+            err(
+                path,
+                k("patient_segment"),
+                format!("'{seg_name}' is not one of upper_arm, forearm, hand"),
+            )
+        })?;
+        let len = segments[seg as usize].length_m;
+        let along = finite(
+            path,
+            &k("patient_position_m"),
+            c.patient_position_m.unwrap_or(0.5 * len),
+        )?;
+        let stiff = positive(
+            path,
+            &k("stiffness_n_per_m"),
+            c.stiffness_n_per_m
+                .unwrap_or(region.iso_stiffness_n_per_m()),
+        )?;
+        let damp = non_negative(
+            path,
+            &k("damping_ns_per_m"),
+            c.damping_ns_per_m
+                .unwrap_or(CuffModel::default_damping_ns_per_m(region, stiff)),
+        )?;
+        resolved_cuffs.push(CuffModel {
+            name: c.name.clone(),
+            region,
+            robot_link: robot_link.0,
+            robot_point_m: c.robot_point_m.into(),
+            patient_link: patient::segment_link(seg).0,
+            patient_point_m: nalgebra::Vector3::new(along, 0.0, 0.0),
+            stiffness_n_per_m: stiff,
+            damping_ns_per_m: damp,
+            rot_stiffness_nm_per_rad: non_negative(
+                path,
+                &k("rot_stiffness_nm_per_rad"),
+                c.rot_stiffness_nm_per_rad
+                    .unwrap_or(stiff * CuffModel::ROT_FACTOR_M2),
+            )?,
+            rot_damping_nms_per_rad: non_negative(
+                path,
+                &k("rot_damping_nms_per_rad"),
+                c.rot_damping_nms_per_rad
+                    .unwrap_or(damp * CuffModel::ROT_FACTOR_M2),
+            )?,
+            contact_area_cm2: positive(
+                path,
+                &k("contact_area_cm2"),
+                c.contact_area_cm2.unwrap_or(40.0),
+            )?,
+        });
+    }
+    Ok(PatientSetup {
+        model: PatientModel {
+            mass_kg: mass,
+            height_m: height,
+            sex,
+            mas: file.mas,
+            segments,
+            shoulder_position_m: file.shoulder_position_m,
+            joints,
+            behaviours,
+            arm,
+        },
+        cuffs: resolved_cuffs,
+    })
+}
+
+/// Resolves `[controller]`; `joints` are the robot's moving joints (name, q0).
+pub fn resolve_controller(
+    path: &Path,
+    file: &ControllerFile,
+    joints: &[(String, f64)],
+) -> Result<Controller, ScenarioError> {
+    let law = ControlLaw::from_name(&file.law).ok_or_else(|| {
+        err(
+            path,
+            "controller.type",
+            format!(
+                "'{}' is not one of zero, zero_torque, impedance, passive_rom, assist_as_needed",
+                file.law
+            ),
+        )
+    })?;
+    for name in file.joints.keys() {
+        if !joints.iter().any(|(n, _)| n == name) {
+            return Err(err(
+                path,
+                format!("controller.joints.{name}"),
+                "no moving robot joint of that name",
+            ));
+        }
+    }
+    let mut out = Vec::new();
+    for (name, q0) in joints {
+        let k = |s: &str| format!("controller.joints.{name}.{s}");
+        out.push(match file.joints.get(name) {
+            None => None,
+            Some(j) => Some(JointGains {
+                stiffness_nm_per_rad: non_negative(
+                    path,
+                    &k("stiffness_nm_per_rad"),
+                    j.stiffness_nm_per_rad,
+                )?,
+                damping_nms_per_rad: non_negative(
+                    path,
+                    &k("damping_nms_per_rad"),
+                    j.damping_nms_per_rad,
+                )?,
+                reference_rad: match &j.reference_rad {
+                    Some(p) => Profile::new(p.clone())
+                        .map_err(|(key, why)| err(path, k(&format!("reference_rad.{key}")), why))?,
+                    None => Profile::new(ProfileFile::Constant { value: *q0 })
+                        .map_err(|(key, why)| err(path, k(&key), why))?,
+                },
+                band_rad: non_negative(path, &k("band_rad"), j.band_rad)?,
+            }),
+        });
+    }
+    Ok(Controller { law, joints: out })
+}
+
+/// Resolves `[safety]` for the cuffs.
+pub fn resolve_safety(
+    path: &Path,
+    file: &SafetyFile,
+    cuffs: &[CuffModel],
+) -> Result<SafetyLimits, ScenarioError> {
+    for name in file.cuffs.keys() {
+        if !cuffs.iter().any(|c| &c.name == name) {
+            return Err(err(
+                path,
+                format!("safety.cuffs.{name}"),
+                "no cuff of that name",
+            ));
+        }
+    }
+    let mut per_cuff = Vec::new();
+    for c in cuffs {
+        let k = |s: &str| format!("safety.cuffs.{}.{s}", c.name);
+        let f = file.cuffs.get(&c.name).cloned().unwrap_or_default();
+        let force = positive(
+            path,
+            &k("force_limit_n"),
+            f.force_limit_n.unwrap_or(c.region.iso_force_limit_n()),
+        )?;
+        let iso_f = c.region.iso_force_limit_n();
+        per_cuff.push(CuffLimits {
+            force_limit_n: force,
+            pressure_limit_n_per_cm2: positive(
+                path,
+                &k("pressure_limit_n_per_cm2"),
+                f.pressure_limit_n_per_cm2
+                    .unwrap_or(c.region.iso_pressure_limit_n_per_cm2()),
+            )?,
+            energy_limit_j: positive(
+                path,
+                &k("energy_limit_j"),
+                f.energy_limit_j
+                    .unwrap_or((2.0 * iso_f).powi(2) / (2.0 * c.region.iso_stiffness_n_per_m())),
+            )?,
+        });
+    }
+    Ok(SafetyLimits {
+        joint_speed_limit_rad_s: positive(
+            path,
+            "safety.joint_speed_limit_rad_s",
+            file.joint_speed_limit_rad_s.unwrap_or(270f64.to_radians()),
+        )?,
+        rom_tolerance_rad: non_negative(
+            path,
+            "safety.rom_tolerance_rad",
+            file.rom_tolerance_rad.unwrap_or(5f64.to_radians()),
+        )?,
+        interaction_torque_limit_nm: match file.interaction_torque_limit_nm {
+            Some(v) => Some(positive(path, "safety.interaction_torque_limit_nm", v)?),
+            None => None,
+        },
+        quasi_static_after_s: positive(
+            path,
+            "safety.quasi_static_after_s",
+            file.quasi_static_after_s.unwrap_or(0.5),
+        )?,
+        cuffs: per_cuff,
+    })
+}
