@@ -8,6 +8,9 @@ use std::path::{Path, PathBuf};
 /// A logged quantity: its name suffix and how to read it from a sample.
 pub type Channel = (&'static str, fn(&JointSample) -> f64);
 
+/// A logged patient-joint quantity: its name suffix and how to read it.
+type PatientChannel = (&'static str, fn(&crate::runner::PatientSample) -> f64);
+
 /// The per-joint quantities written to every output, as (name suffix, getter). The suffix
 /// is both the CSV column `<joint>.<suffix>` and the entity `joints/<joint>/<suffix>`.
 pub const JOINT_CHANNELS: [Channel; 6] = [
@@ -71,7 +74,7 @@ pub fn series_log_prefixed(log: &RunLog, prefix: &str) -> SeriesLog {
         );
     }
     for (i, name) in log.patient_joint_names.iter().enumerate() {
-        let channels: [(&str, fn(&crate::runner::PatientSample) -> f64); 3] = [
+        let channels: [PatientChannel; 3] = [
             ("q_rad", |s| s.q_rad),
             ("qd_rad_s", |s| s.qd_rad_s),
             ("interaction_nm", |s| s.interaction_nm),

@@ -9,8 +9,8 @@ use std::collections::VecDeque;
 /// q_d(t) = q_a + (q_b − q_a)·(10τ³ − 15τ⁴ + 6τ⁵), τ = (t − t0)/T clamped to [0, 1],
 /// tracked by the patient's own joint torques
 /// τ = sat_S( τ_ff + Kp·(q_d(t) − q(t − d)) + Kd·(q̇_d(t) − q̇(t − d)) ),
-/// with τ_ff = M(q_d)·q̈_d + C(q_d, q̇_d) the arm's own inverse dynamics (its internal
-/// model; planar layout), d the feedback delay (default 60 ms, the lumped delay of
+/// with τ_ff = M(q_d)·q̈_d + C(q_d, q̇_d) + K·(q_d − q_rest) + B·q̇_d the arm's own inverse
+/// dynamics including its passive joint impedance (its internal model; planar layout), d the feedback delay (default 60 ms, the lumped delay of
 /// Crevecoeur 2013, §5.3) and S the strength limit per joint.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Reach {
@@ -216,8 +216,13 @@ pub fn torques(model: &PatientModel, state: &PatientState, t: f64, out: &mut [f6
                 };
                 for j in 0..n {
                     let (q, v) = state.delayed(j, t - r.delay_s);
-                    let tau =
-                        ff[j] + r.kp_nm_per_rad * (qd[j] - q) + r.kd_nms_per_rad * (vd[j] - v);
+                    let p = &model.joints[j].passive;
+                    let passive = p.stiffness_nm_per_rad * (qd[j] - p.rest_rad)
+                        + p.damping_nms_per_rad * vd[j];
+                    let tau = ff[j]
+                        + passive
+                        + r.kp_nm_per_rad * (qd[j] - q)
+                        + r.kd_nms_per_rad * (vd[j] - v);
                     out[j] += tau.clamp(-r.strength_nm, r.strength_nm);
                 }
             }

@@ -8,5 +8,6 @@ mod errors;
 mod joint_torque;
 mod joints;
 mod multibody;
+mod patient;
 mod recording;
 mod table5;
