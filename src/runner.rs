@@ -170,6 +170,10 @@ pub struct Sim {
 /// (rad/s or rad; a real arm never gets near).
 const DIVERGENCE_BOUND: f64 = 1e6;
 
+/// Bound on a cuff's stretch, m: soft tissue under a strap compresses millimetres (150 N
+/// on 30 N/mm is 5 mm), so 5 cm means the explicit cuff spring has gone unstable.
+const CUFF_STRETCH_BOUND: f64 = 0.05;
+
 impl Sim {
     /// The initial state of `scn`.
     pub fn new(scn: &Scenario) -> Result<Self, RunError> {
@@ -469,6 +473,20 @@ impl Sim {
 
     fn check_finite(&self, scn: &Scenario) -> Result<(), RunError> {
         if let (Some(ps), Some(setup)) = (self.patient.as_ref(), scn.patient.as_ref()) {
+            // A cuff stretched past CUFF_STRETCH_BOUND is no strap any more: the explicit
+            // spring–damper has gone unstable (too long a step for its stiffness).
+            for (c, cm) in setup.cuffs.iter().enumerate() {
+                let stretch = ps.cuffs[c].dx_m.norm();
+                if !stretch.is_finite() || stretch > CUFF_STRETCH_BOUND {
+                    return Err(RunError::Diverged {
+                        scenario: scn.source.display().to_string(),
+                        t_s: self.t_s,
+                        joint: format!("cuff {}", cm.name),
+                        quantity: "stretch |x_r - x_p| in m",
+                        value: stretch,
+                    });
+                }
+            }
             for (i, pj) in setup.model.joints.iter().enumerate() {
                 let checks: [(&'static str, f64); 2] = [
                     ("angle q_rad", self.physics.arm_q(ps.arm, i)),

@@ -426,3 +426,53 @@ fn bad_patient_input_is_a_one_line_error_naming_file_and_key() {
         assert!(!e.contains('\n'), "{e}");
     }
 }
+
+/// The spasm scenario at another step (and substeps), everything else equal.
+fn spasm_at(dt: f64, substeps: i64) -> Result<Vec<compare::Variant>, compare::CompareError> {
+    let path = at("scenarios/spasm_elbow.toml");
+    let mut table = scenario::read_table(&path).unwrap();
+    scenario::set_key(
+        &path,
+        &mut table,
+        "integration.dt_s",
+        toml::Value::Float(dt),
+    )
+    .unwrap();
+    scenario::set_key(
+        &path,
+        &mut table,
+        "integration.substeps",
+        toml::Value::Integer(substeps),
+    )
+    .unwrap();
+    let scn = scenario::resolve_table(&path, table).unwrap();
+    compare::run(&scn, &[ActuatorKind::Sva, ActuatorKind::Stiff])
+}
+
+#[test]
+fn the_explicit_cuffs_are_stable_and_converged_up_to_2_ms_and_an_unstable_step_stops() {
+    let fine = spasm_at(2.5e-4, 1).unwrap();
+    // Within 0.5 % (at 4 ms the controller also runs 4× less often).
+    for (dt, sub) in [(1e-3, 1), (2e-3, 1), (4e-3, 4)] {
+        let v = spasm_at(dt, sub).unwrap();
+        for (a, b) in v.iter().zip(&fine) {
+            let (x, y) = (
+                a.safety.cuffs[1].peak_force_n,
+                b.safety.cuffs[1].peak_force_n,
+            );
+            println!(
+                "dt {dt} s × {sub}: {} peak forearm force {x:.4} N (0.25 ms: {y:.4} N)",
+                a.kind.name()
+            );
+            assert!(
+                (x - y).abs() < 5e-3 * y,
+                "{} at dt {dt}: {x} vs {y}",
+                a.kind.name()
+            );
+        }
+    }
+    // 4 ms in one step is past the forearm cuff's stability limit (40 N/mm): the run stops
+    // with a message naming the cuff instead of reporting kilonewtons.
+    let e = spasm_at(4e-3, 1).unwrap_err().to_string();
+    assert!(e.contains("diverged") && e.contains("cuff"), "{e}");
+}
