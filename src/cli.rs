@@ -180,7 +180,12 @@ fn cmd_run(path: &Path, out: &Path) -> Result<ExitCode> {
         scn.patient.as_ref().map(|_| (&safety, reference.as_ref())),
     );
     let files = RunFiles::new(out, &scn.name, scn.output.rrd, scn.output.csv);
-    output::write_run(&files, "svasim", &log, &json)?;
+    let events = if scn.patient.is_some() {
+        output::safety_events(&safety, log.times_s.last().copied().unwrap_or(0.0), "")
+    } else {
+        Vec::new()
+    };
+    output::write_run(&files, "svasim", &log, &json, events)?;
     println!(
         "{}: {} steps of {} s ({} substep(s), {:?} coupling) in {:.3} s wall",
         scn.name,
@@ -225,6 +230,13 @@ fn cmd_compare(path: &Path, actuators: &str, out: &Path) -> Result<ExitCode> {
         )?;
         columns.times_s = cols.times_s;
         columns.series.extend(cols.series);
+        if scn.patient.is_some() {
+            columns.events.extend(output::safety_events(
+                &v.safety,
+                v.log.times_s.last().copied().unwrap_or(0.0),
+                v.kind.name(),
+            ));
+        }
     }
     let rrd = out.join(format!("{}.rrd", scn.name));
     record::write_rrd(&rrd, "svasim", &columns)?;

@@ -99,7 +99,42 @@ pub fn series_log_prefixed(log: &RunLog, prefix: &str) -> SeriesLog {
     SeriesLog {
         times_s: log.times_s.clone(),
         series,
+        events: Vec::new(),
     }
+}
+
+/// The safety violations of a run as recording events under `<prefix>/safety/violations`:
+/// "VERDICT FAIL: <what> = <value> > limit <limit>" at each violation's time (the first
+/// occurrence of each check), or one "VERDICT PASS" at the end.
+pub fn safety_events(
+    report: &crate::metrics::SafetyReport,
+    t_end_s: f64,
+    prefix: &str,
+) -> Vec<crate::record::Event> {
+    let entity = if prefix.is_empty() {
+        "safety/violations".to_string()
+    } else {
+        format!("{prefix}/safety/violations")
+    };
+    if report.pass() {
+        return vec![crate::record::Event {
+            t_s: t_end_s,
+            entity_path: entity,
+            text: "VERDICT PASS".into(),
+        }];
+    }
+    report
+        .violations
+        .iter()
+        .map(|v| crate::record::Event {
+            t_s: v.t_s,
+            entity_path: entity.clone(),
+            text: format!(
+                "VERDICT FAIL: {} = {:.6} > limit {:.6}",
+                v.what, v.value, v.limit
+            ),
+        })
+        .collect()
 }
 
 /// The files a run writes.
@@ -131,8 +166,10 @@ pub fn write_run(
     app_id: &str,
     log: &RunLog,
     summary: &serde_json::Value,
+    events: Vec<crate::record::Event>,
 ) -> Result<(), RecordError> {
-    let columns = series_log(log);
+    let mut columns = series_log(log);
+    columns.events = events;
     if let Some(p) = &files.rrd {
         record::write_rrd(p, app_id, &columns)?;
     }

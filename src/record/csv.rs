@@ -104,6 +104,7 @@ mod tests {
             f64::NEG_INFINITY,
         ];
         let log = SeriesLog {
+            events: Vec::new(),
             times_s: times_s.clone(),
             series: vec![
                 Series {
@@ -145,6 +146,7 @@ mod tests {
     fn nan_is_written_as_nan() {
         let dir = scratch_dir("csvnan");
         let log = SeriesLog {
+            events: Vec::new(),
             times_s: vec![0.0, 0.5],
             series: vec![Series {
                 entity_path: "a".into(),
@@ -165,6 +167,7 @@ mod tests {
     fn awkward_names_are_quoted_and_duplicates_rejected() {
         let dir = scratch_dir("csvnames");
         let mut log = SeriesLog {
+            events: Vec::new(),
             times_s: vec![0.0],
             series: vec![Series {
                 entity_path: "a".into(),

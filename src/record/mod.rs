@@ -33,13 +33,26 @@ pub struct Series {
     pub values: Vec<f64>,
 }
 
-/// A run's logged data: sample times and series of equal length.
+/// A discrete event of a run (a safety violation), logged as a text entry.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Event {
+    /// Simulated time, s.
+    pub t_s: f64,
+    /// Rerun entity path, e.g. `safety/violations`.
+    pub entity_path: String,
+    /// The message.
+    pub text: String,
+}
+
+/// A run's logged data: sample times and series of equal length, and events.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct SeriesLog {
     /// Simulated time of each sample, in seconds.
     pub times_s: Vec<f64>,
     /// The series; each has exactly `times_s.len()` values.
     pub series: Vec<Series>,
+    /// Events (recording only; the CSV has none), logged at their time as warnings.
+    pub events: Vec<Event>,
 }
 
 impl SeriesLog {
@@ -315,6 +328,7 @@ mod tests {
         let blocker = dir.join("blocker");
         fs::write(&blocker, b"x").unwrap();
         let log = SeriesLog {
+            events: Vec::new(),
             times_s: vec![0.0, 0.001],
             series: vec![Series {
                 entity_path: "a".into(),
@@ -352,6 +366,7 @@ mod tests {
         let path = dir.join("run.csv");
         fs::write(&path, b"old").unwrap();
         let bad = SeriesLog {
+            events: Vec::new(),
             times_s: vec![0.0, 1.0],
             series: vec![Series {
                 entity_path: "x".into(),

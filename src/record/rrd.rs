@@ -130,6 +130,16 @@ fn record(
         start = end;
     }
 
+    for e in &log.events {
+        rec.set_duration_secs(SIM_TIME, e.t_s);
+        rec.log(
+            EntityPath::parse_strict(&e.entity_path)
+                .map_err(|err| format!("bad event path {:?}: {}", e.entity_path, one_line(err)))?,
+            &rerun::TextLog::new(e.text.as_str()).with_level(rerun::components::TextLogLevel::WARN),
+        )
+        .map_err(one_line)?;
+    }
+
     rec.flush_blocking().map_err(one_line)?;
     // Dropping the last handle shuts down the batcher and the file writer thread, which
     // writes the footer; only then is the file complete.
@@ -251,7 +261,11 @@ mod tests {
                     .collect(),
             },
         ];
-        SeriesLog { times_s, series }
+        SeriesLog {
+            times_s,
+            series,
+            events: Vec::new(),
+        }
     }
 
     #[test]
@@ -305,6 +319,7 @@ mod tests {
         let dir = scratch_dir("rrdtime");
         let times_s = vec![-1.5, 0.1 + 0.2, 1.234_567_890_4, 3600.0];
         let log = SeriesLog {
+            events: Vec::new(),
             series: vec![Series {
                 entity_path: "x".into(),
                 csv_column: "x".into(),
