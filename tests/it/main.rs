@@ -5,6 +5,7 @@ mod bench_rig;
 mod cli;
 mod common;
 mod errors;
+mod exo;
 mod joint_torque;
 mod joints;
 mod multibody;
