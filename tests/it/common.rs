@@ -42,3 +42,23 @@ pub fn svasim(args: &[&str]) -> (bool, String, String) {
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
 }
+
+/// One classical RK4 step of q̈ = accel(q, q̇) (the independent reference integrator of
+/// the dynamics tests).
+pub fn rk4(accel: impl Fn(&[f64], &[f64]) -> Vec<f64>, q: &mut [f64], v: &mut [f64], h: f64) {
+    let add = |a: &[f64], b: &[f64], s: f64| -> Vec<f64> {
+        a.iter().zip(b).map(|(x, y)| x + s * y).collect()
+    };
+    let k1v = accel(q, v);
+    let k1q = v.to_vec();
+    let (q2, v2) = (add(q, &k1q, h / 2.0), add(v, &k1v, h / 2.0));
+    let k2v = accel(&q2, &v2);
+    let (q3, v3) = (add(q, &v2, h / 2.0), add(v, &k2v, h / 2.0));
+    let k3v = accel(&q3, &v3);
+    let (q4, v4) = (add(q, &v3, h), add(v, &k3v, h));
+    let k4v = accel(&q4, &v4);
+    for i in 0..q.len() {
+        q[i] += h / 6.0 * (k1q[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]);
+        v[i] += h / 6.0 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i]);
+    }
+}

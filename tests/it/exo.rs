@@ -75,27 +75,6 @@ fn accel(m: &ArmModel, q: &[f64], qd: &[f64]) -> Vec<f64> {
     x.iter().copied().collect()
 }
 
-fn rk4(m: &ArmModel, q: &mut [f64], v: &mut [f64], h: f64) {
-    let add = |a: &[f64], b: &[f64], s: f64| -> Vec<f64> {
-        a.iter().zip(b).map(|(x, y)| x + s * y).collect()
-    };
-    let k1v = accel(m, q, v);
-    let k1q = v.to_vec();
-    let (q2, v2) = (add(q, &k1q, h / 2.0), add(v, &k1v, h / 2.0));
-    let k2v = accel(m, &q2, &v2);
-    let k2q = v2.clone();
-    let (q3, v3) = (add(q, &k2q, h / 2.0), add(v, &k2v, h / 2.0));
-    let k3v = accel(m, &q3, &v3);
-    let k3q = v3.clone();
-    let (q4, v4) = (add(q, &k3q, h), add(v, &k3v, h));
-    let k4v = accel(m, &q4, &v4);
-    let k4q = v4;
-    for i in 0..q.len() {
-        q[i] += h / 6.0 * (k1q[i] + 2.0 * k2q[i] + 2.0 * k3q[i] + k4q[i]);
-        v[i] += h / 6.0 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i]);
-    }
-}
-
 /// Max |q − q_ref| over 1 s of the unactuated exoskeleton released from a raised posture.
 fn exo_free_error(dt: f64) -> f64 {
     let mut model = load_urdf(&at("robots/exo4.urdf")).unwrap();
@@ -113,7 +92,7 @@ fn exo_free_error(dt: f64) -> f64 {
     for _ in 0..(1.0 / dt).round() as usize {
         ph.step(dt, &loads);
         // RK4's error (∝ dt⁴) is far below rapier's (∝ dt) at these steps.
-        rk4(&model, &mut q, &mut v, dt);
+        crate::common::rk4(|q, v| accel(&model, q, v), &mut q, &mut v, dt);
         for (i, qi) in q.iter().enumerate() {
             err = err.max((ph.q(i) - qi).abs());
         }

@@ -108,33 +108,6 @@ impl Planar {
             (m11 * r[1] - m12 * r[0]) / det,
         ]
     }
-
-    fn rk4(&self, q: [f64; 2], v: [f64; 2], h: f64) -> ([f64; 2], [f64; 2]) {
-        let add = |a: [f64; 2], b: [f64; 2], s: f64| [a[0] + s * b[0], a[1] + s * b[1]];
-        let k1 = (v, self.accel(q, v));
-        let k2 = (
-            add(v, k1.1, h / 2.0),
-            self.accel(add(q, k1.0, h / 2.0), add(v, k1.1, h / 2.0)),
-        );
-        let k3 = (
-            add(v, k2.1, h / 2.0),
-            self.accel(add(q, k2.0, h / 2.0), add(v, k2.1, h / 2.0)),
-        );
-        let k4 = (
-            add(v, k3.1, h),
-            self.accel(add(q, k3.0, h), add(v, k3.1, h)),
-        );
-        let comb = |x: [f64; 2], a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]| {
-            [
-                x[0] + h / 6.0 * (a[0] + 2.0 * b[0] + 2.0 * c[0] + d[0]),
-                x[1] + h / 6.0 * (a[1] + 2.0 * b[1] + 2.0 * c[1] + d[1]),
-            ]
-        };
-        (
-            comb(q, k1.0, k2.0, k3.0, k4.0),
-            comb(v, k1.1, k2.1, k3.1, k4.1),
-        )
-    }
 }
 
 /// Max |q − q_rk4| over 1 s of the unactuated rehab_planar2 (gravity on) at step `dt`.
@@ -156,10 +129,11 @@ fn planar_free_error(dt: f64) -> f64 {
     let mut err: f64 = 0.0;
     let loads = [DofLoad::default(); 2];
     let n = (1.0 / dt).round() as usize;
+    let accel = |q: &[f64], v: &[f64]| arm.accel([q[0], q[1]], [v[0], v[1]]).to_vec();
     for _ in 0..n {
         ph.step(dt, &loads);
         for _ in 0..10 {
-            (q, v) = arm.rk4(q, v, dt / 10.0);
+            crate::common::rk4(accel, &mut q, &mut v, dt / 10.0);
         }
         err = err.max((ph.q(0) - q[0]).abs()).max((ph.q(1) - q[1]).abs());
     }
