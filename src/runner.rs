@@ -7,7 +7,7 @@
 use crate::actuator::{ActuatorOutputs, ActuatorState, JointLoad, Pending};
 use crate::control::{ControlLaw, Controller, Measurement};
 use crate::cuff::{CuffState, CuffWrench};
-use crate::patient::{self, behaviour, PatientState};
+use crate::patient::{behaviour, PatientState};
 use crate::physics::{ArmId, DofLoad, LinkWrench, Physics, PhysicsError};
 use crate::scenario::{Backdrive, Scenario};
 use nalgebra::{Point3, Vector3};
@@ -305,12 +305,13 @@ impl Sim {
                 force: force + ps.behaviour_nm[i],
                 damping,
             };
-            // Jᵀ of the cuff wrenches: joint i (about its child link's z axis, at its
-            // origin) carries every cuff on a segment distal of it (the planar chain:
-            // upper arm = link 1, forearm = 2, hand = 3; joint i moves links > i).
-            let child = patient::segment_link(crate::patient::anthropometry::Segment::ALL[i]).0;
+            // Jᵀ of the cuff wrenches: joint i (about its axis, at its origin = its child
+            // link's frame) carries every cuff on a link distal of it (a serial chain in
+            // link order: joint i moves its child link and every later one).
+            let mj = &model.arm.joints[model.arm.moving_joints().nth(i).map_or(0, |j| j.0)];
+            let child = mj.child.0;
             let frame = self.physics.arm_link_pose(ps.arm, child);
-            let axis = frame.rotation * Vector3::z();
+            let axis = frame.rotation * mj.axis.into_inner();
             let origin = frame.translation.vector;
             ps.interaction_nm[i] = setup
                 .cuffs
@@ -350,7 +351,10 @@ impl Sim {
             .collect();
         let hand = self.physics.arm_link_pose(
             ps.arm,
-            patient::segment_link(crate::patient::anthropometry::Segment::Hand).0,
+            setup
+                .model
+                .segment_link(crate::patient::anthropometry::Segment::Hand)
+                .0,
         ) * Point3::from(setup.model.hand_tip_m());
         Some((cuffs, joints, [hand.x, hand.y, hand.z]))
     }

@@ -8,10 +8,14 @@
 //! the model, the state and the joint measurements, and returns generalised joint torques
 //! (N·m, flexion positive).
 //!
-//! Layout (`"planar"`): shoulder horizontal flexion and elbow flexion about the vertical
-//! world axis +z, the arm in the horizontal plane through `shoulder_position_m`; at q = 0
-//! the upper arm points along +x and the elbow is straight; the hand is welded to the
-//! forearm (no wrist DoF).
+//! Layouts ([`Layout`]): `"planar"` — shoulder horizontal flexion and elbow flexion about
+//! the vertical world axis +z, the arm in the horizontal plane through
+//! `shoulder_position_m`; at q = 0 the upper arm points along +x and the elbow is straight.
+//! `"spatial"` — a right arm hanging along −z at q = 0 with shoulder abduction (−x),
+//! flexion (−y) and rotation (+z, the upper-arm axis) and elbow flexion (−y), aligned to
+//! `robots/exo4.urdf`; the two links between the shoulder DoFs carry a token 1 g (rapier
+//! needs a mass on every moving body; the segments downstream dominate each axis).
+//! In both, the hand is welded to the forearm (no wrist DoF).
 
 pub mod anthropometry;
 pub mod behaviour;
@@ -108,48 +112,89 @@ pub struct PatientModel {
     pub joints: Vec<PatientJoint>,
     /// The behaviours, all summed.
     pub behaviours: Vec<Behaviour>,
+    /// The joint layout.
+    pub layout: Layout,
     /// The generated multibody.
     pub arm: ArmModel,
 }
 
-/// The model link index of each segment in [`PatientModel::arm`].
-pub fn segment_link(seg: Segment) -> LinkId {
-    LinkId(seg as usize + 1)
+/// The joint layout of the patient's arm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Layout {
+    /// Shoulder and elbow about +z, in the horizontal plane (for `rehab_planar2`).
+    Planar,
+    /// Three shoulder DoFs and the elbow, hanging under gravity (for `exo4`).
+    Spatial,
 }
 
-fn inertial(s: &SegmentParams) -> Inertial {
-    // Segment along +x, flexion axis +z: sagittal r_g about z, transverse about y,
-    // longitudinal about x.
-    let [sag, trans, long] = s.inertia_kgm2;
-    Inertial {
-        mass_kg: s.mass_kg,
-        com_m: Vector3::new(s.com_m, 0.0, 0.0),
-        inertia_kgm2: Matrix3::from_diagonal(&Vector3::new(long, trans, sag)),
+impl Layout {
+    /// The scenario spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            Layout::Planar => "planar",
+            Layout::Spatial => "spatial",
+        }
+    }
+
+    /// The moving joints, in DoF order.
+    pub fn joints(self) -> &'static [&'static str] {
+        match self {
+            Layout::Planar => &["shoulder", "elbow"],
+            Layout::Spatial => &[
+                "shoulder_abduction",
+                "shoulder_flexion",
+                "shoulder_rotation",
+                "elbow",
+            ],
+        }
+    }
+
+    /// The model link of each segment (upper arm, forearm, hand) in the generated arm.
+    pub fn segment_links(self) -> [LinkId; 3] {
+        match self {
+            Layout::Planar => [LinkId(1), LinkId(2), LinkId(3)],
+            Layout::Spatial => [LinkId(3), LinkId(4), LinkId(5)],
+        }
     }
 }
 
-/// The planar arm multibody: thorax (fixed) → shoulder (z) → upper arm → elbow (z) →
-/// forearm → wrist (fixed) → hand.
-pub fn planar_arm(segments: &[SegmentParams; 3], shoulder_m: [f64; 3]) -> ArmModel {
-    let links = vec![
-        Link {
-            name: "thorax".into(),
-            inertial: None,
+fn inertial(s: &SegmentParams, layout: Layout) -> Inertial {
+    let [sag, trans, long] = s.inertia_kgm2;
+    match layout {
+        // Segment along +x, flexion axis +z: sagittal r_g about z, transverse about y,
+        // longitudinal about x.
+        Layout::Planar => Inertial {
+            mass_kg: s.mass_kg,
+            com_m: Vector3::new(s.com_m, 0.0, 0.0),
+            inertia_kgm2: Matrix3::from_diagonal(&Vector3::new(long, trans, sag)),
         },
-        Link {
-            name: "upper_arm".into(),
-            inertial: Some(inertial(&segments[0])),
+        // Segment along −z, flexion axis y: sagittal about y, transverse about x.
+        Layout::Spatial => Inertial {
+            mass_kg: s.mass_kg,
+            com_m: Vector3::new(0.0, 0.0, -s.com_m),
+            inertia_kgm2: Matrix3::from_diagonal(&Vector3::new(trans, sag, long)),
         },
-        Link {
-            name: "forearm".into(),
-            inertial: Some(inertial(&segments[1])),
-        },
-        Link {
-            name: "hand".into(),
-            inertial: Some(inertial(&segments[2])),
-        },
-    ];
-    let joint = |name: &str, kind, parent, child, x: [f64; 3]| Joint {
+    }
+}
+
+/// The token mass of the links between the shoulder DoFs of the spatial layout.
+fn token_inertial() -> Inertial {
+    Inertial {
+        mass_kg: 1e-3,
+        com_m: Vector3::zeros(),
+        inertia_kgm2: Matrix3::from_diagonal_element(1e-7),
+    }
+}
+
+fn joint(
+    name: &str,
+    kind: JointKind,
+    parent: usize,
+    child: usize,
+    x: [f64; 3],
+    axis: Vector3<f64>,
+) -> Joint {
+    Joint {
         name: name.into(),
         kind,
         parent: LinkId(parent),
@@ -158,30 +203,55 @@ pub fn planar_arm(segments: &[SegmentParams; 3], shoulder_m: [f64; 3]) -> ArmMod
             Translation3::new(x[0], x[1], x[2]),
             UnitQuaternion::identity(),
         ),
-        axis: Unit::new_normalize(Vector3::z()),
+        axis: Unit::new_normalize(axis),
         limit: None,
         effort_limit: None,
         velocity_limit: None,
         damping: 0.0,
         friction: 0.0,
+    }
+}
+
+fn link(name: &str, inertial: Option<Inertial>) -> Link {
+    Link {
+        name: name.into(),
+        inertial,
+    }
+}
+
+/// The arm multibody of `layout` (see the module documentation).
+pub fn arm_model(segments: &[SegmentParams; 3], shoulder_m: [f64; 3], layout: Layout) -> ArmModel {
+    let (links, joints) = match layout {
+        Layout::Planar => planar_parts(segments, shoulder_m),
+        Layout::Spatial => {
+            let c = JointKind::Continuous;
+            let (lu, lf) = (segments[0].length_m, segments[1].length_m);
+            (
+                vec![
+                    link("thorax", None),
+                    link("shoulder_abduction_link", Some(token_inertial())),
+                    link("shoulder_flexion_link", Some(token_inertial())),
+                    link("upper_arm", Some(inertial(&segments[0], layout))),
+                    link("forearm", Some(inertial(&segments[1], layout))),
+                    link("hand", Some(inertial(&segments[2], layout))),
+                ],
+                vec![
+                    joint("shoulder_abduction", c, 0, 1, shoulder_m, -Vector3::x()),
+                    joint("shoulder_flexion", c, 1, 2, [0.0; 3], -Vector3::y()),
+                    joint("shoulder_rotation", c, 2, 3, [0.0; 3], Vector3::z()),
+                    joint("elbow", c, 3, 4, [0.0, 0.0, -lu], -Vector3::y()),
+                    joint(
+                        "wrist",
+                        JointKind::Fixed,
+                        4,
+                        5,
+                        [0.0, 0.0, -lf],
+                        Vector3::z(),
+                    ),
+                ],
+            )
+        }
     };
-    let joints = vec![
-        joint("shoulder", JointKind::Continuous, 0, 1, shoulder_m),
-        joint(
-            "elbow",
-            JointKind::Continuous,
-            1,
-            2,
-            [segments[0].length_m, 0.0, 0.0],
-        ),
-        joint(
-            "wrist",
-            JointKind::Fixed,
-            2,
-            3,
-            [segments[1].length_m, 0.0, 0.0],
-        ),
-    ];
     ArmModel {
         name: "patient_arm".into(),
         source: "(generated patient arm)".into(),
@@ -191,10 +261,37 @@ pub fn planar_arm(segments: &[SegmentParams; 3], shoulder_m: [f64; 3]) -> ArmMod
     }
 }
 
-/// The default passive joints of the planar layout: McCrea 2003 stiffness and damping at
-/// the given MAS (the sheet gives elbow values only; the shoulder uses the same MAS-0 law,
-/// within the 0.5–2 N·m/rad healthy relaxed range [R]); ROM shoulder −30…120°, elbow
-/// 0…150° (the public stroke-arm model of §3 gives elbow 0…170°, shoulder flexion −30…100°);
+/// The links and joints of the planar arm: thorax (fixed) → shoulder (z) → upper arm →
+/// elbow (z) → forearm → wrist (fixed) → hand.
+fn planar_parts(segments: &[SegmentParams; 3], shoulder_m: [f64; 3]) -> (Vec<Link>, Vec<Joint>) {
+    let (c, z) = (JointKind::Continuous, Vector3::z());
+    (
+        vec![
+            link("thorax", None),
+            link("upper_arm", Some(inertial(&segments[0], Layout::Planar))),
+            link("forearm", Some(inertial(&segments[1], Layout::Planar))),
+            link("hand", Some(inertial(&segments[2], Layout::Planar))),
+        ],
+        vec![
+            joint("shoulder", c, 0, 1, shoulder_m, z),
+            joint("elbow", c, 1, 2, [segments[0].length_m, 0.0, 0.0], z),
+            joint(
+                "wrist",
+                JointKind::Fixed,
+                2,
+                3,
+                [segments[1].length_m, 0.0, 0.0],
+                z,
+            ),
+        ],
+    )
+}
+
+/// The default passive joints: McCrea 2003 stiffness and damping at the given MAS (the
+/// sheet gives elbow values only; the shoulder DoFs use the same MAS-0 law, within the
+/// 0.5–2 N·m/rad healthy relaxed range [R]); ROM planar shoulder −30…120°, elbow 0…150°;
+/// spatial shoulder flexion −30…100°, abduction −70…120°, rotation −49…90° (the public
+/// stroke-arm model of §3, which gives the elbow 0…170°);
 /// end stops 50 N·m/rad and 1 N·m·s/rad (≈ 10–70 × the passive stiffness, so excursions
 /// past the limit stay a few degrees under the torques of a reach or a spasm).
 pub fn default_passive(name: &str, mas: f64, mass_kg: f64, rest_rad: f64) -> PassiveJoint {
@@ -207,7 +304,12 @@ pub fn default_passive(name: &str, mas: f64, mass_kg: f64, rest_rad: f64) -> Pas
         _ => (
             mccrea_stiffness_nm_per_rad(0.0, mass_kg),
             mccrea_damping_nms_per_rad(0.0, mass_kg),
-            [(-30f64).to_radians(), 120f64.to_radians()],
+            match name {
+                "shoulder_flexion" => [(-30f64).to_radians(), 100f64.to_radians()],
+                "shoulder_abduction" => [(-70f64).to_radians(), 120f64.to_radians()],
+                "shoulder_rotation" => [(-49f64).to_radians(), 90f64.to_radians()],
+                _ => [(-30f64).to_radians(), 120f64.to_radians()],
+            },
         ),
     };
     PassiveJoint {
@@ -221,8 +323,10 @@ pub fn default_passive(name: &str, mas: f64, mass_kg: f64, rest_rad: f64) -> Pas
 }
 
 impl PatientModel {
-    /// The joint names of the planar layout.
-    pub const PLANAR_JOINTS: [&'static str; 2] = ["shoulder", "elbow"];
+    /// The model link of a segment.
+    pub fn segment_link(&self, seg: Segment) -> LinkId {
+        self.layout.segment_links()[seg as usize]
+    }
 
     /// Index of the joint with this name.
     pub fn joint_index(&self, name: &str) -> Option<usize> {
@@ -260,6 +364,10 @@ impl PatientModel {
     /// The hand's end point (3rd metacarpale, the distal end of the hand segment) in the
     /// hand link frame, m.
     pub fn hand_tip_m(&self) -> Vector3<f64> {
-        Vector3::new(self.segments[2].length_m, 0.0, 0.0)
+        let l = self.segments[2].length_m;
+        match self.layout {
+            Layout::Planar => Vector3::new(l, 0.0, 0.0),
+            Layout::Spatial => Vector3::new(0.0, 0.0, -l),
+        }
     }
 }

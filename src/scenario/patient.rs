@@ -12,6 +12,7 @@ use crate::model::ArmModel;
 use crate::patient::anthropometry::{self, Segment, Sex};
 use crate::patient::behaviour::{Reach, Spasm, Spasticity, Tremor};
 use crate::patient::{self, Behaviour, PatientJoint, PatientModel};
+
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -112,6 +113,9 @@ pub struct PatientFile {
     /// Modified Ashworth Score 0–4 (default 0) for the passive and reflex defaults.
     #[serde(default)]
     pub mas: f64,
+    /// "planar" (default: shoulder and elbow about +z) or "spatial" (3 shoulder DoFs +
+    /// elbow, hanging under gravity; aligned to exo4).
+    pub layout: Option<String>,
     /// Shoulder joint centre in the world, m (default the origin).
     #[serde(default)]
     pub shoulder_position_m: [f64; 3],
@@ -262,21 +266,33 @@ pub fn resolve_patient(
         }
     }
     let segments = anthropometry::segments(mass, height, sex, file.segment_lengths_m);
-    let arm = patient::planar_arm(&segments, file.shoulder_position_m);
+    let layout = match file.layout.as_deref() {
+        None | Some("planar") => patient::Layout::Planar,
+        Some("spatial") => patient::Layout::Spatial,
+        Some(other) => {
+            return Err(err(
+                path,
+                "patient.layout",
+                format!("'{other}' must be \"planar\" or \"spatial\""),
+            ))
+        }
+    };
+    let names = layout.joints();
+    let arm = patient::arm_model(&segments, file.shoulder_position_m, layout);
     for name in file.joints.keys() {
-        if !PatientModel::PLANAR_JOINTS.contains(&name.as_str()) {
+        if !names.contains(&name.as_str()) {
             return Err(err(
                 path,
                 format!("patient.joints.{name}"),
                 format!(
                     "no patient joint of that name (joints: {})",
-                    PatientModel::PLANAR_JOINTS.join(", ")
+                    names.join(", ")
                 ),
             ));
         }
     }
     let mut joints = Vec::new();
-    for name in PatientModel::PLANAR_JOINTS {
+    for &name in names {
         let k = |s: &str| format!("patient.joints.{name}.{s}");
         let jf = file.joints.get(name).cloned().unwrap_or_default();
         let q0 = match jf.q0_rad {
@@ -320,10 +336,7 @@ pub fn resolve_patient(
             err(
                 path,
                 key,
-                format!(
-                    "no patient joint '{name}' (joints: {})",
-                    PatientModel::PLANAR_JOINTS.join(", ")
-                ),
+                format!("no patient joint '{name}' (joints: {})", names.join(", ")),
             )
         })
     };
@@ -490,8 +503,12 @@ pub fn resolve_patient(
             region,
             robot_link: robot_link.0,
             robot_point_m: c.robot_point_m.into(),
-            patient_link: patient::segment_link(seg).0,
-            patient_point_m: nalgebra::Vector3::new(along, 0.0, 0.0),
+            patient_link: layout.segment_links()[seg as usize].0,
+            // Along the segment's axis: +x (planar) or −z (spatial).
+            patient_point_m: match layout {
+                patient::Layout::Planar => nalgebra::Vector3::new(along, 0.0, 0.0),
+                patient::Layout::Spatial => nalgebra::Vector3::new(0.0, 0.0, -along),
+            },
             stiffness_n_per_m: stiff,
             damping_ns_per_m: damp,
             rot_stiffness_nm_per_rad: non_negative(
@@ -523,6 +540,7 @@ pub fn resolve_patient(
             shoulder_position_m: file.shoulder_position_m,
             joints,
             behaviours,
+            layout,
             arm,
         },
         cuffs: resolved_cuffs,

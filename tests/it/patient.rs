@@ -291,6 +291,7 @@ fn every_patient_scenario_runs_and_gives_a_verdict_in_the_summary_and_compare_js
         "passive_rom",
         "tremor",
         "reach_assist",
+        "exo4_hold",
     ] {
         let path = format!("scenarios/{name}.toml");
         let (ok, stdout, stderr) = svasim(&["run", &path, "--out", o]);
@@ -316,9 +317,6 @@ fn every_patient_scenario_runs_and_gives_a_verdict_in_the_summary_and_compare_js
             }
         }
     }
-    // The exoskeleton scenario (no patient: no verdict) runs too.
-    let (ok, _, stderr) = svasim(&["compare", "scenarios/exo4_hold.toml", "--out", o]);
-    assert!(ok, "exo4_hold: {stderr}");
     let (ok, _, stderr) = svasim(&[
         "compare",
         "scenarios/spasm_elbow.toml",
