@@ -451,3 +451,90 @@ fn the_explicit_cuffs_are_stable_and_converged_up_to_2_ms_and_an_unstable_step_s
     let e = spasm_at(4e-3, 1).unwrap_err().to_string();
     assert!(e.contains("diverged") && e.contains("cuff"), "{e}");
 }
+
+#[test]
+fn the_generated_planar_arm_moves_as_its_segments_say() {
+    // The patient's multibody (from de Leva) against the hand-written planar model with
+    // link 2 = forearm + hand lumped by the parallel-axis theorem.
+    let scn = spasm();
+    let m = &scn.patient.as_ref().unwrap().model;
+    let [u, f, h] = &m.segments;
+    let m2 = f.mass_kg + h.mass_kg;
+    let xh = f.length_m + h.com_m;
+    let c2 = (f.mass_kg * f.com_m + h.mass_kg * xh) / m2;
+    let i2 = f.inertia_kgm2[0]
+        + f.mass_kg * (f.com_m - c2).powi(2)
+        + h.inertia_kgm2[0]
+        + h.mass_kg * (xh - c2).powi(2);
+    let arm = Planar {
+        m1: u.mass_kg,
+        c1: u.com_m,
+        i1: u.inertia_kgm2[0],
+        l1: u.length_m,
+        m2,
+        c2,
+        i2,
+    };
+    let (q0, v0) = ([0.5, 1.0], [1.0, -1.0]);
+    let dt = 1e-4;
+    let mut ph = Physics::build(&m.arm, [0.0, 0.0, -9.81], &q0, &v0).unwrap();
+    let (mut q, mut v) = (q0, v0);
+    let accel = |q: &[f64], v: &[f64]| arm.accel([q[0], q[1]], [v[0], v[1]]).to_vec();
+    let mut err: f64 = 0.0;
+    for _ in 0..5000 {
+        ph.step(dt, &[DofLoad::default(); 2]);
+        crate::common::rk4(accel, &mut q, &mut v, dt);
+        err = err.max((ph.q(0) - q[0]).abs()).max((ph.q(1) - q[1]).abs());
+    }
+    assert!(
+        err < 1e-3,
+        "patient arm free motion error {err} rad over 0.5 s"
+    );
+}
+
+#[test]
+fn behaviour_torques_follow_their_equations() {
+    use svasim::patient::behaviour::{Reach, Spasm};
+    // Minimum jerk: peak speed 1.875·D/T at mid-movement, at rest at both ends.
+    let r = Reach {
+        start_s: 0.0,
+        duration_s: 0.5,
+        from_rad: vec![0.0],
+        to_rad: vec![0.4],
+        kp_nm_per_rad: 0.0,
+        kd_nms_per_rad: 0.0,
+        delay_s: 0.0,
+        strength_nm: 1.0,
+    };
+    let (q, v, a) = r.desired(0, 0.25);
+    assert!((q - 0.2).abs() < 1e-12 && (v - 1.875 * 0.4 / 0.5).abs() < 1e-12 && a.abs() < 1e-12);
+    assert_eq!(r.desired(0, 0.5), (0.4, 0.0, 0.0));
+    // Spasm: zero before onset, half the peak at half the rise, the peak on the plateau.
+    let s = Spasm {
+        joint: 0,
+        onset_s: 1.0,
+        rise_s: 0.1,
+        peak_nm: 4.0,
+        duration_s: 0.5,
+    };
+    assert_eq!(s.torque(0.99), 0.0);
+    assert!((s.torque(1.05) - 2.0).abs() < 1e-12);
+    assert_eq!(s.torque(1.3), 4.0);
+    assert!((s.torque(1.45) - 2.0).abs() < 1e-12);
+    assert_eq!(s.torque(1.51), 0.0);
+    // Passive joint: spring about rest inside the range, the end stop beyond it.
+    let m = &spasm().patient.unwrap().model;
+    let p = m.joints[1].passive;
+    let (f_in, d_in) = p.load(p.rest_rad + 0.1, 0.0);
+    assert!((f_in + 0.1 * p.stiffness_nm_per_rad).abs() < 1e-12);
+    assert_eq!(d_in, p.damping_nms_per_rad);
+    let beyond = p.rom_rad[1] + 0.02;
+    let (f_out, d_out) = p.load(beyond, 0.0);
+    let expect =
+        -p.stiffness_nm_per_rad * (beyond - p.rest_rad) - p.stop_stiffness_nm_per_rad * 0.02;
+    assert!((f_out - expect).abs() < 1e-12);
+    assert_eq!(d_out, p.damping_nms_per_rad + p.stop_damping_nms_per_rad);
+    // McCrea at MAS 2 for 75 kg: K 2.60 N·m/rad, B 0.72 N·m·s/rad (sheet §5.3).
+    assert!(prints_as(p.stiffness_nm_per_rad, 2.60, 2));
+    assert!(prints_as(p.damping_nms_per_rad, 0.72, 2));
+}
