@@ -248,14 +248,13 @@ impl Sim {
             return;
         };
         for (j, js) in scn.joints.iter().enumerate() {
-            self.vin_held[j] = self.control_voltage(ctrl, scn, j, js);
+            self.vin_held[j] = self.control_voltage(ctrl, j, js);
         }
     }
 
     fn control_voltage(
         &self,
         ctrl: &Controller,
-        scn: &Scenario,
         j: usize,
         js: &crate::scenario::JointSetup,
     ) -> f64 {
@@ -275,7 +274,6 @@ impl Sim {
             omega1_rad_s: o.omega1_rad_s,
         };
         let tau = ctrl.desired_torque(j, self.t_s, &m);
-        let _ = scn;
         Controller::voltage(
             tau,
             drive.torque_per_volt_nm_per_v(),
@@ -298,9 +296,7 @@ impl Sim {
         }
         behaviour::torques(model, &ps.state, t, &mut ps.behaviour_nm);
         for (i, pj) in model.joints.iter().enumerate() {
-            let q = self.physics.arm_q(ps.arm, i);
-            let qd = self.physics.arm_qd(ps.arm, i);
-            let (force, damping) = pj.passive.load(q, qd);
+            let (force, damping) = pj.passive.load(self.physics.arm_q(ps.arm, i));
             ps.loads[i] = DofLoad {
                 force: force + ps.behaviour_nm[i],
                 damping,

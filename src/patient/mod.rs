@@ -64,10 +64,9 @@ pub struct PassiveJoint {
 }
 
 impl PassiveJoint {
-    /// The affine joint load `(force, damping)` at angle `q` and speed `qd`
-    /// (`τ = force − damping·q̇⁺`).
-    pub fn load(&self, q: f64, qd: f64) -> (f64, f64) {
-        let _ = qd;
+    /// The affine joint load `(force, damping)` at angle `q` (`τ = force − damping·q̇⁺`:
+    /// the speed enters implicitly, through `damping`).
+    pub fn load(&self, q: f64) -> (f64, f64) {
         let mut force = -self.stiffness_nm_per_rad * (q - self.rest_rad);
         let mut damping = self.damping_nms_per_rad;
         let [lo, hi] = self.rom_rad;

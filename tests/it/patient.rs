@@ -394,6 +394,21 @@ fn bad_patient_input_is_a_one_line_error_naming_file_and_key() {
             "patient.behaviours",
         ),
         ("mas = 2.0", "mas = 7.0", "patient.mas"),
+        (
+            "type = \"impedance\"",
+            "type = \"magic\"",
+            "controller.type",
+        ),
+        (
+            "region = \"forearm\"",
+            "region = \"knee\"",
+            "cuffs[1].region",
+        ),
+        (
+            "[controller]",
+            "[joints.elbow.command]\nvin_v = { type = \"constant\", value = 1.0 }\n[controller]",
+            "joints.elbow",
+        ),
     ] {
         let p = crate::common::write(&dir, "bad.toml", &text.replace(from, to));
         let e = scenario::load(&p).unwrap_err().to_string();
@@ -525,11 +540,11 @@ fn behaviour_torques_follow_their_equations() {
     // Passive joint: spring about rest inside the range, the end stop beyond it.
     let m = &spasm().patient.unwrap().model;
     let p = m.joints[1].passive;
-    let (f_in, d_in) = p.load(p.rest_rad + 0.1, 0.0);
+    let (f_in, d_in) = p.load(p.rest_rad + 0.1);
     assert!((f_in + 0.1 * p.stiffness_nm_per_rad).abs() < 1e-12);
     assert_eq!(d_in, p.damping_nms_per_rad);
     let beyond = p.rom_rad[1] + 0.02;
-    let (f_out, d_out) = p.load(beyond, 0.0);
+    let (f_out, d_out) = p.load(beyond);
     let expect =
         -p.stiffness_nm_per_rad * (beyond - p.rest_rad) - p.stop_stiffness_nm_per_rad * 0.02;
     assert!((f_out - expect).abs() < 1e-12);
