@@ -505,6 +505,13 @@ fn the_generated_planar_arm_moves_as_its_segments_say() {
         err < 1e-3,
         "patient arm free motion error {err} rad over 0.5 s"
     );
+    // The patient's internal model (the reach feed-forward) is the same arm: the free
+    // accelerations of the hand-written model make its M·q̈ + C vanish.
+    for (q, v) in [([0.3, 1.2], [0.5, -1.0]), ([1.0, 0.2], [-2.0, 0.7])] {
+        let a = arm.accel(q, v);
+        let tau = m.planar_dynamics(&q, &v, &a);
+        assert!(tau[0].abs() < 1e-12 && tau[1].abs() < 1e-12, "{tau:?}");
+    }
 }
 
 #[test]
