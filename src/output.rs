@@ -50,7 +50,8 @@ pub fn series_log_prefixed(log: &RunLog, prefix: &str) -> SeriesLog {
             });
         }
     }
-    // The patient: per cuff the force on the patient (world x, y, z and magnitude), per
+    // The patient: per cuff the force on the patient (world x, y, z and magnitude) and the
+    // couple (world x, y, z), per
     // patient joint its angle, speed and interaction torque, and the hand position.
     let mut push = |entity: String, column: String, values: Vec<f64>| {
         series.push(Series {
@@ -72,6 +73,13 @@ pub fn series_log_prefixed(log: &RunLog, prefix: &str) -> SeriesLog {
             format!("cuff.{name}.force_n"),
             log.cuffs.iter().map(|s| s[c].force_magnitude_n()).collect(),
         );
+        for (a, axis) in ["x", "y", "z"].iter().enumerate() {
+            push(
+                format!("cuffs/{name}/torque_{axis}_nm"),
+                format!("cuff.{name}.torque_{axis}_nm"),
+                log.cuffs.iter().map(|s| s[c].torque_nm[a]).collect(),
+            );
+        }
     }
     for (i, name) in log.patient_joint_names.iter().enumerate() {
         let channels: [PatientChannel; 3] = [

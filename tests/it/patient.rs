@@ -296,6 +296,12 @@ fn every_patient_scenario_runs_and_gives_a_verdict_in_the_summary_and_compare_js
         let path = format!("scenarios/{name}.toml");
         let (ok, stdout, stderr) = svasim(&["run", &path, "--out", o]);
         assert!(ok, "{name}: {stderr}");
+        let (ok, cmp_out, stderr) =
+            svasim(&["compare", &path, "--actuators", "sva,stiff,sea", "--out", o]);
+        assert!(
+            ok && cmp_out.matches("verdict: ").count() == 3,
+            "{name}: {stderr}"
+        );
         assert!(stdout.contains("verdict: "), "{name}: {stdout}");
         let json: serde_json::Value = serde_json::from_str(
             &std::fs::read_to_string(out.join(format!("{name}.summary.json"))).unwrap(),
