@@ -13,6 +13,7 @@ use crate::output::{self, RunFiles};
 use crate::record::SeriesLog;
 use crate::record::{self, Viewer};
 use crate::riglog::{Calibration, RigLog};
+use crate::runner::{self, Logging};
 use crate::scenario;
 use crate::summary;
 use crate::sweep;
@@ -321,6 +322,9 @@ fn cmd_run(path: &Path, opts: &RunOptions) -> Result<ExitCode> {
         Some(hz) => log_every(hz, scn.dt_s)?,
         None => scn.output.log_every_n_steps as usize,
     };
+    if scn.patient.is_some() {
+        return cmd_run_patient(&scn, opts, every);
+    }
     let drawn = opts.meshes.visuals(&scn.robot)?;
     prepare_out_dir(&opts.out)?;
     let files = RunFiles::new(&opts.out, &scn.name, scn.output.rrd, scn.output.csv);
@@ -349,7 +353,7 @@ fn cmd_run(path: &Path, opts: &RunOptions) -> Result<ExitCode> {
     let wall = started.elapsed().as_secs_f64();
     let log = &written.summary_log;
     let cmp = summary::steady_comparisons(&scn, log);
-    let mut json = summary::summary_json(&scn, log, written.samples, &cmp, wall);
+    let mut json = summary::summary_json(&scn, log, written.samples, &cmp, wall, None);
     json["log_every_n_steps"] = every.into();
     json["events_total"] = written.events_total.into();
     json["events"] = written
@@ -383,6 +387,54 @@ fn cmd_run(path: &Path, opts: &RunOptions) -> Result<ExitCode> {
         println!("… {} events in all", written.events_total);
     }
     print!("{}", summary::steady_table(&cmp));
+    for p in [&files.rrd, &files.csv].into_iter().flatten() {
+        println!("wrote {}", p.display());
+    }
+    println!("wrote {}", files.summary.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `run` on a scenario with a patient: the safety verdict needs every sample (and the
+/// unassisted reference run), so the run is kept in memory and written at the end, its
+/// verdicts logged to the recording as events.
+fn cmd_run_patient(scn: &scenario::Scenario, opts: &RunOptions, every: usize) -> Result<ExitCode> {
+    prepare_out_dir(&opts.out)?;
+    let every_u32 = u32::try_from(every)
+        .map_err(|_| anyhow::anyhow!("the logging interval of {every} steps is too long"))?;
+    let started = Instant::now();
+    let log = runner::run(scn, Logging::Every(every_u32))?;
+    let wall = started.elapsed().as_secs_f64();
+    let cmp = summary::steady_comparisons(scn, &log);
+    let safety = crate::metrics::evaluate(scn, &log);
+    let reference = crate::metrics::reference_run(scn)?;
+    let mut json = summary::summary_json(
+        scn,
+        &log,
+        log.times_s.len(),
+        &cmp,
+        wall,
+        Some((&safety, reference.as_ref())),
+    );
+    json["log_every_n_steps"] = every.into();
+    let files = RunFiles::new(&opts.out, &scn.name, scn.output.rrd, scn.output.csv);
+    let events = output::safety_events(&safety, log.times_s.last().copied().unwrap_or(0.0), "");
+    output::write_run(&files, "svasim", &log, &json, events)?;
+    println!(
+        "{}: {} steps of {} s ({} substep(s), {:?} coupling) in {:.3} s wall, {} samples logged",
+        scn.name,
+        scn.n_steps(),
+        scn.dt_s,
+        scn.substeps,
+        scn.coupling,
+        wall,
+        log.times_s.len()
+    );
+    print!("{}", summary::steady_table(&cmp));
+    print!("{}", crate::metrics::table(scn, &safety));
+    if let Some(r) = &reference {
+        let (max, rms) = crate::metrics::path_deviation(&log, r);
+        println!("hand path deviation from the unassisted reach: max {max:.4e} m, rms {rms:.4e} m");
+    }
     for p in [&files.rrd, &files.csv].into_iter().flatten() {
         println!("wrote {}", p.display());
     }
@@ -504,6 +556,7 @@ fn cmd_compare(path: &Path, actuators: &str, out: &Path) -> Result<ExitCode> {
     }
     prepare_out_dir(out)?;
     let variants = compare::run(&scn, &kinds)?;
+    let reference = crate::metrics::reference_run(&scn)?;
     let mut columns = SeriesLog::default();
     for v in &variants {
         let cols = output::series_log_prefixed(&v.log, v.kind.name());
@@ -513,12 +566,31 @@ fn cmd_compare(path: &Path, actuators: &str, out: &Path) -> Result<ExitCode> {
         )?;
         columns.times_s = cols.times_s;
         columns.series.extend(cols.series);
+        if scn.patient.is_some() {
+            columns.events.extend(output::safety_events(
+                &v.safety,
+                v.log.times_s.last().copied().unwrap_or(0.0),
+                v.kind.name(),
+            ));
+        }
     }
     let rrd = out.join(format!("{}.rrd", scn.name));
     record::write_rrd(&rrd, "svasim", &columns)?;
     let json_path = out.join(format!("{}.compare.json", scn.name));
-    record::write_json(&json_path, &compare::json(&scn, &variants))?;
+    record::write_json(
+        &json_path,
+        &compare::json(&scn, &variants, reference.as_ref()),
+    )?;
     print!("{}", compare::table(&scn, &variants));
+    if let Some(r) = &reference {
+        for v in &variants {
+            let (max, rms) = crate::metrics::path_deviation(&v.log, r);
+            println!(
+                "{}: hand path deviation from the unassisted reach: max {max:.4e} m, rms {rms:.4e} m",
+                v.kind.name()
+            );
+        }
+    }
     for v in &variants {
         println!(
             "wrote {}",

@@ -17,6 +17,9 @@ use std::path::{Path, PathBuf};
 /// A logged quantity: its name suffix and how to read it from a sample.
 pub type Channel = (&'static str, fn(&JointSample) -> f64);
 
+/// A logged patient-joint quantity: its name suffix and how to read it.
+type PatientChannel = (&'static str, fn(&crate::runner::PatientSample) -> f64);
+
 /// The per-joint quantities written to every output, as (name suffix, getter). The suffix
 /// is both the CSV column `<joint>.<suffix>` and the entity `joints/<joint>/<suffix>`.
 pub const JOINT_CHANNELS: [Channel; 6] = [
@@ -62,13 +65,79 @@ pub fn series_log(log: &RunLog) -> SeriesLog {
 /// The same, with every entity path under `prefix/` (one variant of a comparison); the
 /// CSV column names carry the prefix too, so columns of variants never clash.
 pub fn series_log_prefixed(log: &RunLog, prefix: &str) -> SeriesLog {
-    columns(
+    let mut cols = columns(
         prefix,
         &log.joint_names,
         &log.times_s,
         &log.samples,
         &JOINT_CHANNELS,
-    )
+    );
+    cols.series.extend(patient_series(log, prefix));
+    cols
+}
+
+/// The patient's series: per cuff the force on the patient (world x, y, z and magnitude)
+/// and the couple (world x, y, z); per patient joint its angle, speed and interaction
+/// torque; the hand position. Empty without a patient.
+fn patient_series(log: &RunLog, prefix: &str) -> Vec<Series> {
+    let (pp, cp) = if prefix.is_empty() {
+        (String::new(), String::new())
+    } else {
+        (format!("{prefix}/"), format!("{prefix}."))
+    };
+    let mut series = Vec::new();
+    let mut push = |entity: String, column: String, values: Vec<f64>| {
+        series.push(Series {
+            entity_path: format!("{pp}{entity}"),
+            csv_column: format!("{cp}{column}"),
+            values,
+        })
+    };
+    for (c, name) in log.cuff_names.iter().enumerate() {
+        for (a, axis) in ["x", "y", "z"].iter().enumerate() {
+            push(
+                format!("cuffs/{name}/force_{axis}_n"),
+                format!("cuff.{name}.force_{axis}_n"),
+                log.cuffs.iter().map(|s| s[c].force_n[a]).collect(),
+            );
+        }
+        push(
+            format!("cuffs/{name}/force_n"),
+            format!("cuff.{name}.force_n"),
+            log.cuffs.iter().map(|s| s[c].force_magnitude_n()).collect(),
+        );
+        for (a, axis) in ["x", "y", "z"].iter().enumerate() {
+            push(
+                format!("cuffs/{name}/torque_{axis}_nm"),
+                format!("cuff.{name}.torque_{axis}_nm"),
+                log.cuffs.iter().map(|s| s[c].torque_nm[a]).collect(),
+            );
+        }
+    }
+    for (i, name) in log.patient_joint_names.iter().enumerate() {
+        let channels: [PatientChannel; 3] = [
+            ("q_rad", |s| s.q_rad),
+            ("qd_rad_s", |s| s.qd_rad_s),
+            ("interaction_nm", |s| s.interaction_nm),
+        ];
+        for (ch, get) in channels {
+            push(
+                format!("patient/{name}/{ch}"),
+                format!("patient.{name}.{ch}"),
+                log.patient.iter().map(|s| get(&s[i])).collect(),
+            );
+        }
+    }
+    if !log.hand_m.is_empty() {
+        for (a, axis) in ["x", "y", "z"].iter().enumerate() {
+            push(
+                format!("patient/hand/{axis}_m"),
+                format!("patient.hand.{axis}_m"),
+                log.hand_m.iter().map(|h| h[a]).collect(),
+            );
+        }
+    }
+    series
 }
 
 /// A logged quantity of `svasim drive`: its name suffix and how to read it.
@@ -140,7 +209,42 @@ fn columns<S>(
     SeriesLog {
         times_s: times_s.to_vec(),
         series,
+        events: Vec::new(),
     }
+}
+
+/// The safety violations of a run as recording events under `<prefix>/safety/violations`:
+/// "VERDICT FAIL: <what> = <value> > limit <limit>" at each violation's time (the first
+/// occurrence of each check), or one "VERDICT PASS" at the end.
+pub fn safety_events(
+    report: &crate::metrics::SafetyReport,
+    t_end_s: f64,
+    prefix: &str,
+) -> Vec<crate::record::Event> {
+    let entity = if prefix.is_empty() {
+        "safety/violations".to_string()
+    } else {
+        format!("{prefix}/safety/violations")
+    };
+    if report.pass() {
+        return vec![crate::record::Event {
+            t_s: t_end_s,
+            entity_path: entity,
+            text: "VERDICT PASS".into(),
+        }];
+    }
+    report
+        .violations
+        .iter()
+        .map(|v| crate::record::Event {
+            t_s: v.t_s,
+            entity_path: entity.clone(),
+            text: format!(
+                "VERDICT FAIL: {} = {:.6} > limit {:.6}",
+                v.what, v.value, v.limit
+            ),
+        })
+        .collect()
 }
 
 /// The files a run writes.
@@ -557,8 +661,23 @@ pub fn run_to_files(
     Ok(writer.finish()?)
 }
 
-/// Writes a drive run's recording, CSV and summary (each atomically; the summary last, so a
-/// summary on disk means the other files were written).
+/// Writes an in-memory run's recording (with `events`), CSV and summary (each atomically;
+/// the summary last, so a summary on disk means the other files were written). `svasim run`
+/// streams instead; this serves runs whose summary needs every sample first (the safety
+/// verdicts of a patient scenario).
+pub fn write_run(
+    files: &RunFiles,
+    app_id: &str,
+    log: &RunLog,
+    summary: &serde_json::Value,
+    events: Vec<crate::record::Event>,
+) -> Result<(), RecordError> {
+    let mut columns = series_log(log);
+    columns.events = events;
+    write_columns(files, app_id, &columns, summary)
+}
+
+/// [`write_run`] for a drive run.
 pub fn write_drive(
     files: &RunFiles,
     app_id: &str,
@@ -603,6 +722,7 @@ mod tests {
                 t_s: k as f64 * 1e-3,
                 joints: &joints,
                 link_poses: &[],
+                patient: None,
             };
             w.frame(&f).unwrap();
         }

@@ -82,6 +82,11 @@ pub fn write_rrd(path: &Path, app_id: &str, log: &SeriesLog) -> Result<(), Recor
         }
         stream.push(k as i64, t, &row, &[])?;
     }
+    // Events (safety verdicts, …) as text entries at the time they happened.
+    for e in &log.events {
+        let step = log.times_s.partition_point(|&t| t < e.t_s) as i64;
+        stream.event(&e.entity_path, step, e.t_s, "WARN", &e.text)?;
+    }
     stream.finish().map(|_| ())
 }
 
@@ -139,7 +144,11 @@ mod tests {
                     .collect(),
             },
         ];
-        SeriesLog { times_s, series }
+        SeriesLog {
+            times_s,
+            series,
+            events: Vec::new(),
+        }
     }
 
     #[test]
@@ -193,6 +202,7 @@ mod tests {
         let dir = scratch_dir("rrdtime");
         let times_s = vec![-1.5, 0.1 + 0.2, 1.234_567_890_4, 3600.0];
         let log = SeriesLog {
+            events: Vec::new(),
             series: vec![Series {
                 entity_path: "x".into(),
                 csv_column: "x".into(),
