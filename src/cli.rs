@@ -285,6 +285,14 @@ pub fn main(cli: Cli) -> Result<ExitCode> {
     }
 }
 
+/// Lists the files a run wrote (the summary last, as it was written).
+fn print_written(files: &RunFiles) {
+    for p in [&files.rrd, &files.csv].into_iter().flatten() {
+        println!("wrote {}", p.display());
+    }
+    println!("wrote {}", files.summary.display());
+}
+
 /// Fails early, before a run, when the output folder cannot be created.
 pub(crate) fn prepare_out_dir(out: &Path) -> Result<()> {
     std::fs::create_dir_all(out)
@@ -387,10 +395,7 @@ fn cmd_run(path: &Path, opts: &RunOptions) -> Result<ExitCode> {
         println!("… {} events in all", written.events_total);
     }
     print!("{}", summary::steady_table(&cmp));
-    for p in [&files.rrd, &files.csv].into_iter().flatten() {
-        println!("wrote {}", p.display());
-    }
-    println!("wrote {}", files.summary.display());
+    print_written(&files);
     Ok(ExitCode::SUCCESS)
 }
 
@@ -435,10 +440,7 @@ fn cmd_run_patient(scn: &scenario::Scenario, opts: &RunOptions, every: usize) ->
         let (max, rms) = crate::metrics::path_deviation(&log, r);
         println!("hand path deviation from the unassisted reach: max {max:.4e} m, rms {rms:.4e} m");
     }
-    for p in [&files.rrd, &files.csv].into_iter().flatten() {
-        println!("wrote {}", p.display());
-    }
-    println!("wrote {}", files.summary.display());
+    print_written(&files);
     Ok(ExitCode::SUCCESS)
 }
 
@@ -469,10 +471,7 @@ fn cmd_drive(
     let files = RunFiles::new(out, &name, scn.output.rrd, scn.output.csv);
     output::write_drive(&files, "svasim", &log, &json)?;
     print!("{}", drive::summary_text(&json));
-    for p in [&files.rrd, &files.csv].into_iter().flatten() {
-        println!("wrote {}", p.display());
-    }
-    println!("wrote {}", files.summary.display());
+    print_written(&files);
     Ok(ExitCode::SUCCESS)
 }
 
