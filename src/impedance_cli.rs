@@ -205,6 +205,43 @@ pub fn csv(points: &[f64], curves: &[Curve], speed_mode: bool) -> String {
     s
 }
 
+/// A recorded quantity of a curve: its name, how to take it from Z, and which Z.
+type Quantity<'a> = (&'static str, fn(Complex<f64>) -> f64, &'a [Complex<f64>]);
+
+/// The curves for the recording, one row per point on the `point` timeline:
+/// `impedance/f_hz` (or `impedance/speed_rad_s`), then per actuator
+/// `impedance/<actuator>/{mag,phase}_{measured,analytic}…` in the CSV's units.
+pub fn series(points: &[f64], curves: &[Curve], speed_mode: bool) -> crate::record::SeriesLog {
+    use crate::record::Series;
+    let x = if speed_mode { "speed_rad_s" } else { "f_hz" };
+    let mut series = vec![Series {
+        entity_path: format!("impedance/{x}"),
+        csv_column: x.into(),
+        values: points.to_vec(),
+    }];
+    for c in curves {
+        let a = c.kind.name();
+        let quantities: [Quantity; 4] = [
+            ("mag_measured_nms_per_rad", |z| z.norm(), &c.measured),
+            ("phase_measured_deg", phase_deg, &c.measured),
+            ("mag_analytic_nms_per_rad", |z| z.norm(), &c.analytic),
+            ("phase_analytic_deg", phase_deg, &c.analytic),
+        ];
+        for (name, f, zs) in quantities {
+            series.push(Series {
+                entity_path: format!("impedance/{a}/{name}"),
+                csv_column: format!("{a}.{name}"),
+                values: zs.iter().map(|&z| f(z)).collect(),
+            });
+        }
+    }
+    crate::record::SeriesLog {
+        times_s: (0..points.len()).map(|k| k as f64).collect(),
+        series,
+        events: Vec::new(),
+    }
+}
+
 /// The Bode plot (frequency mode) or impedance-against-speed plot.
 pub fn figure(points: &[f64], curves: &[Curve], speed_mode: bool, title: &str) -> Figure {
     let x_label = if speed_mode {
@@ -299,12 +336,20 @@ pub fn run(req: &Request) -> Result<ExitCode> {
     let svg = req.out.join(format!("{}.{stem}.svg", scn.name));
     fig.write_png(&png)?;
     fig.write_svg(&svg)?;
+    let rrd = req.out.join(format!("{}.{stem}.rrd", scn.name));
+    record::write_rrd_indexed(
+        &rrd,
+        "svasim",
+        &series(&points, &curves, speed_mode),
+        "point",
+    )?;
     print!("{}", table(&points, &curves, speed_mode));
     println!(
-        "wrote {}\nwrote {}\nwrote {}",
+        "wrote {}\nwrote {}\nwrote {}\nwrote {}",
         csv_path.display(),
         png.display(),
-        svg.display()
+        svg.display(),
+        rrd.display()
     );
     Ok(ExitCode::SUCCESS)
 }

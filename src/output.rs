@@ -526,6 +526,7 @@ impl RunWriter {
                 series,
                 scene,
                 blueprint: Some(layout(&names)),
+                sequence_timeline: None,
             };
             Some(RrdStream::create(&target, "svasim", &scn.name, &layout)?)
         } else {

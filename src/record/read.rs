@@ -155,8 +155,26 @@ fn times_of(
 /// values come back bit for bit, NaN included. A row holding several scalars yields one
 /// entry per scalar.
 pub fn read_rrd_scalars(path: &Path) -> Result<BTreeMap<String, Vec<(f64, f64)>>, RecordError> {
+    read_scalars_on(path, SIM_TIME, 1e-9)
+}
+
+/// Reads every `Scalars` row on the sequence timeline `timeline` (see
+/// [`super::write_rrd_indexed`]): per entity, `(index, value)` rows sorted by index.
+pub fn read_rrd_scalars_indexed(
+    path: &Path,
+    timeline: &'static str,
+) -> Result<BTreeMap<String, Vec<(f64, f64)>>, RecordError> {
+    read_scalars_on(path, timeline, 1.0)
+}
+
+/// The rows of every `Scalars` entity on `timeline`, its integer times scaled by `scale`.
+fn read_scalars_on(
+    path: &Path,
+    timeline: &'static str,
+    scale: f64,
+) -> Result<BTreeMap<String, Vec<(f64, f64)>>, RecordError> {
     let scalars = Scalars::descriptor_scalars().component;
-    let sim_time = TimelineName::from(SIM_TIME);
+    let sim_time = TimelineName::from(timeline);
     let mut out: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
     for_each_chunk(path, |is_recording, chunk| {
         if !is_recording
@@ -171,7 +189,7 @@ pub fn read_rrd_scalars(path: &Path) -> Result<BTreeMap<String, Vec<(f64, f64)>>
         let times = chunk.iter_component_indices(sim_time, scalars);
         let values = chunk.iter_slices::<f64>(scalars);
         for ((time, _row_id), batch) in times.zip(values) {
-            let t = time.as_i64() as f64 / 1e9;
+            let t = time.as_i64() as f64 * scale;
             rows.extend(batch.iter().map(|&v| (t, v)));
         }
         Ok(())

@@ -48,6 +48,27 @@ pub fn entity_path_of(parts: &[&str]) -> String {
 /// Errors if `app_id` is empty, a series has not one value per sample time, an entity path
 /// is malformed or used twice, or a time is not finite or beyond ±9.2e9 s.
 pub fn write_rrd(path: &Path, app_id: &str, log: &SeriesLog) -> Result<(), RecordError> {
+    write_rrd_on(path, app_id, log, None)
+}
+
+/// [`write_rrd`] with the rows indexed on the sequence timeline `timeline` (row k at k)
+/// instead of `sim_time` and `step`: for data that is not a time series, such as an
+/// impedance against frequency (`log.times_s` then only counts the rows).
+pub fn write_rrd_indexed(
+    path: &Path,
+    app_id: &str,
+    log: &SeriesLog,
+    timeline: &str,
+) -> Result<(), RecordError> {
+    write_rrd_on(path, app_id, log, Some(timeline))
+}
+
+fn write_rrd_on(
+    path: &Path,
+    app_id: &str,
+    log: &SeriesLog,
+    timeline: Option<&str>,
+) -> Result<(), RecordError> {
     log.check_lengths()
         .map_err(|reason| RecordError::InvalidLog {
             path: path.to_owned(),
@@ -68,6 +89,7 @@ pub fn write_rrd(path: &Path, app_id: &str, log: &SeriesLog) -> Result<(), Recor
                 label: s.csv_column.clone(),
             })
             .collect(),
+        sequence_timeline: timeline.map(str::to_string),
         ..Default::default()
     };
     let target = RrdTarget {

@@ -70,6 +70,9 @@ pub struct RecordingLayout {
     pub scene: Scene,
     /// The viewer layout, attached as the recording's blueprint (and made active).
     pub blueprint: Option<Layout>,
+    /// Index rows on this sequence timeline alone instead of `sim_time` and `step` (for data
+    /// that is not a time series, such as impedance against frequency).
+    pub sequence_timeline: Option<String>,
 }
 
 /// The `rerun` executable on `PATH`, if there is one.
@@ -107,6 +110,7 @@ pub struct RrdStream {
     moving: Vec<EntityPath>,
     times: Vec<f64>,
     steps: Vec<i64>,
+    sequence_timeline: Option<String>,
     scalars: Vec<Vec<f64>>,
     translations: Vec<Vec<[f32; 3]>>,
     rotations: Vec<Vec<[f32; 4]>>,
@@ -238,6 +242,7 @@ impl RrdStream {
             moving,
             times: Vec::with_capacity(ROWS_PER_CHUNK),
             steps: Vec::with_capacity(ROWS_PER_CHUNK),
+            sequence_timeline: layout.sequence_timeline.clone(),
         };
         stream.log_statics(layout)?;
         Ok(stream)
@@ -393,9 +398,18 @@ impl RrdStream {
         }
         let rec = self.rec().clone();
         // Time columns hold their data behind `Arc`s, so cloning them per entity is cheap.
-        let sim_time = TimeColumn::new_duration_secs(SIM_TIME, self.times.drain(..));
-        let step = TimeColumn::new_sequence(STEP, self.steps.drain(..));
-        let timelines = [sim_time, step];
+        let timelines: Vec<TimeColumn> = match &self.sequence_timeline {
+            Some(name) => {
+                self.times.clear();
+                let timeline =
+                    rerun::TimelineName::try_new(name).map_err(|e| self.rerun_error(e))?;
+                vec![TimeColumn::new_sequence(timeline, self.steps.drain(..))]
+            }
+            None => vec![
+                TimeColumn::new_duration_secs(SIM_TIME, self.times.drain(..)),
+                TimeColumn::new_sequence(STEP, self.steps.drain(..)),
+            ],
+        };
         for (col, entity) in self.scalars.iter_mut().zip(&self.series) {
             let columns = Scalars::new(col.drain(..))
                 .columns_of_unit_batches()

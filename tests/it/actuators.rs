@@ -349,6 +349,19 @@ fn impedance_writes_a_real_bode_plot_and_rejects_bad_arguments_before_running() 
         colored > 500,
         "the stiff curve (red) is drawn: {colored} pixels"
     );
+    // The recording holds the same curves, one row per frequency on the `point` timeline.
+    let rec = svasim::record::read_rrd_scalars_indexed(
+        &out.join("thesis_impedance.impedance.rrd"),
+        "point",
+    )
+    .unwrap();
+    let f = &rec["/impedance/f_hz"];
+    assert_eq!(
+        f.iter().map(|r| r.0).collect::<Vec<_>>(),
+        vec![0.0, 1.0, 2.0]
+    );
+    assert!((f[0].1 - 1.0).abs() < 1e-12 && (f[2].1 - 20.0).abs() < 1e-9);
+    assert_eq!(rec["/impedance/stiff/mag_measured_nms_per_rad"].len(), 3);
     let csv = std::fs::read_to_string(out.join("thesis_impedance.impedance.csv")).unwrap();
     assert!(csv.starts_with("f_Hz,sva.mag_measured_nms_per_rad,sva.phase_measured_deg,sva.mag_analytic_nms_per_rad,sva.phase_analytic_deg,stiff."));
     assert_eq!(csv.lines().count(), 4);
