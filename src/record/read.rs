@@ -155,7 +155,7 @@ fn times_of(
 /// values come back bit for bit, NaN included. A row holding several scalars yields one
 /// entry per scalar.
 pub fn read_rrd_scalars(path: &Path) -> Result<BTreeMap<String, Vec<(f64, f64)>>, RecordError> {
-    read_scalars_on(path, SIM_TIME, 1e-9)
+    read_scalars_on(path, SIM_TIME, 1e9)
 }
 
 /// Reads every `Scalars` row on the sequence timeline `timeline` (see
@@ -167,11 +167,13 @@ pub fn read_rrd_scalars_indexed(
     read_scalars_on(path, timeline, 1.0)
 }
 
-/// The rows of every `Scalars` entity on `timeline`, its integer times scaled by `scale`.
+/// The rows of every `Scalars` entity on `timeline`, its integer times divided by `per_unit`
+/// (1e9 for nanoseconds to seconds; a division, not a multiplication by 1e-9, so that
+/// times written as k/1000 come back bit for bit).
 fn read_scalars_on(
     path: &Path,
     timeline: &'static str,
-    scale: f64,
+    per_unit: f64,
 ) -> Result<BTreeMap<String, Vec<(f64, f64)>>, RecordError> {
     let scalars = Scalars::descriptor_scalars().component;
     let sim_time = TimelineName::from(timeline);
@@ -189,7 +191,7 @@ fn read_scalars_on(
         let times = chunk.iter_component_indices(sim_time, scalars);
         let values = chunk.iter_slices::<f64>(scalars);
         for ((time, _row_id), batch) in times.zip(values) {
-            let t = time.as_i64() as f64 * scale;
+            let t = time.as_i64() as f64 / per_unit;
             rows.extend(batch.iter().map(|&v| (t, v)));
         }
         Ok(())
