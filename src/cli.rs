@@ -285,6 +285,20 @@ pub fn main(cli: Cli) -> Result<ExitCode> {
     }
 }
 
+/// The one-line account of a finished run.
+fn print_run_line(scn: &scenario::Scenario, wall_s: f64, samples: usize) {
+    println!(
+        "{}: {} steps of {} s ({} substep(s), {:?} coupling) in {:.3} s wall, {} samples logged",
+        scn.name,
+        scn.n_steps(),
+        scn.dt_s,
+        scn.substeps,
+        scn.coupling,
+        wall_s,
+        samples
+    );
+}
+
 /// Lists the files a run wrote (the summary last, as it was written).
 fn print_written(files: &RunFiles) {
     for p in [&files.rrd, &files.csv].into_iter().flatten() {
@@ -373,16 +387,7 @@ fn cmd_run(path: &Path, opts: &RunOptions) -> Result<ExitCode> {
     if let Some(w) = &written.viewer_warning {
         eprintln!("warning: {w}");
     }
-    println!(
-        "{}: {} steps of {} s ({} substep(s), {:?} coupling) in {:.3} s wall, {} samples logged",
-        scn.name,
-        scn.n_steps(),
-        scn.dt_s,
-        scn.substeps,
-        scn.coupling,
-        wall,
-        written.samples
-    );
+    print_run_line(&scn, wall, written.samples);
     for e in &written.events {
         println!(
             "event at t = {:.4} s: {}: {}",
@@ -424,16 +429,7 @@ fn cmd_run_patient(scn: &scenario::Scenario, opts: &RunOptions, every: usize) ->
     let files = RunFiles::new(&opts.out, &scn.name, scn.output.rrd, scn.output.csv);
     let events = output::safety_events(&safety, log.times_s.last().copied().unwrap_or(0.0), "");
     output::write_run(&files, "svasim", &log, &json, events)?;
-    println!(
-        "{}: {} steps of {} s ({} substep(s), {:?} coupling) in {:.3} s wall, {} samples logged",
-        scn.name,
-        scn.n_steps(),
-        scn.dt_s,
-        scn.substeps,
-        scn.coupling,
-        wall,
-        log.times_s.len()
-    );
+    print_run_line(scn, wall, log.times_s.len());
     print!("{}", summary::steady_table(&cmp));
     print!("{}", crate::metrics::table(scn, &safety));
     if let Some(r) = &reference {
