@@ -80,11 +80,7 @@ pub fn series_log_prefixed(log: &RunLog, prefix: &str) -> SeriesLog {
 /// and the couple (world x, y, z); per patient joint its angle, speed and interaction
 /// torque; the hand position. Empty without a patient.
 fn patient_series(log: &RunLog, prefix: &str) -> Vec<Series> {
-    let (pp, cp) = if prefix.is_empty() {
-        (String::new(), String::new())
-    } else {
-        (format!("{prefix}/"), format!("{prefix}."))
-    };
+    let (pp, cp) = prefixes(prefix);
     let mut series = Vec::new();
     let mut push = |entity: String, column: String, values: Vec<f64>| {
         series.push(Series {
@@ -179,6 +175,15 @@ pub fn drive_series_log(log: &DriveLog) -> SeriesLog {
     )
 }
 
+/// The entity-path and CSV-column prefixes of a comparison variant (`""` for none).
+fn prefixes(prefix: &str) -> (String, String) {
+    if prefix.is_empty() {
+        (String::new(), String::new())
+    } else {
+        (format!("{prefix}/"), format!("{prefix}."))
+    }
+}
+
 /// A named getter of one quantity from a sample of type `S`.
 type ChannelOf<S> = (&'static str, fn(&S) -> f64);
 
@@ -191,11 +196,7 @@ fn columns<S>(
     samples: &[Vec<S>],
     channels: &[ChannelOf<S>],
 ) -> SeriesLog {
-    let (pp, cp) = if prefix.is_empty() {
-        (String::new(), String::new())
-    } else {
-        (format!("{prefix}/"), format!("{prefix}."))
-    };
+    let (pp, cp) = prefixes(prefix);
     let mut series = Vec::new();
     for (j, name) in names.iter().enumerate() {
         for (ch, get) in channels {
