@@ -173,6 +173,8 @@ fn run_on(
         Some(UdpSocket::bind((config.listen.ip(), 0)).map_err(e)?)
     };
 
+    // Best effort, like the host's loop: see `favour_this_thread`.
+    super::favour_this_thread();
     let start = Instant::now();
     let mut report = FakeDriveReport::default();
     let mut host: Option<SocketAddr> = None;

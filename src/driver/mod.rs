@@ -28,6 +28,18 @@ pub mod safety;
 pub mod sim;
 pub mod udp;
 
+/// Asks the scheduler to favour the calling thread (nice −10), best effort: a 1 kHz loop
+/// on a machine that is busy with other work (a build, a test suite) otherwise loses
+/// whole periods to time slices of other processes. Without the privilege to raise the
+/// priority (`CAP_SYS_NICE`), the loop runs at normal priority and this returns `false`;
+/// the watchdog still catches what is lost.
+pub fn favour_this_thread() -> bool {
+    // On Linux a thread is its own scheduling entity: PRIO_PROCESS with id 0 means the
+    // calling thread only, so the rest of the process keeps its priority.
+    // SAFETY: setpriority only reads its integer arguments.
+    unsafe { libc::setpriority(libc::PRIO_PROCESS, 0, -10) == 0 }
+}
+
 use crate::runner::JointSample;
 use serde_json::Value;
 

@@ -89,6 +89,8 @@ pub struct UdpHardware {
     counters: UdpCounters,
     first_fresh: Option<Instant>,
     last_fresh_wall: Option<Instant>,
+    /// Whether the loop's thread got its raised priority.
+    favoured: bool,
 }
 
 impl UdpHardware {
@@ -108,6 +110,7 @@ impl UdpHardware {
             counters: UdpCounters::default(),
             first_fresh: None,
             last_fresh_wall: None,
+            favoured: false,
         }
     }
 
@@ -326,6 +329,7 @@ impl Hardware for UdpHardware {
     }
 
     fn on_activate(&mut self) -> Result<(), DriverError> {
+        self.favoured = super::favour_this_thread();
         Ok(())
     }
 
@@ -401,6 +405,7 @@ impl Hardware for UdpHardware {
             "missed_reads": c.missed_reads,
             "commands_sent": c.commands_sent,
             "fresh_sample_rate_hz": rate,
+            "raised_priority": self.favoured,
         })
     }
 }

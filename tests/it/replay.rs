@@ -113,6 +113,16 @@ fn replay_of_a_simulated_log_reproduces_it_within_the_integration_error() {
     );
 }
 
+/// The mean torque estimate of joint 0 over the periods `range`.
+fn mean_tau(log: &svasim::drive::DriveLog, range: std::ops::Range<usize>) -> f64 {
+    let n = range.len() as f64;
+    log.samples[range]
+        .iter()
+        .map(|s| s[0].control.tau_nm)
+        .sum::<f64>()
+        / n
+}
+
 #[test]
 fn the_same_controller_runs_unchanged_on_sim_mock_replay_and_udp() {
     let dir = scratch("four-drivers");
@@ -140,32 +150,59 @@ fn the_same_controller_runs_unchanged_on_sim_mock_replay_and_udp() {
         r["controller_minus_logged_vin_v"]["samples"],
         scn.n_steps() - 1
     );
-    // udp to the fake drive simulating the same bench (real time, 0.2 s)
-    let fake = fake_drive::spawn(FakeDriveConfig {
-        scenario: scn.clone(),
-        listen: "127.0.0.1:0".parse().unwrap(),
-        counts_per_rev: 1 << 16,
-        watchdog_periods: 50,
-        max_periods: Some(2000),
-        faults: FakeFaults::default(),
-    })
-    .unwrap();
-    let udp = {
+    // udp to the fake drive simulating the same bench (real time, 0.2 s). The drive is
+    // spawned only once the real-time lock is held: its clock starts at spawn, and a
+    // drive left running while another real-time test holds the cores would have spent
+    // its period budget (or its state) before this controller's first period.
+    let tolerant = scenario_with(
+        "scenarios/bench_torque_step.toml",
+        // This test is about the controller, not timing: a stalled test machine must
+        // not trip the watchdog (its latency has its own test in udp.rs).
+        &[
+            ("drive.watchdog_missed_periods", toml::Value::Integer(50)),
+            ("drive.stale_after_periods", toml::Value::Integer(50)),
+        ],
+    );
+    let mut udp = None;
+    crate::udp::with_retries("udp leg", || {
         let _rt = crate::udp::REALTIME
             .lock()
             .unwrap_or_else(|e| e.into_inner());
-        let tolerant = scenario_with(
-            "scenarios/bench_torque_step.toml",
-            // This test is about the controller, not timing: a stalled test machine must
-            // not trip the watchdog (its latency has its own test in udp.rs).
-            &[
-                ("drive.watchdog_missed_periods", toml::Value::Integer(50)),
-                ("drive.stale_after_periods", toml::Value::Integer(50)),
-            ],
-        );
-        drive_with(&tolerant, DriverSpec::Udp(fake.addr), 200).unwrap()
-    };
-    fake.stop().unwrap();
+        let fake = fake_drive::spawn(FakeDriveConfig {
+            scenario: scn.clone(),
+            listen: "127.0.0.1:0".parse().unwrap(),
+            counts_per_rev: 1 << 16,
+            watchdog_periods: 50,
+            max_periods: Some(2000),
+            faults: FakeFaults::default(),
+        })
+        .map_err(|e| e.to_string())?;
+        let log = drive_with(&tolerant, DriverSpec::Udp(fake.addr), 200);
+        let report = fake.stop().map_err(|e| e.to_string())?;
+        let log = log.map_err(|e| e.to_string())?;
+        // A real-time run on a loaded machine may lose periods; that is udp.rs's
+        // business, so such an attempt is repeated rather than judged here.
+        let mean = mean_tau(&log, 150..200);
+        let last = log
+            .samples
+            .get(199)
+            .map_or(f64::NAN, |s| s[0].control.tau_nm);
+        let sim_last = sim.samples[199][0].control.tau_nm;
+        if !log.events.is_empty()
+            || (mean / 0.005 - 1.0).abs() >= 0.25
+            || !((last - sim_last).abs() < 0.1 * 0.005)
+        {
+            return Err(format!(
+                "events {:?}, τ̂ {mean}, τ̂(199) {last} vs sim {sim_last}, drive: {} periods, \
+                 {} commands, {} watchdog periods",
+                log.events, report.periods, report.commands_received, report.drive_watchdog_periods
+            ));
+        }
+        let figures = format!("τ̂ {mean}, {} periods", log.periods);
+        udp = Some(log);
+        Ok(figures)
+    });
+    let udp = udp.expect("with_retries returns only after a success");
     for (name, log) in [
         ("sim", &sim),
         ("mock", &mock),
@@ -174,11 +211,7 @@ fn the_same_controller_runs_unchanged_on_sim_mock_replay_and_udp() {
     ] {
         assert!(log.periods >= 200, "{name}");
         assert!(log.events.is_empty(), "{name}: {:?}", log.events);
-        let after_step: Vec<f64> = log.samples[150..200]
-            .iter()
-            .map(|s| s[0].control.tau_nm)
-            .collect();
-        let mean = after_step.iter().sum::<f64>() / after_step.len() as f64;
+        let mean = mean_tau(log, 150..200);
         // Each closes the loop on its own measurements: the estimate reaches the target.
         assert!((mean / 0.005 - 1.0).abs() < 0.25, "{name}: τ̂ {mean}");
         println!("{name}: τ̂ over 0.15–0.2 s = {:.3} mN·m", 1e3 * mean);

@@ -98,7 +98,7 @@ fn the_torque_loop_runs_in_real_time_against_the_fake_drive() {
 /// Runs `attempt` up to three times and passes on the first success. A 1 kHz loop on a
 /// non-real-time machine shared with other tests can be stalled for milliseconds; each
 /// attempt checks the strict property, and every failed attempt is printed.
-fn with_retries(name: &str, mut attempt: impl FnMut() -> Result<String, String>) {
+pub fn with_retries(name: &str, mut attempt: impl FnMut() -> Result<String, String>) {
     let mut failures = Vec::new();
     for i in 1..=3 {
         match attempt() {
