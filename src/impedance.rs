@@ -121,7 +121,7 @@ fn run_with(
         for s in 0..scn.substeps {
             let t_end = (k - 1) as f64 * scn.dt_s + (s + 1) as f64 * h;
             let hh = t_end - sim.t_s;
-            sim.substep(scn, hh)?;
+            sim.advance(scn, hh)?;
             sim.t_s = t_end;
         }
         let smp = sim.sample(scn, joint);

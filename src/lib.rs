@@ -38,6 +38,7 @@ pub mod rehab_control;
 pub mod riglog;
 pub mod runner;
 pub mod scenario;
+pub mod stepping;
 pub mod summary;
 pub mod sweep;
 pub mod thesis;

@@ -12,6 +12,7 @@ use crate::patient::{behaviour, PatientState};
 use crate::physics::{ArmId, DofLoad, LinkWrench, Physics, PhysicsError};
 use crate::rehab_control::{ControlLaw, Controller, Measurement};
 use crate::scenario::{Backdrive, Scenario};
+use crate::stepping::{AccuracyReport, Stepper};
 use nalgebra::{Isometry3, Point3, Vector3};
 
 /// A run that could not go on.
@@ -68,6 +69,10 @@ pub trait Sink {
     fn frame(&mut self, frame: &Frame) -> Result<(), SinkError>;
     /// An event (a limit crossed, …) at the step it happened, logged or not.
     fn event(&mut self, _event: &Event) -> Result<(), SinkError> {
+        Ok(())
+    }
+    /// The run's accuracy report, once, after the last frame.
+    fn accuracy(&mut self, _report: &AccuracyReport) -> Result<(), SinkError> {
         Ok(())
     }
 }
@@ -157,6 +162,8 @@ pub struct RunLog {
     pub patient: Vec<Vec<PatientSample>>,
     /// The patient's hand end point (3rd metacarpale) at each sample, m (world).
     pub hand_m: Vec<[f64; 3]>,
+    /// What the run estimated of its own error (set when the run completes).
+    pub accuracy: Option<AccuracyReport>,
 }
 
 impl Sink for RunLog {
@@ -168,6 +175,10 @@ impl Sink for RunLog {
             self.patient.push(patient.to_vec());
             self.hand_m.push(hand);
         }
+        Ok(())
+    }
+    fn accuracy(&mut self, report: &AccuracyReport) -> Result<(), SinkError> {
+        self.accuracy = Some(*report);
         Ok(())
     }
 }
@@ -228,6 +239,32 @@ pub struct Sim {
     vin_held: Vec<f64>,
     /// The patient, if the scenario has one.
     pub patient: Option<PatientSim>,
+    /// The method's working memory and accuracy report.
+    pub stepper: Stepper,
+}
+
+/// Everything a step changes, saved so that a step can be taken again from the same
+/// state (the extrapolating and error-estimating steppers). Reused between steps: saving
+/// into an existing snapshot allocates nothing once its vectors have grown (the patient's
+/// delay line excepted).
+#[derive(Debug, Clone, Default)]
+pub struct SimSnapshot {
+    t_s: f64,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    actuators: Vec<ActuatorState>,
+    env_tau: Vec<f64>,
+    friction: Vec<f64>,
+    patient: Option<PatientSnapshot>,
+}
+
+#[derive(Debug, Clone, Default)]
+struct PatientSnapshot {
+    state: PatientState,
+    cuffs: Vec<CuffState>,
+    wrenches: Vec<CuffWrench>,
+    behaviour_nm: Vec<f64>,
+    interaction_nm: Vec<f64>,
 }
 
 /// Bound on any state magnitude: past it a run is called diverged even if still finite
@@ -292,6 +329,7 @@ impl Sim {
             friction,
             vin_held: vec![0.0; n],
             patient,
+            stepper: Stepper::default(),
         })
     }
 
@@ -456,6 +494,213 @@ impl Sim {
         }
     }
 
+    /// Advances `h` under the scenario's command profiles (or the controller's held
+    /// voltages) by the scenario's stepping method.
+    pub fn advance(&mut self, scn: &Scenario, h: f64) -> Result<(), RunError> {
+        if scn.controller.is_some() {
+            let held = std::mem::take(&mut self.vin_held);
+            let r = self.advance_with(scn, h, |j, _| held[j]);
+            self.vin_held = held;
+            r
+        } else {
+            self.advance_with(scn, h, |j, t| scn.joints[j].command.value(t))
+        }
+    }
+
+    /// Advances `h` with `vin(j, t)` the terminal voltages, by the scenario's stepping
+    /// method (see [`crate::stepping`]).
+    pub fn advance_with(
+        &mut self,
+        scn: &Scenario,
+        h: f64,
+        vin: impl Fn(usize, f64) -> f64,
+    ) -> Result<(), RunError> {
+        let mut stepper = std::mem::take(&mut self.stepper);
+        let r = stepper.advance(self, scn, h, &vin);
+        self.stepper = stepper;
+        r
+    }
+
+    /// Saves what a step changes into `snap`.
+    pub fn save(&self, snap: &mut SimSnapshot) {
+        snap.t_s = self.t_s;
+        snap.q.clear();
+        snap.qd.clear();
+        for a in 0..self.physics.n_arms() {
+            let arm = ArmId(a);
+            for i in 0..self.physics.arm_ndofs(arm) {
+                snap.q.push(self.physics.arm_q(arm, i));
+                snap.qd.push(self.physics.arm_qd(arm, i));
+            }
+        }
+        snap.actuators.clone_from(&self.actuators);
+        snap.env_tau.clone_from(&self.env_tau);
+        snap.friction.clone_from(&self.friction);
+        match (&self.patient, &mut snap.patient) {
+            (None, _) => snap.patient = None,
+            (Some(ps), Some(sp)) => {
+                sp.state.clone_from(&ps.state);
+                sp.cuffs.clone_from(&ps.cuffs);
+                sp.wrenches.clone_from(&ps.wrenches);
+                sp.behaviour_nm.clone_from(&ps.behaviour_nm);
+                sp.interaction_nm.clone_from(&ps.interaction_nm);
+            }
+            (Some(ps), None) => {
+                snap.patient = Some(PatientSnapshot {
+                    state: ps.state.clone(),
+                    cuffs: ps.cuffs.clone(),
+                    wrenches: ps.wrenches.clone(),
+                    behaviour_nm: ps.behaviour_nm.clone(),
+                    interaction_nm: ps.interaction_nm.clone(),
+                })
+            }
+        }
+    }
+
+    /// Puts the state saved in `snap` back.
+    pub fn restore(&mut self, snap: &SimSnapshot) {
+        self.t_s = snap.t_s;
+        self.set_arm_states(&snap.q, &snap.qd);
+        self.actuators.clone_from(&snap.actuators);
+        self.env_tau.clone_from(&snap.env_tau);
+        if self.friction != snap.friction {
+            self.friction.clone_from(&snap.friction);
+            self.physics.set_dry_friction(&self.friction);
+        }
+        if let (Some(ps), Some(sp)) = (self.patient.as_mut(), snap.patient.as_ref()) {
+            ps.state.clone_from(&sp.state);
+            ps.cuffs.clone_from(&sp.cuffs);
+            ps.wrenches.clone_from(&sp.wrenches);
+            ps.behaviour_nm.clone_from(&sp.behaviour_nm);
+            ps.interaction_nm.clone_from(&sp.interaction_nm);
+        }
+    }
+
+    fn set_arm_states(&mut self, q: &[f64], qd: &[f64]) {
+        let mut at = 0;
+        for a in 0..self.physics.n_arms() {
+            let arm = ArmId(a);
+            let n = self.physics.arm_ndofs(arm);
+            self.physics
+                .set_arm_state(arm, &q[at..at + n], &qd[at..at + n]);
+            at += n;
+        }
+    }
+
+    /// Writes every continuous state into `x` — first the joint angles of all arms (the
+    /// error norm's part), then their speeds, the actuator states, the joints' external
+    /// torques and the patient's cuff and joint quantities — and returns the number of
+    /// joint angles.
+    pub fn gather(&self, x: &mut Vec<f64>) -> usize {
+        x.clear();
+        for a in 0..self.physics.n_arms() {
+            let arm = ArmId(a);
+            x.extend((0..self.physics.arm_ndofs(arm)).map(|i| self.physics.arm_q(arm, i)));
+        }
+        let nq = x.len();
+        for a in 0..self.physics.n_arms() {
+            let arm = ArmId(a);
+            x.extend((0..self.physics.arm_ndofs(arm)).map(|i| self.physics.arm_qd(arm, i)));
+        }
+        for a in &self.actuators {
+            match a {
+                ActuatorState::None => {}
+                ActuatorState::Rotor(r) => {
+                    x.extend([r.theta1_rad, r.twist_rad, r.omega1_rad_s, r.current_a])
+                }
+                ActuatorState::Stiff(s) => {
+                    x.extend([s.current_a, s.motor_torque_nm, s.accel_rad_s2])
+                }
+            }
+        }
+        x.extend_from_slice(&self.env_tau);
+        if let Some(ps) = &self.patient {
+            for c in &ps.cuffs {
+                for v in [c.dx_m, c.phi_rad, c.dv_m_s, c.dphi_rad_s, c.xp_m, c.vp_m_s] {
+                    x.extend(v.iter());
+                }
+            }
+            for w in &ps.wrenches {
+                for v in [
+                    w.force_n,
+                    w.torque_nm,
+                    w.patient_point_m,
+                    w.robot_point_m,
+                    w.patient_velocity_m_s,
+                ] {
+                    x.extend(v.iter());
+                }
+            }
+            x.extend_from_slice(&ps.behaviour_nm);
+            x.extend_from_slice(&ps.interaction_nm);
+        }
+        nq
+    }
+
+    /// Sets every continuous state from `x` (laid out as by [`Sim::gather`]); the discrete
+    /// ones stay as they are.
+    pub fn scatter(&mut self, x: &[f64]) {
+        let nq = (0..self.physics.n_arms())
+            .map(|a| self.physics.arm_ndofs(ArmId(a)))
+            .sum::<usize>();
+        self.set_arm_states(&x[..nq], &x[nq..2 * nq]);
+        let mut at = 2 * nq;
+        let mut take = |n: usize| {
+            let s = &x[at..at + n];
+            at += n;
+            s
+        };
+        for a in &mut self.actuators {
+            match a {
+                ActuatorState::None => {}
+                ActuatorState::Rotor(r) => {
+                    let v = take(4);
+                    r.theta1_rad = v[0];
+                    r.twist_rad = v[1];
+                    r.omega1_rad_s = v[2];
+                    r.current_a = v[3];
+                }
+                ActuatorState::Stiff(s) => {
+                    let v = take(3);
+                    s.current_a = v[0];
+                    s.motor_torque_nm = v[1];
+                    s.accel_rad_s2 = v[2];
+                }
+            }
+        }
+        let n = self.env_tau.len();
+        self.env_tau.copy_from_slice(take(n));
+        if let Some(ps) = self.patient.as_mut() {
+            let v3 = |s: &[f64]| Vector3::new(s[0], s[1], s[2]);
+            for c in &mut ps.cuffs {
+                let v = take(18);
+                c.dx_m = v3(&v[0..]);
+                c.phi_rad = v3(&v[3..]);
+                c.dv_m_s = v3(&v[6..]);
+                c.dphi_rad_s = v3(&v[9..]);
+                c.xp_m = v3(&v[12..]);
+                c.vp_m_s = v3(&v[15..]);
+            }
+            for w in &mut ps.wrenches {
+                let v = take(15);
+                w.force_n = v3(&v[0..]);
+                w.torque_nm = v3(&v[3..]);
+                w.patient_point_m = v3(&v[6..]);
+                w.robot_point_m = v3(&v[9..]);
+                w.patient_velocity_m_s = v3(&v[12..]);
+            }
+            let n = ps.behaviour_nm.len();
+            ps.behaviour_nm.copy_from_slice(take(n));
+            let n = ps.interaction_nm.len();
+            ps.interaction_nm.copy_from_slice(take(n));
+            // The delay line's newest entry is the extrapolated state, not the finest run's.
+            let m = ps.behaviour_nm.len();
+            let base = self.physics.arm_ndofs(ArmId::ROBOT);
+            ps.state
+                .replace_last(&x[base..base + m], &x[nq + base..nq + base + m]);
+        }
+    }
+
     /// Advances one substep of length `h` under the scenario's command profiles.
     pub fn substep(&mut self, scn: &Scenario, h: f64) -> Result<(), RunError> {
         if scn.controller.is_some() {
@@ -478,7 +723,8 @@ impl Sim {
         h: f64,
         vin: impl Fn(usize, f64) -> f64,
     ) -> Result<(), RunError> {
-        let theta = scn.coupling.theta();
+        let coupling = scn.base_coupling();
+        let theta = coupling.theta();
         let t0 = self.t_s;
         let t1 = t0 + h;
         let mut friction_changed = false;
@@ -487,7 +733,7 @@ impl Sim {
             let act = &js.actuator;
             let v = (act.saturate(vin(j, t0)), act.saturate(vin(j, t1)));
             let (load, pending): (JointLoad, Pending) =
-                act.prepare(&self.actuators[j], v, omega2, h, scn.coupling);
+                act.prepare(&self.actuators[j], v, omega2, h, coupling);
             // The joint's own viscous damping, weighted like the actuator coupling.
             let b = js.damping_nms_per_rad;
             let mut dof = DofLoad {
@@ -693,7 +939,7 @@ pub fn run_with(scn: &Scenario, logging: Logging, sink: &mut dyn Sink) -> Result
             // Times are recomputed from the step count so they do not drift by round-off.
             let t_end = (k - 1) as f64 * scn.dt_s + (s + 1) as f64 * h;
             let hh = t_end - sim.t_s;
-            sim.substep(scn, hh)?;
+            sim.advance(scn, hh)?;
             sim.t_s = t_end;
         }
         let log = match logging {
@@ -709,5 +955,5 @@ pub fn run_with(scn: &Scenario, logging: Logging, sink: &mut dyn Sink) -> Result
     if n_steps == 0 && logging == Logging::FinalOnly {
         emit(&sim, 0, &mut samples, true)?;
     }
-    Ok(())
+    sink.accuracy(&sim.stepper.report).map_err(RunError::Sink)
 }

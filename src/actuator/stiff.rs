@@ -44,8 +44,9 @@ pub struct StiffState {
     pub motor_torque_nm: f64,
     /// Joint acceleration at the end of the last substep, rad/s² (for the reported torque).
     pub accel_rad_s2: f64,
-    /// ω2 at the start of the last substep (the history of the acceleration estimate).
-    pub omega2_prev: Option<f64>,
+    /// ω2 at the start of the last substep and that substep's length, s (the history of
+    /// the acceleration estimate; substeps differ in length under extrapolation).
+    pub omega2_prev: Option<(f64, f64)>,
     /// The efficiency factor of the last substep.
     pub efficiency_factor: f64,
 }
@@ -148,12 +149,19 @@ impl StiffParams {
         s.motor_torque_nm = pe.efficiency_factor * d.gk() * s.current_a;
         // The acceleration at the sample time, for the reflected-inertia reaction Jd·ω2':
         // the second-order backward difference (BDF2) once there is history, so the reported
-        // torque is not half a step late (which would show as a phase lag of ω·h/2).
+        // torque is not half a step late (which would show as a phase lag of ω·h/2). The
+        // variable-step form (the derivative of the parabola through the three points)
+        // because the extrapolating stepper runs substeps of several lengths.
         s.accel_rad_s2 = match s.omega2_prev {
-            Some(w_prev) => (3.0 * omega2_new - 4.0 * pe.omega2_old + w_prev) / (2.0 * h),
+            Some((w_pp, h1)) => {
+                let h2 = h;
+                omega2_new * (2.0 * h2 + h1) / (h2 * (h1 + h2))
+                    - pe.omega2_old * (h1 + h2) / (h1 * h2)
+                    + w_pp * h2 / (h1 * (h1 + h2))
+            }
             None => (omega2_new - pe.omega2_old) / h,
         };
-        s.omega2_prev = Some(pe.omega2_old);
+        s.omega2_prev = Some((pe.omega2_old, h));
     }
 
     /// The torque the actuator exerts on the link, N·m (see the module docs).

@@ -253,7 +253,7 @@ impl Hardware for ReplayHardware {
         for s in 0..n {
             let t_end = t0 + (t1 - t0) * (s + 1) as f64 / n as f64;
             let h = t_end - sim.t_s;
-            sim.substep_with(&self.scn, h, |j, _| vins[j])
+            sim.advance_with(&self.scn, h, |j, _| vins[j])
                 .map_err(|e| DriverError::hardware("replay", e))?;
             sim.t_s = t_end;
         }

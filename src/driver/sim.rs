@@ -156,7 +156,7 @@ impl Hardware for SimHardware {
             let t_end = k as f64 * scn.dt_s + (s + 1) as f64 * h;
             let sim = self.sim.as_mut().expect("configured");
             let hh = t_end - sim.t_s;
-            sim.substep_with(scn, hh, |j, _| vins[j])
+            sim.advance_with(scn, hh, |j, _| vins[j])
                 .map_err(|e| DriverError::hardware("sim", e))?;
             sim.t_s = t_end;
         }

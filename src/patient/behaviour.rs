@@ -183,6 +183,15 @@ impl PatientState {
         }
     }
 
+    /// Overwrites the newest entry's angles and speeds (its time stays): the extrapolating
+    /// stepper's result replaces the finest run's.
+    pub fn replace_last(&mut self, q: &[f64], qd: &[f64]) {
+        if let Some(last) = self.history.back_mut() {
+            last.1.copy_from_slice(q);
+            last.2.copy_from_slice(qd);
+        }
+    }
+
     /// (q, q̇) of joint `j` at `t` (the latest sample at or before `t`; the oldest sample
     /// before the start).
     pub fn delayed(&self, j: usize, t: f64) -> (f64, f64) {

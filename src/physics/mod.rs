@@ -107,6 +107,8 @@ struct ArmBody {
 pub struct Physics {
     world: PhysicsWorld,
     arms: Vec<ArmBody>,
+    /// Per-DoF scratch of `set_arm_state`.
+    scratch: Vec<f64>,
 }
 
 fn v3(v: &Vector3<f64>) -> DVec3 {
@@ -250,6 +252,7 @@ impl Physics {
         let mut physics = Physics {
             world,
             arms: Vec::new(),
+            scratch: Vec::new(),
         };
         physics.add_arm(model, q0, qd0)?;
         Ok(physics)
@@ -319,34 +322,48 @@ impl Physics {
         self.set_arm_state(ArmId::ROBOT, q, qd);
     }
 
-    /// Sets the joint positions and velocities of `arm`, one per DoF.
+    /// Sets the joint positions and velocities of `arm`, one per DoF. No allocation: the
+    /// extrapolating stepper restores states several times per step.
     pub fn set_arm_state(&mut self, arm: ArmId, q: &[f64], qd: &[f64]) {
-        let body = &self.arms[arm.0];
+        let Physics {
+            world,
+            arms,
+            scratch,
+        } = self;
+        let body = &arms[arm.0];
         let Some(index) = body.multibody else {
             return;
         };
         if body.dofs.is_empty() {
             return;
         }
-        let current: Vec<f64> = (0..body.dofs.len()).map(|i| self.arm_q(arm, i)).collect();
-        let ids = self.arms[arm.0].assembly_ids.clone();
-        let world = &mut self.world;
         let mb = world
             .multibody_joints
             .get_multibody_mut(index)
             .expect("multibody exists");
-        let mut disp = vec![0.0; mb.ndofs()];
-        for (i, &a) in ids.iter().enumerate() {
-            disp[a] = q[i] - current[i];
+        scratch.clear();
+        scratch.resize(mb.ndofs(), 0.0);
+        for (i, (&a, d)) in body.assembly_ids.iter().zip(&body.dofs).enumerate() {
+            let c = mb.link(d.link_id).map_or([0.0; 6], |l| l.joint.coords());
+            let current = match d.kind {
+                JointKind::Prismatic => c[0],
+                _ => c[3],
+            };
+            scratch[a] = q[i] - current;
         }
-        mb.apply_displacements(&disp);
+        mb.apply_displacements(scratch);
         let mut v = mb.generalized_velocity_mut();
         v.fill(0.0);
-        for (i, &a) in ids.iter().enumerate() {
+        for (i, &a) in body.assembly_ids.iter().enumerate() {
             v[a] = qd[i];
         }
         mb.forward_kinematics(&world.bodies, false);
         mb.update_rigid_bodies(&mut world.bodies, true);
+    }
+
+    /// Number of articulated bodies in the world (the robot first).
+    pub fn n_arms(&self) -> usize {
+        self.arms.len()
     }
 
     /// Joint coordinate of the robot's DoF `i`: rad (revolute) or m (prismatic).

@@ -11,6 +11,7 @@ use crate::actuator::{ActuatorModel, CouplingScheme};
 use crate::control::{ControllerSpec, ImpedanceParams, MotorModel, TorqueLoopParams};
 use crate::driver::safety::JointLimits;
 use crate::model::{load_urdf, ArmModel, JointId, JointKind};
+use crate::stepping::{Method, Stepping, MAX_ORDER};
 use crate::thesis;
 use actuator::{ActuatorFile, ActuatorSpec};
 use profile::{Profile, ProfileFile};
@@ -40,9 +41,114 @@ pub struct IntegrationFile {
     /// Physics substeps per `dt_s` (default 1); the command is sampled at each substep.
     #[serde(default = "default_substeps")]
     pub substeps: u32,
-    /// `"trapezoidal"` (default) or `"backward_euler"`.
-    #[serde(default)]
-    pub coupling: CouplingFile,
+    /// `"trapezoidal"` (default) or `"backward_euler"`; `method = "euler"` only (the
+    /// extrapolating methods use backward Euler as their base).
+    pub coupling: Option<CouplingFile>,
+    /// `"extrapolated"` (default), `"adaptive"` or `"euler"`: see [`crate::stepping`].
+    pub method: Option<MethodFile>,
+    /// Extrapolated: the order (tableau rows, 2–8, default 4); adaptive: the top order
+    /// (default 6).
+    pub order: Option<u32>,
+    /// Adaptive: the local error accepted per step, rad (default 1e-7).
+    pub tolerance_rad: Option<f64>,
+    /// Euler: estimate the local error by step doubling on every n-th step (default 10;
+    /// 0 turns the estimate off).
+    pub estimate_every_n_steps: Option<u32>,
+    /// The accumulated error estimate past which the summary warns, rad (default 1e-3).
+    pub warn_error_rad: Option<f64>,
+}
+
+/// `[integration] method` as spelled in a file.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum MethodFile {
+    /// The base substep alone.
+    Euler,
+    /// Fixed-order extrapolation.
+    Extrapolated,
+    /// Extrapolation with order and step control.
+    Adaptive,
+}
+
+/// The coupling of the base substep and the stepping, validated.
+fn resolve_stepping(
+    path: &Path,
+    i: &IntegrationFile,
+) -> Result<(CouplingScheme, Stepping), ScenarioError> {
+    let d = Stepping::default();
+    let method = i.method.unwrap_or(match d.method {
+        Method::Euler => MethodFile::Euler,
+        Method::Extrapolated { .. } => MethodFile::Extrapolated,
+        Method::Adaptive { .. } => MethodFile::Adaptive,
+    });
+    let order = |default: u32| -> Result<u32, ScenarioError> {
+        let o = i.order.unwrap_or(default);
+        if !(2..=MAX_ORDER).contains(&o) {
+            return Err(err(
+                path,
+                "integration.order",
+                format!("{o} is outside 2..={MAX_ORDER}"),
+            ));
+        }
+        Ok(o)
+    };
+    let only = |key: &str, given: bool, methods: &str| -> Result<(), ScenarioError> {
+        if given {
+            return Err(err(
+                path,
+                &format!("integration.{key}"),
+                format!("applies to method = {methods} only"),
+            ));
+        }
+        Ok(())
+    };
+    let method = match method {
+        MethodFile::Euler => {
+            only(
+                "order",
+                i.order.is_some(),
+                "\"extrapolated\" or \"adaptive\"",
+            )?;
+            only("tolerance_rad", i.tolerance_rad.is_some(), "\"adaptive\"")?;
+            Method::Euler
+        }
+        MethodFile::Extrapolated => {
+            only("tolerance_rad", i.tolerance_rad.is_some(), "\"adaptive\"")?;
+            Method::Extrapolated { order: order(4)? }
+        }
+        MethodFile::Adaptive => Method::Adaptive {
+            tolerance_rad: positive(
+                path,
+                "integration.tolerance_rad",
+                i.tolerance_rad.unwrap_or(1e-7),
+            )?,
+            max_order: order(6)?,
+        },
+    };
+    if method != Method::Euler {
+        only("coupling", i.coupling.is_some(), "\"euler\"")?;
+        only(
+            "estimate_every_n_steps",
+            i.estimate_every_n_steps.is_some(),
+            "\"euler\" (the extrapolating methods estimate every step)",
+        )?;
+    }
+    // Kept as given even under an extrapolating method (which uses backward Euler, see
+    // `Scenario::base_coupling`), so that switching a loaded scenario to Euler restores it.
+    let coupling = match i.coupling.unwrap_or_default() {
+        CouplingFile::Trapezoidal => CouplingScheme::Trapezoidal,
+        CouplingFile::BackwardEuler => CouplingScheme::BackwardEuler,
+    };
+    let stepping = Stepping {
+        method,
+        estimate_every_n_steps: i.estimate_every_n_steps.unwrap_or(d.estimate_every_n_steps),
+        warn_error_rad: positive(
+            path,
+            "integration.warn_error_rad",
+            i.warn_error_rad.unwrap_or(d.warn_error_rad),
+        )?,
+    };
+    Ok((coupling, stepping))
 }
 
 fn default_dt() -> f64 {
@@ -57,7 +163,12 @@ impl Default for IntegrationFile {
         IntegrationFile {
             dt_s: default_dt(),
             substeps: default_substeps(),
-            coupling: CouplingFile::default(),
+            coupling: None,
+            method: None,
+            order: None,
+            tolerance_rad: None,
+            estimate_every_n_steps: None,
+            warn_error_rad: None,
         }
     }
 }
@@ -404,8 +515,10 @@ pub struct Scenario {
     pub dt_s: f64,
     /// Substeps per period.
     pub substeps: u32,
-    /// Coupling scheme.
+    /// Coupling scheme of the Euler method's substep (see [`Scenario::base_coupling`]).
     pub coupling: CouplingScheme,
+    /// Stepping method and its error report.
+    pub stepping: Stepping,
     /// Output settings.
     pub output: OutputFile,
     /// One entry per moving joint, in model order.
@@ -436,6 +549,17 @@ impl Scenario {
 }
 
 impl Scenario {
+    /// The coupling the base substep uses: `coupling` under the Euler method; backward
+    /// Euler under the extrapolating methods, whose tableau is stable on a stiff damper
+    /// only over an L-stable base (the trapezoidal rule's R(∞) = −1 would be amplified by
+    /// the extrapolation weights).
+    pub fn base_coupling(&self) -> CouplingScheme {
+        match self.stepping.method {
+            Method::Euler => self.coupling,
+            _ => CouplingScheme::BackwardEuler,
+        }
+    }
+
     /// Number of steps of length `dt_s` in the run.
     pub fn n_steps(&self) -> usize {
         (self.duration_s / self.dt_s).round() as usize
@@ -581,10 +705,7 @@ pub fn resolve(path: &Path, file: ScenarioFile) -> Result<Scenario, ScenarioErro
     if file.output.log_every_n_steps == 0 {
         return Err(err(path, "output.log_every_n_steps", "must be at least 1"));
     }
-    let coupling = match file.integration.coupling {
-        CouplingFile::Trapezoidal => CouplingScheme::Trapezoidal,
-        CouplingFile::BackwardEuler => CouplingScheme::BackwardEuler,
-    };
+    let (coupling, stepping) = resolve_stepping(path, &file.integration)?;
 
     let base = path.parent().unwrap_or(Path::new("."));
     let robot_path = base.join(&file.robot);
@@ -804,6 +925,7 @@ pub fn resolve(path: &Path, file: ScenarioFile) -> Result<Scenario, ScenarioErro
         dt_s,
         substeps: file.integration.substeps,
         coupling,
+        stepping,
         output: file.output,
         joints,
         sweep: file.sweep,

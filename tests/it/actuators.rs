@@ -283,7 +283,12 @@ fn compare_shows_the_sva_bounded_by_its_damper_and_below_the_stiff_actuator() {
     assert!(
         (m("sva", "peak_actuator_torque_nm") - b1 * max_slip).abs() < 1e-12 + 1e-9 * b1 * max_slip
     );
-    assert!(sva_peak <= b1 * max_slip + jl * max_acc * (1.0 + 1e-9));
+    // Newton on the shaft bounds the torque at the environment by the damper's plus the
+    // load inertia's. The acceleration here is a finite difference of 1 ms samples, which
+    // misses the instantaneous peak by about h·|jerk|/2, hence a small allowance.
+    let bound = b1 * max_slip + jl * max_acc;
+    println!("SVA peak / bound = {:.9}", sva_peak / bound);
+    assert!(sva_peak <= bound * (1.0 + 1e-4), "{sva_peak} vs {bound}");
     assert!(
         stiff_peak > 5.0 * sva_peak,
         "stiff {stiff_peak} vs sva {sva_peak}"

@@ -7,10 +7,13 @@ use svasim::actuator::sva::{BenchLoad, SvaParams};
 use svasim::actuator::{ActuatorModel, CouplingScheme};
 use svasim::runner::{self, Logging};
 use svasim::scenario::{self, Scenario};
+use svasim::stepping::Method;
 
 fn bench(dt: f64, coupling: CouplingScheme) -> Scenario {
     let mut scn = scenario::load(&at("scenarios/thesis_step.toml")).unwrap();
     scn.dt_s = dt;
+    // The θ-method's own order is the subject here: the Euler method runs it alone.
+    scn.stepping.method = Method::Euler;
     scn.coupling = coupling;
     scn
 }
@@ -139,8 +142,26 @@ fn stiff_coupling_stays_bounded_and_settles() {
         .replace("b1_preset = \"B1H\"", "b1_nms_per_rad = 0.05")
         .replace("dt_s = 0.001", "dt_s = 0.002");
     let path = crate::common::write(&dir, "stiff.toml", &toml);
-    for scheme in [CouplingScheme::Trapezoidal, CouplingScheme::BackwardEuler] {
+    // Every method: the Euler step with either coupling, and the extrapolating ones over
+    // their backward-Euler base (B1·h/Jl = 100 is far outside any explicit method's
+    // stability region).
+    for (method, scheme) in [
+        (Method::Euler, CouplingScheme::Trapezoidal),
+        (Method::Euler, CouplingScheme::BackwardEuler),
+        (
+            Method::Extrapolated { order: 4 },
+            CouplingScheme::BackwardEuler,
+        ),
+        (
+            Method::Adaptive {
+                tolerance_rad: 1e-7,
+                max_order: 6,
+            },
+            CouplingScheme::BackwardEuler,
+        ),
+    ] {
         let mut scn = scenario::load(&path).unwrap();
+        scn.stepping.method = method;
         scn.coupling = scheme;
         let p = sva(&scn);
         let l = load(&scn);
@@ -156,11 +177,17 @@ fn stiff_coupling_stays_bounded_and_settles() {
         let stall = p.drive.torque_per_volt_nm_per_v() * 10.0;
         assert!(
             peak_tau <= stall * 1.0001,
-            "{scheme:?}: peak τ {peak_tau} > stall {stall}"
+            "{method:?}, {scheme:?}: peak τ {peak_tau} > stall {stall}"
         );
         let s = log.last(0).unwrap();
-        assert!(((s.omega2_rad_s - ss.omega2_rad_s) / ss.omega2_rad_s).abs() < 1e-6);
-        assert!(((s.tau_nm - ss.tau_nm) / ss.tau_nm).abs() < 1e-6);
+        assert!(
+            ((s.omega2_rad_s - ss.omega2_rad_s) / ss.omega2_rad_s).abs() < 1e-6,
+            "{method:?}"
+        );
+        assert!(
+            ((s.tau_nm - ss.tau_nm) / ss.tau_nm).abs() < 1e-6,
+            "{method:?}"
+        );
     }
 }
 
@@ -272,4 +299,41 @@ fn initial_state_comes_from_the_scenario() {
     // θ1 starts where the joint is, so the damper starts untwisted at the same angle.
     assert_eq!(s0.theta1_rad, 0.3);
     assert_eq!(s0.tau_nm, 4.73e-3 * (1.5 - 2.0));
+}
+
+#[test]
+fn the_step_response_meets_the_foundation_accuracy_at_1_ms_in_every_method() {
+    // The foundation's bound at 1 ms (5e-3 of steady for ω1, ω2, τ against eq. 8), in every
+    // method that claims at least first order; the extrapolated ones must also beat the
+    // Euler step by the margin their order promises.
+    let mut euler = [0.0; 3];
+    for method in [
+        Method::Euler,
+        Method::Extrapolated { order: 2 },
+        Method::Extrapolated { order: 4 },
+        Method::Adaptive {
+            tolerance_rad: 1e-8,
+            max_order: 6,
+        },
+    ] {
+        let mut scn = scenario::load(&at("scenarios/thesis_step.toml")).unwrap();
+        scn.stepping.method = method;
+        let e = max_rel_errors(&scn);
+        println!(
+            "{method:?}: max error / steady of ω1 {:.2e}, ω2 {:.2e}, τ {:.2e}",
+            e[0], e[1], e[2]
+        );
+        for (q, err) in ["ω1", "ω2", "τ"].iter().zip(e) {
+            assert!(err < 5e-3, "{method:?}: {q} {err}");
+        }
+        match method {
+            Method::Euler => euler = e,
+            Method::Extrapolated { order: 4 } | Method::Adaptive { .. } => {
+                for (a, b) in e.iter().zip(euler) {
+                    assert!(*a < 1e-1 * b, "{method:?}: {a} vs Euler {b}");
+                }
+            }
+            _ => {}
+        }
+    }
 }

@@ -15,6 +15,7 @@ mod patient;
 mod recording;
 mod reference;
 mod replay;
+mod stepping;
 mod table5;
 mod udp;
 mod visuals;

@@ -425,8 +425,20 @@ fn bad_patient_input_is_a_one_line_error_naming_file_and_key() {
 
 /// The spasm scenario at another step (and substeps), everything else equal.
 fn spasm_at(dt: f64, substeps: i64) -> Result<Vec<compare::Variant>, compare::CompareError> {
+    spasm_with(dt, substeps, None)
+}
+
+/// [`spasm_at`] with another `integration.method`.
+fn spasm_with(
+    dt: f64,
+    substeps: i64,
+    method: Option<&str>,
+) -> Result<Vec<compare::Variant>, compare::CompareError> {
     let path = at("scenarios/spasm_elbow.toml");
     let mut table = scenario::read_table(&path).unwrap();
+    if let Some(m) = method {
+        scenario::set_key(&path, &mut table, "integration.method", m.into()).unwrap();
+    }
     scenario::set_key(
         &path,
         &mut table,
@@ -467,9 +479,10 @@ fn the_explicit_cuffs_are_stable_and_converged_up_to_2_ms_and_an_unstable_step_s
             );
         }
     }
-    // 4 ms in one step is past the forearm cuff's stability limit (40 N/mm): the run stops
-    // with a message naming the cuff instead of reporting kilonewtons.
-    let e = spasm_at(4e-3, 1).unwrap_err().to_string();
+    // 4 ms in one Euler step is past the forearm cuff's stability limit (40 N/mm): the run
+    // stops with a message naming the cuff instead of reporting kilonewtons. (The default
+    // extrapolated step runs substeps of 4, 2, 1.33 and 1 ms inside, and survives it.)
+    let e = spasm_with(4e-3, 1, Some("euler")).unwrap_err().to_string();
     assert!(e.contains("diverged") && e.contains("cuff"), "{e}");
 }
 

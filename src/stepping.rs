@@ -1,0 +1,355 @@
+//! How one step is integrated, and what the run learns about its own accuracy.
+//!
+//! The base method is svasim's coupled substep ([`Sim::substep_with`]): rapier's
+//! symplectic Euler on the multibodies (v += h·M̃⁻¹f, then q += h·v⁺), the actuators'
+//! θ-method folded into rapier's implicit joint damping, the explicit cuffs and the
+//! patient's behaviours. It is first order in h for the arm, however accurate the actuator
+//! part is on its own.
+//!
+//! Three methods are offered (`[integration] method` in a scenario):
+//!
+//! - [`Method::Euler`]: the base method once per substep. Order 1. Stable wherever the base
+//!   is: the damper and the joint damping are implicit (unconditionally stable), the
+//!   cuffs are explicit (stable to about 2 ms at soft-tissue stiffness).
+//! - [`Method::Extrapolated`] (the default, order 4): polynomial (Aitken–Neville)
+//!   extrapolation of the base method over the harmonic sequence n = 1, 2, …, K substeps of
+//!   the same interval H (Deuflhard 1985, *SIAM Review* 27; Hairer, Nørsett & Wanner,
+//!   *Solving ODEs I*, §II.9). The base method's global error has an expansion
+//!   e₁h + e₂h² + …, so level k of the tableau removes the h^k term: T_{j,k} =
+//!   T_{j,k−1} + (T_{j,k−1} − T_{j−1,k−1}) / (n_j/n_{j−k} − 1), and T_{K,K} is of order K.
+//!   Every continuous state (joint angles and speeds of the robot and the patient, θ1, ω1,
+//!   the twist and the current of each actuator, the cuffs' stretch and wrench) goes
+//!   through the same K runs and is extrapolated with the same weights, so an SVA's stiff
+//!   damper is integrated at the same order as the arm. The base coupling is backward
+//!   Euler (L-stable: a stiff damper mode is damped in every run, so the tableau does not
+//!   amplify it — the linearly implicit Euler base of SEULEX). Cost: K(K+1)/2 base
+//!   substeps per step (10 for K = 4). The error estimate |T_{K,K} − T_{K,K−1}| comes
+//!   free with every step.
+//! - [`Method::Adaptive`]: the same tableau, grown one row at a time until the estimate is
+//!   below `tolerance_rad` (order and cost chosen per step, up to `max_order`); a step whose
+//!   estimate is still too large at the top order is split in two halves (down to 1/1024
+//!   of the step), each controlled again.
+//!
+//! Discrete states (stick or slip of a drive with static friction, the patient's delay
+//! lines between substeps) are taken from the finest run; at a stick–slip transition or
+//! a joint limit the expansion breaks down and the order drops locally, which the error
+//! estimate shows.
+//!
+//! **Error estimate.** Extrapolated and adaptive runs estimate the local error of every
+//! step from the tableau; Euler runs estimate it by step doubling on a sample of steps
+//! (every `estimate_every_n_steps`-th: the step is also taken as two half steps from the
+//! same state, and the local error of the full step is 2·|x_h − x_{h/2}|; the run goes on
+//! from x_h, so its trajectory does not depend on the sampling). The norm is the largest
+//! joint-angle difference (rad; m for a prismatic joint) over the robot and the patient.
+//! The run's accumulated estimate is the sum of the local estimates (scaled up by the
+//! sampling ratio for Euler runs): the global error if nothing amplified it — a
+//! chaotic arm amplifies it, so treat it as a lower bound there. The summary warns when it
+//! exceeds `warn_error_rad`.
+
+use crate::runner::{RunError, Sim, SimSnapshot};
+use crate::scenario::Scenario;
+
+/// The integration method of a run (see the module documentation for orders and stability).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Method {
+    /// The base substep: rapier's symplectic Euler with the θ-method actuators. Order 1.
+    Euler,
+    /// Extrapolation of the base over 1, 2, …, `order` substeps. Order `order`.
+    Extrapolated {
+        /// Number of tableau rows K (2–8), the order of the result.
+        order: u32,
+    },
+    /// Extrapolation with order control and step splitting.
+    Adaptive {
+        /// Accepted local error per step, rad.
+        tolerance_rad: f64,
+        /// Most tableau rows tried before the step is split (2–8).
+        max_order: u32,
+    },
+}
+
+impl Method {
+    /// The name used in scenario files and summaries.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Method::Euler => "euler",
+            Method::Extrapolated { .. } => "extrapolated",
+            Method::Adaptive { .. } => "adaptive",
+        }
+    }
+
+    /// The order of accuracy claimed for the arm (the adaptive method's is variable; its
+    /// top order is given).
+    pub fn order(&self) -> u32 {
+        match self {
+            Method::Euler => 1,
+            Method::Extrapolated { order } => *order,
+            Method::Adaptive { max_order, .. } => *max_order,
+        }
+    }
+}
+
+/// The validated `[integration]` choices about stepping and its error report.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stepping {
+    /// The method.
+    pub method: Method,
+    /// Euler runs: estimate the local error on every n-th step (0: never).
+    pub estimate_every_n_steps: u32,
+    /// The accumulated error estimate past which the summary warns, rad.
+    pub warn_error_rad: f64,
+}
+
+impl Default for Stepping {
+    fn default() -> Self {
+        Stepping {
+            method: Method::Extrapolated { order: 4 },
+            estimate_every_n_steps: 10,
+            warn_error_rad: 1e-3,
+        }
+    }
+}
+
+/// Most tableau rows any method uses.
+pub const MAX_ORDER: u32 = 8;
+
+/// Smallest fraction of a step the adaptive method splits down to.
+const MIN_SPLIT: f64 = 1.0 / 1024.0;
+
+/// What a run learned about its own accuracy.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct AccuracyReport {
+    /// Steps (of `dt_s / substeps`) taken.
+    pub steps: u64,
+    /// Steps whose local error was estimated.
+    pub estimated_steps: u64,
+    /// Largest local error estimate of a step, rad.
+    pub local_max_rad: f64,
+    /// Sum of the local error estimates, rad.
+    pub local_sum_rad: f64,
+    /// Base substeps taken, including the estimates' and the tableau's.
+    pub base_substeps: u64,
+    /// Adaptive: steps split because the top order did not reach the tolerance.
+    pub splits: u64,
+    /// Adaptive: steps that hit the smallest split and were accepted above tolerance.
+    pub unresolved: u64,
+    /// Adaptive: accepted steps per order (index = order).
+    pub order_counts: [u64; MAX_ORDER as usize + 1],
+}
+
+impl AccuracyReport {
+    /// The run's accumulated error estimate, rad: the sum of local estimates, scaled to all
+    /// steps when only a sample was estimated. `None` when nothing was estimated.
+    pub fn accumulated_rad(&self) -> Option<f64> {
+        (self.estimated_steps > 0)
+            .then(|| self.local_sum_rad * self.steps as f64 / self.estimated_steps as f64)
+    }
+
+    /// Whether the accumulated estimate exceeds `warn_rad`, or an adaptive step could not
+    /// be resolved.
+    pub fn warns(&self, warn_rad: f64) -> bool {
+        self.accumulated_rad().is_some_and(|e| e > warn_rad) || self.unresolved > 0
+    }
+
+    fn local(&mut self, err: f64) {
+        self.estimated_steps += 1;
+        self.local_max_rad = self.local_max_rad.max(err);
+        self.local_sum_rad += err;
+    }
+}
+
+/// The stepper's working memory (allocated on the first step, reused after).
+#[derive(Default)]
+pub struct Stepper {
+    /// One start-of-step snapshot per split level of the adaptive method.
+    starts: Vec<SimSnapshot>,
+    prev: Vec<Vec<f64>>,
+    cur: Vec<Vec<f64>>,
+    x: Vec<f64>,
+    /// The report so far.
+    pub report: AccuracyReport,
+}
+
+/// Largest |a_i − b_i| over the first `n` entries (the joint angles).
+fn angle_diff(a: &[f64], b: &[f64], n: usize) -> f64 {
+    a[..n]
+        .iter()
+        .zip(&b[..n])
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+impl Stepper {
+    /// Advances `sim` by `h` with `vin(j, t)` the terminal voltages, by `scn`'s method.
+    pub fn advance(
+        &mut self,
+        sim: &mut Sim,
+        scn: &Scenario,
+        h: f64,
+        vin: &impl Fn(usize, f64) -> f64,
+    ) -> Result<(), RunError> {
+        let t_end = sim.t_s + h;
+        self.report.steps += 1;
+        match scn.stepping.method {
+            Method::Euler => {
+                let every = scn.stepping.estimate_every_n_steps as u64;
+                if every > 0 && self.report.steps % every == 1 % every {
+                    self.euler_with_estimate(sim, scn, h, vin)?;
+                } else {
+                    sim.substep_with(scn, h, vin)?;
+                    self.report.base_substeps += 1;
+                }
+            }
+            Method::Extrapolated { order } => {
+                let err = self.extrapolate(sim, scn, h, order, None, 0, vin)?;
+                self.report.local(err.1);
+            }
+            Method::Adaptive {
+                tolerance_rad,
+                max_order,
+            } => {
+                let err = self.adaptive(sim, scn, h, tolerance_rad, max_order, 0, vin)?;
+                self.report.local(err);
+            }
+        }
+        sim.t_s = t_end;
+        Ok(())
+    }
+
+    fn snapshot_slot(&mut self, level: usize) {
+        while self.starts.len() <= level {
+            self.starts.push(SimSnapshot::default());
+        }
+    }
+
+    /// `n` base substeps of `h / n` from the current state, at times recomputed from the
+    /// start so they do not drift by round-off.
+    fn run_base(
+        &mut self,
+        sim: &mut Sim,
+        scn: &Scenario,
+        h: f64,
+        n: u32,
+        vin: &impl Fn(usize, f64) -> f64,
+    ) -> Result<(), RunError> {
+        let t0 = sim.t_s;
+        for s in 0..n {
+            let t_end = t0 + h * (s + 1) as f64 / n as f64;
+            sim.substep_with(scn, t_end - sim.t_s, vin)?;
+            sim.t_s = t_end;
+        }
+        self.report.base_substeps += n as u64;
+        Ok(())
+    }
+
+    fn euler_with_estimate(
+        &mut self,
+        sim: &mut Sim,
+        scn: &Scenario,
+        h: f64,
+        vin: &impl Fn(usize, f64) -> f64,
+    ) -> Result<(), RunError> {
+        self.snapshot_slot(0);
+        sim.save(&mut self.starts[0]);
+        self.run_base(sim, scn, h, 2, vin)?;
+        let mut halves = std::mem::take(&mut self.x);
+        let nq = sim.gather(&mut halves);
+        sim.restore(&self.starts[0]);
+        self.run_base(sim, scn, h, 1, vin)?;
+        let mut full = std::mem::take(&mut self.cur);
+        full.resize_with(1, Vec::new);
+        sim.gather(&mut full[0]);
+        // A first-order step: e(h) ≈ C·h², e(h/2 twice) ≈ C·h²/2, so x_h − x_{h/2} ≈ e(h)/2.
+        self.report.local(2.0 * angle_diff(&full[0], &halves, nq));
+        self.x = halves;
+        self.cur = full;
+        Ok(())
+    }
+
+    /// One extrapolated step of `h` with up to `order` rows; with `tolerance`, stops at the
+    /// first row whose estimate meets it. Returns (order reached, error estimate).
+    #[allow(clippy::too_many_arguments)]
+    fn extrapolate(
+        &mut self,
+        sim: &mut Sim,
+        scn: &Scenario,
+        h: f64,
+        order: u32,
+        tolerance: Option<f64>,
+        level: usize,
+        vin: &impl Fn(usize, f64) -> f64,
+    ) -> Result<(u32, f64), RunError> {
+        self.snapshot_slot(level);
+        sim.save(&mut self.starts[level]);
+        let rows = order as usize;
+        self.prev.resize_with(rows, Vec::new);
+        self.cur.resize_with(rows, Vec::new);
+        let mut err = f64::INFINITY;
+        let mut reached = 0;
+        for j in 0..rows {
+            if j > 0 {
+                sim.restore(&self.starts[level]);
+            }
+            let n = j as u32 + 1;
+            self.run_base(sim, scn, h, n, vin)?;
+            let nq = sim.gather(&mut self.cur[0]);
+            for k in 1..=j {
+                // Aitken–Neville for an expansion in h, h², …: n_j / n_{j−k} − 1.
+                let r = n as f64 / (n as usize - k) as f64 - 1.0;
+                let (lower, upper) = self.cur.split_at_mut(k);
+                let (c, pk) = (&lower[k - 1], &self.prev[k - 1]);
+                let out = &mut upper[0];
+                out.clear();
+                out.extend(c.iter().zip(pk).map(|(a, b)| a + (a - b) / r));
+            }
+            reached = j;
+            if j > 0 {
+                err = angle_diff(&self.cur[j], &self.cur[j - 1], nq);
+                if tolerance.is_some_and(|tol| err <= tol) {
+                    break;
+                }
+            }
+            std::mem::swap(&mut self.prev, &mut self.cur);
+        }
+        // After the loop the newest row is in `cur` if it broke early, else in `prev`.
+        let row = if tolerance.is_some_and(|tol| err <= tol) {
+            &self.cur
+        } else {
+            &self.prev
+        };
+        self.x.clone_from(&row[reached]);
+        sim.scatter(&self.x);
+        Ok((reached as u32 + 1, err))
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn adaptive(
+        &mut self,
+        sim: &mut Sim,
+        scn: &Scenario,
+        h: f64,
+        tolerance: f64,
+        max_order: u32,
+        level: usize,
+        vin: &impl Fn(usize, f64) -> f64,
+    ) -> Result<f64, RunError> {
+        let t0 = sim.t_s;
+        let (order, err) = self.extrapolate(sim, scn, h, max_order, Some(tolerance), level, vin)?;
+        if err <= tolerance {
+            self.report.order_counts[order as usize] += 1;
+            return Ok(err);
+        }
+        if h <= scn.dt_s / scn.substeps as f64 * MIN_SPLIT * 1.000_001 {
+            self.report.unresolved += 1;
+            self.report.order_counts[order as usize] += 1;
+            return Ok(err);
+        }
+        self.report.splits += 1;
+        sim.restore(&self.starts[level]);
+        let e1 = self.adaptive(sim, scn, h / 2.0, tolerance, max_order, level + 1, vin)?;
+        sim.t_s = t0 + h / 2.0;
+        let e2 = self.adaptive(sim, scn, h / 2.0, tolerance, max_order, level + 1, vin)?;
+        sim.t_s = t0 + h;
+        Ok(e1 + e2)
+    }
+}

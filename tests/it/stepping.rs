@@ -1,0 +1,138 @@
+//! The stepping methods against the independent reference (`svasim::reference`: recursive
+//! Newton–Euler + RK4 at a small step, sharing nothing with rapier): accuracy, energy,
+//! and whether the error estimate tells the truth.
+
+use crate::common::at;
+use svasim::reference::Dynamics;
+use svasim::runner::{self, Logging};
+use svasim::scenario::{self, Scenario};
+use svasim::stepping::Method;
+
+/// The reference trajectory of `scn`'s free arm (no actuators, no load): joint angles at
+/// every multiple of `scn.dt_s`, by RK4 at `h`.
+fn reference(scn: &Scenario, h: f64) -> Vec<Vec<f64>> {
+    let damping: Vec<f64> = scn.joints.iter().map(|j| j.damping_nms_per_rad).collect();
+    let d = Dynamics::new(&scn.robot, scn.gravity_m_s2, &damping);
+    let mut q: Vec<f64> = scn.joints.iter().map(|j| j.q0).collect();
+    let mut v: Vec<f64> = scn.joints.iter().map(|j| j.qd0).collect();
+    let tau = vec![0.0; q.len()];
+    let per = (scn.dt_s / h).round() as usize;
+    let mut out = vec![q.clone()];
+    for _ in 0..scn.n_steps() {
+        for _ in 0..per {
+            d.rk4_step(&mut q, &mut v, &tau, h);
+        }
+        out.push(q.clone());
+    }
+    out
+}
+
+fn max_error(scn: &Scenario, reference: &[Vec<f64>]) -> (f64, runner::RunLog) {
+    let log = runner::run(scn, Logging::Every(1)).unwrap();
+    let mut e: f64 = 0.0;
+    for (k, s) in log.samples.iter().enumerate() {
+        for (j, js) in s.iter().enumerate() {
+            e = e.max((js.theta2_rad - reference[k][j]).abs());
+        }
+    }
+    (e, log)
+}
+
+#[test]
+fn the_default_step_follows_the_chaotic_two_link_release_to_1e_3_rad_and_keeps_its_energy() {
+    let scn = scenario::load(&at("scenarios/two_link_release.toml")).unwrap();
+    assert_eq!(scn.stepping.method, Method::Extrapolated { order: 4 });
+    assert_eq!(scn.dt_s, 1e-3);
+    // The reference's own error: RK4 at 10 µs vs 20 µs differ by 16× its error.
+    let r = reference(&scn, 1e-5);
+    let r2 = reference(&scn, 2e-5);
+    let ref_err = r
+        .iter()
+        .zip(&r2)
+        .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs()))
+        .fold(0.0, f64::max);
+    let (err, log) = max_error(&scn, &r);
+    let d = Dynamics::new(&scn.robot, scn.gravity_m_s2, &[0.0, 0.0]);
+    let energy: Vec<f64> = log
+        .samples
+        .iter()
+        .map(|s| {
+            let q: Vec<f64> = s.iter().map(|j| j.theta2_rad).collect();
+            let v: Vec<f64> = s.iter().map(|j| j.omega2_rad_s).collect();
+            d.energy(&q, &v)
+        })
+        .collect();
+    // Scale: the largest kinetic energy of the swing (the potential's zero is arbitrary).
+    let peak_ke = log
+        .samples
+        .iter()
+        .zip(&energy)
+        .map(|(s, e)| {
+            let q: Vec<f64> = s.iter().map(|j| j.theta2_rad).collect();
+            e - d.energy(&q, &[0.0, 0.0])
+        })
+        .fold(0.0, f64::max);
+    let drift = energy
+        .iter()
+        .map(|e| (e - energy[0]).abs())
+        .fold(0.0, f64::max)
+        / peak_ke;
+    let euler = {
+        let mut s = scn.clone();
+        s.stepping.method = Method::Euler;
+        max_error(&s, &r).0
+    };
+    println!(
+        "two-link 90°/90° release, 2 s at 1 ms: max |q − q_ref| {err:.3e} rad (Euler {euler:.3e} rad; \
+         reference self-check {ref_err:.1e} rad); max energy drift {:.3e} % of the peak kinetic energy {peak_ke:.3} J",
+        100.0 * drift
+    );
+    assert!(ref_err < 1e-7, "{ref_err}");
+    assert!(err < 1e-3, "{err} rad");
+    assert!(drift < 1e-3, "{drift}");
+    assert!(euler > 10.0 * err, "the Euler step must be the coarse one");
+}
+
+#[test]
+fn the_error_estimate_tracks_the_true_error_and_warns_when_the_step_is_too_coarse() {
+    // A regular (non-chaotic) swing: 45°/45°, where errors add up roughly linearly.
+    let mut scn = scenario::load(&at("scenarios/two_link_release.toml")).unwrap();
+    for j in &mut scn.joints {
+        j.q0 = std::f64::consts::FRAC_PI_4;
+    }
+    let r = reference(&scn, 1e-5);
+    for (method, dt) in [
+        (Method::Euler, 1e-3),
+        (Method::Euler, 2.5e-4),
+        (Method::Extrapolated { order: 2 }, 1e-3),
+        (Method::Extrapolated { order: 4 }, 1e-3),
+        (Method::Extrapolated { order: 4 }, 4e-3),
+    ] {
+        let mut s = scn.clone();
+        s.stepping.method = method;
+        s.stepping.estimate_every_n_steps = 1;
+        s.dt_s = dt;
+        let rr: Vec<Vec<f64>> = if dt < 1e-3 {
+            reference(&s, 2.5e-5)
+        } else {
+            r.iter().step_by((dt / 1e-3) as usize).cloned().collect()
+        };
+        let (err, log) = max_error(&s, &rr);
+        let acc = log.accuracy.unwrap();
+        let est = acc.accumulated_rad().unwrap();
+        println!(
+            "{method:?} at {dt} s: true max error {err:.3e} rad, accumulated estimate {est:.3e} rad \
+             (largest local {:.2e}), warns at 1e-3: {}",
+            acc.local_max_rad,
+            acc.warns(1e-3)
+        );
+        // Never an underestimate by more than 2×; for the Euler step (which estimates
+        // its own error) within a factor 3 of the truth. The extrapolated methods' is the
+        // error of the order K−1 companion, so an upper bound that is loose at low K.
+        assert!(est > 0.5 * err, "{method:?} {dt}: {est} vs {err}");
+        if method == Method::Euler {
+            assert!(est < 3.0 * err, "{method:?} {dt}: {est} vs {err}");
+        }
+        assert_eq!(acc.warns(1e-3), est > 1e-3);
+    }
+}
