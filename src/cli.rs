@@ -158,6 +158,37 @@ pub enum Command {
         #[arg(long, default_value_t = 5)]
         repeat: usize,
     },
+    /// Work–precision of the stepping methods on a free arm (no actuators or patient):
+    /// max joint-angle error against an independent reference (recursive Newton–Euler +
+    /// RK4) vs wall time, per method and step; writes DIR/<name>.workprec.{json,csv,png}.
+    Workprec {
+        /// The scenario file (TOML) of a free arm, e.g. scenarios/chain7_release.toml.
+        scenario: PathBuf,
+        /// Comma-separated methods: euler, extrapolated-K (K = 2..8), adaptive-TOL.
+        #[arg(
+            long,
+            default_value = "euler,extrapolated-2,extrapolated-4,extrapolated-6,adaptive-1e-8"
+        )]
+        methods: String,
+        /// Comma-separated steps, s (each a multiple of the smallest).
+        #[arg(long, default_value = "0.008,0.004,0.002,0.001,0.0005,0.00025")]
+        dts: String,
+        /// The reference's RK4 step, s.
+        #[arg(long, default_value_t = 1e-5)]
+        reference_step_s: f64,
+        /// Timed repetitions per row (the median is reported).
+        #[arg(long, default_value_t = 3)]
+        repeat: usize,
+        /// Output folder.
+        #[arg(long, default_value = "runs")]
+        out: PathBuf,
+        /// Also write the report's JSON here.
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// Only write the reference trajectory (CSV, one row per ms) here and stop.
+        #[arg(long)]
+        export_reference: Option<PathBuf>,
+    },
 }
 
 /// Where meshes are looked for, and what a missing one means.
@@ -282,6 +313,25 @@ pub fn main(cli: Cli) -> Result<ExitCode> {
             print!("{}", report.table());
             Ok(ExitCode::SUCCESS)
         }
+        Command::Workprec {
+            scenario,
+            methods,
+            dts,
+            reference_step_s,
+            repeat,
+            out,
+            json,
+            export_reference,
+        } => cmd_workprec(
+            &scenario,
+            &methods,
+            &dts,
+            reference_step_s,
+            repeat,
+            &out,
+            json.as_deref(),
+            export_reference.as_deref(),
+        ),
     }
 }
 
@@ -671,4 +721,55 @@ fn check_scenario(path: &Path, meshes: &MeshArgs) -> Result<String> {
         ));
     }
     Ok(s)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn cmd_workprec(
+    path: &Path,
+    methods: &str,
+    dts: &str,
+    reference_step_s: f64,
+    repeat: usize,
+    out: &Path,
+    json: Option<&Path>,
+    export_reference: Option<&Path>,
+) -> Result<ExitCode> {
+    let scn = scenario::load(path)?;
+    if !(reference_step_s > 0.0 && reference_step_s.is_finite()) {
+        anyhow::bail!("--reference-step-s must be positive, not {reference_step_s}");
+    }
+    if let Some(p) = export_reference {
+        let text = crate::workprec::Report::reference_csv(&scn, 1e-3, reference_step_s);
+        std::fs::write(p, text).with_context(|| format!("{}: cannot write", p.display()))?;
+        println!(
+            "reference trajectory (RNEA + RK4 at {reference_step_s} s, every 1 ms) written to {}",
+            p.display()
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
+    let methods = methods
+        .split(',')
+        .map(|m| crate::workprec::parse_method(m.trim()))
+        .collect::<Result<Vec<_>>>()?;
+    let dts = dts
+        .split(',')
+        .map(|d| {
+            d.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|v| *v > 0.0 && v.is_finite())
+                .with_context(|| format!("--dts: '{d}' is not a positive number of seconds"))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let report = crate::workprec::measure(&scn, &methods, &dts, reference_step_s, repeat)?;
+    print!("{}", report.table());
+    for p in report.write(out)? {
+        println!("wrote {}", p.display());
+    }
+    if let Some(p) = json {
+        let text = serde_json::to_string_pretty(&report.json())?;
+        std::fs::write(p, text).with_context(|| format!("{}: cannot write", p.display()))?;
+        println!("wrote {}", p.display());
+    }
+    Ok(ExitCode::SUCCESS)
 }

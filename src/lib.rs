@@ -42,3 +42,4 @@ pub mod stepping;
 pub mod summary;
 pub mod sweep;
 pub mod thesis;
+pub mod workprec;
