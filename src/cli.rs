@@ -343,10 +343,19 @@ fn print_run_line(scn: &scenario::Scenario, wall_s: f64, samples: usize) {
         scn.n_steps(),
         scn.dt_s,
         scn.substeps,
-        scn.coupling,
+        scn.base_coupling(),
         wall_s,
         samples
     );
+}
+
+/// The run's accuracy line, and its warning on standard error.
+fn print_accuracy(scn: &scenario::Scenario, log: &runner::RunLog) {
+    let (line, warning) = summary::accuracy_lines(scn, log);
+    println!("{line}");
+    if let Some(w) = warning {
+        eprintln!("warning: {w}");
+    }
 }
 
 /// Lists the files a run wrote (the summary last, as it was written).
@@ -438,6 +447,7 @@ fn cmd_run(path: &Path, opts: &RunOptions) -> Result<ExitCode> {
         eprintln!("warning: {w}");
     }
     print_run_line(&scn, wall, written.samples);
+    print_accuracy(&scn, log);
     for e in &written.events {
         println!(
             "event at t = {:.4} s: {}: {}",
@@ -480,6 +490,7 @@ fn cmd_run_patient(scn: &scenario::Scenario, opts: &RunOptions, every: usize) ->
     let events = output::safety_events(&safety, log.times_s.last().copied().unwrap_or(0.0), "");
     output::write_run(&files, "svasim", &log, &json, events)?;
     print_run_line(scn, wall, log.times_s.len());
+    print_accuracy(scn, &log);
     print!("{}", summary::steady_table(&cmp));
     print!("{}", crate::metrics::table(scn, &safety));
     if let Some(r) = &reference {

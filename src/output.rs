@@ -623,6 +623,11 @@ impl Sink for RunWriter {
         Ok(())
     }
 
+    fn accuracy(&mut self, report: &crate::stepping::AccuracyReport) -> Result<(), SinkError> {
+        self.summary.accuracy = Some(*report);
+        Ok(())
+    }
+
     fn event(&mut self, event: &Event) -> Result<(), SinkError> {
         self.events_total += 1;
         if self.events.len() < SUMMARY_EVENTS {

@@ -272,7 +272,8 @@ pub fn summary_json(
         "duration_s": scn.duration_s,
         "dt_s": scn.dt_s,
         "substeps": scn.substeps,
-        "coupling": format!("{:?}", scn.coupling),
+        "coupling": format!("{:?}", scn.base_coupling()),
+        "stepping": stepping_json(scn, log),
         "steps": scn.n_steps(),
         "samples": samples,
         "wall_time_s": wall_time_s,
@@ -283,4 +284,63 @@ pub fn summary_json(
         o.extend(crate::metrics::patient_json(scn, log, report, reference));
     }
     out
+}
+
+/// The stepping method and what the run estimated of its own error.
+pub fn stepping_json(scn: &Scenario, log: &RunLog) -> Value {
+    let st = &scn.stepping;
+    let mut v = json!({
+        "method": st.method.name(),
+        "order": st.method.order(),
+        "warn_error_rad": st.warn_error_rad,
+    });
+    if let crate::stepping::Method::Adaptive { tolerance_rad, .. } = st.method {
+        v["tolerance_rad"] = tolerance_rad.into();
+    }
+    if let Some(a) = &log.accuracy {
+        v["error_estimate"] = json!({
+            "accumulated_rad": a.accumulated_rad(),
+            "local_max_rad": a.local_max_rad,
+            "estimated_steps": a.estimated_steps,
+            "steps": a.steps,
+            "base_substeps": a.base_substeps,
+            "splits": a.splits,
+            "unresolved_steps": a.unresolved,
+            "warning": a.warns(st.warn_error_rad),
+        });
+    }
+    v
+}
+
+/// One line on the run's accuracy, and a warning when the estimate is past the scenario's
+/// threshold (or an adaptive step could not meet its tolerance).
+pub fn accuracy_lines(scn: &Scenario, log: &RunLog) -> (String, Option<String>) {
+    let st = &scn.stepping;
+    let Some(a) = &log.accuracy else {
+        return (format!("stepping: {} (order {})", st.method.name(), st.method.order()), None);
+    };
+    let est = a.accumulated_rad();
+    let line = format!(
+        "stepping: {} (order {}), {:.1} base substeps per step; error estimate: accumulated {} (largest local {:.2e} rad, {} of {} steps estimated)",
+        st.method.name(),
+        st.method.order(),
+        a.base_substeps as f64 / a.steps.max(1) as f64,
+        est.map_or("not estimated".into(), |e| format!("{e:.2e} rad")),
+        a.local_max_rad,
+        a.estimated_steps,
+        a.steps
+    );
+    let warning = a.warns(st.warn_error_rad).then(|| {
+        let mut w = format!(
+            "{}: the estimated joint-angle error {} exceeds integration.warn_error_rad = {} rad: the step is too coarse for this run (use a smaller integration.dt_s, or method = \"extrapolated\" / \"adaptive\")",
+            scn.source.display(),
+            est.map_or("?".into(), |e| format!("{e:.2e} rad")),
+            st.warn_error_rad
+        );
+        if a.unresolved > 0 {
+            w += &format!("; {} adaptive steps did not reach the tolerance at 1/1024 of the step", a.unresolved);
+        }
+        w
+    });
+    (line, warning)
 }
