@@ -81,6 +81,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import tomllib
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -95,6 +96,8 @@ GRAVITY = (0.0, 0.0, -9.81)
 TARGET_ERROR_RAD = 1e-3
 # Runs are timed in segments of about this much stepping (see `timed`).
 SEGMENT_S = 4e-3
+# MuJoCo's instability warnings: on any of them mj_step resets the data to qpos0 and goes on.
+UNSTABLE = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS")
 # Time grid resolution used to find the common grid of dt and the reference spacing.
 TICK_S = 1e-9
 
@@ -224,7 +227,9 @@ def model_checks(model, urdf_path, armature_before):
             "link": name,
             "mass_urdf": want["mass"],
             "mass_mujoco": float(model.body_mass[bid]),
-            "com_abs_diff_m": float(np.max(np.abs(model.body_ipos[bid] - want["com"]))),
+            # a massless link's centre of mass means nothing (MuJoCo puts it anywhere)
+            "com_abs_diff_m": (float(np.max(np.abs(model.body_ipos[bid] - want["com"])))
+                               if want["mass"] > 0 else None),
             "inertia_abs_diff": float(np.max(np.abs(inertia - want["inertia"]))),
             "inertia_rel_diff": float(np.max(np.abs(inertia - want["inertia"]))
                                       / max(np.max(np.abs(want["inertia"])), 1e-300)),
@@ -278,7 +283,7 @@ def print_checks(checks):
         if b.get("missing_in_mujoco"):
             print(f"| {b['link']} | | missing in MuJoCo | | | |")
             continue
-        print(f"| {b['link']} | {b['mass_urdf']:g} | {b['mass_mujoco']:g} | {b['com_abs_diff_m']:.1e} "
+        print(f"| {b['link']} | {b['mass_urdf']:g} | {b['mass_mujoco']:g} | {fmt(b['com_abs_diff_m'], '.1e')} "
               f"| {b['inertia_abs_diff']:.1e} | {b['inertia_rel_diff']:.1e} |")
     print("\n| joint | qposadr | damping URDF | dof_damping | friction URDF | frictionloss "
           "| armature compiled → used | max abs Δorigin | max abs Δaxis | limited |")
@@ -342,13 +347,11 @@ def qpos_columns(model, names):
 
 
 def read_scenario(path, model, urdf):
-    """Apply a svasim scenario's physics to the MuJoCo model; returns (q0, qd0, notes).
+    """Apply a svasim scenario's physics to the MuJoCo model; returns (q0, qd0, duration, notes).
 
     svasim's `workprec` runs the URDF as the scenario amends it (`gravity_m_s2`,
     `[joints.X] damping_nms_per_rad`, `q0_rad`, `qd0_rad_s`), so MuJoCo must too.
     """
-    import tomllib  # Python >= 3.11
-
     with open(path, "rb") as f:
         scn = tomllib.load(f)
     notes = []
@@ -375,7 +378,7 @@ def read_scenario(path, model, urdf):
         if "damping_preset" in jf:
             notes.append(f"WARNING: {name} uses damping_preset {jf['damping_preset']!r}, "
                          "which this script cannot resolve: MuJoCo keeps the URDF damping")
-    return q0, qd0, notes
+    return q0, qd0, scn.get("duration_s"), notes
 
 
 # ---------------------------------------------------------------------------------
@@ -436,26 +439,32 @@ def timed(run, repeat, min_time_s):
     return result, float(runs.min(axis=0).sum()), float(np.median(runs.sum(axis=1))), len(runs)
 
 
+def unstable(d):
+    """Whether MuJoCo flagged the run unstable (and so reset it to qpos0 mid-run)."""
+    return any(d.warning[int(getattr(mujoco.mjtWarning, w))].number for w in UNSTABLE)
+
+
 def rollout_run(m, x0, nsteps, step_stride, ngrid, qcols, roller, chunk):
     """One run of mujoco.rollout, in segments of `chunk` steps (each a C++ loop with no
-    Python between steps); q on the grid and the wall time of each segment."""
+    Python between steps); (q on the grid, diverged) and the wall time of each segment."""
     d = mujoco.MjData(m)
     buf = np.zeros((1, chunk, x0.shape[1]))
     q = np.empty((ngrid, len(qcols)))
     q[0] = x0[0, qcols]
-    walls, done = [], 0
+    walls, done, diverged = [], 0, False
     while done < nsteps:
         n = min(chunk, nsteps - done)
         t0 = time.perf_counter()
         roller.rollout([m], [d], x0, None, skip_checks=True, nstep=n, state=buf[:, :n])
         walls.append(time.perf_counter() - t0)
+        diverged |= unstable(d)  # each rollout call clears the warnings
         # buf[0, i] is the state after step done+i+1; keep the ones on the grid
         steps = np.arange(done + 1, done + n + 1)
         on_grid = steps[steps % step_stride == 0]
         q[on_grid // step_stride] = buf[0, on_grid - done - 1][:, qcols]
         x0 = buf[:, n - 1].copy()
         done += n
-    return q, np.array(walls)
+    return (q, diverged), np.array(walls)
 
 
 def python_loop_run(m, q0, qd0, step_stride, ngrid, cols, chunk):
@@ -475,7 +484,7 @@ def python_loop_run(m, q0, qd0, step_stride, ngrid, cols, chunk):
                 step(m, d)
             q[k] = qpos
         walls.append(time.perf_counter() - t0)
-    return q[:, cols], np.array(walls)
+    return (q[:, cols], unstable(d)), np.array(walls)
 
 
 def segment_steps(m, x0, roller, target_s=SEGMENT_S):
@@ -491,25 +500,17 @@ def segment_steps(m, x0, roller, target_s=SEGMENT_S):
     return max(1, int(target_s / (best / n)))
 
 
-def python_call_overhead_us(nsteps=20_000):
-    """µs that a Python loop adds to each mj_step call, on a model with nothing to compute:
-    the loop against one rollout of as many steps, each at its best of 5."""
+def python_call_overhead_us(roller, nsteps=20_000, min_time_s=0.2):
+    """µs that the Python loop adds to each step, on a model with nothing to compute: the
+    loop against mujoco.rollout, both timed as the runs are (`timed`, one sample a step)."""
     m = mujoco.MjModel.from_xml_string("<mujoco/>")
-    d = mujoco.MjData(m)
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     x0 = np.zeros((1, mujoco.mj_stateSize(m, spec)))
-    buf = np.zeros((1, nsteps, x0.shape[1]))
-    roller = mujoco.rollout.Rollout(nthread=0)
-    step = mujoco.mj_step
-    loop = inside = math.inf
-    for _ in range(5):
-        t0 = time.perf_counter()
-        for _ in range(nsteps):
-            step(m, d)
-        loop = min(loop, time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        roller.rollout([m], [d], x0, None, skip_checks=True, nstep=nsteps, state=buf)
-        inside = min(inside, time.perf_counter() - t0)
+    cols = np.zeros(0, dtype=int)
+    chunk = segment_steps(m, x0, roller)
+    _, inside, _, _ = timed(lambda: rollout_run(m, x0, nsteps, 1, nsteps + 1, cols, roller, chunk),
+                            3, min_time_s)
+    _, loop, _, _ = timed(lambda: python_loop_run(m, [], [], 1, nsteps + 1, cols, chunk), 3, min_time_s)
     return (loop - inside) / nsteps * 1e6
 
 
@@ -517,14 +518,15 @@ def time_to_target(rows, target=TARGET_ERROR_RAD, wall_key="wall_s"):
     """Wall time at which the error-vs-wall curve first reaches `target`, log-log interpolated
     between the two runs that bracket it: (value, how, upper bound). When even the cheapest
     run is below the target the value is unknown but at most that run's wall time."""
-    pts = sorted((r[wall_key], r["max_error_rad"]) for r in rows if r.get(wall_key))
+    pts = sorted((r[wall_key], math.inf if r.get("diverged") else r["max_error_rad"])
+                 for r in rows if r.get(wall_key))
     if not pts:
         return None, "no runs", None
     if pts[0][1] <= target:
         return None, "all below", pts[0][0]
     for (w0, e0), (w1, e1) in zip(pts, pts[1:]):
         if e0 > target >= e1:
-            if e1 <= 0.0:
+            if e1 <= 0.0 or math.isinf(e0):  # no slope to interpolate on
                 return w1, "at bracket end", w1
             frac = (math.log(target) - math.log(e0)) / (math.log(e1) - math.log(e0))
             return math.exp(math.log(w0) + frac * (math.log(w1) - math.log(w0))), "interpolated", None
@@ -598,7 +600,8 @@ def print_rows(rows):
     print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         py = r.get("wall_s_python_loop")
-        print(f"| {r['engine']} | {r['method']} | {r['dt_s']:g} | {r['max_error_rad']:.3e} "
+        err = "diverged" if r.get("diverged") else f"{r['max_error_rad']:.3e}"
+        print(f"| {r['engine']} | {r['method']} | {r['dt_s']:g} | {err} "
               f"| {r['wall_s']:.4g} | {r['wall_s'] / r['steps'] * 1e6:.3g} | {r['steps_per_s']:.3g} "
               f"| {fmt(py, '.4g')} | {fmt(py and py / r['steps'] * 1e6, '.3g')} |")
     print()
@@ -681,6 +684,8 @@ def main():
 
 
 def compare(ap, args, tmp):
+    # An unstable run would print one warning per timed repeat; d.warning tells it instead.
+    mujoco.set_mju_user_warning(lambda msg: None)
     model, armature_before = load_model(args.urdf, args.euler_damping)
     print(f"# MuJoCo {mujoco.__version__} on {args.urdf}\n")
     print(f"Machine: {cpu_name()}, {os.cpu_count()} cores; Python {platform.python_version()}, "
@@ -690,13 +695,10 @@ def compare(ap, args, tmp):
     notes = []
     scenario_duration = None
     if args.scenario:
-        q0, qd0, notes = read_scenario(args.scenario, model, args.urdf)
-        import tomllib
-        with open(args.scenario, "rb") as f:
-            scenario_duration = tomllib.load(f).get("duration_s")
+        q0, qd0, scenario_duration, notes = read_scenario(args.scenario, model, args.urdf)
 
     # The reference: given, made here by MuJoCo, or svasim's independent one.
-    reference_source = args.reference
+    reference_source, reference_is_svasims = args.reference, False
     if not args.reference and args.make_reference:
         names = [model.joint(i).name for i in range(model.njnt)]  # qpos order
         cols = qpos_columns(model, names)
@@ -718,7 +720,7 @@ def compare(ap, args, tmp):
         path = os.path.join(tmp, "svasim_reference.csv")
         if not svasim_reference(args, path):
             sys.exit("no reference: svasim could not export one; give --reference or --make-reference")
-        args.reference = path
+        args.reference, reference_is_svasims = path, True
         reference_source = "svasim workprec --export-reference (its RNEA + RK4, independent of both engines' steppers)"
         print(f"Reference: {reference_source}.\n")
 
@@ -746,8 +748,8 @@ def compare(ap, args, tmp):
     checks["damping_used"] = [float(v) for v in model.dof_damping]
     print_checks(checks)
 
-    overhead = python_call_overhead_us()
     roller = mujoco.rollout.Rollout(nthread=0)  # on this thread: one trajectory, no pool
+    overhead = python_call_overhead_us(roller)
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     qpos_in_state = 1 + cols  # a FULLPHYSICS state is time, qpos, qvel, ...
     rows = []
@@ -757,6 +759,7 @@ def compare(ap, args, tmp):
         for dt in [float(v) for v in args.dts.split(",")]:
             grid = common_grid(dt, spacing)
             step_stride, row_stride = grid_ratio(grid, dt), grid_ratio(grid, spacing)
+            # up to the last common grid time within the reference (its end when dt divides it)
             ngrid = int(math.floor(duration / grid + 1e-9)) + 1
             nsteps = (ngrid - 1) * step_stride
             want = q_ref[::row_stride][:ngrid]
@@ -766,7 +769,7 @@ def compare(ap, args, tmp):
             x0 = np.zeros((1, mujoco.mj_stateSize(m, spec)))
             mujoco.mj_getState(m, d, x0[0], spec)
             chunk = min(nsteps, segment_steps(m, x0, roller))
-            q, best, median, runs = timed(
+            (q, diverged), best, median, runs = timed(
                 lambda: rollout_run(m, x0, nsteps, step_stride, ngrid, qpos_in_state, roller, chunk),
                 args.repeat, args.min_time)
             wall = best if args.stat == "best" else median
@@ -775,6 +778,7 @@ def compare(ap, args, tmp):
                 "method": name,
                 "dt_s": dt,
                 "max_error_rad": float(np.max(np.abs(q - want))),
+                "diverged": diverged,
                 "wall_s": wall,
                 "steps_per_s": nsteps / wall,
                 "segment_steps": chunk,
@@ -786,7 +790,7 @@ def compare(ap, args, tmp):
                 "timing": "mujoco.rollout",
             }
             if not args.no_python_loop:
-                q_py, best, median, _ = timed(
+                (q_py, _), best, median, _ = timed(
                     lambda: python_loop_run(m, q0, qd0, step_stride, ngrid, cols, chunk),
                     args.repeat, args.min_time)
                 row["wall_s_python_loop"] = best if args.stat == "best" else median
@@ -796,7 +800,7 @@ def compare(ap, args, tmp):
     svasim_reference_label = None
     if args.svasim:
         found, svasim_reference_label = svasim_rows(args, tmp)
-        if found and svasim_reference_label and "svasim" not in reference_source:
+        if found and svasim_reference_label and not reference_is_svasims:
             print(f"> note: svasim's rows are measured against its own reference "
                   f"({svasim_reference_label}), MuJoCo's against {args.reference}\n")
         rows += found
@@ -816,10 +820,15 @@ def compare(ap, args, tmp):
           f"MuJoCo wall = {args.stat} of ≥ {args.repeat} runs (≥ {args.min_time:g} s of runs)\n")
     print_rows(rows)
     print_targets(targets)
-    worst = max((r.get("rollout_vs_loop_max_diff_rad", 0.0) for r in rows), default=0.0)
+    worst = max((r.get("rollout_vs_loop_max_diff_rad", 0.0) for r in rows if not r.get("diverged")),
+                default=0.0)
     print(f"MuJoCo's wall is mujoco.rollout (a C++ loop, no Python between steps). A Python loop "
-          f"of mj_step costs {overhead:.2f} µs more per call (measured on an empty model); its "
+          f"of mj_step costs {overhead:.2f} µs more per step (on an empty model, with one qpos copy "
+          f"a step as at dt ≥ 1 ms); its "
           f"trajectories match the rollout's to {worst:.1e} rad. Model compilation is not timed.")
+    if any(r.get("diverged") for r in rows):
+        print("'diverged': MuJoCo found the run unstable and reset it to qpos0 mid-run "
+              "(its error counts as infinite in the time to 1e-3 rad).")
     if any(r["engine"] == "svasim" for r in rows):
         print("svasim's wall is the median of its runs, each a whole `runner::run` (set-up included); "
               "use --stat median for like-for-like ratios.")

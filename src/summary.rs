@@ -317,7 +317,14 @@ pub fn stepping_json(scn: &Scenario, log: &RunLog) -> Value {
 pub fn accuracy_lines(scn: &Scenario, log: &RunLog) -> (String, Option<String>) {
     let st = &scn.stepping;
     let Some(a) = &log.accuracy else {
-        return (format!("stepping: {} (order {})", st.method.name(), st.method.order()), None);
+        return (
+            format!(
+                "stepping: {} (order {})",
+                st.method.name(),
+                st.method.order()
+            ),
+            None,
+        );
     };
     let est = a.accumulated_rad();
     let line = format!(

@@ -96,7 +96,7 @@ fn resolve_stepping(
         if given {
             return Err(err(
                 path,
-                &format!("integration.{key}"),
+                format!("integration.{key}"),
                 format!("applies to method = {methods} only"),
             ));
         }

@@ -190,7 +190,9 @@ fn the_same_controller_runs_unchanged_on_sim_mock_replay_and_udp() {
         let sim_last = sim.samples[199][0].control.tau_nm;
         if !log.events.is_empty()
             || (mean / 0.005 - 1.0).abs() >= 0.25
-            || !((last - sim_last).abs() < 0.1 * 0.005)
+            // NaN (no period 199) counts as a failed attempt too.
+            || (last - sim_last).abs().is_nan()
+            || (last - sim_last).abs() >= 0.1 * 0.005
         {
             return Err(format!(
                 "events {:?}, τ̂ {mean}, τ̂(199) {last} vs sim {sim_last}, drive: {} periods, \

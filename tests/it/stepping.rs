@@ -145,18 +145,21 @@ fn a_run_reports_its_error_estimate_and_warns_on_standard_error_when_the_step_is
         .replace("../robots/", &format!("{}/", at("robots").display()))
         .replace("duration_s = 2.0", "duration_s = 0.5");
     for (name, method, warns) in [("fine", "extrapolated", false), ("coarse", "euler", true)] {
-        let t = text.replace("dt_s = 0.001", &format!("dt_s = 0.001\nmethod = \"{method}\""));
+        let t = text.replace(
+            "dt_s = 0.001",
+            &format!("dt_s = 0.001\nmethod = \"{method}\""),
+        );
         let p = crate::common::write(&dir, &format!("{name}.toml"), &t);
         let out = dir.join(name);
-        let (ok, stdout, stderr) = crate::common::svasim(&[
-            "run",
-            p.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ]);
+        let (ok, stdout, stderr) =
+            crate::common::svasim(&["run", p.to_str().unwrap(), "--out", out.to_str().unwrap()]);
         assert!(ok, "{stderr}");
         assert!(stdout.contains(&format!("stepping: {method}")), "{stdout}");
-        assert_eq!(stderr.contains("exceeds integration.warn_error_rad"), warns, "{stderr}");
+        assert_eq!(
+            stderr.contains("exceeds integration.warn_error_rad"),
+            warns,
+            "{stderr}"
+        );
         let json: serde_json::Value = serde_json::from_str(
             &std::fs::read_to_string(out.join("chain7_release.summary.json")).unwrap(),
         )
@@ -174,16 +177,31 @@ fn stepping_options_that_do_not_fit_the_method_are_refused_with_their_key() {
         .unwrap()
         .replace("../robots/", &format!("{}/", at("robots").display()));
     for (extra, key, why) in [
-        ("method = \"euler\"\norder = 4", "integration.order", "applies to method"),
-        ("coupling = \"trapezoidal\"", "integration.coupling", "applies to method = \"euler\""),
+        (
+            "method = \"euler\"\norder = 4",
+            "integration.order",
+            "applies to method",
+        ),
+        (
+            "coupling = \"trapezoidal\"",
+            "integration.coupling",
+            "applies to method = \"euler\"",
+        ),
         ("order = 9", "integration.order", "outside 2..=8"),
-        ("method = \"adaptive\"\ntolerance_rad = -1e-6", "integration.tolerance_rad", ""),
+        (
+            "method = \"adaptive\"\ntolerance_rad = -1e-6",
+            "integration.tolerance_rad",
+            "",
+        ),
         ("method = \"rk45\"", "integration.method", ""),
         ("warn_error_rad = 0.0", "integration.warn_error_rad", ""),
     ] {
         let t = base.replace("dt_s = 0.001", &format!("dt_s = 0.001\n{extra}"));
         let p = crate::common::write(&dir, "bad.toml", &t);
         let e = scenario::load(&p).unwrap_err().to_string();
-        assert!(e.contains("bad.toml") && e.contains(key) && e.contains(why), "{extra}: {e}");
+        assert!(
+            e.contains("bad.toml") && e.contains(key) && e.contains(why),
+            "{extra}: {e}"
+        );
     }
 }
