@@ -13,6 +13,7 @@ mod csv;
 mod read;
 mod rrd;
 mod scene;
+mod sink;
 mod stream;
 
 use std::ffi::OsString;
@@ -265,14 +266,23 @@ impl TempFile {
     /// Syncs the temporary file and renames it over the target.
     pub(crate) fn commit(mut self) -> Result<(), RecordError> {
         let path = self.target.clone();
-        sync_file(&self.tmp)
-            .and_then(|()| fs::rename(&self.tmp, &path))
-            .map_err(|source| write_error(&path, source))?;
+        sync_file(&self.tmp).map_err(|source| write_error(&path, source))?;
+        // Replacing a file frees its blocks: 6–12 ms for the 10 MB recording of a 10 s run
+        // on ext4. Holding the old file open defers that to its last close, which is done
+        // on a thread of its own (once the new file is in place) so the run does not wait.
+        let old = fs::File::open(&path).ok();
+        fs::rename(&self.tmp, &path).map_err(|source| write_error(&path, source))?;
         self.committed = true;
         // Makes the rename itself durable. Best effort: not every platform or file system
         // can sync a directory, and the data is already complete on disk.
         if let Ok(d) = fs::File::open(&self.dir) {
             let _ = d.sync_all();
+        }
+        if let Some(old) = old {
+            // Should no thread start, the old file is closed (and freed) right here.
+            let _ = std::thread::Builder::new()
+                .name("svasim_free_old".into())
+                .spawn(move || drop(old));
         }
         Ok(())
     }

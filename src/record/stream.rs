@@ -10,7 +10,7 @@ use rerun::blueprint::{
     TimeSeriesView, Vertical,
 };
 use rerun::external::re_uri::RedapUri;
-use rerun::sink::{FileSink, GrpcSink};
+use rerun::sink::{GrpcSink, LogSink};
 use rerun::{
     ApplicationId, Asset3D, Boxes3D, Capsules3D, Color, Cylinders3D, Ellipsoids3D, EntityPath,
     FillMode, Quaternion, RecordingStream, RecordingStreamBuilder, Scalars, SeriesLines, TextLog,
@@ -19,6 +19,7 @@ use rerun::{
 
 use super::rrd::{check_footer, ROWS_PER_CHUNK, SIM_TIME, STEP};
 use super::scene::{Layout, Pose, Scene, ShapeKind, ViewKind};
+use super::sink::{ErrorSlot, RrdFileSink};
 use super::{one_line, RecordError, TempFile};
 
 /// How to install the viewer, for messages.
@@ -102,6 +103,8 @@ fn is_executable(p: &Path) -> bool {
 /// ever left under the target's name.
 pub struct RrdStream {
     rec: Option<RecordingStream>,
+    /// The file writer's first error, if any (read once the stream is closed).
+    writer_error: Option<ErrorSlot>,
     /// What errors name: the target file, or the viewer.
     name: PathBuf,
     file: Option<TempFile>,
@@ -219,19 +222,31 @@ impl RrdStream {
         if let Some(l) = &layout.blueprint {
             builder = builder.with_blueprint(blueprint(l));
         }
-        let rec = match (&file, grpc) {
-            (Some(f), None) => builder.save(&f.tmp),
-            (Some(f), Some(g)) => {
-                let sink = FileSink::new(&f.tmp).map_err(|e| rerun_error(one_line(e)))?;
-                builder.set_sinks((sink, g))
+        let (sink, writer_error) = match &file {
+            Some(f) => {
+                let (sink, slot) =
+                    RrdFileSink::create(&f.tmp).map_err(|e| rerun_error(one_line(e)))?;
+                (Some(sink), Some(slot))
             }
-            (None, Some(g)) => builder.set_sinks((g,)),
-            (None, None) => return Err(invalid("no file and no viewer to record to".into())),
+            None => (None, None),
+        };
+        let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
+        if let Some(f) = sink {
+            sinks.push(Box::new(f));
         }
-        .map_err(|e| rerun_error(one_line(e)))?;
+        if let Some(g) = grpc {
+            sinks.push(Box::new(g));
+        }
+        if sinks.is_empty() {
+            return Err(invalid("no file and no viewer to record to".into()));
+        }
+        let rec = builder
+            .set_sinks(sinks)
+            .map_err(|e| rerun_error(one_line(e)))?;
 
         let mut stream = RrdStream {
             rec: Some(rec),
+            writer_error,
             name,
             file,
             has_viewer: viewer_url.is_some(),
@@ -482,6 +497,13 @@ impl RrdStream {
         // Dropping the last handle shuts down the batcher and the file writer thread, which
         // writes the footer; only then is the file complete.
         drop(rec);
+        if let Some(e) = self
+            .writer_error
+            .as_ref()
+            .and_then(|slot| slot.lock().unwrap_or_else(|p| p.into_inner()).take())
+        {
+            return Err(self.rerun_error(e));
+        }
         if let Some(file) = self.file.take() {
             check_footer(&file.tmp).map_err(|reason| {
                 self.rerun_error(format!(
