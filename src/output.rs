@@ -528,6 +528,7 @@ impl RunWriter {
                 scene,
                 blueprint: Some(layout(&names)),
                 sequence_timeline: None,
+                expected_rows: Some(scn.n_steps() / every.max(1) + 1),
             };
             Some(RrdStream::create(&target, "svasim", &scn.name, &layout)?)
         } else {

@@ -17,12 +17,21 @@ pub const SIM_TIME: &str = "sim_time";
 /// logging every n-th step).
 pub const STEP: &str = "step";
 
-/// Rows per `send_columns` call: large enough that per-call overhead vanishes (logging row
-/// by row costs ~85 µs per step) and that rerun's file writer, which keeps a few kB of
-/// index per chunk until the footer is written, grows by only ~20 kB per simulated second
-/// of a 4-joint arm at 1 kHz; small enough that one chunk (≈1.5 MB) is all a run buffers.
-/// 4096 is also the chunk size rerun compacts to.
-pub(super) const ROWS_PER_CHUNK: usize = 4096;
+/// Rows per chunk (one `Chunk` per entity, sent together): rerun's encoder spends about
+/// 100 µs on every chunk whatever its size (it re-parses each chunk's schema and indexes it
+/// for the footer), so at 4096 rows the chunk overhead was a quarter of its time on the
+/// 4-joint arm, and row-by-row logging cost 85 µs per step. 16384 rows of that arm buffer
+/// about 6 MB, which is all a run holds however long it is; rerun's writer keeps a few kB of
+/// index per chunk until it writes the footer.
+pub(super) const ROWS_PER_CHUNK: usize = 16384;
+
+/// The smallest chunk sent before the end of a run of known length (see
+/// `RrdStream::chunk_is_due`): below this the chunk overhead outweighs the wait it saves.
+pub(super) const TAIL_ROWS: usize = 512;
+
+/// Near the end of a run of known length, a chunk is sent once it is this many times larger
+/// than what is still to come.
+pub(super) const TAIL_RATIO: usize = 4;
 
 /// The canonical form rerun gives an entity path, as used for the keys of
 /// [`super::read_rrd`]: a leading `/`, parts separated by single slashes, special
@@ -90,6 +99,7 @@ fn write_rrd_on(
             })
             .collect(),
         sequence_timeline: timeline.map(str::to_string),
+        expected_rows: Some(log.times_s.len()),
         ..Default::default()
     };
     let target = RrdTarget {

@@ -54,7 +54,9 @@ impl RrdFileSink {
         let writeback = Writeback::of(&file);
         let encoder = Encoder::new_eager(
             CrateVersion::LOCAL,
-            EncodingOptions::PROTOBUF_COMPRESSED,
+            // Uncompressed: LZ4 was over half of the writer's time (20 ms per 10 s of the
+            // 4-joint arm), for files 1.7× smaller.
+            EncodingOptions::PROTOBUF_UNCOMPRESSED,
             file,
         )
         .map_err(|e| e.to_string())?;

@@ -1,23 +1,35 @@
 //! A rerun recording written as the run goes: static geometry and the blueprint first, then
-//! rows buffered into columns and sent (`send_columns`) every [`ROWS_PER_CHUNK`] rows, so a
-//! run of any length holds at most one chunk in memory and logs at a few hundred ns a row.
+//! rows buffered into columns and sent as one chunk per entity every [`ROWS_PER_CHUNK`] rows,
+//! so a run of any length holds at most one chunk in memory and logs at about 0.3 µs a row
+//! (the 4-joint arm's 33 entities). The chunks are built directly from the column buffers
+//! with rerun's public `Chunk` API rather than through `send_columns`, which copied every
+//! value and sorted every chunk by time (the rows are already in order): 1.2 µs a row.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Duration;
 
 use rerun::blueprint::{
     Blueprint, ContainerLike, Horizontal, Spatial3DView, Tabs, TextLogView, TimePanel,
     TimeSeriesView, Vertical,
 };
+use rerun::components::{RotationQuat, Translation3D};
+use rerun::external::arrow::array::{
+    Array as _, FixedSizeBinaryArray, FixedSizeListArray, Float32Array, Float64Array, ListArray,
+};
+use rerun::external::arrow::buffer::{Buffer, OffsetBuffer};
+use rerun::external::arrow::datatypes::{DataType, Field};
+use rerun::external::nohash_hasher::IntMap;
 use rerun::external::re_uri::RedapUri;
+use rerun::log::{Chunk, ChunkComponents, ChunkId, RowId};
 use rerun::sink::{GrpcSink, LogSink};
 use rerun::{
     ApplicationId, Asset3D, Boxes3D, Capsules3D, Color, Cylinders3D, Ellipsoids3D, EntityPath,
     FillMode, Quaternion, RecordingStream, RecordingStreamBuilder, Scalars, SeriesLines, TextLog,
-    TimeColumn, Transform3D, ViewCoordinates,
+    TimeColumn, TimelineName, Transform3D, ViewCoordinates,
 };
 
-use super::rrd::{check_footer, ROWS_PER_CHUNK, SIM_TIME, STEP};
+use super::rrd::{check_footer, ROWS_PER_CHUNK, SIM_TIME, STEP, TAIL_RATIO, TAIL_ROWS};
 use super::scene::{Layout, Pose, Scene, ShapeKind, ViewKind};
 use super::sink::{ErrorSlot, RrdFileSink};
 use super::{one_line, RecordError, TempFile};
@@ -74,6 +86,10 @@ pub struct RecordingLayout {
     /// Index rows on this sequence timeline alone instead of `sim_time` and `step` (for data
     /// that is not a time series, such as impedance against frequency).
     pub sequence_timeline: Option<String>,
+    /// How many rows will be pushed, if known. The last chunks are then made smaller and
+    /// smaller, so that finishing waits for the encoding of a few hundred rows rather than
+    /// of a whole chunk.
+    pub expected_rows: Option<usize>,
 }
 
 /// The `rerun` executable on `PATH`, if there is one.
@@ -111,12 +127,17 @@ pub struct RrdStream {
     has_viewer: bool,
     series: Vec<EntityPath>,
     moving: Vec<EntityPath>,
+    /// Rows pushed so far, and how many are expected in all.
+    pushed: usize,
+    expected_rows: Option<usize>,
     times: Vec<f64>,
     steps: Vec<i64>,
     sequence_timeline: Option<String>,
     scalars: Vec<Vec<f64>>,
-    translations: Vec<Vec<[f32; 3]>>,
-    rotations: Vec<Vec<[f32; 4]>>,
+    /// Per moving body, x, y, z of each row.
+    translations: Vec<Vec<f32>>,
+    /// Per moving body, x, y, z, w of each row.
+    rotations: Vec<Vec<f32>>,
 }
 
 fn f32x3(v: [f64; 3]) -> [f32; 3] {
@@ -139,6 +160,54 @@ fn transform(p: &Pose) -> Transform3D {
 fn strict(path: &str) -> Result<EntityPath, String> {
     EntityPath::parse_strict(path)
         .map_err(|err| format!("bad entity path {path:?}: {}", one_line(err)))
+}
+
+/// A list column of one fixed-size list per row (a translation, a quaternion, …) from the
+/// rows' flattened `f32` components, in the arrow type rerun gives component `C`.
+fn fixed_list_column<C: rerun::Loggable>(
+    values: Vec<f32>,
+    offsets: &OffsetBuffer<i32>,
+) -> ListArray {
+    let DataType::FixedSizeList(item, size) = C::arrow_datatype() else {
+        unreachable!("rerun's translation and quaternion are fixed-size lists of f32")
+    };
+    let inner = FixedSizeListArray::new(item, size, Arc::new(Float32Array::from(values)), None);
+    ListArray::new(
+        Arc::new(Field::new_list_field(inner.data_type().clone(), true)),
+        offsets.clone(),
+        Arc::new(inner),
+        None,
+    )
+}
+
+/// Row ids for the chunks of one send: consecutive ids counting up from one fresh id, as
+/// rerun numbers the rows of a chunk, built as the big-endian bytes rerun stores (one
+/// allocation for all the chunks, each a slice of it).
+struct RowIds {
+    all: FixedSizeBinaryArray,
+    rows: usize,
+    next: usize,
+}
+
+impl RowIds {
+    fn new(rows: usize, chunks: usize) -> Self {
+        let first = RowId::new().as_tuid().as_u128();
+        let mut bytes = Vec::with_capacity(16 * rows * chunks);
+        for k in 0..(rows * chunks) as u128 {
+            bytes.extend_from_slice(&(first + k).to_be_bytes());
+        }
+        RowIds {
+            all: FixedSizeBinaryArray::new(16, Buffer::from_vec(bytes), None),
+            rows,
+            next: 0,
+        }
+    }
+
+    fn next_chunk(&mut self) -> FixedSizeBinaryArray {
+        let ids = self.all.slice(self.next * self.rows, self.rows);
+        self.next += 1;
+        ids
+    }
 }
 
 impl RrdStream {
@@ -251,10 +320,12 @@ impl RrdStream {
             file,
             has_viewer: viewer_url.is_some(),
             scalars: vec![Vec::with_capacity(ROWS_PER_CHUNK); series.len()],
-            translations: vec![Vec::with_capacity(ROWS_PER_CHUNK); moving.len()],
-            rotations: vec![Vec::with_capacity(ROWS_PER_CHUNK); moving.len()],
+            translations: vec![Vec::with_capacity(3 * ROWS_PER_CHUNK); moving.len()],
+            rotations: vec![Vec::with_capacity(4 * ROWS_PER_CHUNK); moving.len()],
             series,
             moving,
+            pushed: 0,
+            expected_rows: layout.expected_rows,
             times: Vec::with_capacity(ROWS_PER_CHUNK),
             steps: Vec::with_capacity(ROWS_PER_CHUNK),
             sequence_timeline: layout.sequence_timeline.clone(),
@@ -364,8 +435,9 @@ impl RrdStream {
     }
 
     /// Appends one row: its step index and time, one value per series and one pose per
-    /// moving body (in the layout's order). Every [`ROWS_PER_CHUNK`] rows the columns are
-    /// sent. Times are stored as whole nanoseconds; poses as rerun's f32.
+    /// moving body (in the layout's order). Every [`ROWS_PER_CHUNK`] rows (more often
+    /// towards the end when the layout says how many rows to expect) the columns are sent.
+    /// Times are stored as whole nanoseconds; poses as rerun's f32.
     pub fn push(
         &mut self,
         step: i64,
@@ -397,27 +469,107 @@ impl RrdStream {
             col.push(v);
         }
         for (k, p) in poses.iter().enumerate() {
-            self.translations[k].push(f32x3(p.translation_m));
-            self.rotations[k].push(f32x4(p.rotation_xyzw));
+            self.translations[k].extend(f32x3(p.translation_m));
+            self.rotations[k].extend(f32x4(p.rotation_xyzw));
         }
-        if self.times.len() >= ROWS_PER_CHUNK {
+        self.pushed += 1;
+        if self.chunk_is_due() {
             self.send()?;
         }
         Ok(())
     }
 
+    /// Whether the buffered rows make a chunk: [`ROWS_PER_CHUNK`] of them, or, near the end
+    /// of a run of known length, at least [`TAIL_ROWS`] and [`TAIL_RATIO`] times as many as
+    /// are still to come. The writer encodes a row several times faster than the simulation
+    /// makes one, so each of these shrinking chunks is about encoded by the time the next is
+    /// sent, and finishing waits only for the last few hundred rows (5 ms on the 4-joint
+    /// arm, where a whole last chunk took 10–20 ms).
+    fn chunk_is_due(&self) -> bool {
+        let buffered = self.times.len();
+        if buffered >= ROWS_PER_CHUNK {
+            return true;
+        }
+        match self.expected_rows {
+            Some(n) => {
+                let to_come = n.saturating_sub(self.pushed);
+                buffered >= TAIL_ROWS && buffered >= TAIL_RATIO * to_come
+            }
+            None => false,
+        }
+    }
+
     /// Sends the buffered rows as one chunk per entity.
     fn send(&mut self) -> Result<(), RecordError> {
-        if self.times.is_empty() {
+        let n = self.steps.len();
+        if n == 0 {
             return Ok(());
         }
         let rec = self.rec().clone();
-        // Time columns hold their data behind `Arc`s, so cloning them per entity is cheap.
-        let timelines: Vec<TimeColumn> = match &self.sequence_timeline {
+        let timelines = self.time_columns()?;
+        let rows = ROWS_PER_CHUNK.max(n);
+        // Every column is built straight from its buffer (no copy, no per-value conversion),
+        // and all entities share the list offsets: one value per row.
+        let offsets = OffsetBuffer::<i32>::from_lengths(std::iter::repeat_n(1, n));
+        let mut row_ids = RowIds::new(n, self.series.len() + self.moving.len());
+        let name = self.name.clone();
+        let mut chunk = |entity: &EntityPath, components: ChunkComponents| {
+            Chunk::new(
+                ChunkId::new(),
+                entity.clone(),
+                // Rows are pushed in time order and get increasing ids: sorted as built.
+                Some(true),
+                row_ids.next_chunk(),
+                timelines.clone(),
+                components,
+            )
+            .map(|c| rec.send_chunk(c))
+            .map_err(|e| RecordError::Rerun {
+                path: name.clone(),
+                message: one_line(e),
+            })
+        };
+        let scalars = Scalars::descriptor_scalars();
+        for (col, entity) in self.scalars.iter_mut().zip(&self.series) {
+            let values = std::mem::replace(col, Vec::with_capacity(rows));
+            let list = ListArray::new(
+                Arc::new(Field::new_list_field(DataType::Float64, true)),
+                offsets.clone(),
+                Arc::new(Float64Array::from(values)),
+                None,
+            );
+            chunk(entity, [(scalars.clone(), list)].into_iter().collect())?;
+        }
+        let (translation, quaternion) = (
+            Transform3D::descriptor_translation(),
+            Transform3D::descriptor_quaternion(),
+        );
+        for k in 0..self.moving.len() {
+            let t = std::mem::replace(&mut self.translations[k], Vec::with_capacity(3 * rows));
+            let q = std::mem::replace(&mut self.rotations[k], Vec::with_capacity(4 * rows));
+            let components = [
+                (
+                    translation.clone(),
+                    fixed_list_column::<Translation3D>(t, &offsets),
+                ),
+                (
+                    quaternion.clone(),
+                    fixed_list_column::<RotationQuat>(q, &offsets),
+                ),
+            ];
+            chunk(&self.moving[k], components.into_iter().collect())?;
+        }
+        Ok(())
+    }
+
+    /// The buffered rows' time columns (emptying the buffers): `sim_time` and `step`, or the
+    /// layout's sequence timeline alone. They hold their data behind `Arc`s, so each
+    /// entity's chunk shares them.
+    fn time_columns(&mut self) -> Result<IntMap<TimelineName, TimeColumn>, RecordError> {
+        let columns = match &self.sequence_timeline {
             Some(name) => {
                 self.times.clear();
-                let timeline =
-                    rerun::TimelineName::try_new(name).map_err(|e| self.rerun_error(e))?;
+                let timeline = TimelineName::try_new(name).map_err(|e| self.rerun_error(e))?;
                 vec![TimeColumn::new_sequence(timeline, self.steps.drain(..))]
             }
             None => vec![
@@ -425,29 +577,10 @@ impl RrdStream {
                 TimeColumn::new_sequence(STEP, self.steps.drain(..)),
             ],
         };
-        for (col, entity) in self.scalars.iter_mut().zip(&self.series) {
-            let columns = Scalars::new(col.drain(..))
-                .columns_of_unit_batches()
-                .map_err(|e| RecordError::Rerun {
-                    path: self.name.clone(),
-                    message: one_line(e),
-                })?;
-            rec.send_columns(entity.clone(), timelines.clone(), columns)
-                .map_err(|e| RecordError::Rerun {
-                    path: self.name.clone(),
-                    message: one_line(e),
-                })?;
-        }
-        for k in 0..self.moving.len() {
-            let columns = Transform3D::update_fields()
-                .with_many_translation(self.translations[k].drain(..))
-                .with_many_quaternion(self.rotations[k].drain(..).map(Quaternion::from_xyzw))
-                .columns_of_unit_batches()
-                .map_err(|e| self.rerun_error(e))?;
-            rec.send_columns(self.moving[k].clone(), timelines.clone(), columns)
-                .map_err(|e| self.rerun_error(e))?;
-        }
-        Ok(())
+        Ok(columns
+            .into_iter()
+            .map(|c| (*c.timeline().name(), c))
+            .collect())
     }
 
     /// Logs a text entry at `entity_path` (e.g. `events/limits`) at this step and time, with a
@@ -565,4 +698,24 @@ fn blueprint(layout: &Layout) -> Blueprint {
         .with_auto_layout(false)
         .with_auto_views(false)
         .with_time_panel(TimePanel::new().with_timeline(SIM_TIME))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn row_ids_are_rerun_row_ids_counting_up_across_chunks() {
+        let mut ids = RowIds::new(3, 2);
+        let (a, b) = (ids.next_chunk(), ids.next_chunk());
+        assert_eq!(a.data_type(), &<RowId as rerun::Loggable>::arrow_datatype());
+        let all: Vec<RowId> = [a, b]
+            .iter()
+            .flat_map(|c| RowId::slice_from_arrow(c).to_vec())
+            .collect();
+        assert_eq!(all.len(), 6);
+        for w in all.windows(2) {
+            assert_eq!(w[1], w[0].next(), "{all:?}");
+        }
+    }
 }
