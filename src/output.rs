@@ -351,6 +351,7 @@ pub fn scene(model: &ArmModel, drawn: &[Vec<DrawnVisual>]) -> Scene {
     Scene {
         root: WORLD.into(),
         bodies,
+        arrows: Vec::new(),
     }
 }
 
@@ -598,7 +599,13 @@ impl Sink for RunWriter {
             self.poses.clear();
             self.poses
                 .extend(self.moving.iter().map(|&l| pose(&frame.link_poses[l])));
-            rrd.push(frame.step as i64, frame.t_s, &self.scalars, &self.poses)?;
+            rrd.push(
+                frame.step as i64,
+                frame.t_s,
+                &self.scalars,
+                &self.poses,
+                &[],
+            )?;
         }
         if let Some(csv) = &mut self.csv {
             self.csv_row.clear();

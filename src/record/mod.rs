@@ -24,13 +24,15 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 pub use self::csv::{write_csv, CsvStream};
 pub use self::read::{
-    read_rrd, read_rrd_scalars, read_rrd_scalars_indexed, RrdContents, StaticShape, TextEntry,
-    TransformRow,
+    read_rrd, read_rrd_scalars, read_rrd_scalars_indexed, ArrowRow, RrdContents, StaticShape,
+    TextEntry, TransformRow,
 };
 pub use self::rrd::{
     canonical_entity_path, entity_path_of, write_rrd, write_rrd_indexed, SIM_TIME, STEP,
 };
-pub use self::scene::{Body, Layout, Pose, Scene, Shape, ShapeKind, View, ViewKind};
+pub use self::scene::{
+    Arrow, ArrowSpec, Body, Layout, Pose, Scene, Shape, ShapeKind, View, ViewKind,
+};
 pub use self::stream::{
     viewer_on_path, RecordingLayout, RrdStream, RrdTarget, SeriesSpec, Viewer, VIEWER_INSTALL,
 };

@@ -10,8 +10,8 @@ use rerun::external::re_log_encoding::DecoderApp;
 use rerun::external::re_sdk_types::blueprint::archetypes::ViewBlueprint;
 use rerun::log::{Chunk, LogMsg};
 use rerun::{
-    Asset3D, Boxes3D, Capsules3D, ComponentIdentifier, Cylinders3D, Ellipsoids3D, Scalars, TextLog,
-    TimelineName, Transform3D,
+    Arrows3D, Asset3D, Boxes3D, Capsules3D, ComponentIdentifier, Cylinders3D, Ellipsoids3D,
+    Scalars, TextLog, TimelineName, Transform3D,
 };
 
 use super::rrd::{check_footer, SIM_TIME, STEP};
@@ -30,6 +30,19 @@ pub struct TransformRow {
     pub quaternion: Option<[f32; 4]>,
     /// Scale, as stored.
     pub scale: Option<[f32; 3]>,
+}
+
+/// One logged arrow (`Arrows3D`, the first of its row).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArrowRow {
+    /// [`SIM_TIME`] in seconds.
+    pub t_s: Option<f64>,
+    /// [`STEP`].
+    pub step: Option<i64>,
+    /// Origin, m (as stored: f32).
+    pub origin: Option<[f32; 3]>,
+    /// Vector, m (as stored: f32).
+    pub vector: [f32; 3],
 }
 
 /// Static geometry found at an entity.
@@ -88,6 +101,8 @@ pub struct RrdContents {
     pub scalars: BTreeMap<String, Vec<(f64, f64)>>,
     /// Every `Transform3D` row, static first, then by time (stably).
     pub transforms: BTreeMap<String, Vec<TransformRow>>,
+    /// Every temporal `Arrows3D` row, by time (stably).
+    pub arrows: BTreeMap<String, Vec<ArrowRow>>,
     /// Static geometry.
     pub shapes: BTreeMap<String, Vec<StaticShape>>,
     /// Text log entries, in recorded order.
@@ -202,8 +217,8 @@ fn read_scalars_on(
     Ok(out)
 }
 
-/// Reads a whole recording: scalars (as [`read_rrd_scalars`]), transforms, static shapes,
-/// text entries and the blueprint's views.
+/// Reads a whole recording: scalars (as [`read_rrd_scalars`]), transforms, arrows, static
+/// shapes, text entries and the blueprint's views.
 pub fn read_rrd(path: &Path) -> Result<RrdContents, RecordError> {
     let mut out = RrdContents {
         scalars: read_rrd_scalars(path)?,
@@ -212,6 +227,8 @@ pub fn read_rrd(path: &Path) -> Result<RrdContents, RecordError> {
     let translation = Transform3D::descriptor_translation().component;
     let quaternion = Transform3D::descriptor_quaternion().component;
     let scale = Transform3D::descriptor_scale().component;
+    let vectors = Arrows3D::descriptor_vectors().component;
+    let origins = Arrows3D::descriptor_origins().component;
     let text = TextLog::descriptor_text().component;
     let level = TextLog::descriptor_level().component;
     let view_class = ViewBlueprint::descriptor_class_identifier().component;
@@ -257,6 +274,21 @@ pub fn read_rrd(path: &Path) -> Result<RrdContents, RecordError> {
                 });
             }
         }
+        if has(vectors) && !chunk.is_static() {
+            let t = times_of(chunk, SIM_TIME, vectors);
+            let k = times_of(chunk, STEP, vectors);
+            let o: Vec<Option<[f32; 3]>> = column(chunk, origins);
+            let rows = out.arrows.entry(entity.clone()).or_default();
+            for (r, v) in column::<3>(chunk, vectors).into_iter().enumerate() {
+                let Some(vector) = v else { continue };
+                rows.push(ArrowRow {
+                    t_s: t.get(r).copied().flatten().map(|ns| ns as f64 / 1e9),
+                    step: k.get(r).copied().flatten(),
+                    origin: o.get(r).copied().flatten(),
+                    vector,
+                });
+            }
+        }
         if has(text) {
             let t = times_of(chunk, SIM_TIME, text);
             let texts: Vec<String> = chunk
@@ -290,6 +322,12 @@ pub fn read_rrd(path: &Path) -> Result<RrdContents, RecordError> {
     for rows in out.transforms.values_mut() {
         rows.sort_by(|a, b| {
             let key = |r: &TransformRow| r.t_s.unwrap_or(f64::NEG_INFINITY);
+            key(a).total_cmp(&key(b))
+        });
+    }
+    for rows in out.arrows.values_mut() {
+        rows.sort_by(|a, b| {
+            let key = |r: &ArrowRow| r.t_s.unwrap_or(f64::NEG_INFINITY);
             key(a).total_cmp(&key(b))
         });
     }

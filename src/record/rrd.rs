@@ -112,7 +112,7 @@ fn write_rrd_on(
         for (v, s) in row.iter_mut().zip(&log.series) {
             *v = s.values[k];
         }
-        stream.push(k as i64, t, &row, &[])?;
+        stream.push(k as i64, t, &row, &[], &[])?;
     }
     // Events (safety verdicts, …) as text entries at the time they happened.
     for e in &log.events {

@@ -85,6 +85,27 @@ pub struct Body {
     pub shapes: Vec<Shape>,
 }
 
+/// An arrow drawn anew at every row (e.g. a force at its point of application): its entity
+/// and look are fixed, its origin and vector come with each row.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArrowSpec {
+    /// Entity path, e.g. `world/cuffs/forearm`.
+    pub entity_path: String,
+    /// Colour, 8-bit RGBA (not premultiplied).
+    pub rgba: [u8; 4],
+    /// Shaft radius, m.
+    pub radius_m: f64,
+}
+
+/// One row's arrow: where it starts and what it points to, both in the scene's frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Arrow {
+    /// Origin, m.
+    pub origin_m: [f64; 3],
+    /// The vector from the origin to the tip, m.
+    pub vector_m: [f64; 3],
+}
+
 /// Everything three-dimensional a recording shows.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Scene {
@@ -93,6 +114,8 @@ pub struct Scene {
     pub root: String,
     /// The bodies.
     pub bodies: Vec<Body>,
+    /// Arrows; each row gives one [`Arrow`] per spec, in this order.
+    pub arrows: Vec<ArrowSpec>,
 }
 
 impl Scene {

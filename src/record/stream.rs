@@ -13,7 +13,7 @@ use rerun::blueprint::{
     Blueprint, ContainerLike, Horizontal, Spatial3DView, Tabs, TextLogView, TimePanel,
     TimeSeriesView, Vertical,
 };
-use rerun::components::{RotationQuat, Translation3D};
+use rerun::components::{Position3D, RotationQuat, Translation3D, Vector3D};
 use rerun::external::arrow::array::{
     Array as _, FixedSizeBinaryArray, FixedSizeListArray, Float32Array, Float64Array, ListArray,
 };
@@ -24,13 +24,13 @@ use rerun::external::re_uri::RedapUri;
 use rerun::log::{Chunk, ChunkComponents, ChunkId, RowId};
 use rerun::sink::{GrpcSink, LogSink};
 use rerun::{
-    ApplicationId, Asset3D, Boxes3D, Capsules3D, Color, Cylinders3D, Ellipsoids3D, EntityPath,
-    FillMode, Quaternion, RecordingStream, RecordingStreamBuilder, Scalars, SeriesLines, TextLog,
-    TimeColumn, TimelineName, Transform3D, ViewCoordinates,
+    ApplicationId, Arrows3D, Asset3D, Boxes3D, Capsules3D, Color, Cylinders3D, Ellipsoids3D,
+    EntityPath, FillMode, Quaternion, RecordingStream, RecordingStreamBuilder, Scalars,
+    SeriesLines, TextLog, TimeColumn, TimelineName, Transform3D, ViewCoordinates,
 };
 
 use super::rrd::{check_footer, ROWS_PER_CHUNK, SIM_TIME, STEP, TAIL_RATIO, TAIL_ROWS};
-use super::scene::{Layout, Pose, Scene, ShapeKind, ViewKind};
+use super::scene::{Arrow, Layout, Pose, Scene, ShapeKind, ViewKind};
 use super::sink::{ErrorSlot, RrdFileSink};
 use super::{one_line, RecordError, TempFile};
 
@@ -127,6 +127,7 @@ pub struct RrdStream {
     has_viewer: bool,
     series: Vec<EntityPath>,
     moving: Vec<EntityPath>,
+    arrows: Vec<EntityPath>,
     /// Rows pushed so far, and how many are expected in all.
     pushed: usize,
     expected_rows: Option<usize>,
@@ -138,6 +139,10 @@ pub struct RrdStream {
     translations: Vec<Vec<f32>>,
     /// Per moving body, x, y, z, w of each row.
     rotations: Vec<Vec<f32>>,
+    /// Per arrow, x, y, z of each row's origin.
+    arrow_origins: Vec<Vec<f32>>,
+    /// Per arrow, x, y, z of each row's vector.
+    arrow_vectors: Vec<Vec<f32>>,
 }
 
 fn f32x3(v: [f64; 3]) -> [f32; 3] {
@@ -255,6 +260,12 @@ impl RrdStream {
             .moving()
             .map(|b| unique(&b.entity_path))
             .collect::<Result<Vec<_>, _>>()?;
+        let arrows = layout
+            .scene
+            .arrows
+            .iter()
+            .map(|a| unique(&a.entity_path))
+            .collect::<Result<Vec<_>, _>>()?;
 
         let viewer_url = match &target.viewer {
             Viewer::None => None,
@@ -322,8 +333,11 @@ impl RrdStream {
             scalars: vec![Vec::with_capacity(ROWS_PER_CHUNK); series.len()],
             translations: vec![Vec::with_capacity(3 * ROWS_PER_CHUNK); moving.len()],
             rotations: vec![Vec::with_capacity(4 * ROWS_PER_CHUNK); moving.len()],
+            arrow_origins: vec![Vec::with_capacity(3 * ROWS_PER_CHUNK); arrows.len()],
+            arrow_vectors: vec![Vec::with_capacity(3 * ROWS_PER_CHUNK); arrows.len()],
             series,
             moving,
+            arrows,
             pushed: 0,
             expected_rows: layout.expected_rows,
             times: Vec::with_capacity(ROWS_PER_CHUNK),
@@ -356,6 +370,16 @@ impl RrdStream {
             .map_err(err)?;
         }
         let scene = &layout.scene;
+        for (spec, entity) in scene.arrows.iter().zip(&self.arrows) {
+            let [r, g, b, a] = spec.rgba;
+            rec.log_static(
+                entity.clone(),
+                &Arrows3D::update_fields()
+                    .with_colors([Color::from_unmultiplied_rgba(r, g, b, a)])
+                    .with_radii([spec.radius_m as f32]),
+            )
+            .map_err(err)?;
+        }
         if !scene.root.is_empty() {
             let root = strict(&scene.root).map_err(|reason| RecordError::InvalidLog {
                 path: self.name.clone(),
@@ -434,16 +458,18 @@ impl RrdStream {
         Ok(())
     }
 
-    /// Appends one row: its step index and time, one value per series and one pose per
-    /// moving body (in the layout's order). Every [`ROWS_PER_CHUNK`] rows (more often
-    /// towards the end when the layout says how many rows to expect) the columns are sent.
-    /// Times are stored as whole nanoseconds; poses as rerun's f32.
+    /// Appends one row: its step index and time, one value per series, one pose per moving
+    /// body and one arrow per arrow spec (in the layout's order). Every [`ROWS_PER_CHUNK`]
+    /// rows (more often towards the end when the layout says how many rows to expect) the
+    /// columns are sent. Times are stored as whole nanoseconds; poses and arrows as rerun's
+    /// f32.
     pub fn push(
         &mut self,
         step: i64,
         t_s: f64,
         scalars: &[f64],
         poses: &[Pose],
+        arrows: &[Arrow],
     ) -> Result<(), RecordError> {
         if !(t_s.is_finite() && t_s.abs() < MAX_ABS_TIME_S) {
             return Err(RecordError::InvalidLog {
@@ -451,15 +477,21 @@ impl RrdStream {
                 reason: format!("sample time {t_s} s cannot be recorded"),
             });
         }
-        if scalars.len() != self.scalars.len() || poses.len() != self.moving.len() {
+        if scalars.len() != self.scalars.len()
+            || poses.len() != self.moving.len()
+            || arrows.len() != self.arrows.len()
+        {
             return Err(RecordError::InvalidLog {
                 path: self.name.clone(),
                 reason: format!(
-                    "a row has {} values and {} poses for {} series and {} moving bodies",
+                    "a row has {} values, {} poses and {} arrows for {} series, {} moving bodies \
+                     and {} arrows",
                     scalars.len(),
                     poses.len(),
+                    arrows.len(),
                     self.scalars.len(),
-                    self.moving.len()
+                    self.moving.len(),
+                    self.arrows.len()
                 ),
             });
         }
@@ -471,6 +503,10 @@ impl RrdStream {
         for (k, p) in poses.iter().enumerate() {
             self.translations[k].extend(f32x3(p.translation_m));
             self.rotations[k].extend(f32x4(p.rotation_xyzw));
+        }
+        for (k, a) in arrows.iter().enumerate() {
+            self.arrow_origins[k].extend(f32x3(a.origin_m));
+            self.arrow_vectors[k].extend(f32x3(a.vector_m));
         }
         self.pushed += 1;
         if self.chunk_is_due() {
@@ -511,7 +547,7 @@ impl RrdStream {
         // Every column is built straight from its buffer (no copy, no per-value conversion),
         // and all entities share the list offsets: one value per row.
         let offsets = OffsetBuffer::<i32>::from_lengths(std::iter::repeat_n(1, n));
-        let mut row_ids = RowIds::new(n, self.series.len() + self.moving.len());
+        let mut row_ids = RowIds::new(n, self.series.len() + self.moving.len() + self.arrows.len());
         let name = self.name.clone();
         let mut chunk = |entity: &EntityPath, components: ChunkComponents| {
             Chunk::new(
@@ -558,6 +594,22 @@ impl RrdStream {
                 ),
             ];
             chunk(&self.moving[k], components.into_iter().collect())?;
+        }
+        let (origins, vectors) = (
+            Arrows3D::descriptor_origins(),
+            Arrows3D::descriptor_vectors(),
+        );
+        for k in 0..self.arrows.len() {
+            let o = std::mem::replace(&mut self.arrow_origins[k], Vec::with_capacity(3 * rows));
+            let v = std::mem::replace(&mut self.arrow_vectors[k], Vec::with_capacity(3 * rows));
+            let components = [
+                (
+                    origins.clone(),
+                    fixed_list_column::<Position3D>(o, &offsets),
+                ),
+                (vectors.clone(), fixed_list_column::<Vector3D>(v, &offsets)),
+            ];
+            chunk(&self.arrows[k], components.into_iter().collect())?;
         }
         Ok(())
     }
@@ -702,7 +754,54 @@ fn blueprint(layout: &Layout) -> Blueprint {
 
 #[cfg(test)]
 mod tests {
+    use super::super::scene::ArrowSpec;
+    use super::super::test_util::scratch_dir;
     use super::*;
+
+    #[test]
+    fn arrows_come_back_one_per_row_at_their_times() {
+        let dir = scratch_dir("arrows");
+        let path = dir.join("a.rrd");
+        let layout = RecordingLayout {
+            scene: Scene {
+                arrows: vec![ArrowSpec {
+                    entity_path: "world/cuffs/forearm".into(),
+                    rgba: [255, 0, 0, 255],
+                    radius_m: 0.01,
+                }],
+                ..Default::default()
+            },
+            expected_rows: Some(3),
+            ..Default::default()
+        };
+        let target = RrdTarget {
+            file: Some(path.clone()),
+            ..Default::default()
+        };
+        let mut s = RrdStream::create(&target, "svasim-test", "t", &layout).unwrap();
+        let arrow = |k: f64| Arrow {
+            origin_m: [k, 0.5, -1.0],
+            vector_m: [0.25 * k, -k, 2.0],
+        };
+        for k in 0..3 {
+            s.push(2 * k, 0.5 * k as f64, &[], &[], &[arrow(k as f64)])
+                .unwrap();
+        }
+        // A row must carry one arrow per spec.
+        assert!(s.push(6, 1.5, &[], &[], &[]).is_err());
+        s.finish().unwrap();
+        let rec = super::super::read_rrd(&path).unwrap();
+        let rows = &rec.arrows["/world/cuffs/forearm"];
+        assert_eq!(rows.len(), 3);
+        for (k, r) in rows.iter().enumerate() {
+            let a = arrow(k as f64);
+            assert_eq!(r.t_s, Some(0.5 * k as f64));
+            assert_eq!(r.step, Some(2 * k as i64));
+            assert_eq!(r.origin, Some(a.origin_m.map(|x| x as f32)));
+            assert_eq!(r.vector, a.vector_m.map(|x| x as f32));
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn row_ids_are_rerun_row_ids_counting_up_across_chunks() {
