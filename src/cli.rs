@@ -423,7 +423,12 @@ fn cmd_run_patient(scn: &scenario::Scenario, opts: &RunOptions, every: usize) ->
         log.times_s.len(),
         &cmp,
         wall,
-        Some((&safety, reference.as_ref())),
+        Some((
+            &safety,
+            reference
+                .as_ref()
+                .map(|r| crate::metrics::path_deviation(&log, r)),
+        )),
     );
     json["log_every_n_steps"] = every.into();
     let files = RunFiles::new(&opts.out, &scn.name, scn.output.rrd, scn.output.csv);

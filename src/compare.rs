@@ -206,7 +206,9 @@ pub fn json(scn: &Scenario, variants: &[Variant], reference: Option<&RunLog>) ->
             safety.insert(
                 v.kind.name().into(),
                 Value::Object(crate::metrics::patient_json(
-                    scn, &v.log, &v.safety, reference,
+                    scn,
+                    &v.safety,
+                    reference.map(|r| crate::metrics::path_deviation(&v.log, r)),
                 )),
             );
         }

@@ -18,7 +18,7 @@
 //! All checks read the logged samples in time order; the first violation is the earliest
 //! sample at which any check fails (at the log's resolution).
 
-use crate::runner::RunLog;
+use crate::runner::{CuffSample, PatientSample, RunLog, Sink, SinkError};
 use crate::scenario::Scenario;
 use serde_json::{json, Value};
 
@@ -124,87 +124,127 @@ impl SafetyReport {
     }
 }
 
-/// Evaluates the safety metrics and limits of a run of `scn`.
+/// Evaluates the safety metrics and limits of a run of `scn` kept in memory.
 pub fn evaluate(scn: &Scenario, log: &RunLog) -> SafetyReport {
-    let mut report = SafetyReport::default();
-    let Some(setup) = &scn.patient else {
-        return report;
-    };
-    let t = &log.times_s;
-    let lim = &scn.safety;
-    let mut seen: Vec<String> = Vec::new();
-    let mut flag = |report: &mut SafetyReport, t_s: f64, what: String, value: f64, limit: f64| {
-        if !seen.contains(&what) {
-            seen.push(what.clone());
-            report.violations.push(Violation {
+    let mut monitor = SafetyMonitor::new(scn);
+    for k in 0..log.cuffs.len() {
+        monitor.push(log.times_s[k], &log.cuffs[k], &log.patient[k]);
+    }
+    monitor.finish()
+}
+
+/// The safety metrics and limits evaluated sample by sample as a run goes, so a streamed
+/// run needs no more memory than a short one. [`evaluate`] over a whole log gives the same.
+pub struct SafetyMonitor<'a> {
+    scn: &'a Scenario,
+    report: SafetyReport,
+    seen: Vec<String>,
+    above_force_since: Vec<Option<f64>>,
+    above_pressure_since: Vec<Option<f64>>,
+    /// ∫|F|² dt per cuff, for the RMS.
+    sq: Vec<f64>,
+    /// The previous sample: time, and per cuff the positive power and |F|.
+    prev: Option<(f64, Vec<(f64, f64)>)>,
+    first_t: Option<f64>,
+}
+
+impl<'a> SafetyMonitor<'a> {
+    /// A monitor for the patient of `scn` (it does nothing without one).
+    pub fn new(scn: &'a Scenario) -> Self {
+        let (nc, nj) = scn
+            .patient
+            .as_ref()
+            .map_or((0, 0), |p| (p.cuffs.len(), p.model.joints.len()));
+        SafetyMonitor {
+            scn,
+            report: SafetyReport {
+                cuffs: vec![CuffMetrics::default(); nc],
+                joints: vec![PatientJointMetrics::default(); nj],
+                violations: Vec::new(),
+            },
+            seen: Vec::new(),
+            above_force_since: vec![None; nc],
+            above_pressure_since: vec![None; nc],
+            sq: vec![0.0; nc],
+            prev: None,
+            first_t: None,
+        }
+    }
+
+    fn flag(&mut self, t_s: f64, what: String, value: f64, limit: f64) {
+        if !self.seen.contains(&what) {
+            self.seen.push(what.clone());
+            self.report.violations.push(Violation {
                 t_s,
                 what,
                 value,
                 limit,
             });
         }
-    };
-    report.cuffs = vec![CuffMetrics::default(); setup.cuffs.len()];
-    report.joints = vec![PatientJointMetrics::default(); setup.model.joints.len()];
-    let mut above_force_since: Vec<Option<f64>> = vec![None; setup.cuffs.len()];
-    let mut above_pressure_since: Vec<Option<f64>> = vec![None; setup.cuffs.len()];
-    let mut sq = vec![0.0; setup.cuffs.len()];
-    for k in 0..log.cuffs.len() {
-        let dt = if k > 0 { t[k] - t[k - 1] } else { 0.0 };
+    }
+
+    /// The next logged sample (in time order): each cuff and each patient joint at `t`.
+    pub fn push(&mut self, t: f64, cuffs: &[CuffSample], patient: &[PatientSample]) {
+        let Some(setup) = &self.scn.patient else {
+            return;
+        };
+        let lim = &self.scn.safety;
+        self.first_t.get_or_insert(t);
+        let dt = self.prev.as_ref().map_or(0.0, |p| t - p.0);
+        let mut now = Vec::with_capacity(setup.cuffs.len());
         for (c, cm) in setup.cuffs.iter().enumerate() {
-            let s = &log.cuffs[k][c];
+            let s = &cuffs[c];
             let f = s.force_magnitude_n();
             let p = f / cm.contact_area_cm2;
-            let m = &mut report.cuffs[c];
+            let m = &mut self.report.cuffs[c];
             m.peak_force_n = m.peak_force_n.max(f);
             m.peak_pressure_n_per_cm2 = m.peak_pressure_n_per_cm2.max(p);
             m.peak_torque_nm = m
                 .peak_torque_nm
                 .max(nalgebra::Vector3::from(s.torque_nm).norm());
-            if k > 0 {
-                let prev = &log.cuffs[k - 1][c];
-                m.energy_j += 0.5 * (s.power_w.max(0.0) + prev.power_w.max(0.0)) * dt;
-                sq[c] += 0.5 * (f * f + prev.force_magnitude_n().powi(2)) * dt;
+            // Trapezoidal integrals over the interval since the previous sample.
+            if let Some((_, prev)) = &self.prev {
+                let (prev_power, prev_f) = prev[c];
+                m.energy_j += 0.5 * (s.power_w.max(0.0) + prev_power) * dt;
+                self.sq[c] += 0.5 * (f * f + prev_f * prev_f) * dt;
             }
+            now.push((s.power_w.max(0.0), f));
             let energy = f * f / (2.0 * cm.stiffness_n_per_m);
             m.peak_contact_energy_j = m.peak_contact_energy_j.max(energy);
-            let Some(l) = lim.cuffs.get(c) else {
+            let Some(l) = lim.cuffs.get(c).copied() else {
                 continue;
             };
             let name = &cm.name;
             if f > 2.0 * l.force_limit_n {
-                flag(
-                    &mut report,
-                    t[k],
+                self.flag(
+                    t,
                     format!("cuff {name}: force (transient)"),
                     f,
                     2.0 * l.force_limit_n,
                 );
             }
             if p > 2.0 * l.pressure_limit_n_per_cm2 {
-                flag(
-                    &mut report,
-                    t[k],
+                self.flag(
+                    t,
                     format!("cuff {name}: pressure (transient)"),
                     p,
                     2.0 * l.pressure_limit_n_per_cm2,
                 );
             }
-            for (value, limit, since, what) in [
-                (f, l.force_limit_n, &mut above_force_since[c], "force"),
-                (
-                    p,
-                    l.pressure_limit_n_per_cm2,
-                    &mut above_pressure_since[c],
-                    "pressure",
-                ),
+            for (value, limit, what) in [
+                (f, l.force_limit_n, "force"),
+                (p, l.pressure_limit_n_per_cm2, "pressure"),
             ] {
+                let since = if what == "force" {
+                    &mut self.above_force_since[c]
+                } else {
+                    &mut self.above_pressure_since[c]
+                };
                 if value > limit {
-                    let t0 = *since.get_or_insert(t[k]);
-                    if t[k] - t0 > lim.quasi_static_after_s {
-                        flag(
-                            &mut report,
-                            t[k],
+                    let t0 = *since.get_or_insert(t);
+                    if t - t0 > lim.quasi_static_after_s {
+                        self.flag(
+                            t,
                             format!("cuff {name}: {what} (quasi-static)"),
                             value,
                             limit,
@@ -215,18 +255,18 @@ pub fn evaluate(scn: &Scenario, log: &RunLog) -> SafetyReport {
                 }
             }
             if energy > l.energy_limit_j {
-                flag(
-                    &mut report,
-                    t[k],
+                self.flag(
+                    t,
                     format!("cuff {name}: contact energy"),
                     energy,
                     l.energy_limit_j,
                 );
             }
         }
+        self.prev = Some((t, now));
         for (i, pj) in setup.model.joints.iter().enumerate() {
-            let s = &log.patient[k][i];
-            let m = &mut report.joints[i];
+            let s = &patient[i];
+            let m = &mut self.report.joints[i];
             let [lo, hi] = pj.passive.rom_rad;
             let exc = (lo - s.q_rad).max(s.q_rad - hi).max(0.0);
             m.max_rom_excursion_rad = m.max_rom_excursion_rad.max(exc);
@@ -234,18 +274,16 @@ pub fn evaluate(scn: &Scenario, log: &RunLog) -> SafetyReport {
             m.peak_interaction_torque_nm = m.peak_interaction_torque_nm.max(s.interaction_nm.abs());
             let name = &pj.name;
             if exc > lim.rom_tolerance_rad {
-                flag(
-                    &mut report,
-                    t[k],
+                self.flag(
+                    t,
                     format!("patient {name}: range of motion exceeded (rad past the limit)"),
                     exc,
                     lim.rom_tolerance_rad,
                 );
             }
             if s.qd_rad_s.abs() > lim.joint_speed_limit_rad_s {
-                flag(
-                    &mut report,
-                    t[k],
+                self.flag(
+                    t,
                     format!("patient {name}: speed"),
                     s.qd_rad_s.abs(),
                     lim.joint_speed_limit_rad_s,
@@ -253,9 +291,8 @@ pub fn evaluate(scn: &Scenario, log: &RunLog) -> SafetyReport {
             }
             if let Some(tl) = lim.interaction_torque_limit_nm {
                 if s.interaction_nm.abs() > tl {
-                    flag(
-                        &mut report,
-                        t[k],
+                    self.flag(
+                        t,
                         format!("patient {name}: interaction torque"),
                         s.interaction_nm.abs(),
                         tl,
@@ -264,15 +301,22 @@ pub fn evaluate(scn: &Scenario, log: &RunLog) -> SafetyReport {
             }
         }
     }
-    let span = t.last().copied().unwrap_or(0.0) - t.first().copied().unwrap_or(0.0);
-    for (c, m) in report.cuffs.iter_mut().enumerate() {
-        m.rms_force_n = if span > 0.0 {
-            (sq[c] / span).sqrt()
-        } else {
-            0.0
+
+    /// The report over every sample pushed.
+    pub fn finish(mut self) -> SafetyReport {
+        let span = match (&self.prev, self.first_t) {
+            (Some((last, _)), Some(first)) => last - first,
+            _ => 0.0,
         };
+        for (c, m) in self.report.cuffs.iter_mut().enumerate() {
+            m.rms_force_n = if span > 0.0 {
+                (self.sq[c] / span).sqrt()
+            } else {
+                0.0
+            };
+        }
+        self.report
     }
-    report
 }
 
 fn violation_json(v: &Violation) -> Value {
@@ -375,20 +419,52 @@ pub fn table(scn: &Scenario, r: &SafetyReport) -> String {
 /// How far the hand path of `log` strays from that of `reference` (the same patient
 /// unstrapped) at equal times: (max, RMS) of |x_hand − x_hand,ref|, m.
 pub fn path_deviation(log: &RunLog, reference: &RunLog) -> (f64, f64) {
-    let n = log.hand_m.len().min(reference.hand_m.len());
-    if n == 0 {
-        return (0.0, 0.0);
+    let mut d = PathDeviation::new(&reference.hand_m);
+    for &h in &log.hand_m {
+        d.push(h);
     }
-    let d: Vec<f64> = (0..n)
-        .map(|k| {
-            let a = nalgebra::Vector3::from(log.hand_m[k]);
-            let b = nalgebra::Vector3::from(reference.hand_m[k]);
-            (a - b).norm()
-        })
-        .collect();
-    let max = d.iter().copied().fold(0.0, f64::max);
-    let rms = (d.iter().map(|x| x * x).sum::<f64>() / n as f64).sqrt();
-    (max, rms)
+    d.finish()
+}
+
+/// [`path_deviation`] sample by sample as a run goes, against a reference hand path held in
+/// memory (three numbers per sample).
+#[derive(Debug, Clone)]
+pub struct PathDeviation<'a> {
+    reference: &'a [[f64; 3]],
+    k: usize,
+    max: f64,
+    sum_sq: f64,
+}
+
+impl<'a> PathDeviation<'a> {
+    /// Against `reference`, the hand position at each logged sample of the unstrapped run.
+    pub fn new(reference: &'a [[f64; 3]]) -> Self {
+        PathDeviation {
+            reference,
+            k: 0,
+            max: 0.0,
+            sum_sq: 0.0,
+        }
+    }
+
+    /// The hand position at the next logged sample (samples past the reference's end are
+    /// not compared).
+    pub fn push(&mut self, hand_m: [f64; 3]) {
+        if let Some(r) = self.reference.get(self.k) {
+            let d = (nalgebra::Vector3::from(hand_m) - nalgebra::Vector3::from(*r)).norm();
+            self.max = self.max.max(d);
+            self.sum_sq += d * d;
+            self.k += 1;
+        }
+    }
+
+    /// (max, RMS) over the samples compared, m; (0, 0) if none.
+    pub fn finish(&self) -> (f64, f64) {
+        if self.k == 0 {
+            return (0.0, 0.0);
+        }
+        (self.max, (self.sum_sq / self.k as f64).sqrt())
+    }
 }
 
 /// Whether the patient moves voluntarily (a reach), so that the transparency figures
@@ -400,6 +476,34 @@ pub fn has_reach(scn: &Scenario) -> bool {
             .iter()
             .any(|b| matches!(b, crate::patient::Behaviour::Reach(_)))
     })
+}
+
+/// The hand path of the unassisted reference run (the patient unstrapped) logged every
+/// `every` steps, when the patient reaches: only the hand positions are kept, so a streamed
+/// run with a reach holds 24 bytes per logged sample in memory.
+pub fn reference_hand_path(
+    scn: &Scenario,
+    every: u32,
+) -> Result<Option<Vec<[f64; 3]>>, crate::runner::RunError> {
+    struct Hand(Vec<[f64; 3]>);
+    impl Sink for Hand {
+        fn frame(&mut self, frame: &crate::runner::Frame) -> Result<(), SinkError> {
+            if let Some((_, _, hand)) = frame.patient {
+                self.0.push(hand);
+            }
+            Ok(())
+        }
+    }
+    if !has_reach(scn) {
+        return Ok(None);
+    }
+    let mut hand = Hand(Vec::new());
+    crate::runner::run_with(
+        &scn.without_cuffs(),
+        crate::runner::Logging::Every(every),
+        &mut hand,
+    )?;
+    Ok(Some(hand.0))
 }
 
 /// The unassisted reference run (the patient unstrapped), when the patient reaches.
@@ -415,21 +519,20 @@ pub fn reference_run(scn: &Scenario) -> Result<Option<RunLog>, crate::runner::Ru
     .map(Some)
 }
 
-/// The patient part of a summary: `verdict`, `cuffs`, `patient_joints` and, with a
-/// reference run, `transparency` (`hand_path_deviation_max_m`, `_rms_m`).
+/// The patient part of a summary: `verdict`, `cuffs`, `patient_joints` and, given the hand
+/// path deviation from an unassisted reference run ((max, RMS), m, see
+/// [`path_deviation`]), `transparency` (`hand_path_deviation_max_m`, `_rms_m`).
 pub fn patient_json(
     scn: &Scenario,
-    log: &RunLog,
     report: &SafetyReport,
-    reference: Option<&RunLog>,
+    transparency: Option<(f64, f64)>,
 ) -> serde_json::Map<String, Value> {
     let mut m = serde_json::Map::new();
     m.insert("verdict".into(), verdict_json(report));
     let (cuffs, joints) = metrics_json(scn, report);
     m.insert("cuffs".into(), cuffs);
     m.insert("patient_joints".into(), joints);
-    if let Some(r) = reference {
-        let (max, rms) = path_deviation(log, r);
+    if let Some((max, rms)) = transparency {
         m.insert(
             "transparency".into(),
             json!({"hand_path_deviation_max_m": max, "hand_path_deviation_rms_m": rms}),

@@ -233,16 +233,16 @@ pub fn comparison_json(c: &SteadyComparison) -> Value {
 /// samples the run logged.
 ///
 ///
-/// With a patient, `safety` (its report) and `reference` (the unassisted run, when the
-/// patient reaches) add the top-level `verdict`, `cuffs`, `patient_joints` and
-/// `transparency`.
+/// With a patient, `safety` (its report, and the hand path deviation (max, RMS) from the
+/// unassisted run when the patient reaches) adds the top-level `verdict`, `cuffs`,
+/// `patient_joints` and `transparency`.
 pub fn summary_json(
     scn: &Scenario,
     log: &RunLog,
     samples: usize,
     cmp: &[SteadyComparison],
     wall_time_s: f64,
-    safety: Option<(&crate::metrics::SafetyReport, Option<&RunLog>)>,
+    safety: Option<(&crate::metrics::SafetyReport, Option<(f64, f64)>)>,
 ) -> Value {
     let mut joints = serde_json::Map::new();
     for (j, js) in scn.joints.iter().enumerate() {
@@ -279,8 +279,8 @@ pub fn summary_json(
         "complete": true,
         "joints": Value::Object(joints),
     });
-    if let (Some((report, reference)), Value::Object(o)) = (safety, &mut out) {
-        o.extend(crate::metrics::patient_json(scn, log, report, reference));
+    if let (Some((report, transparency)), Value::Object(o)) = (safety, &mut out) {
+        o.extend(crate::metrics::patient_json(scn, report, transparency));
     }
     out
 }

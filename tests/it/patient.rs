@@ -345,6 +345,35 @@ fn every_patient_scenario_runs_and_gives_a_verdict_in_the_summary_and_compare_js
 }
 
 #[test]
+fn the_reference_hand_path_is_the_unstrapped_runs_hand_at_the_logged_samples() {
+    let scn = scenario::load(&at("scenarios/transparency.toml")).unwrap();
+    let full = metrics::reference_run(&scn).unwrap().expect("a reach");
+    let every = scn.output.log_every_n_steps;
+    let path = metrics::reference_hand_path(&scn, every).unwrap().unwrap();
+    assert_eq!(path, full.hand_m);
+    // Logged every 3rd step, it is every 3rd sample of that run (bit for bit: the same run).
+    let sparse = metrics::reference_hand_path(&scn, 3 * every)
+        .unwrap()
+        .unwrap();
+    let expected: Vec<[f64; 3]> = full.hand_m.iter().step_by(3).copied().collect();
+    assert_eq!(sparse, expected);
+    // The streamed deviation is the in-memory one.
+    let mut d = metrics::PathDeviation::new(&path);
+    let shifted: Vec<[f64; 3]> = path.iter().map(|h| [h[0] + 1e-3, h[1], h[2]]).collect();
+    for &h in &shifted {
+        d.push(h);
+    }
+    let (max, rms) = d.finish();
+    assert!(
+        (max - 1e-3).abs() < 1e-12 && (rms - 1e-3).abs() < 1e-12,
+        "{max} {rms}"
+    );
+    // A patient who does not reach has none.
+    let hold = scenario::load(&at("scenarios/spasm_elbow.toml")).unwrap();
+    assert!(metrics::reference_hand_path(&hold, 1).unwrap().is_none());
+}
+
+#[test]
 fn a_low_force_limit_fails_with_the_first_violation_time_value_and_limit() {
     let path = at("scenarios/spasm_elbow.toml");
     let mut table = scenario::read_table(&path).unwrap();
