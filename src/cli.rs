@@ -13,7 +13,6 @@ use crate::output::{self, RunFiles};
 use crate::record::SeriesLog;
 use crate::record::{self, Viewer};
 use crate::riglog::{Calibration, RigLog};
-use crate::runner::{self, Logging};
 use crate::scenario;
 use crate::summary;
 use crate::sweep;
@@ -344,9 +343,6 @@ fn cmd_run(path: &Path, opts: &RunOptions) -> Result<ExitCode> {
         Some(hz) => log_every(hz, scn.dt_s)?,
         None => scn.output.log_every_n_steps as usize,
     };
-    if scn.patient.is_some() {
-        return cmd_run_patient(&scn, opts, every);
-    }
     let drawn = opts.meshes.visuals(&scn.robot)?;
     prepare_out_dir(&opts.out)?;
     let files = RunFiles::new(&opts.out, &scn.name, scn.output.rrd, scn.output.csv);
@@ -370,12 +366,18 @@ fn cmd_run(path: &Path, opts: &RunOptions) -> Result<ExitCode> {
         }
         v => v.clone(),
     };
+    // With a reaching patient, the same patient unstrapped, logged at the same samples: the
+    // transparency reference (its hand path only is kept).
+    let every_u32 = u32::try_from(every)
+        .map_err(|_| anyhow::anyhow!("the logging interval of {every} steps is too long"))?;
+    let reference = crate::metrics::reference_hand_path(&scn, every_u32)?;
     let started = Instant::now();
-    let written = output::run_to_files(&scn, &files, &drawn, viewer, every)?;
+    let written = output::run_to_files(&scn, &files, &drawn, viewer, every, reference.as_deref())?;
     let wall = started.elapsed().as_secs_f64();
     let log = &written.summary_log;
     let cmp = summary::steady_comparisons(&scn, log);
-    let mut json = summary::summary_json(&scn, log, written.samples, &cmp, wall, None);
+    let safety = written.safety.as_ref().map(|r| (r, written.transparency));
+    let mut json = summary::summary_json(&scn, log, written.samples, &cmp, wall, safety);
     json["log_every_n_steps"] = every.into();
     json["events_total"] = written.events_total.into();
     json["events"] = written
@@ -400,45 +402,10 @@ fn cmd_run(path: &Path, opts: &RunOptions) -> Result<ExitCode> {
         println!("… {} events in all", written.events_total);
     }
     print!("{}", summary::steady_table(&cmp));
-    print_written(&files);
-    Ok(ExitCode::SUCCESS)
-}
-
-/// `run` on a scenario with a patient: the safety verdict needs every sample (and the
-/// unassisted reference run), so the run is kept in memory and written at the end, its
-/// verdicts logged to the recording as events.
-fn cmd_run_patient(scn: &scenario::Scenario, opts: &RunOptions, every: usize) -> Result<ExitCode> {
-    prepare_out_dir(&opts.out)?;
-    let every_u32 = u32::try_from(every)
-        .map_err(|_| anyhow::anyhow!("the logging interval of {every} steps is too long"))?;
-    let started = Instant::now();
-    let log = runner::run(scn, Logging::Every(every_u32))?;
-    let wall = started.elapsed().as_secs_f64();
-    let cmp = summary::steady_comparisons(scn, &log);
-    let safety = crate::metrics::evaluate(scn, &log);
-    let reference = crate::metrics::reference_run(scn)?;
-    let mut json = summary::summary_json(
-        scn,
-        &log,
-        log.times_s.len(),
-        &cmp,
-        wall,
-        Some((
-            &safety,
-            reference
-                .as_ref()
-                .map(|r| crate::metrics::path_deviation(&log, r)),
-        )),
-    );
-    json["log_every_n_steps"] = every.into();
-    let files = RunFiles::new(&opts.out, &scn.name, scn.output.rrd, scn.output.csv);
-    let events = output::safety_events(&safety, log.times_s.last().copied().unwrap_or(0.0), "");
-    output::write_run(&files, "svasim", &log, &json, events)?;
-    print_run_line(scn, wall, log.times_s.len());
-    print!("{}", summary::steady_table(&cmp));
-    print!("{}", crate::metrics::table(scn, &safety));
-    if let Some(r) = &reference {
-        let (max, rms) = crate::metrics::path_deviation(&log, r);
+    if let Some(report) = &written.safety {
+        print!("{}", crate::metrics::table(&scn, report));
+    }
+    if let Some((max, rms)) = written.transparency {
         println!("hand path deviation from the unassisted reach: max {max:.4e} m, rms {rms:.4e} m");
     }
     print_written(&files);

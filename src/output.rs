@@ -3,13 +3,16 @@
 //! simulation and the file system: [`RunWriter`] is the runner's [`Sink`] for `svasim run`.
 
 use crate::drive::{DriveLog, DriveSample};
+use crate::metrics::{PathDeviation, SafetyMonitor, SafetyReport};
 use crate::model::{ArmModel, DrawnShape, DrawnVisual, Geometry};
 use crate::monitor::Event;
 use crate::record::{
-    self, Body, CsvStream, Layout, Pose, RecordError, RecordingLayout, RrdStream, RrdTarget, Scene,
-    Series, SeriesLog, SeriesSpec, Shape, ShapeKind, View, ViewKind, Viewer,
+    self, Arrow, ArrowSpec, Body, CsvStream, Layout, Pose, RecordError, RecordingLayout, RrdStream,
+    RrdTarget, Scene, Series, SeriesLog, SeriesSpec, Shape, ShapeKind, View, ViewKind, Viewer,
 };
-use crate::runner::{self, Frame, JointSample, Logging, RunLog, Sink, SinkError};
+use crate::runner::{
+    self, CuffSample, Frame, JointSample, Logging, PatientSample, RunLog, Sink, SinkError,
+};
 use crate::scenario::Scenario;
 use nalgebra::Isometry3;
 use std::path::{Path, PathBuf};
@@ -18,7 +21,7 @@ use std::path::{Path, PathBuf};
 pub type Channel = (&'static str, fn(&JointSample) -> f64);
 
 /// A logged patient-joint quantity: its name suffix and how to read it.
-type PatientChannel = (&'static str, fn(&crate::runner::PatientSample) -> f64);
+type PatientChannel = (&'static str, fn(&PatientSample) -> f64);
 
 /// The per-joint quantities written to every output, as (name suffix, getter). The suffix
 /// is both the CSV column `<joint>.<suffix>` and the entity `joints/<joint>/<suffix>`.
@@ -41,8 +44,23 @@ pub const ROBOT: &str = "world/robot";
 /// Entity path under which events are text log entries: `events/<source>`, e.g.
 /// `events/limits`.
 pub const EVENTS: &str = "events";
-/// Reserved for the patient issue: interaction force series per cuff, `cuffs/<cuff>/…`.
+/// Interaction force and couple series per cuff: `cuffs/<cuff>/…`.
 pub const CUFFS: &str = "cuffs";
+/// Entity path under which each patient segment is a body: `world/patient/<segment>`.
+pub const PATIENT_BODIES: &str = "world/patient";
+/// Entity path under which each cuff's force is an arrow: `world/cuffs/<cuff>`.
+pub const CUFF_ARROWS: &str = "world/cuffs";
+/// Length of a cuff force arrow per newton of force, m/N: 1 cm per N draws the 1–16 N peaks
+/// of the shipped patient scenarios as 1–16 cm beside 0.3 m segments (a 150 N ISO limit
+/// would be 1.5 m, which is as it should look).
+pub const CUFF_ARROW_M_PER_N: f64 = 0.01;
+/// Colour of the patient's segments: a skin tone, a little translucent so the exoskeleton's
+/// links and cuffs around them stay visible.
+pub const PATIENT_RGBA: [u8; 4] = [225, 180, 150, 215];
+/// Colour of the cuff force arrows.
+pub const CUFF_ARROW_RGBA: [u8; 4] = [215, 40, 40, 255];
+/// Entity path under which the safety verdict is logged: `safety/violations`.
+pub const SAFETY: &str = "safety";
 /// Reserved: impedance estimates per joint, `impedance/<joint>/…`.
 pub const IMPEDANCE: &str = "impedance";
 
@@ -76,64 +94,106 @@ pub fn series_log_prefixed(log: &RunLog, prefix: &str) -> SeriesLog {
     cols
 }
 
-/// The patient's series: per cuff the force on the patient (world x, y, z and magnitude)
-/// and the couple (world x, y, z); per patient joint its angle, speed and interaction
-/// torque; the hand position. Empty without a patient.
+/// The per-patient-joint quantities: `patient/<joint>/<suffix>`, CSV `patient.<joint>.<suffix>`.
+const PATIENT_JOINT_CHANNELS: [PatientChannel; 3] = [
+    ("q_rad", |s| s.q_rad),
+    ("qd_rad_s", |s| s.qd_rad_s),
+    ("interaction_nm", |s| s.interaction_nm),
+];
+
+/// What a patient series reads from a sample.
+#[derive(Clone, Copy)]
+enum PatientQuantity {
+    /// Cuff c's force on the patient along world axis a, N.
+    Force(usize, usize),
+    /// Cuff c's |F|, N.
+    ForceMagnitude(usize),
+    /// Cuff c's couple on the patient about world axis a, N·m.
+    Torque(usize, usize),
+    /// A channel of patient joint i.
+    Joint(usize, PatientChannel),
+    /// The hand end point along world axis a, m.
+    Hand(usize),
+}
+
+impl PatientQuantity {
+    fn value(self, cuffs: &[CuffSample], joints: &[PatientSample], hand: [f64; 3]) -> f64 {
+        match self {
+            PatientQuantity::Force(c, a) => cuffs[c].force_n[a],
+            PatientQuantity::ForceMagnitude(c) => cuffs[c].force_magnitude_n(),
+            PatientQuantity::Torque(c, a) => cuffs[c].torque_nm[a],
+            PatientQuantity::Joint(i, (_, get)) => get(&joints[i]),
+            PatientQuantity::Hand(a) => hand[a],
+        }
+    }
+}
+
+/// The patient's series in output order, as (entity path, CSV column, quantity): per cuff
+/// the force on the patient (world x, y, z and magnitude) and the couple (world x, y, z);
+/// per patient joint its angle, speed and interaction torque; the hand position.
+fn patient_quantities(
+    cuffs: &[String],
+    joints: &[String],
+) -> Vec<(String, String, PatientQuantity)> {
+    const AXES: [&str; 3] = ["x", "y", "z"];
+    let mut out = Vec::new();
+    for (c, name) in cuffs.iter().enumerate() {
+        for (a, axis) in AXES.iter().enumerate() {
+            out.push((
+                format!("{CUFFS}/{name}/force_{axis}_n"),
+                format!("cuff.{name}.force_{axis}_n"),
+                PatientQuantity::Force(c, a),
+            ));
+        }
+        out.push((
+            format!("{CUFFS}/{name}/force_n"),
+            format!("cuff.{name}.force_n"),
+            PatientQuantity::ForceMagnitude(c),
+        ));
+        for (a, axis) in AXES.iter().enumerate() {
+            out.push((
+                format!("{CUFFS}/{name}/torque_{axis}_nm"),
+                format!("cuff.{name}.torque_{axis}_nm"),
+                PatientQuantity::Torque(c, a),
+            ));
+        }
+    }
+    for (i, name) in joints.iter().enumerate() {
+        for ch in PATIENT_JOINT_CHANNELS {
+            out.push((
+                format!("patient/{name}/{}", ch.0),
+                format!("patient.{name}.{}", ch.0),
+                PatientQuantity::Joint(i, ch),
+            ));
+        }
+    }
+    for (a, axis) in AXES.iter().enumerate() {
+        out.push((
+            format!("patient/hand/{axis}_m"),
+            format!("patient.hand.{axis}_m"),
+            PatientQuantity::Hand(a),
+        ));
+    }
+    out
+}
+
+/// The patient's series of an in-memory run (see [`patient_quantities`]); empty without a
+/// patient.
 fn patient_series(log: &RunLog, prefix: &str) -> Vec<Series> {
+    if log.hand_m.is_empty() {
+        return Vec::new();
+    }
     let (pp, cp) = prefixes(prefix);
-    let mut series = Vec::new();
-    let mut push = |entity: String, column: String, values: Vec<f64>| {
-        series.push(Series {
+    patient_quantities(&log.cuff_names, &log.patient_joint_names)
+        .into_iter()
+        .map(|(entity, column, q)| Series {
             entity_path: format!("{pp}{entity}"),
             csv_column: format!("{cp}{column}"),
-            values,
+            values: (0..log.hand_m.len())
+                .map(|k| q.value(&log.cuffs[k], &log.patient[k], log.hand_m[k]))
+                .collect(),
         })
-    };
-    for (c, name) in log.cuff_names.iter().enumerate() {
-        for (a, axis) in ["x", "y", "z"].iter().enumerate() {
-            push(
-                format!("cuffs/{name}/force_{axis}_n"),
-                format!("cuff.{name}.force_{axis}_n"),
-                log.cuffs.iter().map(|s| s[c].force_n[a]).collect(),
-            );
-        }
-        push(
-            format!("cuffs/{name}/force_n"),
-            format!("cuff.{name}.force_n"),
-            log.cuffs.iter().map(|s| s[c].force_magnitude_n()).collect(),
-        );
-        for (a, axis) in ["x", "y", "z"].iter().enumerate() {
-            push(
-                format!("cuffs/{name}/torque_{axis}_nm"),
-                format!("cuff.{name}.torque_{axis}_nm"),
-                log.cuffs.iter().map(|s| s[c].torque_nm[a]).collect(),
-            );
-        }
-    }
-    for (i, name) in log.patient_joint_names.iter().enumerate() {
-        let channels: [PatientChannel; 3] = [
-            ("q_rad", |s| s.q_rad),
-            ("qd_rad_s", |s| s.qd_rad_s),
-            ("interaction_nm", |s| s.interaction_nm),
-        ];
-        for (ch, get) in channels {
-            push(
-                format!("patient/{name}/{ch}"),
-                format!("patient.{name}.{ch}"),
-                log.patient.iter().map(|s| get(&s[i])).collect(),
-            );
-        }
-    }
-    if !log.hand_m.is_empty() {
-        for (a, axis) in ["x", "y", "z"].iter().enumerate() {
-            push(
-                format!("patient/hand/{axis}_m"),
-                format!("patient.hand.{axis}_m"),
-                log.hand_m.iter().map(|h| h[a]).collect(),
-            );
-        }
-    }
-    series
+        .collect()
 }
 
 /// A logged quantity of `svasim drive`: its name suffix and how to read it.
@@ -369,6 +429,67 @@ fn primitive(g: &Geometry) -> Option<ShapeKind> {
     })
 }
 
+/// The entity path of a patient segment's body: `world/patient/<link>` (the generated arm's
+/// segment links are `upper_arm`, `forearm` and `hand`).
+pub fn patient_entity_path(link: &str) -> String {
+    record::entity_path_of(&["world", "patient", link])
+}
+
+/// The entity path of a cuff's force arrow: `world/cuffs/<cuff>`.
+pub fn cuff_arrow_entity_path(cuff: &str) -> String {
+    record::entity_path_of(&["world", "cuffs", cuff])
+}
+
+/// The patient's segments as bodies, each drawn as a capsule from its proximal joint centre
+/// to its distal one (the hand's: to the 3rd metacarpale) with the radius of the solid
+/// cylinder of the segment's mass and longitudinal inertia, r = √(2·I_long/m); and the
+/// link index of each (their poses come with every frame, in this order).
+pub fn patient_bodies(model: &crate::patient::PatientModel) -> (Vec<Body>, Vec<usize>) {
+    use crate::patient::anthropometry::Segment;
+    use crate::patient::Layout as ArmLayout;
+    use nalgebra::{UnitQuaternion, Vector3};
+    let mut bodies = Vec::new();
+    let mut links = Vec::new();
+    for seg in Segment::ALL {
+        let p = &model.segments[seg as usize];
+        let link = model.segment_link(seg).0;
+        // Along the segment in its link frame, and the rotation taking the capsule's +z
+        // onto that direction.
+        let (along, rotation) = match model.layout {
+            ArmLayout::Planar => (
+                Vector3::x(),
+                UnitQuaternion::from_axis_angle(&Vector3::y_axis(), std::f64::consts::FRAC_PI_2),
+            ),
+            ArmLayout::Spatial => (
+                -Vector3::z(),
+                UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI),
+            ),
+        };
+        let centre = along * (p.length_m / 2.0);
+        let q = rotation.quaternion().coords;
+        let radius_m = (2.0 * p.inertia_kgm2[2] / p.mass_kg).sqrt();
+        bodies.push(Body {
+            entity_path: patient_entity_path(&model.arm.links[link].name),
+            moving: true,
+            pose: Pose::IDENTITY,
+            shapes: vec![Shape {
+                name: "segment".into(),
+                pose: Pose {
+                    translation_m: [centre.x, centre.y, centre.z],
+                    rotation_xyzw: [q.x, q.y, q.z, q.w],
+                },
+                kind: ShapeKind::Capsule {
+                    radius_m,
+                    length_m: p.length_m,
+                },
+                rgba: PATIENT_RGBA,
+            }],
+        });
+        links.push(link);
+    }
+    (bodies, links)
+}
+
 /// Titles of the panels of the layout, for tests and the README.
 pub mod panels {
     /// The 3-D view.
@@ -379,6 +500,8 @@ pub mod panels {
     pub const SPEEDS: &str = "Speeds ω1 (gearbox), ω2 (joint) (rad/s)";
     /// Interaction force per cuff (empty until a run has cuffs).
     pub const CUFF_FORCE: &str = "Interaction force per cuff (N)";
+    /// The patient's joint angles (runs with a patient).
+    pub const PATIENT_ANGLES: &str = "Patient joint angles (rad)";
     /// Impedance where a run measures it (empty otherwise).
     pub const IMPEDANCE: &str = "Impedance";
     /// Motor voltage and current.
@@ -391,8 +514,11 @@ pub mod panels {
 
 /// The layout a run's recording opens with: the arm in 3-D above the event log on the left;
 /// on the right actuator torque and ω1/ω2 plots, and tabs for the cuff forces, impedance,
-/// motor voltage and current, and angles.
-pub fn layout(joints: &[String]) -> Layout {
+/// motor voltage and current, and angles. With a patient (`cuffs` and `patient_joints` not
+/// empty) the interaction force |F| of every cuff gets a panel of its own below ω1/ω2, the
+/// tabs gain the patient's joint angles, and the event log shows the safety verdict too.
+pub fn layout(joints: &[String], cuffs: &[String], patient_joints: &[String]) -> Layout {
+    let with_patient = !cuffs.is_empty() || !patient_joints.is_empty();
     let series = |channels: &[&str]| -> Vec<String> {
         joints
             .iter()
@@ -425,28 +551,62 @@ pub fn layout(joints: &[String]) -> Layout {
             Layout::View(View {
                 kind: ViewKind::TextLog,
                 name: panels::EVENTS.into(),
-                origin: format!("/{EVENTS}"),
-                contents: vec![format!("/{EVENTS}")],
+                origin: "/".into(),
+                contents: if with_patient {
+                    vec![format!("/{EVENTS}"), format!("/{SAFETY}")]
+                } else {
+                    vec![format!("/{EVENTS}")]
+                },
             }),
             1.0,
         ),
     ]);
-    let right = Layout::Vertical(vec![
-        (plot(panels::TORQUE, series(&["tau_nm"])), 1.0),
-        (
-            plot(panels::SPEEDS, series(&["omega1_rad_s", "omega2_rad_s"])),
-            1.0,
-        ),
-        (
-            Layout::Tabs(vec![
-                plot(panels::CUFF_FORCE, vec![format!("/{CUFFS}")]),
-                plot(panels::IMPEDANCE, vec![format!("/{IMPEDANCE}")]),
-                plot(panels::MOTOR, series(&["vin_v", "current_a"])),
-                plot(panels::ANGLES, series(&["theta1_rad", "theta2_rad"])),
-            ]),
-            1.0,
-        ),
-    ]);
+    let torque = (plot(panels::TORQUE, series(&["tau_nm"])), 1.0);
+    let speeds = (
+        plot(panels::SPEEDS, series(&["omega1_rad_s", "omega2_rad_s"])),
+        1.0,
+    );
+    let impedance = plot(panels::IMPEDANCE, vec![format!("/{IMPEDANCE}")]);
+    let motor = plot(panels::MOTOR, series(&["vin_v", "current_a"]));
+    let angles = plot(panels::ANGLES, series(&["theta1_rad", "theta2_rad"]));
+    let right = if with_patient {
+        let forces = cuffs
+            .iter()
+            .map(|c| format!("/{CUFFS}/{c}/force_n"))
+            .collect();
+        let patient_angles = patient_joints
+            .iter()
+            .map(|j| format!("/patient/{j}/q_rad"))
+            .collect();
+        Layout::Vertical(vec![
+            torque,
+            speeds,
+            (plot(panels::CUFF_FORCE, forces), 1.0),
+            (
+                Layout::Tabs(vec![
+                    plot(panels::PATIENT_ANGLES, patient_angles),
+                    motor,
+                    angles,
+                    impedance,
+                ]),
+                1.0,
+            ),
+        ])
+    } else {
+        Layout::Vertical(vec![
+            torque,
+            speeds,
+            (
+                Layout::Tabs(vec![
+                    plot(panels::CUFF_FORCE, vec![format!("/{CUFFS}")]),
+                    impedance,
+                    motor,
+                    angles,
+                ]),
+                1.0,
+            ),
+        ])
+    };
     Layout::Horizontal(vec![(left, 1.2), (right, 1.0)])
 }
 
@@ -463,9 +623,13 @@ pub struct RunWriter {
     rrd: Option<RrdStream>,
     csv: Option<CsvStream>,
     moving: Vec<usize>,
+    /// With a patient: its series, in output order, and its drawn segments' link indices.
+    patient: Option<(Vec<PatientQuantity>, Vec<usize>)>,
     scalars: Vec<f64>,
     csv_row: Vec<f64>,
     poses: Vec<Pose>,
+    arrows: Vec<Arrow>,
+    dt_s: f64,
     summary_every: usize,
     summary: RunLog,
     /// Whether the last sample kept for the summary is off the summary grid (the latest
@@ -489,11 +653,17 @@ pub struct Written {
     pub events_total: usize,
     /// A warning from the live viewer, if it did not take all the data.
     pub viewer_warning: Option<String>,
+    /// With a patient, the safety report over every logged sample.
+    pub safety: Option<SafetyReport>,
+    /// With a patient who reaches and a reference hand path, the hand path deviation from
+    /// it, (max, RMS), m.
+    pub transparency: Option<(f64, f64)>,
 }
 
 impl RunWriter {
     /// Opens the outputs of a run of `scn` logged every `every` steps: the recording (to
-    /// `files.rrd` and/or `viewer`), with the robot drawn from `drawn`, and the CSV.
+    /// `files.rrd` and/or `viewer`), with the robot drawn from `drawn` (and the patient and
+    /// the cuff forces, if any), and the CSV.
     pub fn create(
         files: &RunFiles,
         scn: &Scenario,
@@ -503,6 +673,7 @@ impl RunWriter {
     ) -> Result<Self, RecordError> {
         let names: Vec<String> = scn.joints.iter().map(|j| j.name.clone()).collect();
         let mut series = Vec::new();
+        let mut csv_columns = Vec::new();
         for name in &names {
             for (ch, _) in JOINT_CHANNELS.iter().chain(&RECORDING_ONLY_CHANNELS) {
                 series.push(SeriesSpec {
@@ -510,8 +681,9 @@ impl RunWriter {
                     label: format!("{name}.{ch}"),
                 });
             }
+            csv_columns.extend(JOINT_CHANNELS.iter().map(|(c, _)| format!("{name}.{c}")));
         }
-        let scene = scene(&scn.robot, drawn);
+        let mut scene = scene(&scn.robot, drawn);
         let moving: Vec<usize> = scene
             .bodies
             .iter()
@@ -519,17 +691,42 @@ impl RunWriter {
             .filter(|(_, b)| b.moving)
             .map(|(l, _)| l)
             .collect();
+        let log = RunLog::for_scenario(scn);
+        let patient = scn.patient.as_ref().map(|p| {
+            let quantities = patient_quantities(&log.cuff_names, &log.patient_joint_names);
+            for (entity, column, _) in &quantities {
+                series.push(SeriesSpec {
+                    entity_path: entity.clone(),
+                    label: column.clone(),
+                });
+                csv_columns.push(column.clone());
+            }
+            // Drawn after the robot's moving links, in this order, at every row.
+            let (bodies, segments) = patient_bodies(&p.model);
+            scene.bodies.extend(bodies);
+            scene.arrows = p
+                .cuffs
+                .iter()
+                .map(|c| ArrowSpec {
+                    entity_path: cuff_arrow_entity_path(&c.name),
+                    rgba: CUFF_ARROW_RGBA,
+                    radius_m: 0.004,
+                })
+                .collect();
+            (quantities.into_iter().map(|q| q.2).collect(), segments)
+        });
         let target = RrdTarget {
             file: files.rrd.clone(),
             viewer,
         };
+        let frames = scn.n_steps() / every.max(1) + 1;
         let rrd = if target.file.is_some() || target.viewer != Viewer::None {
             let layout = RecordingLayout {
                 series,
                 scene,
-                blueprint: Some(layout(&names)),
+                blueprint: Some(layout(&names, &log.cuff_names, &log.patient_joint_names)),
                 sequence_timeline: None,
-                expected_rows: Some(scn.n_steps() / every.max(1) + 1),
+                expected_rows: Some(frames),
             };
             Some(RrdStream::create(&target, "svasim", &scn.name, &layout)?)
         } else {
@@ -537,30 +734,40 @@ impl RunWriter {
         };
         let csv = match &files.csv {
             Some(p) => {
-                let columns: Vec<String> = names
-                    .iter()
-                    .flat_map(|n| JOINT_CHANNELS.iter().map(move |(c, _)| format!("{n}.{c}")))
-                    .collect();
-                let refs: Vec<&str> = columns.iter().map(String::as_str).collect();
+                let refs: Vec<&str> = csv_columns.iter().map(String::as_str).collect();
                 Some(CsvStream::create(p, &refs)?)
             }
             None => None,
         };
-        let frames = scn.n_steps() / every.max(1) + 1;
         Ok(RunWriter {
             rrd,
             csv,
             moving,
+            patient,
             scalars: Vec::new(),
             csv_row: Vec::new(),
             poses: Vec::new(),
+            arrows: Vec::new(),
+            dt_s: scn.dt_s,
             summary_every: every.max(1) * frames.div_ceil(SUMMARY_SAMPLES).max(1),
-            summary: RunLog::for_scenario(scn),
+            summary: log,
             trailing: false,
             samples: 0,
             events: Vec::new(),
             events_total: 0,
         })
+    }
+
+    /// Logs `events` (the safety verdict, found only once the run is over) to the recording
+    /// as warnings at their times.
+    pub fn log_events(&mut self, events: &[record::Event]) -> Result<(), RecordError> {
+        if let Some(rrd) = &mut self.rrd {
+            for e in events {
+                let step = (e.t_s / self.dt_s).round() as i64;
+                rrd.event(&e.entity_path, step, e.t_s, "WARN", &e.text)?;
+            }
+        }
+        Ok(())
     }
 
     /// Completes every file (each renamed over its target only now).
@@ -578,41 +785,72 @@ impl RunWriter {
             events: self.events,
             events_total: self.events_total,
             viewer_warning,
+            safety: None,
+            transparency: None,
         })
     }
 }
 
+/// A frame without the patient data the writer was opened for.
+fn missing_patient_data(what: &str) -> SinkError {
+    format!("a logged frame has no patient {what}").into()
+}
+
 impl Sink for RunWriter {
     fn wants_link_poses(&self) -> bool {
-        self.rrd.is_some() && !self.moving.is_empty()
+        self.rrd.is_some() && (!self.moving.is_empty() || self.patient.is_some())
     }
 
     fn frame(&mut self, frame: &Frame) -> Result<(), SinkError> {
         self.samples += 1;
-        if let Some(rrd) = &mut self.rrd {
-            self.scalars.clear();
-            for s in frame.joints {
-                for (_, get) in JOINT_CHANNELS.iter().chain(&RECORDING_ONLY_CHANNELS) {
-                    self.scalars.push(get(s));
-                }
+        self.scalars.clear();
+        self.csv_row.clear();
+        for s in frame.joints {
+            for (_, get) in JOINT_CHANNELS.iter().chain(&RECORDING_ONLY_CHANNELS) {
+                self.scalars.push(get(s));
             }
-            self.poses.clear();
+            self.csv_row
+                .extend(JOINT_CHANNELS.iter().map(|(_, get)| get(s)));
+        }
+        self.poses.clear();
+        self.arrows.clear();
+        if self.rrd.is_some() {
             self.poses
                 .extend(self.moving.iter().map(|&l| pose(&frame.link_poses[l])));
+        }
+        if let Some((quantities, segments)) = &self.patient {
+            let (cuffs, joints, hand) = frame
+                .patient
+                .ok_or_else(|| missing_patient_data("samples"))?;
+            for q in quantities {
+                let v = q.value(cuffs, joints, hand);
+                self.scalars.push(v);
+                self.csv_row.push(v);
+            }
+            if self.rrd.is_some() {
+                for &l in segments {
+                    let p = frame
+                        .patient_link_poses
+                        .get(l)
+                        .ok_or_else(|| missing_patient_data("link poses"))?;
+                    self.poses.push(pose(p));
+                }
+                self.arrows.extend(cuffs.iter().map(|c| Arrow {
+                    origin_m: c.point_m,
+                    vector_m: c.force_n.map(|f| f * CUFF_ARROW_M_PER_N),
+                }));
+            }
+        }
+        if let Some(rrd) = &mut self.rrd {
             rrd.push(
                 frame.step as i64,
                 frame.t_s,
                 &self.scalars,
                 &self.poses,
-                &[],
+                &self.arrows,
             )?;
         }
         if let Some(csv) = &mut self.csv {
-            self.csv_row.clear();
-            for s in frame.joints {
-                self.csv_row
-                    .extend(JOINT_CHANNELS.iter().map(|(_, get)| get(s)));
-            }
             csv.row(frame.t_s, &self.csv_row)?;
         }
         // The latest frame replaces a trailing (off-grid) one in place: no allocation per
@@ -649,6 +887,39 @@ impl Sink for RunWriter {
     }
 }
 
+/// [`RunWriter`] and, with a patient, the safety checks and the hand path comparison, fed
+/// the same frames.
+struct PatientTee<'a> {
+    writer: RunWriter,
+    safety: Option<SafetyMonitor<'a>>,
+    deviation: Option<PathDeviation<'a>>,
+    last_t_s: f64,
+}
+
+impl Sink for PatientTee<'_> {
+    fn wants_link_poses(&self) -> bool {
+        self.writer.wants_link_poses()
+    }
+
+    fn frame(&mut self, frame: &Frame) -> Result<(), SinkError> {
+        self.writer.frame(frame)?;
+        self.last_t_s = frame.t_s;
+        if let Some((cuffs, joints, hand)) = frame.patient {
+            if let Some(s) = &mut self.safety {
+                s.push(frame.t_s, cuffs, joints);
+            }
+            if let Some(d) = &mut self.deviation {
+                d.push(hand);
+            }
+        }
+        Ok(())
+    }
+
+    fn event(&mut self, event: &Event) -> Result<(), SinkError> {
+        self.writer.event(event)
+    }
+}
+
 /// Writes the summary JSON atomically (last, so a summary on disk means the other files of
 /// the run are complete).
 pub fn write_summary(files: &RunFiles, summary: &serde_json::Value) -> Result<(), RecordError> {
@@ -657,37 +928,42 @@ pub fn write_summary(files: &RunFiles, summary: &serde_json::Value) -> Result<()
 
 /// Runs `scn` logged every `every` steps, streaming its recording and CSV to `files` (and
 /// `viewer`) as it goes; on any error no output file is left behind.
+///
+/// With a patient the safety limits are checked at every logged sample as it comes, and
+/// the verdict (known at the end) is logged to the recording as events at
+/// `safety/violations` before it is finished ([`safety_events`]); given the unassisted
+/// reference run's hand path at the same samples, the hand path deviation from it is
+/// measured too.
 pub fn run_to_files(
     scn: &Scenario,
     files: &RunFiles,
     drawn: &[Vec<DrawnVisual>],
     viewer: Viewer,
     every: usize,
+    reference_hand_m: Option<&[[f64; 3]]>,
 ) -> anyhow::Result<Written> {
     let every_u32 = u32::try_from(every)
         .map_err(|_| anyhow::anyhow!("the logging interval of {every} steps is too long"))?;
-    let mut writer = RunWriter::create(files, scn, drawn, viewer, every)?;
-    runner::run_with(scn, Logging::Every(every_u32), &mut writer)?;
-    Ok(writer.finish()?)
+    let mut tee = PatientTee {
+        writer: RunWriter::create(files, scn, drawn, viewer, every)?,
+        safety: scn.patient.as_ref().map(|_| SafetyMonitor::new(scn)),
+        deviation: reference_hand_m.map(PathDeviation::new),
+        last_t_s: 0.0,
+    };
+    runner::run_with(scn, Logging::Every(every_u32), &mut tee)?;
+    let safety = tee.safety.map(SafetyMonitor::finish);
+    if let Some(report) = &safety {
+        tee.writer
+            .log_events(&safety_events(report, tee.last_t_s, ""))?;
+    }
+    let mut written = tee.writer.finish()?;
+    written.safety = safety;
+    written.transparency = tee.deviation.map(|d| d.finish());
+    Ok(written)
 }
 
-/// Writes an in-memory run's recording (with `events`), CSV and summary (each atomically;
-/// the summary last, so a summary on disk means the other files were written). `svasim run`
-/// streams instead; this serves runs whose summary needs every sample first (the safety
-/// verdicts of a patient scenario).
-pub fn write_run(
-    files: &RunFiles,
-    app_id: &str,
-    log: &RunLog,
-    summary: &serde_json::Value,
-    events: Vec<crate::record::Event>,
-) -> Result<(), RecordError> {
-    let mut columns = series_log(log);
-    columns.events = events;
-    write_columns(files, app_id, &columns, summary)
-}
-
-/// [`write_run`] for a drive run.
+/// Writes a drive run's recording, CSV and summary (each atomically; the summary last, so a
+/// summary on disk means the other files were written).
 pub fn write_drive(
     files: &RunFiles,
     app_id: &str,
@@ -732,6 +1008,7 @@ mod tests {
                 t_s: k as f64 * 1e-3,
                 joints: &joints,
                 link_poses: &[],
+                patient_link_poses: &[],
                 patient: None,
             };
             w.frame(&f).unwrap();

@@ -54,6 +54,9 @@ pub struct Frame<'a> {
     /// World pose of every link, by `LinkId` index (the root included); empty unless the
     /// sink asked for poses ([`Sink::wants_link_poses`]).
     pub link_poses: &'a [Isometry3<f64>],
+    /// With a patient, the world pose of every link of the patient's arm (by `LinkId` index
+    /// of its model); empty unless the sink asked for poses.
+    pub patient_link_poses: &'a [Isometry3<f64>],
     /// With a patient: each cuff, each patient joint, and the hand position (m, world).
     pub patient: Option<(&'a [CuffSample], &'a [PatientSample], [f64; 3])>,
 }
@@ -114,6 +117,8 @@ pub struct CuffSample {
     pub torque_nm: [f64; 3],
     /// Power the cuff force puts into the patient segment, F·v_p, W.
     pub power_w: f64,
+    /// Where the force acts: the patient attachment point now, m (world).
+    pub point_m: [f64; 3],
 }
 
 impl CuffSample {
@@ -395,10 +400,12 @@ impl Sim {
         let cuffs = ps
             .wrenches
             .iter()
-            .map(|w| CuffSample {
+            .zip(&ps.cuffs)
+            .map(|(w, c)| CuffSample {
                 force_n: a(w.force_n),
                 torque_nm: a(w.torque_nm),
                 power_w: w.force_n.dot(&w.patient_velocity_m_s),
+                point_m: a(c.xp_m),
             })
             .collect();
         let joints = (0..setup.model.joints.len())
@@ -653,6 +660,8 @@ pub fn run_with(scn: &Scenario, logging: Logging, sink: &mut dyn Sink) -> Result
     let h = scn.dt_s / scn.substeps as f64;
     let n_links = scn.robot.links.len();
     let mut poses = Vec::with_capacity(if sink.wants_link_poses() { n_links } else { 0 });
+    let n_patient_links = scn.patient.as_ref().map_or(0, |p| p.model.arm.links.len());
+    let mut patient_poses = Vec::with_capacity(n_patient_links);
     let mut samples = vec![JointSample::default(); scn.joints.len()];
     let mut monitor = LimitMonitor::new(scn);
     let check_every_step = monitor.is_active();
@@ -668,8 +677,13 @@ pub fn run_with(scn: &Scenario, logging: Logging, sink: &mut dyn Sink) -> Result
         }
         if log {
             poses.clear();
+            patient_poses.clear();
             if sink.wants_link_poses() {
                 poses.extend((0..n_links).map(|l| sim.physics.link_pose(l)));
+                if let Some(ps) = &sim.patient {
+                    patient_poses
+                        .extend((0..n_patient_links).map(|l| sim.physics.arm_link_pose(ps.arm, l)));
+                }
             }
             let patient = sim.patient_sample(scn);
             sink.frame(&Frame {
@@ -677,6 +691,7 @@ pub fn run_with(scn: &Scenario, logging: Logging, sink: &mut dyn Sink) -> Result
                 t_s: sim.t_s,
                 joints: samples,
                 link_poses: &poses,
+                patient_link_poses: &patient_poses,
                 patient: patient
                     .as_ref()
                     .map(|(c, p, hand)| (c.as_slice(), p.as_slice(), *hand)),

@@ -259,3 +259,233 @@ fn the_arm_recording_holds_geometry_poses_scalars_events_and_the_blueprint() {
         );
     }
 }
+
+/// Runs a shipped patient scenario logged at `log_hz` into a scratch folder named after
+/// `test` and decodes its recording.
+fn patient_recording(
+    test: &str,
+    shipped: &str,
+    log_hz: &str,
+) -> (scenario::Scenario, record::RrdContents) {
+    let scn = scenario::load(&at(shipped)).unwrap();
+    let out = scratch(&format!("{test}-{}-{log_hz}", scn.name));
+    let (ok, _, stderr) = svasim(&[
+        "run",
+        shipped,
+        "--log-hz",
+        log_hz,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{stderr}");
+    let rec = record::read_rrd(&out.join(format!("{}.rrd", scn.name))).unwrap();
+    (scn, rec)
+}
+
+/// The planar (rehab_planar2, logged at every step) and spatial (exo4, every 2nd step)
+/// patient scenarios, with the logged step indices.
+fn patient_cases() -> [(&'static str, &'static str, usize); 2] {
+    [
+        ("scenarios/spasm_elbow.toml", "1000", 1),
+        ("scenarios/exo4_hold.toml", "500", 2),
+    ]
+}
+
+#[test]
+fn a_patient_run_records_every_segment_and_a_force_arrow_per_cuff_at_every_logged_step() {
+    use svasim::output::{cuff_arrow_entity_path, patient_entity_path, CUFF_ARROW_M_PER_N};
+    use svasim::patient::anthropometry::Segment;
+    for (shipped, hz, every) in patient_cases() {
+        let (scn, rec) = patient_recording("patient-rrd", shipped, hz);
+        let p = scn.patient.as_ref().unwrap();
+        let steps: Vec<i64> = (0..=scn.n_steps() as i64).step_by(every).collect();
+
+        // One pose per segment per logged step, and its capsule: joint centre to joint
+        // centre, with the radius of the solid cylinder of the segment's longitudinal
+        // inertia.
+        for seg in Segment::ALL {
+            let link = p.model.segment_link(seg).0;
+            let path = patient_entity_path(&p.model.arm.links[link].name);
+            let rows = rec
+                .transforms
+                .get(&path)
+                .unwrap_or_else(|| panic!("{shipped}: no {path}"));
+            let got: Vec<i64> = rows.iter().map(|r| r.step.unwrap()).collect();
+            assert_eq!(got, steps, "{shipped} {path}");
+            let sp = &p.model.segments[seg as usize];
+            let r = (2.0 * sp.inertia_kgm2[2] / sp.mass_kg).sqrt();
+            assert_eq!(
+                rec.shapes.get(&format!("{path}/segment")),
+                Some(&vec![record::StaticShape::Capsule {
+                    length: sp.length_m as f32,
+                    radius: r as f32
+                }]),
+                "{shipped} {path}"
+            );
+        }
+
+        // One arrow per cuff per logged step: the logged force (the scalar series) times the
+        // documented scale, at the patient's attachment point, which a strap keeps within a
+        // few millimetres of the robot's (|F|/k is 0.4 mm at 16 N on 40 N/mm).
+        for cm in &p.cuffs {
+            let path = cuff_arrow_entity_path(&cm.name);
+            let arrows = rec
+                .arrows
+                .get(&path)
+                .unwrap_or_else(|| panic!("{shipped}: no {path}"));
+            let got: Vec<i64> = arrows.iter().map(|a| a.step.unwrap()).collect();
+            assert_eq!(got, steps, "{shipped} {path}");
+            let force: Vec<&Vec<(f64, f64)>> = ["x", "y", "z"]
+                .iter()
+                .map(|a| &rec.scalars[&format!("/cuffs/{}/force_{a}_n", cm.name)])
+                .collect();
+            let robot_link = &scn.robot.links[cm.robot_link].name;
+            let robot = &rec.transforms[&link_entity_path(robot_link)];
+            let mut peak: f64 = 0.0;
+            for (k, a) in arrows.iter().enumerate() {
+                let f: Vec<f64> = force.iter().map(|s| s[k].1).collect();
+                assert_eq!(force[0][k].0, a.t_s.unwrap(), "{path} row {k}: same time");
+                let expected: Vec<f64> = f.iter().map(|x| x * CUFF_ARROW_M_PER_N).collect();
+                let norm = expected.iter().map(|x| x * x).sum::<f64>().sqrt();
+                for i in 0..3 {
+                    let err = (a.vector[i] as f64 - expected[i]).abs();
+                    assert!(
+                        err <= 1e-6 * norm,
+                        "{path} row {k}: {:?} vs {expected:?}",
+                        a.vector
+                    );
+                }
+                peak = peak.max(norm / CUFF_ARROW_M_PER_N);
+                let pose = if robot.len() == 1 {
+                    &robot[0]
+                } else {
+                    &robot[k]
+                };
+                let [x, y, z, w] = pose.quaternion.unwrap().map(f64::from);
+                let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                    w, x, y, z,
+                ));
+                let t = nalgebra::Vector3::from(pose.translation.unwrap().map(f64::from));
+                let xr = t + q * cm.robot_point_m;
+                let xp = nalgebra::Vector3::from(a.origin.unwrap().map(f64::from));
+                assert!((xr - xp).norm() < 5e-3, "{path} row {k}: {xp} vs {xr}");
+            }
+            println!("{shipped}: cuff {} peak |F| {peak:.2} N", cm.name);
+            assert!(peak > 0.5, "{path}: the cuff never loaded ({peak} N)");
+        }
+
+        // Within the default limits: the verdict is one PASS entry at the last sample.
+        let verdicts: Vec<_> = rec
+            .texts
+            .iter()
+            .filter(|t| t.entity_path == "/safety/violations")
+            .collect();
+        assert_eq!(verdicts.len(), 1, "{shipped}");
+        assert_eq!(verdicts[0].text, "VERDICT PASS");
+        assert_eq!(verdicts[0].t_s, Some(scn.n_steps() as f64 * scn.dt_s));
+
+        // The layout plots the force per cuff and the patient's angles.
+        use svasim::output::panels;
+        for name in [panels::CUFF_FORCE, panels::PATIENT_ANGLES, panels::ARM] {
+            assert!(
+                rec.views.iter().any(|v| v.1 == name),
+                "{shipped}: no view {name:?} in {:?}",
+                rec.views
+            );
+        }
+    }
+}
+
+#[test]
+fn patient_segment_poses_agree_with_forward_kinematics_of_the_logged_patient_angles() {
+    for (shipped, hz, _) in patient_cases() {
+        let (scn, rec) = patient_recording("patient-fk", shipped, hz);
+        let p = scn.patient.as_ref().unwrap();
+        let arm = &p.model.arm;
+        let q: Vec<&Vec<(f64, f64)>> = p
+            .model
+            .joints
+            .iter()
+            .map(|j| &rec.scalars[&format!("/patient/{}/q_rad", j.name)])
+            .collect();
+        let segments: Vec<usize> = svasim::patient::anthropometry::Segment::ALL
+            .iter()
+            .map(|&s| p.model.segment_link(s).0)
+            .collect();
+        let (mut worst_t, mut worst_r): (f64, f64) = (0.0, 0.0);
+        for k in 0..q[0].len() {
+            let qk: Vec<f64> = q.iter().map(|s| s[k].1).collect();
+            let fk = forward_kinematics(arm, &qk);
+            for &l in &segments {
+                let path = svasim::output::patient_entity_path(&arm.links[l].name);
+                let r = &rec.transforms[&path][k];
+                assert_eq!(r.t_s, Some(q[0][k].0), "{path} row {k}");
+                let t = nalgebra::Vector3::from(r.translation.unwrap().map(f64::from));
+                worst_t = worst_t.max((t - fk[l].translation.vector).norm());
+                let [x, y, z, w] = r.quaternion.unwrap().map(f64::from);
+                let got = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                    w, x, y, z,
+                ));
+                worst_r = worst_r.max(got.angle_to(&fk[l].rotation));
+            }
+        }
+        println!("{shipped}: logged (f32) patient segment poses vs FK: {worst_t:.2e} m, {worst_r:.2e} rad");
+        assert!(
+            worst_t < 1e-6 && worst_r < 1e-6,
+            "{worst_t} m, {worst_r} rad"
+        );
+        // The elbow moved, so more than the initial pose was compared.
+        let elbow = &rec.scalars["/patient/elbow/q_rad"];
+        let spread = elbow.iter().map(|r| r.1).fold(f64::NAN, f64::max)
+            - elbow.iter().map(|r| r.1).fold(f64::NAN, f64::min);
+        assert!(
+            spread > 0.01,
+            "{shipped}: the elbow moved only {spread} rad"
+        );
+    }
+}
+
+#[test]
+fn a_streamed_patient_run_logs_the_verdict_of_the_in_memory_evaluation_at_its_times() {
+    use svasim::metrics;
+    let dir = scratch("patient-verdict");
+    // The forearm cuff's limit lowered to 5 N (transient 10 N): the spasm violates it.
+    let text = std::fs::read_to_string(at("scenarios/spasm_elbow.toml"))
+        .unwrap()
+        .replace(
+            "\"../robots/",
+            &format!("\"{}/robots/", env!("CARGO_MANIFEST_DIR")),
+        )
+        + "\n[safety.cuffs.forearm]\nforce_limit_n = 5.0\n";
+    let path = crate::common::write(&dir, "spasm_elbow.toml", &text);
+    let out = dir.join("out");
+    let (ok, stdout, stderr) = svasim(&[
+        "run",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{stderr}");
+    let scn = scenario::load(&path).unwrap();
+    let expected = metrics::evaluate(&scn, &runner::run(&scn, Logging::Every(1)).unwrap());
+    assert!(!expected.pass());
+    let json = crate::common::read_json(&out.join("spasm_elbow.summary.json"));
+    assert_eq!(json["verdict"], metrics::verdict_json(&expected));
+    assert!(stdout.contains("verdict: FAIL"), "{stdout}");
+    let rec = record::read_rrd(&out.join("spasm_elbow.rrd")).unwrap();
+    let logged: Vec<_> = rec
+        .texts
+        .iter()
+        .filter(|t| t.entity_path == "/safety/violations")
+        .collect();
+    assert_eq!(logged.len(), expected.violations.len());
+    for (t, v) in logged.iter().zip(&expected.violations) {
+        assert_eq!(t.t_s, Some(v.t_s), "{}", t.text);
+        assert!(
+            t.text.starts_with(&format!("VERDICT FAIL: {} = ", v.what)),
+            "{}",
+            t.text
+        );
+        assert_eq!(t.level.as_deref(), Some("WARN"));
+    }
+}
