@@ -345,6 +345,14 @@ impl RrdStream {
             sequence_timeline: layout.sequence_timeline.clone(),
         };
         stream.log_statics(layout)?;
+        // The batcher would hold the static rows until its 200 ms tick, i.e. to the end of a
+        // short run: the 53 static chunks of the 4-joint arm (geometry, series styles) were
+        // 3 ms of encoding that finishing waited for. Sent now, they are encoded while the
+        // simulation starts.
+        stream
+            .rec()
+            .flush_async()
+            .map_err(|e| stream.rerun_error(e))?;
         Ok(stream)
     }
 
