@@ -100,13 +100,22 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-/// Times each scenario `repeat` times in each [`Recording`] mode (files go to a temporary
-/// folder that is removed afterwards).
-pub fn run(paths: &[PathBuf], repeat: usize) -> Result<BenchReport> {
+/// Times each scenario `repeat` times in each [`Recording`] mode, run for `duration_s`
+/// instead of its own duration if given (files go to a temporary folder that is removed
+/// afterwards).
+pub fn run(paths: &[PathBuf], repeat: usize, duration_s: Option<f64>) -> Result<BenchReport> {
+    if let Some(d) = duration_s {
+        if !(d.is_finite() && d > 0.0) {
+            anyhow::bail!("--duration-s: must be a positive number of seconds, got {d}");
+        }
+    }
     let dir = std::env::temp_dir().join(format!("svasim-bench-{}", std::process::id()));
     let mut cases = Vec::new();
     for p in paths {
-        let scn = scenario::load(p)?;
+        let mut scn = scenario::load(p)?;
+        if let Some(d) = duration_s {
+            scn.duration_s = d;
+        }
         let (drawn, _) = scn.robot.resolve_visuals(&PackagePath::from_env(&[]));
         let mut off_s = f64::NAN;
         for recording in [

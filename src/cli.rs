@@ -156,6 +156,10 @@ pub enum Command {
         /// Repetitions per case (the median is reported).
         #[arg(long, default_value_t = 5)]
         repeat: usize,
+        /// Run each scenario for this long instead of its own duration_s (e.g. 60 for the
+        /// long-run figures).
+        #[arg(long, value_name = "S")]
+        duration_s: Option<f64>,
     },
 }
 
@@ -276,8 +280,12 @@ pub fn main(cli: Cli) -> Result<ExitCode> {
             out,
         } => cmd_compare(&scenario, &actuators, &out),
         Command::Impedance(req) => crate::impedance_cli::run(&req),
-        Command::Bench { scenarios, repeat } => {
-            let report = bench::run(&scenarios, repeat.max(1))?;
+        Command::Bench {
+            scenarios,
+            repeat,
+            duration_s,
+        } => {
+            let report = bench::run(&scenarios, repeat.max(1), duration_s)?;
             print!("{}", report.table());
             Ok(ExitCode::SUCCESS)
         }
