@@ -289,3 +289,18 @@ fn crossing_a_urdf_limit_is_an_event_at_the_step_it_happens() {
     assert_eq!(summary["events_total"], 1);
     assert_eq!(summary["events"][0]["text"], e.text.as_str());
 }
+
+#[test]
+fn bench_refuses_a_duration_that_is_not_a_positive_number_of_seconds() {
+    for bad in ["0", "-1", "nan"] {
+        let arg = format!("--duration-s={bad}");
+        let (ok, _, stderr) =
+            svasim(&["bench", "scenarios/thesis_step.toml", "--repeat", "1", &arg]);
+        assert!(!ok, "{bad}");
+        assert!(
+            stderr.contains("--duration-s: must be a positive number of seconds"),
+            "{bad}: {stderr}"
+        );
+        assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+    }
+}
