@@ -4,6 +4,7 @@ use clap::Parser;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
+    keep_freed_memory();
     let cli = svasim::cli::Cli::parse();
     match svasim::cli::main(cli) {
         Ok(code) => code,
@@ -11,5 +12,21 @@ fn main() -> ExitCode {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
         }
+    }
+}
+
+/// Lets glibc's allocator keep freed memory for reuse instead of handing it back to the
+/// kernel. rerun's encoder allocates and frees several buffers the size of a chunk for
+/// every chunk it writes; with glibc's defaults each came from a fresh `mmap` or a trimmed
+/// heap and was faulted in page by page again: 8 200 page faults and about 10 ms of CPU in
+/// a 10 s run of the 4-joint arm logged at every step (3 400 faults with this). Memory
+/// stays bounded: what is kept is what the largest chunk needed.
+fn keep_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets allocator parameters; called first thing in `main`, before
+    // any other thread exists. A refused setting (return 0) leaves glibc's default.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 128 << 20);
     }
 }
