@@ -205,8 +205,8 @@ impl BenchReport {
         }
         s.push_str(
             "overhead: median wall time over recording off. cpu s: mean CPU per run, all \
-             threads (rerun encodes and compresses on its own); main cpu s: the simulating \
-             thread alone.\n",
+             threads (the recording is encoded and written on threads of its own); main cpu \
+             s: the simulating thread alone.\n",
         );
         s
     }
