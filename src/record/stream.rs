@@ -1,24 +1,37 @@
 //! A rerun recording written as the run goes: static geometry and the blueprint first, then
-//! rows buffered into columns and sent (`send_columns`) every [`ROWS_PER_CHUNK`] rows, so a
-//! run of any length holds at most one chunk in memory and logs at a few hundred ns a row.
+//! rows buffered into columns and sent as one chunk per entity every [`ROWS_PER_CHUNK`] rows,
+//! so a run of any length holds at most one chunk in memory and logs at about 0.3 µs a row
+//! (the 4-joint arm's 33 entities). The chunks are built directly from the column buffers
+//! with rerun's public `Chunk` API rather than through `send_columns`, which copied every
+//! value and sorted every chunk by time (the rows are already in order): 1.2 µs a row.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Duration;
 
 use rerun::blueprint::{
     Blueprint, ContainerLike, Horizontal, Spatial3DView, Tabs, TextLogView, TimePanel,
     TimeSeriesView, Vertical,
 };
+use rerun::components::{Position3D, RotationQuat, Translation3D, Vector3D};
+use rerun::external::arrow::array::{
+    Array as _, FixedSizeBinaryArray, FixedSizeListArray, Float32Array, Float64Array, ListArray,
+};
+use rerun::external::arrow::buffer::{Buffer, OffsetBuffer};
+use rerun::external::arrow::datatypes::{DataType, Field};
+use rerun::external::nohash_hasher::IntMap;
 use rerun::external::re_uri::RedapUri;
-use rerun::sink::{FileSink, GrpcSink};
+use rerun::log::{Chunk, ChunkComponents, ChunkId, RowId};
+use rerun::sink::{GrpcSink, LogSink};
 use rerun::{
-    ApplicationId, Asset3D, Boxes3D, Capsules3D, Color, Cylinders3D, Ellipsoids3D, EntityPath,
-    FillMode, Quaternion, RecordingStream, RecordingStreamBuilder, Scalars, SeriesLines, TextLog,
-    TimeColumn, Transform3D, ViewCoordinates,
+    ApplicationId, Arrows3D, Asset3D, Boxes3D, Capsules3D, Color, Cylinders3D, Ellipsoids3D,
+    EntityPath, FillMode, Quaternion, RecordingStream, RecordingStreamBuilder, Scalars,
+    SeriesLines, TextLog, TimeColumn, TimelineName, Transform3D, ViewCoordinates,
 };
 
-use super::rrd::{check_footer, ROWS_PER_CHUNK, SIM_TIME, STEP};
-use super::scene::{Layout, Pose, Scene, ShapeKind, ViewKind};
+use super::rrd::{check_footer, ROWS_PER_CHUNK, SIM_TIME, STEP, TAIL_RATIO, TAIL_ROWS};
+use super::scene::{Arrow, Layout, Pose, Scene, ShapeKind, ViewKind};
+use super::sink::{ErrorSlot, RrdFileSink};
 use super::{one_line, RecordError, TempFile};
 
 /// How to install the viewer, for messages.
@@ -73,6 +86,10 @@ pub struct RecordingLayout {
     /// Index rows on this sequence timeline alone instead of `sim_time` and `step` (for data
     /// that is not a time series, such as impedance against frequency).
     pub sequence_timeline: Option<String>,
+    /// How many rows will be pushed, if known. The last chunks are then made smaller and
+    /// smaller, so that finishing waits for the encoding of a few hundred rows rather than
+    /// of a whole chunk.
+    pub expected_rows: Option<usize>,
 }
 
 /// The `rerun` executable on `PATH`, if there is one.
@@ -102,18 +119,30 @@ fn is_executable(p: &Path) -> bool {
 /// ever left under the target's name.
 pub struct RrdStream {
     rec: Option<RecordingStream>,
+    /// The file writer's first error, if any (read once the stream is closed).
+    writer_error: Option<ErrorSlot>,
     /// What errors name: the target file, or the viewer.
     name: PathBuf,
     file: Option<TempFile>,
     has_viewer: bool,
     series: Vec<EntityPath>,
     moving: Vec<EntityPath>,
+    arrows: Vec<EntityPath>,
+    /// Rows pushed so far, and how many are expected in all.
+    pushed: usize,
+    expected_rows: Option<usize>,
     times: Vec<f64>,
     steps: Vec<i64>,
     sequence_timeline: Option<String>,
     scalars: Vec<Vec<f64>>,
-    translations: Vec<Vec<[f32; 3]>>,
-    rotations: Vec<Vec<[f32; 4]>>,
+    /// Per moving body, x, y, z of each row.
+    translations: Vec<Vec<f32>>,
+    /// Per moving body, x, y, z, w of each row.
+    rotations: Vec<Vec<f32>>,
+    /// Per arrow, x, y, z of each row's origin.
+    arrow_origins: Vec<Vec<f32>>,
+    /// Per arrow, x, y, z of each row's vector.
+    arrow_vectors: Vec<Vec<f32>>,
 }
 
 fn f32x3(v: [f64; 3]) -> [f32; 3] {
@@ -136,6 +165,54 @@ fn transform(p: &Pose) -> Transform3D {
 fn strict(path: &str) -> Result<EntityPath, String> {
     EntityPath::parse_strict(path)
         .map_err(|err| format!("bad entity path {path:?}: {}", one_line(err)))
+}
+
+/// A list column of one fixed-size list per row (a translation, a quaternion, …) from the
+/// rows' flattened `f32` components, in the arrow type rerun gives component `C`.
+fn fixed_list_column<C: rerun::Loggable>(
+    values: Vec<f32>,
+    offsets: &OffsetBuffer<i32>,
+) -> ListArray {
+    let DataType::FixedSizeList(item, size) = C::arrow_datatype() else {
+        unreachable!("rerun's translation and quaternion are fixed-size lists of f32")
+    };
+    let inner = FixedSizeListArray::new(item, size, Arc::new(Float32Array::from(values)), None);
+    ListArray::new(
+        Arc::new(Field::new_list_field(inner.data_type().clone(), true)),
+        offsets.clone(),
+        Arc::new(inner),
+        None,
+    )
+}
+
+/// Row ids for the chunks of one send: consecutive ids counting up from one fresh id, as
+/// rerun numbers the rows of a chunk, built as the big-endian bytes rerun stores (one
+/// allocation for all the chunks, each a slice of it).
+struct RowIds {
+    all: FixedSizeBinaryArray,
+    rows: usize,
+    next: usize,
+}
+
+impl RowIds {
+    fn new(rows: usize, chunks: usize) -> Self {
+        let first = RowId::new().as_tuid().as_u128();
+        let mut bytes = Vec::with_capacity(16 * rows * chunks);
+        for k in 0..(rows * chunks) as u128 {
+            bytes.extend_from_slice(&(first + k).to_be_bytes());
+        }
+        RowIds {
+            all: FixedSizeBinaryArray::new(16, Buffer::from_vec(bytes), None),
+            rows,
+            next: 0,
+        }
+    }
+
+    fn next_chunk(&mut self) -> FixedSizeBinaryArray {
+        let ids = self.all.slice(self.next * self.rows, self.rows);
+        self.next += 1;
+        ids
+    }
 }
 
 impl RrdStream {
@@ -183,6 +260,12 @@ impl RrdStream {
             .moving()
             .map(|b| unique(&b.entity_path))
             .collect::<Result<Vec<_>, _>>()?;
+        let arrows = layout
+            .scene
+            .arrows
+            .iter()
+            .map(|a| unique(&a.entity_path))
+            .collect::<Result<Vec<_>, _>>()?;
 
         let viewer_url = match &target.viewer {
             Viewer::None => None,
@@ -219,32 +302,57 @@ impl RrdStream {
         if let Some(l) = &layout.blueprint {
             builder = builder.with_blueprint(blueprint(l));
         }
-        let rec = match (&file, grpc) {
-            (Some(f), None) => builder.save(&f.tmp),
-            (Some(f), Some(g)) => {
-                let sink = FileSink::new(&f.tmp).map_err(|e| rerun_error(one_line(e)))?;
-                builder.set_sinks((sink, g))
+        let (sink, writer_error) = match &file {
+            Some(f) => {
+                let (sink, slot) =
+                    RrdFileSink::create(&f.tmp).map_err(|e| rerun_error(one_line(e)))?;
+                (Some(sink), Some(slot))
             }
-            (None, Some(g)) => builder.set_sinks((g,)),
-            (None, None) => return Err(invalid("no file and no viewer to record to".into())),
+            None => (None, None),
+        };
+        let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
+        if let Some(f) = sink {
+            sinks.push(Box::new(f));
         }
-        .map_err(|e| rerun_error(one_line(e)))?;
+        if let Some(g) = grpc {
+            sinks.push(Box::new(g));
+        }
+        if sinks.is_empty() {
+            return Err(invalid("no file and no viewer to record to".into()));
+        }
+        let rec = builder
+            .set_sinks(sinks)
+            .map_err(|e| rerun_error(one_line(e)))?;
 
         let mut stream = RrdStream {
             rec: Some(rec),
+            writer_error,
             name,
             file,
             has_viewer: viewer_url.is_some(),
             scalars: vec![Vec::with_capacity(ROWS_PER_CHUNK); series.len()],
-            translations: vec![Vec::with_capacity(ROWS_PER_CHUNK); moving.len()],
-            rotations: vec![Vec::with_capacity(ROWS_PER_CHUNK); moving.len()],
+            translations: vec![Vec::with_capacity(3 * ROWS_PER_CHUNK); moving.len()],
+            rotations: vec![Vec::with_capacity(4 * ROWS_PER_CHUNK); moving.len()],
+            arrow_origins: vec![Vec::with_capacity(3 * ROWS_PER_CHUNK); arrows.len()],
+            arrow_vectors: vec![Vec::with_capacity(3 * ROWS_PER_CHUNK); arrows.len()],
             series,
             moving,
+            arrows,
+            pushed: 0,
+            expected_rows: layout.expected_rows,
             times: Vec::with_capacity(ROWS_PER_CHUNK),
             steps: Vec::with_capacity(ROWS_PER_CHUNK),
             sequence_timeline: layout.sequence_timeline.clone(),
         };
         stream.log_statics(layout)?;
+        // The batcher would hold the static rows until its 200 ms tick, i.e. to the end of a
+        // short run: the 53 static chunks of the 4-joint arm (geometry, series styles) were
+        // 3 ms of encoding that finishing waited for. Sent now, they are encoded while the
+        // simulation starts.
+        stream
+            .rec()
+            .flush_async()
+            .map_err(|e| stream.rerun_error(e))?;
         Ok(stream)
     }
 
@@ -270,6 +378,16 @@ impl RrdStream {
             .map_err(err)?;
         }
         let scene = &layout.scene;
+        for (spec, entity) in scene.arrows.iter().zip(&self.arrows) {
+            let [r, g, b, a] = spec.rgba;
+            rec.log_static(
+                entity.clone(),
+                &Arrows3D::update_fields()
+                    .with_colors([Color::from_unmultiplied_rgba(r, g, b, a)])
+                    .with_radii([spec.radius_m as f32]),
+            )
+            .map_err(err)?;
+        }
         if !scene.root.is_empty() {
             let root = strict(&scene.root).map_err(|reason| RecordError::InvalidLog {
                 path: self.name.clone(),
@@ -348,15 +466,18 @@ impl RrdStream {
         Ok(())
     }
 
-    /// Appends one row: its step index and time, one value per series and one pose per
-    /// moving body (in the layout's order). Every [`ROWS_PER_CHUNK`] rows the columns are
-    /// sent. Times are stored as whole nanoseconds; poses as rerun's f32.
+    /// Appends one row: its step index and time, one value per series, one pose per moving
+    /// body and one arrow per arrow spec (in the layout's order). Every [`ROWS_PER_CHUNK`]
+    /// rows (more often towards the end when the layout says how many rows to expect) the
+    /// columns are sent. Times are stored as whole nanoseconds; poses and arrows as rerun's
+    /// f32.
     pub fn push(
         &mut self,
         step: i64,
         t_s: f64,
         scalars: &[f64],
         poses: &[Pose],
+        arrows: &[Arrow],
     ) -> Result<(), RecordError> {
         if !(t_s.is_finite() && t_s.abs() < MAX_ABS_TIME_S) {
             return Err(RecordError::InvalidLog {
@@ -364,15 +485,21 @@ impl RrdStream {
                 reason: format!("sample time {t_s} s cannot be recorded"),
             });
         }
-        if scalars.len() != self.scalars.len() || poses.len() != self.moving.len() {
+        if scalars.len() != self.scalars.len()
+            || poses.len() != self.moving.len()
+            || arrows.len() != self.arrows.len()
+        {
             return Err(RecordError::InvalidLog {
                 path: self.name.clone(),
                 reason: format!(
-                    "a row has {} values and {} poses for {} series and {} moving bodies",
+                    "a row has {} values, {} poses and {} arrows for {} series, {} moving bodies \
+                     and {} arrows",
                     scalars.len(),
                     poses.len(),
+                    arrows.len(),
                     self.scalars.len(),
-                    self.moving.len()
+                    self.moving.len(),
+                    self.arrows.len()
                 ),
             });
         }
@@ -382,27 +509,127 @@ impl RrdStream {
             col.push(v);
         }
         for (k, p) in poses.iter().enumerate() {
-            self.translations[k].push(f32x3(p.translation_m));
-            self.rotations[k].push(f32x4(p.rotation_xyzw));
+            self.translations[k].extend(f32x3(p.translation_m));
+            self.rotations[k].extend(f32x4(p.rotation_xyzw));
         }
-        if self.times.len() >= ROWS_PER_CHUNK {
+        for (k, a) in arrows.iter().enumerate() {
+            self.arrow_origins[k].extend(f32x3(a.origin_m));
+            self.arrow_vectors[k].extend(f32x3(a.vector_m));
+        }
+        self.pushed += 1;
+        if self.chunk_is_due() {
             self.send()?;
         }
         Ok(())
     }
 
+    /// Whether the buffered rows make a chunk: [`ROWS_PER_CHUNK`] of them, or, near the end
+    /// of a run of known length, at least [`TAIL_ROWS`] and [`TAIL_RATIO`] times as many as
+    /// are still to come. The writer encodes a row several times faster than the simulation
+    /// makes one, so each of these shrinking chunks is about encoded by the time the next is
+    /// sent, and finishing waits only for the last few hundred rows (5 ms on the 4-joint
+    /// arm, where a whole last chunk took 10–20 ms).
+    fn chunk_is_due(&self) -> bool {
+        let buffered = self.times.len();
+        if buffered >= ROWS_PER_CHUNK {
+            return true;
+        }
+        match self.expected_rows {
+            Some(n) => {
+                let to_come = n.saturating_sub(self.pushed);
+                buffered >= TAIL_ROWS && buffered >= TAIL_RATIO * to_come
+            }
+            None => false,
+        }
+    }
+
     /// Sends the buffered rows as one chunk per entity.
     fn send(&mut self) -> Result<(), RecordError> {
-        if self.times.is_empty() {
+        let n = self.steps.len();
+        if n == 0 {
             return Ok(());
         }
         let rec = self.rec().clone();
-        // Time columns hold their data behind `Arc`s, so cloning them per entity is cheap.
-        let timelines: Vec<TimeColumn> = match &self.sequence_timeline {
+        let timelines = self.time_columns()?;
+        let rows = ROWS_PER_CHUNK.max(n);
+        // Every column is built straight from its buffer (no copy, no per-value conversion),
+        // and all entities share the list offsets: one value per row.
+        let offsets = OffsetBuffer::<i32>::from_lengths(std::iter::repeat_n(1, n));
+        let mut row_ids = RowIds::new(n, self.series.len() + self.moving.len() + self.arrows.len());
+        let name = self.name.clone();
+        let mut chunk = |entity: &EntityPath, components: ChunkComponents| {
+            Chunk::new(
+                ChunkId::new(),
+                entity.clone(),
+                // Rows are pushed in time order and get increasing ids: sorted as built.
+                Some(true),
+                row_ids.next_chunk(),
+                timelines.clone(),
+                components,
+            )
+            .map(|c| rec.send_chunk(c))
+            .map_err(|e| RecordError::Rerun {
+                path: name.clone(),
+                message: one_line(e),
+            })
+        };
+        let scalars = Scalars::descriptor_scalars();
+        for (col, entity) in self.scalars.iter_mut().zip(&self.series) {
+            let values = std::mem::replace(col, Vec::with_capacity(rows));
+            let list = ListArray::new(
+                Arc::new(Field::new_list_field(DataType::Float64, true)),
+                offsets.clone(),
+                Arc::new(Float64Array::from(values)),
+                None,
+            );
+            chunk(entity, [(scalars.clone(), list)].into_iter().collect())?;
+        }
+        let (translation, quaternion) = (
+            Transform3D::descriptor_translation(),
+            Transform3D::descriptor_quaternion(),
+        );
+        for k in 0..self.moving.len() {
+            let t = std::mem::replace(&mut self.translations[k], Vec::with_capacity(3 * rows));
+            let q = std::mem::replace(&mut self.rotations[k], Vec::with_capacity(4 * rows));
+            let components = [
+                (
+                    translation.clone(),
+                    fixed_list_column::<Translation3D>(t, &offsets),
+                ),
+                (
+                    quaternion.clone(),
+                    fixed_list_column::<RotationQuat>(q, &offsets),
+                ),
+            ];
+            chunk(&self.moving[k], components.into_iter().collect())?;
+        }
+        let (origins, vectors) = (
+            Arrows3D::descriptor_origins(),
+            Arrows3D::descriptor_vectors(),
+        );
+        for k in 0..self.arrows.len() {
+            let o = std::mem::replace(&mut self.arrow_origins[k], Vec::with_capacity(3 * rows));
+            let v = std::mem::replace(&mut self.arrow_vectors[k], Vec::with_capacity(3 * rows));
+            let components = [
+                (
+                    origins.clone(),
+                    fixed_list_column::<Position3D>(o, &offsets),
+                ),
+                (vectors.clone(), fixed_list_column::<Vector3D>(v, &offsets)),
+            ];
+            chunk(&self.arrows[k], components.into_iter().collect())?;
+        }
+        Ok(())
+    }
+
+    /// The buffered rows' time columns (emptying the buffers): `sim_time` and `step`, or the
+    /// layout's sequence timeline alone. They hold their data behind `Arc`s, so each
+    /// entity's chunk shares them.
+    fn time_columns(&mut self) -> Result<IntMap<TimelineName, TimeColumn>, RecordError> {
+        let columns = match &self.sequence_timeline {
             Some(name) => {
                 self.times.clear();
-                let timeline =
-                    rerun::TimelineName::try_new(name).map_err(|e| self.rerun_error(e))?;
+                let timeline = TimelineName::try_new(name).map_err(|e| self.rerun_error(e))?;
                 vec![TimeColumn::new_sequence(timeline, self.steps.drain(..))]
             }
             None => vec![
@@ -410,29 +637,10 @@ impl RrdStream {
                 TimeColumn::new_sequence(STEP, self.steps.drain(..)),
             ],
         };
-        for (col, entity) in self.scalars.iter_mut().zip(&self.series) {
-            let columns = Scalars::new(col.drain(..))
-                .columns_of_unit_batches()
-                .map_err(|e| RecordError::Rerun {
-                    path: self.name.clone(),
-                    message: one_line(e),
-                })?;
-            rec.send_columns(entity.clone(), timelines.clone(), columns)
-                .map_err(|e| RecordError::Rerun {
-                    path: self.name.clone(),
-                    message: one_line(e),
-                })?;
-        }
-        for k in 0..self.moving.len() {
-            let columns = Transform3D::update_fields()
-                .with_many_translation(self.translations[k].drain(..))
-                .with_many_quaternion(self.rotations[k].drain(..).map(Quaternion::from_xyzw))
-                .columns_of_unit_batches()
-                .map_err(|e| self.rerun_error(e))?;
-            rec.send_columns(self.moving[k].clone(), timelines.clone(), columns)
-                .map_err(|e| self.rerun_error(e))?;
-        }
-        Ok(())
+        Ok(columns
+            .into_iter()
+            .map(|c| (*c.timeline().name(), c))
+            .collect())
     }
 
     /// Logs a text entry at `entity_path` (e.g. `events/limits`) at this step and time, with a
@@ -482,6 +690,13 @@ impl RrdStream {
         // Dropping the last handle shuts down the batcher and the file writer thread, which
         // writes the footer; only then is the file complete.
         drop(rec);
+        if let Some(e) = self
+            .writer_error
+            .as_ref()
+            .and_then(|slot| slot.lock().unwrap_or_else(|p| p.into_inner()).take())
+        {
+            return Err(self.rerun_error(e));
+        }
         if let Some(file) = self.file.take() {
             check_footer(&file.tmp).map_err(|reason| {
                 self.rerun_error(format!(
@@ -543,4 +758,71 @@ fn blueprint(layout: &Layout) -> Blueprint {
         .with_auto_layout(false)
         .with_auto_views(false)
         .with_time_panel(TimePanel::new().with_timeline(SIM_TIME))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::scene::ArrowSpec;
+    use super::super::test_util::scratch_dir;
+    use super::*;
+
+    #[test]
+    fn arrows_come_back_one_per_row_at_their_times() {
+        let dir = scratch_dir("arrows");
+        let path = dir.join("a.rrd");
+        let layout = RecordingLayout {
+            scene: Scene {
+                arrows: vec![ArrowSpec {
+                    entity_path: "world/cuffs/forearm".into(),
+                    rgba: [255, 0, 0, 255],
+                    radius_m: 0.01,
+                }],
+                ..Default::default()
+            },
+            expected_rows: Some(3),
+            ..Default::default()
+        };
+        let target = RrdTarget {
+            file: Some(path.clone()),
+            ..Default::default()
+        };
+        let mut s = RrdStream::create(&target, "svasim-test", "t", &layout).unwrap();
+        let arrow = |k: f64| Arrow {
+            origin_m: [k, 0.5, -1.0],
+            vector_m: [0.25 * k, -k, 2.0],
+        };
+        for k in 0..3 {
+            s.push(2 * k, 0.5 * k as f64, &[], &[], &[arrow(k as f64)])
+                .unwrap();
+        }
+        // A row must carry one arrow per spec.
+        assert!(s.push(6, 1.5, &[], &[], &[]).is_err());
+        s.finish().unwrap();
+        let rec = super::super::read_rrd(&path).unwrap();
+        let rows = &rec.arrows["/world/cuffs/forearm"];
+        assert_eq!(rows.len(), 3);
+        for (k, r) in rows.iter().enumerate() {
+            let a = arrow(k as f64);
+            assert_eq!(r.t_s, Some(0.5 * k as f64));
+            assert_eq!(r.step, Some(2 * k as i64));
+            assert_eq!(r.origin, Some(a.origin_m.map(|x| x as f32)));
+            assert_eq!(r.vector, a.vector_m.map(|x| x as f32));
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn row_ids_are_rerun_row_ids_counting_up_across_chunks() {
+        let mut ids = RowIds::new(3, 2);
+        let (a, b) = (ids.next_chunk(), ids.next_chunk());
+        assert_eq!(a.data_type(), &<RowId as rerun::Loggable>::arrow_datatype());
+        let all: Vec<RowId> = [a, b]
+            .iter()
+            .flat_map(|c| RowId::slice_from_arrow(c).to_vec())
+            .collect();
+        assert_eq!(all.len(), 6);
+        for w in all.windows(2) {
+            assert_eq!(w[1], w[0].next(), "{all:?}");
+        }
+    }
 }
