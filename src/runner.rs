@@ -543,23 +543,15 @@ impl Sim {
         snap.actuators.clone_from(&self.actuators);
         snap.env_tau.clone_from(&self.env_tau);
         snap.friction.clone_from(&self.friction);
-        match (&self.patient, &mut snap.patient) {
-            (None, _) => snap.patient = None,
-            (Some(ps), Some(sp)) => {
+        match &self.patient {
+            None => snap.patient = None,
+            Some(ps) => {
+                let sp = snap.patient.get_or_insert_with(PatientSnapshot::default);
                 sp.state.clone_from(&ps.state);
                 sp.cuffs.clone_from(&ps.cuffs);
                 sp.wrenches.clone_from(&ps.wrenches);
                 sp.behaviour_nm.clone_from(&ps.behaviour_nm);
                 sp.interaction_nm.clone_from(&ps.interaction_nm);
-            }
-            (Some(ps), None) => {
-                snap.patient = Some(PatientSnapshot {
-                    state: ps.state.clone(),
-                    cuffs: ps.cuffs.clone(),
-                    wrenches: ps.wrenches.clone(),
-                    behaviour_nm: ps.behaviour_nm.clone(),
-                    interaction_nm: ps.interaction_nm.clone(),
-                })
             }
         }
     }
@@ -705,20 +697,6 @@ impl Sim {
             let base = self.physics.arm_ndofs(ArmId::ROBOT);
             ps.state
                 .replace_last(&x[base..base + m], &x[nq + base..nq + base + m]);
-        }
-    }
-
-    /// Advances one substep of length `h` under the scenario's command profiles.
-    pub fn substep(&mut self, scn: &Scenario, h: f64) -> Result<(), RunError> {
-        if scn.controller.is_some() {
-            // The controller's voltages are held over the control period; moved out for the
-            // substep so the closure does not borrow `self`.
-            let held = std::mem::take(&mut self.vin_held);
-            let r = self.substep_with(scn, h, |j, _| held[j]);
-            self.vin_held = held;
-            r
-        } else {
-            self.substep_with(scn, h, |j, t| scn.joints[j].command.value(t))
         }
     }
 

@@ -252,17 +252,16 @@ impl Stepper {
         self.snapshot_slot(0);
         sim.save(&mut self.starts[0]);
         self.run_base(sim, scn, h, 2, vin)?;
-        let mut halves = std::mem::take(&mut self.x);
-        let nq = sim.gather(&mut halves);
+        let nq = sim.gather(&mut self.x);
         sim.restore(&self.starts[0]);
         self.run_base(sim, scn, h, 1, vin)?;
-        let mut full = std::mem::take(&mut self.cur);
-        full.resize_with(1, Vec::new);
-        sim.gather(&mut full[0]);
+        if self.cur.is_empty() {
+            self.cur.push(Vec::new());
+        }
+        sim.gather(&mut self.cur[0]);
         // A first-order step: e(h) ≈ C·h², e(h/2 twice) ≈ C·h²/2, so x_h − x_{h/2} ≈ e(h)/2.
-        self.report.local(2.0 * angle_diff(&full[0], &halves, nq));
-        self.x = halves;
-        self.cur = full;
+        self.report
+            .local(2.0 * angle_diff(&self.cur[0], &self.x, nq));
         Ok(())
     }
 
@@ -289,6 +288,8 @@ impl Stepper {
         for j in 0..rows {
             if j > 0 {
                 sim.restore(&self.starts[level]);
+                // The finished row becomes the previous one; the newest is always `cur`.
+                std::mem::swap(&mut self.prev, &mut self.cur);
             }
             let n = j as u32 + 1;
             self.run_base(sim, scn, h, n, vin)?;
@@ -309,16 +310,8 @@ impl Stepper {
                     break;
                 }
             }
-            std::mem::swap(&mut self.prev, &mut self.cur);
         }
-        // After the loop the newest row is in `cur` if it broke early, else in `prev`.
-        let row = if tolerance.is_some_and(|tol| err <= tol) {
-            &self.cur
-        } else {
-            &self.prev
-        };
-        self.x.clone_from(&row[reached]);
-        sim.scatter(&self.x);
+        sim.scatter(&self.cur[reached]);
         Ok((reached as u32 + 1, err))
     }
 

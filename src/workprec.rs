@@ -110,10 +110,10 @@ fn check_free_arm(scn: &Scenario) -> Result<()> {
     Ok(())
 }
 
-/// The reference joint angles at every multiple of `grid_s`, by RK4 at `grid_s / per`
-/// where `per` is the whole number of steps per grid interval nearest `grid_s / h` from
-/// above (so the reference lands on the grid exactly).
-fn reference(scn: &Scenario, grid_s: f64, h: f64) -> Vec<Vec<f64>> {
+/// The reference joint angles of `scn`'s free arm at every multiple of `grid_s` up to its
+/// duration, by RK4 at `grid_s / per` where `per` is the whole number of steps per grid
+/// interval nearest `grid_s / h` from above (so the reference lands on the grid exactly).
+pub fn reference(scn: &Scenario, grid_s: f64, h: f64) -> Vec<Vec<f64>> {
     let per = (grid_s / h - 1e-9).ceil().max(1.0) as usize;
     reference_per(scn, grid_s, per)
 }
@@ -244,9 +244,9 @@ pub fn time_to_reach(rows: &[&Row], target: f64) -> Option<(f64, bool)> {
         .collect();
     pts.sort_by(|a, b| a.0.total_cmp(&b.0));
     // The cheapest run that already meets the target, if any run is below it.
-    if let Some(&(t, _)) = pts.iter().find(|p| p.1 <= target) {
+    if let Some(i) = pts.iter().position(|p| p.1 <= target) {
+        let t = pts[i].0;
         // Interpolate with the previous (cheaper, less accurate) point when there is one.
-        let i = pts.iter().position(|p| p.0 == t).unwrap_or(0);
         if i == 0 {
             return Some((t, true));
         }

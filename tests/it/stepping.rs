@@ -11,20 +11,7 @@ use svasim::stepping::Method;
 /// The reference trajectory of `scn`'s free arm (no actuators, no load): joint angles at
 /// every multiple of `scn.dt_s`, by RK4 at `h`.
 fn reference(scn: &Scenario, h: f64) -> Vec<Vec<f64>> {
-    let damping: Vec<f64> = scn.joints.iter().map(|j| j.damping_nms_per_rad).collect();
-    let d = Dynamics::new(&scn.robot, scn.gravity_m_s2, &damping);
-    let mut q: Vec<f64> = scn.joints.iter().map(|j| j.q0).collect();
-    let mut v: Vec<f64> = scn.joints.iter().map(|j| j.qd0).collect();
-    let tau = vec![0.0; q.len()];
-    let per = (scn.dt_s / h).round() as usize;
-    let mut out = vec![q.clone()];
-    for _ in 0..scn.n_steps() {
-        for _ in 0..per {
-            d.rk4_step(&mut q, &mut v, &tau, h);
-        }
-        out.push(q.clone());
-    }
-    out
+    svasim::workprec::reference(scn, scn.dt_s, h)
 }
 
 fn max_error(scn: &Scenario, reference: &[Vec<f64>]) -> (f64, runner::RunLog) {
