@@ -139,7 +139,8 @@ pub fn run(paths: &[PathBuf], repeat: usize, duration_s: Option<f64>) -> Result<
                 if recording == Recording::Off {
                     std::hint::black_box(runner::run(&scn, Logging::FinalOnly)?);
                 } else {
-                    let w = output::run_to_files(&scn, &files, &drawn, Viewer::None, every, None)?;
+                    let (w, _) =
+                        output::run_to_files(&scn, &files, &drawn, Viewer::None, every, None)?;
                     samples = w.samples;
                 }
                 times.push(t0.elapsed().as_secs_f64());

@@ -357,8 +357,8 @@ fn print_run_line(scn: &scenario::Scenario, wall_s: f64, samples: usize) {
 }
 
 /// The run's accuracy line, and its warning on standard error.
-fn print_accuracy(scn: &scenario::Scenario, log: &crate::runner::RunLog) {
-    let (line, warning) = summary::accuracy_lines(scn, log);
+fn print_accuracy(scn: &scenario::Scenario, accuracy: Option<&crate::stepping::AccuracyReport>) {
+    let (line, warning) = summary::accuracy_lines(scn, accuracy);
     println!("{line}");
     if let Some(w) = warning {
         eprintln!("warning: {w}");
@@ -433,18 +433,21 @@ fn cmd_run(path: &Path, opts: &RunOptions) -> Result<ExitCode> {
         }
         v => v.clone(),
     };
-    // With a reaching patient, the same patient unstrapped, logged at the same samples: the
+    // With a reaching patient, the same patient unstrapped, at every substep: the
     // transparency reference (its hand path only is kept).
-    let every_u32 = u32::try_from(every)
-        .map_err(|_| anyhow::anyhow!("the logging interval of {every} steps is too long"))?;
-    let reference = crate::metrics::reference_hand_path(&scn, every_u32)?;
+    let reference = crate::outcome::reference_hand_path(&scn)
+        .context("the unassisted reference run (the patient without cuffs)")?;
     let started = Instant::now();
-    let written = output::run_to_files(&scn, &files, &drawn, viewer, every, reference.as_deref())?;
+    let (written, outcome) =
+        output::run_to_files(&scn, &files, &drawn, viewer, every, reference.as_deref())?;
     let wall = started.elapsed().as_secs_f64();
     let log = &written.summary_log;
-    let cmp = summary::steady_comparisons(&scn, log);
-    let safety = written.safety.as_ref().map(|r| (r, written.transparency));
-    let mut json = summary::summary_json(&scn, log, written.samples, &cmp, wall, safety);
+    let cmp = if scn.is_bench() && outcome.complete() {
+        summary::steady_comparisons(&scn, log)
+    } else {
+        Vec::new()
+    };
+    let mut json = summary::summary_json(&scn, &outcome, written.samples, &cmp, wall);
     json["log_every_n_steps"] = every.into();
     json["events_total"] = written.events_total.into();
     json["events"] = written
@@ -457,7 +460,7 @@ fn cmd_run(path: &Path, opts: &RunOptions) -> Result<ExitCode> {
         eprintln!("warning: {w}");
     }
     print_run_line(&scn, wall, written.samples);
-    print_accuracy(&scn, log);
+    print_accuracy(&scn, outcome.accuracy.as_ref());
     for e in &written.events {
         println!(
             "event at t = {:.4} s: {}: {}",
@@ -469,15 +472,48 @@ fn cmd_run(path: &Path, opts: &RunOptions) -> Result<ExitCode> {
     if written.events_total > written.events.len() {
         println!("… {} events in all", written.events_total);
     }
-    print!("{}", summary::steady_table(&cmp));
-    if let Some(report) = &written.safety {
-        print!("{}", crate::metrics::table(&scn, report));
+    if scn.is_bench() && outcome.complete() {
+        print!("{}", summary::steady_table(&cmp));
     }
-    if let Some((max, rms)) = written.transparency {
+    if let Some(report) = &outcome.safety {
+        print!("{}", crate::metrics::table(&scn, report));
+    } else {
+        print!("{}", outcome.verdict_line());
+    }
+    if !outcome.task.joints.is_empty() {
+        print!("{}", outcome.task.table());
+    }
+    if let Some((max, rms)) = outcome.transparency {
         println!("hand path deviation from the unassisted reach: max {max:.4e} m, rms {rms:.4e} m");
     }
     print_written(&files);
-    Ok(ExitCode::SUCCESS)
+    Ok(exit_for(&scn, std::slice::from_ref(&outcome)))
+}
+
+/// Exit status of a run that could not be judged completely: one of its simulations
+/// diverged (its files were written up to the divergence and say `"complete": false`).
+pub const EXIT_DIVERGED: u8 = 3;
+
+/// `EXIT_DIVERGED` when any outcome diverged (and a line on standard error saying so),
+/// else success: a FAIL verdict is a result, not an error.
+fn exit_for(scn: &scenario::Scenario, outcomes: &[crate::outcome::RunOutcome]) -> ExitCode {
+    let diverged: Vec<_> = outcomes
+        .iter()
+        .filter_map(|o| o.divergence.as_ref())
+        .collect();
+    if diverged.is_empty() {
+        return ExitCode::SUCCESS;
+    }
+    for d in diverged {
+        eprintln!(
+            "error: {}: the simulation diverged at t = {:.6} s: {} = {:.4e} (verdict FAIL; outputs written up to there, marked \"complete\": false; check the parameters and the initial state, or try a smaller integration.dt_s)",
+            scn.source.display(),
+            d.t_s,
+            d.what,
+            d.value
+        );
+    }
+    ExitCode::from(EXIT_DIVERGED)
 }
 
 fn cmd_drive(
@@ -591,7 +627,6 @@ fn cmd_compare(path: &Path, actuators: &str, out: &Path) -> Result<ExitCode> {
     }
     prepare_out_dir(out)?;
     let variants = compare::run(&scn, &kinds)?;
-    let reference = crate::metrics::reference_run(&scn)?;
     let mut columns = SeriesLog::default();
     for v in &variants {
         let cols = output::series_log_prefixed(&v.log, v.kind.name());
@@ -599,33 +634,24 @@ fn cmd_compare(path: &Path, actuators: &str, out: &Path) -> Result<ExitCode> {
             &out.join(format!("{}.{}.csv", scn.name, v.kind.name())),
             &output::series_log(&v.log),
         )?;
-        columns.times_s = cols.times_s;
-        columns.series.extend(cols.series);
-        if scn.patient.is_some() {
-            columns.events.extend(output::safety_events(
-                &v.safety,
-                v.log.times_s.last().copied().unwrap_or(0.0),
-                v.kind.name(),
-            ));
+        // Variants that diverged stop early: the recording's times are the longest run's.
+        if cols.times_s.len() > columns.times_s.len() {
+            columns.times_s = cols.times_s;
         }
+        columns.series.extend(cols.series);
+        columns
+            .events
+            .extend(output::verdict_events(&v.outcome, v.kind.name()));
+    }
+    let n = columns.times_s.len();
+    for s in &mut columns.series {
+        s.values.resize(n, f64::NAN);
     }
     let rrd = out.join(format!("{}.rrd", scn.name));
     record::write_rrd(&rrd, "svasim", &columns)?;
     let json_path = out.join(format!("{}.compare.json", scn.name));
-    record::write_json(
-        &json_path,
-        &compare::json(&scn, &variants, reference.as_ref()),
-    )?;
+    record::write_json(&json_path, &compare::json(&scn, &variants))?;
     print!("{}", compare::table(&scn, &variants));
-    if let Some(r) = &reference {
-        for v in &variants {
-            let (max, rms) = crate::metrics::path_deviation(&v.log, r);
-            println!(
-                "{}: hand path deviation from the unassisted reach: max {max:.4e} m, rms {rms:.4e} m",
-                v.kind.name()
-            );
-        }
-    }
     for v in &variants {
         println!(
             "wrote {}",
@@ -634,12 +660,13 @@ fn cmd_compare(path: &Path, actuators: &str, out: &Path) -> Result<ExitCode> {
         );
     }
     println!("wrote {}\nwrote {}", rrd.display(), json_path.display());
-    Ok(ExitCode::SUCCESS)
+    let outcomes: Vec<_> = variants.iter().map(|v| v.outcome.clone()).collect();
+    Ok(exit_for(&scn, &outcomes))
 }
 
 fn cmd_sweep(path: &Path, out: &Path) -> Result<ExitCode> {
     // Resolve the whole grid before creating anything, so a bad point costs no run.
-    sweep::expand(path)?;
+    let (base, _) = sweep::expand(path)?;
     prepare_out_dir(out)?;
     let result = sweep::run(path)?;
     print!("{}", result.table());
@@ -648,7 +675,8 @@ fn cmd_sweep(path: &Path, out: &Path) -> Result<ExitCode> {
     record::write_text(&csv, &result.csv())?;
     record::write_json(&json, &result.json())?;
     println!("wrote {}\nwrote {}", csv.display(), json.display());
-    Ok(ExitCode::SUCCESS)
+    let outcomes: Vec<_> = result.points.iter().map(|p| p.outcome.clone()).collect();
+    Ok(exit_for(&base, &outcomes))
 }
 
 fn cmd_check(files: &[PathBuf], meshes: &MeshArgs) -> ExitCode {

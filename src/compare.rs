@@ -3,7 +3,9 @@
 //! and the results side by side.
 
 use crate::actuator::ActuatorKind;
-use crate::runner::{self, Logging, RunError, RunLog};
+use crate::metrics::SafetyReport;
+use crate::outcome::RunOutcome;
+use crate::runner::{Logging, RunError, RunLog};
 use crate::scenario::Scenario;
 use serde_json::{json, Value};
 
@@ -13,13 +15,13 @@ pub enum CompareError {
     /// A bad request, said before anything runs.
     #[error("{0}")]
     Invalid(String),
-    /// A variant's run failed.
-    #[error("actuator '{kind}': {source}")]
+    /// A variant's run could not be judged (not a divergence: that is an outcome).
+    #[error("actuator '{kind}': {cause}")]
     Run {
         /// The variant.
         kind: &'static str,
-        /// Why.
-        source: RunError,
+        /// Why (in the message, so not a `source`: the chain prints each cause once).
+        cause: RunError,
     },
 }
 
@@ -73,15 +75,17 @@ pub struct JointMetrics {
     pub peak_actuator_torque_nm: f64,
     /// RMS of that torque, N·m.
     pub rms_actuator_torque_nm: f64,
-    /// max |τ_env|, the torque between the joint and its environment, N·m.
-    pub peak_env_torque_nm: f64,
-    /// RMS of τ_env, N·m.
-    pub rms_env_torque_nm: f64,
-    /// max of the power flowing into the environment, −τ_env·ω2, W.
-    pub peak_power_into_env_w: f64,
+    /// max |τ_env|, the torque between the joint and its environment (a backdrive), N·m
+    /// (`None` without a backdrive: there is no environment torque to speak of).
+    pub peak_env_torque_nm: Option<f64>,
+    /// RMS of τ_env, N·m (`None` without a backdrive).
+    pub rms_env_torque_nm: Option<f64>,
+    /// max of the power flowing into the environment, −τ_env·ω2, W (`None` without a
+    /// backdrive).
+    pub peak_power_into_env_w: Option<f64>,
     /// ∫ −τ_env·ω2 dt: net energy delivered into the environment (negative when the
-    /// environment drives the robot), J.
-    pub energy_into_env_j: f64,
+    /// environment drives the robot), J (`None` without a backdrive).
+    pub energy_into_env_j: Option<f64>,
     /// ∫ electrical power in, J.
     pub electrical_energy_j: f64,
     /// ∫ power dissipated in the actuator (winding, damper, friction, gearbox), J.
@@ -107,8 +111,9 @@ fn rms(t: &[f64], f: impl Fn(usize) -> f64) -> f64 {
     (integral(t, |k| f(k).powi(2)) / span).sqrt()
 }
 
-/// Metrics of joint `j` over a run.
-pub fn joint_metrics(log: &RunLog, j: usize) -> JointMetrics {
+/// Metrics of joint `j` over a run; `backdriven`: whether the joint has an environment
+/// (a backdrive) whose torque and power mean something.
+pub fn joint_metrics(log: &RunLog, j: usize, backdriven: bool) -> JointMetrics {
     let t = &log.times_s;
     let s = |k: usize| log.samples[k][j];
     let peak = |f: &dyn Fn(usize) -> f64| (0..t.len()).map(f).fold(0.0, f64::max);
@@ -119,10 +124,11 @@ pub fn joint_metrics(log: &RunLog, j: usize) -> JointMetrics {
     JointMetrics {
         peak_actuator_torque_nm: peak(&|k| s(k).tau_nm.abs()),
         rms_actuator_torque_nm: rms(t, |k| s(k).tau_nm),
-        peak_env_torque_nm: peak(&|k| s(k).env_tau_nm.abs()),
-        rms_env_torque_nm: rms(t, |k| s(k).env_tau_nm),
-        peak_power_into_env_w: peak(&|k| -s(k).env_tau_nm * s(k).omega2_rad_s),
-        energy_into_env_j: integral(t, |k| -s(k).env_tau_nm * s(k).omega2_rad_s),
+        peak_env_torque_nm: backdriven.then(|| peak(&|k| s(k).env_tau_nm.abs())),
+        rms_env_torque_nm: backdriven.then(|| rms(t, |k| s(k).env_tau_nm)),
+        peak_power_into_env_w: backdriven.then(|| peak(&|k| -s(k).env_tau_nm * s(k).omega2_rad_s)),
+        energy_into_env_j: backdriven
+            .then(|| integral(t, |k| -s(k).env_tau_nm * s(k).omega2_rad_s)),
         electrical_energy_j: integral(t, |k| s(k).electrical_w),
         dissipated_energy_j: integral(t, |k| s(k).dissipated_w),
         peak_slip_rad_s: peak(&|k| (s(k).omega1_rad_s - s(k).omega2_rad_s).abs()),
@@ -140,10 +146,10 @@ impl JointMetrics {
                 Some(self.peak_actuator_torque_nm),
             ),
             ("rms_actuator_torque_nm", Some(self.rms_actuator_torque_nm)),
-            ("peak_env_torque_nm", Some(self.peak_env_torque_nm)),
-            ("rms_env_torque_nm", Some(self.rms_env_torque_nm)),
-            ("peak_power_into_env_w", Some(self.peak_power_into_env_w)),
-            ("energy_into_env_j", Some(self.energy_into_env_j)),
+            ("peak_env_torque_nm", self.peak_env_torque_nm),
+            ("rms_env_torque_nm", self.rms_env_torque_nm),
+            ("peak_power_into_env_w", self.peak_power_into_env_w),
+            ("energy_into_env_j", self.energy_into_env_j),
             ("electrical_energy_j", Some(self.electrical_energy_j)),
             ("dissipated_energy_j", Some(self.dissipated_energy_j)),
             ("peak_slip_rad_s", Some(self.peak_slip_rad_s)),
@@ -157,61 +163,95 @@ impl JointMetrics {
 pub struct Variant {
     /// The actuator kind.
     pub kind: ActuatorKind,
-    /// Its log.
+    /// Its log (up to the divergence, if it diverged).
     pub log: RunLog,
-    /// Metrics per joint (in scenario joint order).
+    /// Metrics per joint (in scenario joint order), from the log.
     pub metrics: Vec<JointMetrics>,
-    /// The patient's safety metrics and verdict (empty without a patient).
-    pub safety: crate::metrics::SafetyReport,
+    /// How it ended: complete or diverged, its full-rate safety report, task report and
+    /// verdict.
+    pub outcome: RunOutcome,
 }
 
-/// Runs every variant.
+impl Variant {
+    /// The patient's safety report (empty without a patient).
+    pub fn safety(&self) -> SafetyReport {
+        self.outcome.safety.clone().unwrap_or_default()
+    }
+
+    /// Whether its numbers may be read as a result: it completed and did its task.
+    pub fn counts(&self) -> bool {
+        self.outcome.complete() && self.outcome.task.achieved
+    }
+}
+
+/// Runs every variant. A variant that diverges keeps its result (a FAIL with its
+/// divergence), and the others still run.
 pub fn run(scn: &Scenario, kinds: &[ActuatorKind]) -> Result<Vec<Variant>, CompareError> {
     // Build every variant first, so a missing parameter costs no run.
     let scenarios = kinds
         .iter()
         .map(|&k| variant(scn, k).map(|v| (k, v)))
         .collect::<Result<Vec<_>, _>>()?;
+    let reference =
+        crate::outcome::reference_hand_path(scn).map_err(|source| CompareError::Run {
+            kind: "reference (patient without cuffs)",
+            cause: source,
+        })?;
     scenarios
         .into_iter()
         .map(|(kind, v)| {
-            let log =
-                runner::run(&v, Logging::Every(v.output.log_every_n_steps)).map_err(|source| {
-                    CompareError::Run {
-                        kind: kind.name(),
-                        source,
-                    }
-                })?;
-            let metrics = (0..v.joints.len())
-                .map(|j| joint_metrics(&log, j))
+            let (log, outcome) = crate::outcome::simulate_in_memory(
+                &v,
+                Logging::Every(v.output.log_every_n_steps),
+                reference.as_deref(),
+            )
+            .map_err(|source| CompareError::Run {
+                kind: kind.name(),
+                cause: source,
+            })?;
+            let metrics = v
+                .joints
+                .iter()
+                .enumerate()
+                .map(|(j, js)| {
+                    joint_metrics(&log, j, js.backdrive != crate::scenario::Backdrive::None)
+                })
                 .collect();
-            let safety = crate::metrics::evaluate(&v, &log);
             Ok(Variant {
                 kind,
                 log,
                 metrics,
-                safety,
+                outcome,
             })
         })
         .collect()
 }
 
-/// `<name>.compare.json`: every metric keyed by actuator name, then joint; with a patient,
-/// `safety` keyed by actuator name (verdict, cuffs, patient joints and, given the
-/// unassisted `reference` run, transparency).
-pub fn json(scn: &Scenario, variants: &[Variant], reference: Option<&RunLog>) -> Value {
+/// `<name>.compare.json`: every metric keyed by actuator name, then joint; per actuator
+/// its `outcome` (`complete`, `divergence`, `verdict`, `task`, and whether its numbers
+/// `count`: complete and task achieved); with a patient, `safety` keyed by actuator name
+/// (cuffs, patient joints and, for a reach, transparency).
+pub fn json(scn: &Scenario, variants: &[Variant]) -> Value {
     let mut safety = serde_json::Map::new();
-    if scn.patient.is_some() {
-        for v in variants {
-            safety.insert(
-                v.kind.name().into(),
-                Value::Object(crate::metrics::patient_json(
-                    scn,
-                    &v.safety,
-                    reference.map(|r| crate::metrics::path_deviation(&v.log, r)),
-                )),
-            );
+    let mut outcomes = serde_json::Map::new();
+    for v in variants {
+        if let Some(r) = &v.outcome.safety {
+            let mut m = crate::metrics::patient_json(scn, r, v.outcome.transparency);
+            m.remove("verdict");
+            safety.insert(v.kind.name().into(), Value::Object(m));
         }
+        outcomes.insert(
+            v.kind.name().into(),
+            json!({
+                "complete": v.outcome.complete(),
+                "divergence": v.outcome.divergence.as_ref().map(|d| json!({
+                    "t_s": d.t_s, "what": d.what, "value": d.value,
+                })),
+                "verdict": v.outcome.verdict_json(),
+                "task": v.outcome.task.json(),
+                "counts": v.counts(),
+            }),
+        );
     }
     let mut by_kind = serde_json::Map::new();
     for v in variants {
@@ -229,13 +269,16 @@ pub fn json(scn: &Scenario, variants: &[Variant], reference: Option<&RunLog>) ->
         "scenario": scn.name,
         "scenario_file": scn.source.display().to_string(),
         "actuators": variants.iter().map(|v| v.kind.name()).collect::<Vec<_>>(),
+        "outcomes": Value::Object(outcomes),
         "metrics": Value::Object(by_kind),
         "safety": if scn.patient.is_some() { Value::Object(safety) } else { Value::Null },
-        "complete": true,
+        "complete": variants.iter().all(|v| v.outcome.complete()),
     })
 }
 
-/// The side-by-side table.
+/// The side-by-side table: per joint the actuator metrics, then per variant its task
+/// outcome and (with a patient) its safety table; a variant that diverged or did not do
+/// its task is flagged, so that its lower forces are not read as a win.
 pub fn table(scn: &Scenario, variants: &[Variant]) -> String {
     let mut s = String::new();
     for (j, js) in scn.joints.iter().enumerate() {
@@ -249,20 +292,84 @@ pub fn table(scn: &Scenario, variants: &[Variant]) -> String {
         s.push('\n');
         let rows = variants[0].metrics[j].fields();
         for (r, (name, _)) in rows.iter().enumerate() {
+            if variants
+                .iter()
+                .all(|v| v.metrics[j].fields()[r].1.is_none())
+            {
+                continue;
+            }
             s.push_str(&format!("{name:<26}"));
             for v in variants {
                 match v.metrics[j].fields()[r].1 {
                     Some(x) => s.push_str(&format!("{x:>14.4e}")),
-                    None => s.push_str(&format!("{:>14}", "-")),
+                    None => s.push_str(&format!("{:>14}", "n/a")),
+                }
+            }
+            s.push('\n');
+        }
+        for (label, get) in [
+            (
+                "max_tracking_error_rad",
+                (|t: &crate::task::JointTask| t.tracking_error_max_rad) as fn(&_) -> _,
+            ),
+            ("rms_tracking_error_rad", |t| t.tracking_error_rms_rad),
+            ("at_supply_limit_fraction", |t| {
+                Some(t.supply_limit_fraction)
+            }),
+            ("at_current_limit_fraction", |t| {
+                Some(t.current_limit_fraction)
+            }),
+        ] {
+            s.push_str(&format!("{label:<26}"));
+            for v in variants {
+                let x = v
+                    .outcome
+                    .task
+                    .joints
+                    .iter()
+                    .find(|(n, _)| n == &js.name)
+                    .and_then(|(_, t)| get(t));
+                match x {
+                    Some(x) => s.push_str(&format!("{x:>14.4e}")),
+                    None => s.push_str(&format!("{:>14}", "n/a")),
                 }
             }
             s.push('\n');
         }
     }
-    if scn.patient.is_some() {
-        for v in variants {
-            s.push_str(&format!("safety, actuator {}\n", v.kind.name()));
-            s.push_str(&crate::metrics::table(scn, &v.safety));
+    s.push_str(&format!("{:<26}", "outcome"));
+    for v in variants {
+        let word = match (v.outcome.complete(), v.outcome.task.achieved) {
+            (false, _) => "DIVERGED",
+            (true, false) => "TASK FAILED",
+            (true, true) => v.outcome.verdict().as_str(),
+        };
+        s.push_str(&format!("{word:>14}"));
+    }
+    s.push('\n');
+    for v in variants {
+        s.push_str(&format!("actuator {}:\n", v.kind.name()));
+        if let Some(r) = &v.outcome.safety {
+            s.push_str(&crate::metrics::table(scn, r));
+        } else {
+            s.push_str(&v.outcome.verdict_line());
+        }
+        s.push_str(&v.outcome.task.table());
+        if let Some((max, rms)) = v.outcome.transparency {
+            s.push_str(&format!(
+                "hand path deviation from the unassisted reach: max {max:.4e} m, rms {rms:.4e} m\n"
+            ));
+        }
+        if !v.counts() {
+            s.push_str(&format!(
+                "NOTE: actuator {} {}: its interaction forces are not comparable with the others'\n",
+                v.kind.name(),
+                if v.outcome.complete() {
+                    "did not do its task"
+                } else {
+                    "diverged"
+                }
+            ));
         }
     }
     s

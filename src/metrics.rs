@@ -15,10 +15,14 @@
 //! `joint_speed_limit_rad_s` (default 270°/s, the fast Tardieu stretch of §4.4, since no
 //! published speed cap for impaired joints exists).
 //!
-//! All checks read the logged samples in time order; the first violation is the earliest
-//! sample at which any check fails (at the log's resolution).
+//! The checks read the state after every substep of the run (see
+//! [`crate::outcome::simulate`]), whatever the logging rate: peaks, first violations and
+//! their times are those of the simulation, and the log rate only thins what is written.
+//! The first violation is the earliest state at which any check fails; a run that
+//! diverged has its divergence as its first violation (its numbers are not to be trusted
+//! from there on).
 
-use crate::runner::{CuffSample, PatientSample, RunLog, Sink, SinkError};
+use crate::runner::{CuffSample, PatientSample, RunLog};
 use crate::scenario::Scenario;
 use serde_json::{json, Value};
 
@@ -29,8 +33,8 @@ pub struct CuffLimits {
     pub force_limit_n: f64,
     /// Quasi-static pressure limit, N/cm² (transient: 2×).
     pub pressure_limit_n_per_cm2: f64,
-    /// Transferred-energy limit, J.
-    pub energy_limit_j: f64,
+    /// Limit on the peak contact energy |F|²/(2k), J.
+    pub contact_energy_limit_j: f64,
 }
 
 /// The safety limits of a scenario.
@@ -69,8 +73,8 @@ pub struct CuffMetrics {
     pub rms_force_n: f64,
     /// max |F|/A, N/cm².
     pub peak_pressure_n_per_cm2: f64,
-    /// ∫(F·v_p)⁺ dt over the run, J.
-    pub energy_j: f64,
+    /// ∫(F·v_p)⁺ dt over the run: the work the cuff did on the patient, J (no limit applies).
+    pub transferred_energy_j: f64,
     /// max |F|²/(2k), J.
     pub peak_contact_energy_j: f64,
     /// max |T|, N·m.
@@ -110,17 +114,27 @@ pub struct SafetyReport {
     pub joints: Vec<PatientJointMetrics>,
     /// Every violation's first occurrence, per check, in time order.
     pub violations: Vec<Violation>,
+    /// Where the simulation diverged, if it did: the state named went non-finite or past
+    /// its bound at `t_s`.
+    pub divergence: Option<Violation>,
 }
 
 impl SafetyReport {
-    /// PASS when nothing was violated.
+    /// PASS when nothing was violated and the run did not diverge.
     pub fn pass(&self) -> bool {
-        self.violations.is_empty()
+        self.violations.is_empty() && self.divergence.is_none()
     }
 
-    /// The earliest violation.
+    /// The first violation: the divergence if the run diverged, else the earliest limit
+    /// crossed.
     pub fn first(&self) -> Option<&Violation> {
-        self.violations.first()
+        self.divergence.as_ref().or(self.violations.first())
+    }
+
+    /// Every violation in time order, the divergence (the last state of a diverged run)
+    /// included.
+    pub fn all(&self) -> Vec<&Violation> {
+        self.violations.iter().chain(&self.divergence).collect()
     }
 }
 
@@ -161,6 +175,7 @@ impl<'a> SafetyMonitor<'a> {
                 cuffs: vec![CuffMetrics::default(); nc],
                 joints: vec![PatientJointMetrics::default(); nj],
                 violations: Vec::new(),
+                divergence: None,
             },
             seen: Vec::new(),
             above_force_since: vec![None; nc],
@@ -183,7 +198,7 @@ impl<'a> SafetyMonitor<'a> {
         }
     }
 
-    /// The next logged sample (in time order): each cuff and each patient joint at `t`.
+    /// The next state (in time order): each cuff and each patient joint at `t`.
     pub fn push(&mut self, t: f64, cuffs: &[CuffSample], patient: &[PatientSample]) {
         let Some(setup) = &self.scn.patient else {
             return;
@@ -205,7 +220,7 @@ impl<'a> SafetyMonitor<'a> {
             // Trapezoidal integrals over the interval since the previous sample.
             if let Some((_, prev)) = &self.prev {
                 let (prev_power, prev_f) = prev[c];
-                m.energy_j += 0.5 * (s.power_w.max(0.0) + prev_power) * dt;
+                m.transferred_energy_j += 0.5 * (s.power_w.max(0.0) + prev_power) * dt;
                 self.sq[c] += 0.5 * (f * f + prev_f * prev_f) * dt;
             }
             now.push((s.power_w.max(0.0), f));
@@ -254,12 +269,12 @@ impl<'a> SafetyMonitor<'a> {
                     *since = None;
                 }
             }
-            if energy > l.energy_limit_j {
+            if energy > l.contact_energy_limit_j {
                 self.flag(
                     t,
                     format!("cuff {name}: contact energy"),
                     energy,
-                    l.energy_limit_j,
+                    l.contact_energy_limit_j,
                 );
             }
         }
@@ -323,12 +338,13 @@ fn violation_json(v: &Violation) -> Value {
     json!({"t_s": v.t_s, "what": v.what, "value": v.value, "limit": v.limit})
 }
 
-/// The top-level `verdict` object.
+/// The top-level `verdict` object of a run with a patient.
 pub fn verdict_json(r: &SafetyReport) -> Value {
     json!({
         "result": if r.pass() { "PASS" } else { "FAIL" },
         "first_violation": r.first().map(violation_json),
-        "violations": r.violations.iter().map(violation_json).collect::<Vec<_>>(),
+        "violations": r.all().into_iter().map(violation_json).collect::<Vec<_>>(),
+        "diverged": r.divergence.is_some(),
     })
 }
 
@@ -347,12 +363,12 @@ pub fn metrics_json(scn: &Scenario, r: &SafetyReport) -> (Value, Value) {
                     "peak_force_n": m.peak_force_n,
                     "rms_force_n": m.rms_force_n,
                     "peak_pressure_n_per_cm2": m.peak_pressure_n_per_cm2,
-                    "energy_j": m.energy_j,
+                    "transferred_energy_j": m.transferred_energy_j,
                     "peak_contact_energy_j": m.peak_contact_energy_j,
                     "peak_torque_nm": m.peak_torque_nm,
                     "force_limit_n": l.map(|l| l.force_limit_n),
                     "pressure_limit_n_per_cm2": l.map(|l| l.pressure_limit_n_per_cm2),
-                    "energy_limit_j": l.map(|l| l.energy_limit_j),
+                    "contact_energy_limit_j": l.map(|l| l.contact_energy_limit_j),
                 }),
             );
         }
@@ -377,22 +393,30 @@ pub fn table(scn: &Scenario, r: &SafetyReport) -> String {
         return String::new();
     };
     let mut s = format!(
-        "{:<12} {:>12} {:>12} {:>14} {:>12} {:>12}\n",
-        "cuff", "peak F [N]", "rms F [N]", "peak p [N/cm2]", "energy [J]", "F limit [N]"
+        "{:<12} {:>11} {:>11} {:>11} {:>14} {:>15} {:>13} {:>14}\n",
+        "cuff",
+        "peak F [N]",
+        "F limit [N]",
+        "rms F [N]",
+        "peak p [N/cm2]",
+        "contact E [J]",
+        "E limit [J]",
+        "transferred [J]"
     );
     for (c, cm) in setup.cuffs.iter().enumerate() {
         let m = &r.cuffs[c];
+        let l = scn.safety.cuffs.get(c);
+        let or_na = |v: Option<f64>, p: usize| v.map_or("n/a".into(), |x| format!("{x:.p$}"));
         s.push_str(&format!(
-            "{:<12} {:>12.3} {:>12.3} {:>14.4} {:>12.4e} {:>12.1}\n",
+            "{:<12} {:>11.3} {:>11} {:>11.3} {:>14.4} {:>15.4e} {:>13} {:>14.4e}\n",
             cm.name,
             m.peak_force_n,
+            or_na(l.map(|l| l.force_limit_n), 1),
             m.rms_force_n,
             m.peak_pressure_n_per_cm2,
-            m.energy_j,
-            scn.safety
-                .cuffs
-                .get(c)
-                .map_or(f64::NAN, |l| l.force_limit_n)
+            m.peak_contact_energy_j,
+            or_na(l.map(|l| l.contact_energy_limit_j), 4),
+            m.transferred_energy_j,
         ));
     }
     s.push_str(&format!(
@@ -406,14 +430,32 @@ pub fn table(scn: &Scenario, r: &SafetyReport) -> String {
             pj.name, m.peak_interaction_torque_nm, m.peak_speed_rad_s, m.max_rom_excursion_rad
         ));
     }
-    match r.first() {
-        None => s.push_str("verdict: PASS\n"),
-        Some(v) => s.push_str(&format!(
+    s.push_str(&verdict_line(r));
+    s
+}
+
+/// `verdict: PASS` or `verdict: FAIL: …` naming the first violation (or the divergence).
+pub fn verdict_line(r: &SafetyReport) -> String {
+    match (&r.divergence, r.first()) {
+        (_, None) => "verdict: PASS\n".into(),
+        (Some(d), _) => format!(
+            "verdict: FAIL: at t = {:.6} s {} = {:.4e}{}\n",
+            d.t_s,
+            d.what,
+            d.value,
+            r.violations
+                .first()
+                .map(|v| format!(
+                    " (earlier: {} = {:.4} > limit {:.4} at t = {:.4} s)",
+                    v.what, v.value, v.limit, v.t_s
+                ))
+                .unwrap_or_default()
+        ),
+        (None, Some(v)) => format!(
             "verdict: FAIL: first violation at t = {:.4} s: {} = {:.4} > limit {:.4}\n",
             v.t_s, v.what, v.value, v.limit
-        )),
+        ),
     }
-    s
 }
 
 /// How far the hand path of `log` strays from that of `reference` (the same patient
@@ -476,47 +518,6 @@ pub fn has_reach(scn: &Scenario) -> bool {
             .iter()
             .any(|b| matches!(b, crate::patient::Behaviour::Reach(_)))
     })
-}
-
-/// The hand path of the unassisted reference run (the patient unstrapped) logged every
-/// `every` steps, when the patient reaches: only the hand positions are kept, so a streamed
-/// run with a reach holds 24 bytes per logged sample in memory.
-pub fn reference_hand_path(
-    scn: &Scenario,
-    every: u32,
-) -> Result<Option<Vec<[f64; 3]>>, crate::runner::RunError> {
-    struct Hand(Vec<[f64; 3]>);
-    impl Sink for Hand {
-        fn frame(&mut self, frame: &crate::runner::Frame) -> Result<(), SinkError> {
-            if let Some((_, _, hand)) = frame.patient {
-                self.0.push(hand);
-            }
-            Ok(())
-        }
-    }
-    if !has_reach(scn) {
-        return Ok(None);
-    }
-    let mut hand = Hand(Vec::new());
-    crate::runner::run_with(
-        &scn.without_cuffs(),
-        crate::runner::Logging::Every(every),
-        &mut hand,
-    )?;
-    Ok(Some(hand.0))
-}
-
-/// The unassisted reference run (the patient unstrapped), when the patient reaches.
-pub fn reference_run(scn: &Scenario) -> Result<Option<RunLog>, crate::runner::RunError> {
-    if !has_reach(scn) {
-        return Ok(None);
-    }
-    let free = scn.without_cuffs();
-    crate::runner::run(
-        &free,
-        crate::runner::Logging::Every(scn.output.log_every_n_steps),
-    )
-    .map(Some)
 }
 
 /// The patient part of a summary: `verdict`, `cuffs`, `patient_joints` and, given the hand

@@ -3,15 +3,16 @@
 //! simulation and the file system: [`RunWriter`] is the runner's [`Sink`] for `svasim run`.
 
 use crate::drive::{DriveLog, DriveSample};
-use crate::metrics::{PathDeviation, SafetyMonitor, SafetyReport};
+use crate::metrics::SafetyReport;
 use crate::model::{ArmModel, DrawnShape, DrawnVisual, Geometry};
 use crate::monitor::Event;
+use crate::outcome::RunOutcome;
 use crate::record::{
     self, Arrow, ArrowSpec, Body, CsvStream, Layout, Pose, RecordError, RecordingLayout, RrdStream,
     RrdTarget, Scene, Series, SeriesLog, SeriesSpec, Shape, ShapeKind, View, ViewKind, Viewer,
 };
 use crate::runner::{
-    self, CuffSample, Frame, JointSample, Logging, PatientSample, RunLog, Sink, SinkError,
+    CuffSample, Frame, JointSample, Logging, PatientSample, RunLog, Sink, SinkError,
 };
 use crate::scenario::Scenario;
 use nalgebra::Isometry3;
@@ -295,15 +296,19 @@ pub fn safety_events(
         }];
     }
     report
-        .violations
-        .iter()
+        .all()
+        .into_iter()
         .map(|v| crate::record::Event {
             t_s: v.t_s,
             entity_path: entity.clone(),
-            text: format!(
-                "VERDICT FAIL: {} = {:.6} > limit {:.6}",
-                v.what, v.value, v.limit
-            ),
+            text: if v.limit.is_finite() {
+                format!(
+                    "VERDICT FAIL: {} = {:.6} > limit {:.6}",
+                    v.what, v.value, v.limit
+                )
+            } else {
+                format!("VERDICT FAIL: {} = {:.6e}", v.what, v.value)
+            },
         })
         .collect()
 }
@@ -759,12 +764,17 @@ impl RunWriter {
     }
 
     /// Logs `events` (the safety verdict, found only once the run is over) to the recording
-    /// as warnings at their times.
+    /// at their times: a PASS as information, a FAIL as an error.
     pub fn log_events(&mut self, events: &[record::Event]) -> Result<(), RecordError> {
         if let Some(rrd) = &mut self.rrd {
             for e in events {
                 let step = (e.t_s / self.dt_s).round() as i64;
-                rrd.event(&e.entity_path, step, e.t_s, "WARN", &e.text)?;
+                let level = if e.text.starts_with("VERDICT PASS") {
+                    "INFO"
+                } else {
+                    "ERROR"
+                };
+                rrd.event(&e.entity_path, step, e.t_s, level, &e.text)?;
             }
         }
         Ok(())
@@ -892,43 +902,6 @@ impl Sink for RunWriter {
     }
 }
 
-/// [`RunWriter`] and, with a patient, the safety checks and the hand path comparison, fed
-/// the same frames.
-struct PatientTee<'a> {
-    writer: RunWriter,
-    safety: Option<SafetyMonitor<'a>>,
-    deviation: Option<PathDeviation<'a>>,
-    last_t_s: f64,
-}
-
-impl Sink for PatientTee<'_> {
-    fn wants_link_poses(&self) -> bool {
-        self.writer.wants_link_poses()
-    }
-
-    fn frame(&mut self, frame: &Frame) -> Result<(), SinkError> {
-        self.writer.frame(frame)?;
-        self.last_t_s = frame.t_s;
-        if let Some((cuffs, joints, hand)) = frame.patient {
-            if let Some(s) = &mut self.safety {
-                s.push(frame.t_s, cuffs, joints);
-            }
-            if let Some(d) = &mut self.deviation {
-                d.push(hand);
-            }
-        }
-        Ok(())
-    }
-
-    fn event(&mut self, event: &Event) -> Result<(), SinkError> {
-        self.writer.event(event)
-    }
-
-    fn accuracy(&mut self, report: &crate::stepping::AccuracyReport) -> Result<(), SinkError> {
-        self.writer.accuracy(report)
-    }
-}
-
 /// Writes the summary JSON atomically (last, so a summary on disk means the other files of
 /// the run are complete).
 pub fn write_summary(files: &RunFiles, summary: &serde_json::Value) -> Result<(), RecordError> {
@@ -936,13 +909,15 @@ pub fn write_summary(files: &RunFiles, summary: &serde_json::Value) -> Result<()
 }
 
 /// Runs `scn` logged every `every` steps, streaming its recording and CSV to `files` (and
-/// `viewer`) as it goes; on any error no output file is left behind.
+/// `viewer`) as it goes, with the safety and task checks at every substep
+/// ([`crate::outcome::simulate`]); on an error no output file is left behind.
 ///
-/// With a patient the safety limits are checked at every logged sample as it comes, and
-/// the verdict (known at the end) is logged to the recording as events at
+/// A run that diverges is not an error: its recording and CSV are completed up to the
+/// divergence and its outcome says where it diverged (the caller marks the summary
+/// incomplete). The verdict (known at the end) is logged to the recording as events at
 /// `safety/violations` before it is finished ([`safety_events`]); given the unassisted
-/// reference run's hand path at the same samples, the hand path deviation from it is
-/// measured too.
+/// reference run's hand path at every substep, the hand path deviation from it is measured
+/// too.
 pub fn run_to_files(
     scn: &Scenario,
     files: &RunFiles,
@@ -950,25 +925,35 @@ pub fn run_to_files(
     viewer: Viewer,
     every: usize,
     reference_hand_m: Option<&[[f64; 3]]>,
-) -> anyhow::Result<Written> {
+) -> anyhow::Result<(Written, RunOutcome)> {
     let every_u32 = u32::try_from(every)
         .map_err(|_| anyhow::anyhow!("the logging interval of {every} steps is too long"))?;
-    let mut tee = PatientTee {
-        writer: RunWriter::create(files, scn, drawn, viewer, every)?,
-        safety: scn.patient.as_ref().map(|_| SafetyMonitor::new(scn)),
-        deviation: reference_hand_m.map(PathDeviation::new),
-        last_t_s: 0.0,
-    };
-    runner::run_with(scn, Logging::Every(every_u32), &mut tee)?;
-    let safety = tee.safety.map(SafetyMonitor::finish);
-    if let Some(report) = &safety {
-        tee.writer
-            .log_events(&safety_events(report, tee.last_t_s, ""))?;
+    let mut writer = RunWriter::create(files, scn, drawn, viewer, every)?;
+    let outcome = crate::outcome::simulate(
+        scn,
+        Logging::Every(every_u32),
+        &mut writer,
+        reference_hand_m,
+    )?;
+    writer.log_events(&verdict_events(&outcome, ""))?;
+    let mut written = writer.finish()?;
+    written.safety = outcome.safety.clone();
+    written.transparency = outcome.transparency;
+    Ok((written, outcome))
+}
+
+/// The verdict of a run as recording events under `<prefix>/safety/violations`: with a
+/// patient, [`safety_events`]; without one, the divergence if the run diverged.
+pub fn verdict_events(outcome: &RunOutcome, prefix: &str) -> Vec<crate::record::Event> {
+    match (&outcome.safety, &outcome.divergence) {
+        (Some(r), _) => safety_events(r, outcome.t_end_s, prefix),
+        (None, Some(d)) => {
+            let mut r = SafetyReport::default();
+            r.divergence = Some(d.violation());
+            safety_events(&r, outcome.t_end_s, prefix)
+        }
+        (None, None) => Vec::new(),
     }
-    let mut written = tee.writer.finish()?;
-    written.safety = safety;
-    written.transparency = tee.deviation.map(|d| d.finish());
-    Ok(written)
 }
 
 /// Writes a drive run's recording, CSV and summary (each atomically; the summary last, so a

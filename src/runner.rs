@@ -70,6 +70,17 @@ pub trait Sink {
     }
     /// A logged sample.
     fn frame(&mut self, frame: &Frame) -> Result<(), SinkError>;
+    /// Whether the sink wants [`Sink::observe`] at every substep (the full-rate safety and
+    /// task checks); a sink that only writes files says no and costs nothing extra.
+    fn observes(&self) -> bool {
+        false
+    }
+    /// The state after every substep of the run (and the initial state), logged or not:
+    /// `link_poses` and `patient_link_poses` are empty. Called before [`Sink::frame`] for
+    /// a sample that is also logged.
+    fn observe(&mut self, _frame: &Frame) -> Result<(), SinkError> {
+        Ok(())
+    }
     /// An event (a limit crossed, …) at the step it happened, logged or not.
     fn event(&mut self, _event: &Event) -> Result<(), SinkError> {
         Ok(())
@@ -85,6 +96,12 @@ pub trait Sink {
 pub struct JointSample {
     /// Motor terminal voltage after the supply limit, V.
     pub vin_v: f64,
+    /// The voltage the command or controller asked for, before the supply limit, V.
+    pub vin_cmd_v: f64,
+    /// Whether the drive is at its supply limit (|command| above the supply voltage).
+    pub at_supply_limit: bool,
+    /// Whether the motor current is at the drive's current limit.
+    pub at_current_limit: bool,
     /// Gearbox output speed ω1, rad/s.
     pub omega1_rad_s: f64,
     /// Joint speed ω2, rad/s.
@@ -433,27 +450,35 @@ impl Sim {
         &self,
         scn: &Scenario,
     ) -> Option<(Vec<CuffSample>, Vec<PatientSample>, [f64; 3])> {
+        let (mut cuffs, mut joints) = (Vec::new(), Vec::new());
+        let hand = self.patient_sample_into(scn, &mut cuffs, &mut joints)?;
+        Some((cuffs, joints, hand))
+    }
+
+    /// [`Sim::patient_sample`] into reused buffers: fills `cuffs` and `joints` and returns
+    /// the hand position, or `None` (buffers cleared) without a patient.
+    pub fn patient_sample_into(
+        &self,
+        scn: &Scenario,
+        cuffs: &mut Vec<CuffSample>,
+        joints: &mut Vec<PatientSample>,
+    ) -> Option<[f64; 3]> {
+        cuffs.clear();
+        joints.clear();
         let (ps, setup) = (self.patient.as_ref()?, scn.patient.as_ref()?);
         let a = |v: Vector3<f64>| [v.x, v.y, v.z];
-        let cuffs = ps
-            .wrenches
-            .iter()
-            .zip(&ps.cuffs)
-            .map(|(w, c)| CuffSample {
-                force_n: a(w.force_n),
-                torque_nm: a(w.torque_nm),
-                power_w: w.force_n.dot(&w.patient_velocity_m_s),
-                point_m: a(c.xp_m),
-            })
-            .collect();
-        let joints = (0..setup.model.joints.len())
-            .map(|i| PatientSample {
-                q_rad: self.physics.arm_q(ps.arm, i),
-                qd_rad_s: self.physics.arm_qd(ps.arm, i),
-                interaction_nm: ps.interaction_nm[i],
-                behaviour_nm: ps.behaviour_nm[i],
-            })
-            .collect();
+        cuffs.extend(ps.wrenches.iter().zip(&ps.cuffs).map(|(w, c)| CuffSample {
+            force_n: a(w.force_n),
+            torque_nm: a(w.torque_nm),
+            power_w: w.force_n.dot(&w.patient_velocity_m_s),
+            point_m: a(c.xp_m),
+        }));
+        joints.extend((0..setup.model.joints.len()).map(|i| PatientSample {
+            q_rad: self.physics.arm_q(ps.arm, i),
+            qd_rad_s: self.physics.arm_qd(ps.arm, i),
+            interaction_nm: ps.interaction_nm[i],
+            behaviour_nm: ps.behaviour_nm[i],
+        }));
         let hand = self.physics.arm_link_pose(
             ps.arm,
             setup
@@ -461,10 +486,9 @@ impl Sim {
                 .segment_link(crate::patient::anthropometry::Segment::Hand)
                 .0,
         ) * Point3::from(setup.model.hand_tip_m());
-        Some((cuffs, joints, [hand.x, hand.y, hand.z]))
+        Some([hand.x, hand.y, hand.z])
     }
 
-    /// The logged quantities of joint `j` now.
     /// The logged quantities of joint `j` now, under the scenario's own command.
     pub fn sample(&self, scn: &Scenario, j: usize) -> JointSample {
         self.sample_with(scn, j, self.command(scn, j, self.t_s))
@@ -480,8 +504,15 @@ impl Sim {
             .actuator
             .outputs(&self.actuators[j], vin_v, omega2, theta2);
         let p = js.actuator.power(&self.actuators[j], &o, omega2);
+        let drive = js.actuator.drive();
         JointSample {
             vin_v: o.vin_v,
+            vin_cmd_v: vin_v,
+            at_supply_limit: drive.is_some_and(|d| d.saturate(vin_v) != vin_v),
+            // The limit clamps the current exactly, so "at" allows only round-off.
+            at_current_limit: drive
+                .and_then(|d| d.current_limit_a)
+                .is_some_and(|l| o.current_a.abs() >= l * (1.0 - 1e-9)),
             omega1_rad_s: o.omega1_rad_s,
             omega2_rad_s: omega2,
             tau_nm: o.tau_nm,
@@ -877,7 +908,8 @@ pub fn run(scn: &Scenario, logging: Logging) -> Result<RunLog, RunError> {
 /// Runs `scn` from its initial state to `duration_s`, handing each logged sample to `sink`
 /// as it is taken (so a long run needs no more memory than a short one) and every event at
 /// the step it happens. With [`Logging::Every`]`(n)` the frames are steps 0, n, 2n, …; with
-/// [`Logging::FinalOnly`] the final state alone.
+/// [`Logging::FinalOnly`] the final state alone. A sink that [`Sink::observes`] also sees
+/// the state after every substep, whatever the logging: the full-rate checks.
 pub fn run_with(scn: &Scenario, logging: Logging, sink: &mut dyn Sink) -> Result<(), RunError> {
     let mut sim = Sim::new(scn)?;
     let n_steps = scn.n_steps();
@@ -887,17 +919,45 @@ pub fn run_with(scn: &Scenario, logging: Logging, sink: &mut dyn Sink) -> Result
     let n_patient_links = scn.patient.as_ref().map_or(0, |p| p.model.arm.links.len());
     let mut patient_poses = Vec::with_capacity(n_patient_links);
     let mut samples = vec![JointSample::default(); scn.joints.len()];
+    let mut cuff_samples = Vec::new();
+    let mut patient_samples = Vec::new();
     let mut monitor = LimitMonitor::new(scn);
     let check_every_step = monitor.is_active();
+    let observes = sink.observes();
     let mut events = Vec::new();
-    let mut emit = |sim: &Sim, k: usize, samples: &mut Vec<JointSample>, log: bool| {
+    // `observe`: hand the state to the full-rate checks; `limits`: run the URDF limit
+    // monitor (at step ends); `log`: write a frame.
+    let mut emit = |sim: &Sim,
+                    k: usize,
+                    samples: &mut Vec<JointSample>,
+                    observe: bool,
+                    limits: bool,
+                    log: bool| {
+        if !(observe || limits || log) {
+            return Ok(());
+        }
         for (j, s) in samples.iter_mut().enumerate() {
             *s = sim.sample(scn, j);
         }
-        events.clear();
-        monitor.check(k, sim.t_s, samples, &mut events);
-        for e in &events {
-            sink.event(e).map_err(RunError::Sink)?;
+        let hand = sim.patient_sample_into(scn, &mut cuff_samples, &mut patient_samples);
+        let patient = hand.map(|hand| (cuff_samples.as_slice(), patient_samples.as_slice(), hand));
+        if observe {
+            sink.observe(&Frame {
+                step: k,
+                t_s: sim.t_s,
+                joints: samples,
+                link_poses: &[],
+                patient_link_poses: &[],
+                patient,
+            })
+            .map_err(RunError::Sink)?;
+        }
+        if limits {
+            events.clear();
+            monitor.check(k, sim.t_s, samples, &mut events);
+            for e in &events {
+                sink.event(e).map_err(RunError::Sink)?;
+            }
         }
         if log {
             poses.clear();
@@ -909,23 +969,21 @@ pub fn run_with(scn: &Scenario, logging: Logging, sink: &mut dyn Sink) -> Result
                         .extend((0..n_patient_links).map(|l| sim.physics.arm_link_pose(ps.arm, l)));
                 }
             }
-            let patient = sim.patient_sample(scn);
             sink.frame(&Frame {
                 step: k,
                 t_s: sim.t_s,
                 joints: samples,
                 link_poses: &poses,
                 patient_link_poses: &patient_poses,
-                patient: patient
-                    .as_ref()
-                    .map(|(c, p, hand)| (c.as_slice(), p.as_slice(), *hand)),
+                patient,
             })
             .map_err(RunError::Sink)?;
         }
         Ok::<(), RunError>(())
     };
     sim.control(scn);
-    emit(&sim, 0, &mut samples, matches!(logging, Logging::Every(_)))?;
+    let log0 = matches!(logging, Logging::Every(_)) || n_steps == 0;
+    emit(&sim, 0, &mut samples, observes, true, log0)?;
     for k in 1..=n_steps {
         sim.control(scn);
         for s in 0..scn.substeps {
@@ -934,19 +992,24 @@ pub fn run_with(scn: &Scenario, logging: Logging, sink: &mut dyn Sink) -> Result
             let hh = t_end - sim.t_s;
             sim.advance(scn, hh)?;
             sim.t_s = t_end;
+            if observes && s + 1 < scn.substeps {
+                emit(&sim, k, &mut samples, true, false, false)?;
+            }
         }
         let log = match logging {
             Logging::Every(n) => k % n as usize == 0,
             Logging::FinalOnly => k == n_steps,
         };
         // Limits are checked at every step, so events carry the time they happened even
-        // when the step is not logged; with no limits to check, unlogged steps cost nothing.
-        if log || check_every_step {
-            emit(&sim, k, &mut samples, log)?;
-        }
-    }
-    if n_steps == 0 && logging == Logging::FinalOnly {
-        emit(&sim, 0, &mut samples, true)?;
+        // when the step is not logged; with nothing to check, unlogged steps cost nothing.
+        emit(
+            &sim,
+            k,
+            &mut samples,
+            observes,
+            check_every_step || log,
+            log,
+        )?;
     }
     sink.accuracy(&sim.stepper.report).map_err(RunError::Sink)
 }

@@ -229,29 +229,30 @@ pub fn comparison_json(c: &SteadyComparison) -> Value {
     v
 }
 
-/// `<name>.summary.json`; `log` needs only its last sample, `samples` is the number of
-/// samples the run logged.
+/// `<name>.summary.json` of a run that ended with `outcome` after logging `samples` rows.
 ///
-///
-/// With a patient, `safety` (its report, and the hand path deviation (max, RMS) from the
-/// unassisted run when the patient reaches) adds the top-level `verdict`, `cuffs`,
-/// `patient_joints` and `transparency`.
+/// Every run has `complete` (false for a diverged run, whose files end at the divergence),
+/// `divergence` (where and why, or null), `verdict` (see
+/// [`crate::outcome::RunOutcome::verdict_json`]), `task` (see [`crate::task`]) and, per
+/// joint, `final`: the state at the end of the simulation (`final_t_s`). With a patient:
+/// `cuffs`, `patient_joints` and, for a reach, `transparency`. For a bench scenario
+/// ([`Scenario::is_bench`]) each SVA joint has its `steady_state` beside eqs. 14–17.
 pub fn summary_json(
     scn: &Scenario,
-    log: &RunLog,
+    outcome: &crate::outcome::RunOutcome,
     samples: usize,
     cmp: &[SteadyComparison],
     wall_time_s: f64,
-    safety: Option<(&crate::metrics::SafetyReport, Option<(f64, f64)>)>,
 ) -> Value {
     let mut joints = serde_json::Map::new();
     for (j, js) in scn.joints.iter().enumerate() {
-        let last = log.last(j).unwrap_or_default();
+        let last = outcome.final_joints.get(j).copied().unwrap_or_default();
         let mut v = json!({
             "actuator": js.actuator.kind_name(),
             "damping_nms_per_rad": js.damping_nms_per_rad,
             "final": {
                 "vin_v": last.vin_v,
+                "vin_cmd_v": last.vin_cmd_v,
                 "omega1_rad_s": last.omega1_rad_s,
                 "omega2_rad_s": last.omega2_rad_s,
                 "tau_nm": last.tau_nm,
@@ -273,21 +274,29 @@ pub fn summary_json(
         "dt_s": scn.dt_s,
         "substeps": scn.substeps,
         "coupling": format!("{:?}", scn.base_coupling()),
-        "stepping": stepping_json(scn, log),
+        "stepping": stepping_json(scn, outcome.accuracy.as_ref()),
         "steps": scn.n_steps(),
         "samples": samples,
         "wall_time_s": wall_time_s,
-        "complete": true,
+        "complete": outcome.complete(),
+        "divergence": outcome.divergence.as_ref().map(|d| json!({
+            "t_s": d.t_s, "what": d.what, "value": d.value,
+        })),
+        "final_t_s": outcome.t_end_s,
+        "verdict": outcome.verdict_json(),
+        "task": outcome.task.json(),
         "joints": Value::Object(joints),
     });
-    if let (Some((report, transparency)), Value::Object(o)) = (safety, &mut out) {
-        o.extend(crate::metrics::patient_json(scn, report, transparency));
+    if let (Some(report), Value::Object(o)) = (&outcome.safety, &mut out) {
+        let mut m = crate::metrics::patient_json(scn, report, outcome.transparency);
+        m.remove("verdict");
+        o.extend(m);
     }
     out
 }
 
 /// The stepping method and what the run estimated of its own error.
-pub fn stepping_json(scn: &Scenario, log: &RunLog) -> Value {
+pub fn stepping_json(scn: &Scenario, accuracy: Option<&crate::stepping::AccuracyReport>) -> Value {
     let st = &scn.stepping;
     let mut v = json!({
         "method": st.method.name(),
@@ -297,7 +306,7 @@ pub fn stepping_json(scn: &Scenario, log: &RunLog) -> Value {
     if let crate::stepping::Method::Adaptive { tolerance_rad, .. } = st.method {
         v["tolerance_rad"] = tolerance_rad.into();
     }
-    if let Some(a) = &log.accuracy {
+    if let Some(a) = accuracy {
         v["error_estimate"] = json!({
             "accumulated_rad": a.accumulated_rad(),
             "local_max_rad": a.local_max_rad,
@@ -314,9 +323,12 @@ pub fn stepping_json(scn: &Scenario, log: &RunLog) -> Value {
 
 /// One line on the run's accuracy, and a warning when the estimate is past the scenario's
 /// threshold (or an adaptive step could not meet its tolerance).
-pub fn accuracy_lines(scn: &Scenario, log: &RunLog) -> (String, Option<String>) {
+pub fn accuracy_lines(
+    scn: &Scenario,
+    accuracy: Option<&crate::stepping::AccuracyReport>,
+) -> (String, Option<String>) {
     let st = &scn.stepping;
-    let Some(a) = &log.accuracy else {
+    let Some(a) = accuracy else {
         return (
             format!(
                 "stepping: {} (order {})",

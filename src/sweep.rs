@@ -1,7 +1,8 @@
 //! Parameter grids: a scenario's `[sweep]` expanded into runs, their steady states
 //! tabulated, and (for the thesis damper grid) compared with Wiltsie's Tables 4–6.
 
-use crate::runner::{self, Logging, RunError};
+use crate::outcome::RunOutcome;
+use crate::runner::{Logging, RunError};
 use crate::scenario::{self, Scenario, ScenarioError};
 use crate::summary::{self, SteadyComparison};
 use crate::thesis;
@@ -14,13 +15,13 @@ pub enum SweepError {
     /// The scenario or one grid point is invalid.
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
-    /// A run failed.
-    #[error("sweep point {point}: {source}")]
+    /// A point's run could not be judged (not a divergence: that is an outcome).
+    #[error("sweep point {point}: {cause}")]
     Run {
         /// The point, as `key=value` pairs.
         point: String,
-        /// Why.
-        source: RunError,
+        /// Why (in the message, so not a `source`: the chain prints each cause once).
+        cause: RunError,
     },
 }
 
@@ -29,8 +30,16 @@ pub enum SweepError {
 pub struct SweepPoint {
     /// `(key, value)` of each axis.
     pub settings: Vec<(String, String)>,
-    /// The steady state of every SVA joint.
+    /// The steady state of every SVA joint, for a bench scenario
+    /// ([`Scenario::is_bench`]) that completed; empty otherwise.
     pub steady: Vec<SteadyComparison>,
+    /// Whether eq. 17's ratio applies: a bench with nothing back-driving the joint.
+    pub bench_ratio: bool,
+    /// How the run ended: complete or diverged, verdict, safety (with a patient) and task,
+    /// all checked at every substep.
+    pub outcome: RunOutcome,
+    /// Cuff names, for the safety columns.
+    pub cuff_names: Vec<String>,
 }
 
 /// A whole sweep.
@@ -146,19 +155,87 @@ pub fn run(path: &Path) -> Result<SweepResult, SweepError> {
 
 fn run_point(settings: &[(String, String)], scn: &Scenario) -> Result<SweepPoint, SweepError> {
     // Twenty samples are enough for the settling check; the steady state is the last one.
+    // The safety and task checks see every substep whatever is logged.
     let every = (scn.n_steps() / 20).max(1) as u32;
-    let log = runner::run(scn, Logging::Every(every)).map_err(|source| SweepError::Run {
-        point: settings
+    let point = || {
+        settings
             .iter()
             .map(|(k, v)| format!("{k}={v}"))
             .collect::<Vec<_>>()
-            .join(", "),
-        source,
+            .join(", ")
+    };
+    let reference = crate::outcome::reference_hand_path(scn).map_err(|cause| SweepError::Run {
+        point: point(),
+        cause,
     })?;
+    let (log, outcome) =
+        crate::outcome::simulate_in_memory(scn, Logging::Every(every), reference.as_deref())
+            .map_err(|cause| SweepError::Run {
+                point: point(),
+                cause,
+            })?;
+    let bench = scn.is_bench() && outcome.complete();
     Ok(SweepPoint {
         settings: settings.to_vec(),
-        steady: summary::steady_comparisons(scn, &log),
+        steady: if bench {
+            summary::steady_comparisons(scn, &log)
+        } else {
+            Vec::new()
+        },
+        bench_ratio: bench && scn.joints[0].backdrive == crate::scenario::Backdrive::None,
+        outcome,
+        cuff_names: scn
+            .patient
+            .as_ref()
+            .map(|p| p.cuffs.iter().map(|c| c.name.clone()).collect())
+            .unwrap_or_default(),
     })
+}
+
+/// A CSV cell: quoted when it holds a comma, a quote or a line break.
+fn csv_cell(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+/// The outcome columns of a point: complete, verdict, first violation, task achieved, then
+/// per cuff its peak force and per actuated joint its tracking error and saturation.
+fn outcome_cells(p: &SweepPoint) -> Vec<(String, String)> {
+    let o = &p.outcome;
+    let first = o
+        .divergence
+        .as_ref()
+        .map(|d| d.violation())
+        .or_else(|| o.safety.as_ref().and_then(|r| r.first().cloned()));
+    let mut cells = vec![
+        ("complete".to_string(), o.complete().to_string()),
+        ("verdict".into(), o.verdict().as_str().into()),
+        (
+            "first_violation".into(),
+            first.map_or(String::new(), |v| format!("{} at {} s", v.what, v.t_s)),
+        ),
+        ("task_achieved".into(), o.task.achieved.to_string()),
+    ];
+    if let Some(r) = &o.safety {
+        for (c, name) in p.cuff_names.iter().enumerate() {
+            cells.push((
+                format!("cuff.{name}.peak_force_n"),
+                format!("{}", r.cuffs[c].peak_force_n),
+            ));
+        }
+    }
+    for ((name, jt), sat) in o.task.joints.iter().zip(&o.task.saturated_fraction) {
+        cells.push((
+            format!("{name}.tracking_error_max_rad"),
+            jt.tracking_error_max_rad
+                .map_or(String::new(), |e| format!("{e}")),
+        ));
+        cells.push((format!("{name}.saturated_fraction"), format!("{sat}")));
+    }
+    cells
 }
 
 impl SweepResult {
@@ -167,7 +244,7 @@ impl SweepResult {
     pub fn csv(&self) -> String {
         let mut s = String::new();
         let mut header: Vec<String> = self.keys.clone();
-        if let Some(p) = self.points.first() {
+        if let Some(p) = self.points.iter().find(|p| !p.steady.is_empty()) {
             for c in &p.steady {
                 for q in [
                     "omega1_rad_s",
@@ -182,20 +259,33 @@ impl SweepResult {
                 }
             }
         }
+        if let Some(p) = self.points.first() {
+            header.extend(outcome_cells(p).into_iter().map(|(k, _)| k));
+        }
+        let header: Vec<String> = header.iter().map(|h| csv_cell(h)).collect();
         s.push_str(&header.join(","));
         s.push('\n');
         for p in &self.points {
             let mut row: Vec<String> = p.settings.iter().map(|(_, v)| v.clone()).collect();
+            if self.has_steady() && p.steady.is_empty() {
+                // A bench point that diverged: no steady state.
+                row.extend(std::iter::repeat_n(String::new(), 7 * self.steady_joints()));
+            }
             for c in &p.steady {
                 let eq17 = c.b1_nms_per_rad / (c.b1_nms_per_rad + c.b2_nms_per_rad);
                 row.push(format!("{}", c.simulated.omega1_rad_s));
                 row.push(format!("{}", c.simulated.omega2_rad_s));
                 row.push(format!("{}", c.simulated.tau_nm));
                 row.push(format!("{}", c.simulated.ratio()));
-                row.push(format!("{eq17}"));
-                row.push(format!("{}", summary::rel_error(c.simulated.ratio(), eq17)));
+                if p.bench_ratio {
+                    row.push(format!("{eq17}"));
+                    row.push(format!("{}", summary::rel_error(c.simulated.ratio(), eq17)));
+                } else {
+                    row.extend([String::new(), String::new()]);
+                }
                 row.push(format!("{}", c.settled));
             }
+            row.extend(outcome_cells(p).into_iter().map(|(_, v)| csv_cell(&v)));
             s.push_str(&row.join(","));
             s.push('\n');
         }
@@ -217,11 +307,45 @@ impl SweepResult {
                 for c in &p.steady {
                     joints.insert(c.joint.clone(), summary::comparison_json(c));
                 }
-                json!({"settings": settings, "joints": joints})
+                let o = &p.outcome;
+                let mut v = json!({
+                    "settings": settings,
+                    "joints": joints,
+                    "complete": o.complete(),
+                    "divergence": o.divergence.as_ref().map(|d| json!({
+                        "t_s": d.t_s, "what": d.what, "value": d.value,
+                    })),
+                    "verdict": o.verdict_json(),
+                    "task": o.task.json(),
+                });
+                if let Some(r) = &o.safety {
+                    let mut cuffs = serde_json::Map::new();
+                    for (c, name) in p.cuff_names.iter().enumerate() {
+                        let m = &r.cuffs[c];
+                        cuffs.insert(
+                            name.clone(),
+                            json!({
+                                "peak_force_n": m.peak_force_n,
+                                "rms_force_n": m.rms_force_n,
+                                "peak_pressure_n_per_cm2": m.peak_pressure_n_per_cm2,
+                                "peak_contact_energy_j": m.peak_contact_energy_j,
+                                "transferred_energy_j": m.transferred_energy_j,
+                            }),
+                        );
+                    }
+                    v["cuffs"] = Value::Object(cuffs);
+                }
+                v
             })
             .collect();
-        let mut v =
-            json!({"sweep": self.name, "keys": self.keys, "points": points, "complete": true});
+        // `complete`: every point was run to its end (a point that diverged has its own
+        // `complete: false` and a FAIL verdict).
+        let mut v = json!({
+            "sweep": self.name,
+            "keys": self.keys,
+            "points": points,
+            "complete": self.points.iter().all(|p| p.outcome.complete()),
+        });
         if let Some(t) = self.thesis_tables() {
             v["thesis_comparison"] = json!({
                 "rows": ["B1H", "B1M", "B1L"],
@@ -261,8 +385,75 @@ impl SweepResult {
         (found == 9).then_some(ThesisTables { simulated: sim })
     }
 
-    /// The printed result: one line per point, then the thesis tables if declared.
+    fn has_steady(&self) -> bool {
+        self.points.iter().any(|p| !p.steady.is_empty())
+    }
+
+    fn steady_joints(&self) -> usize {
+        self.points
+            .iter()
+            .map(|p| p.steady.len())
+            .max()
+            .unwrap_or(0)
+    }
+
+    /// The printed outcome of every point: verdict, task, peak cuff forces and first
+    /// violation.
+    fn outcome_table(&self) -> String {
+        let mut s = String::new();
+        let Some(first) = self.points.first() else {
+            return s;
+        };
+        for k in &self.keys {
+            let short = k.rsplit('.').next().unwrap_or(k);
+            s.push_str(&format!("{short:<16}"));
+        }
+        s.push_str(&format!("{:<15} {:<13}", "verdict", "task"));
+        for name in &first.cuff_names {
+            s.push_str(&format!(" {:>14}", format!("{name} F [N]")));
+        }
+        s.push_str("  first violation / task shortfall\n");
+        for p in &self.points {
+            for (_, v) in &p.settings {
+                s.push_str(&format!("{v:<16}"));
+            }
+            let o = &p.outcome;
+            let verdict = if o.complete() {
+                o.verdict().as_str()
+            } else {
+                "FAIL(DIVERGED)"
+            };
+            let task = if o.task.achieved {
+                "achieved"
+            } else {
+                "NOT ACHIEVED"
+            };
+            s.push_str(&format!("{verdict:<15} {task:<13}"));
+            if let Some(r) = &o.safety {
+                for m in &r.cuffs {
+                    s.push_str(&format!(" {:>14.3}", m.peak_force_n));
+                }
+            }
+            let why = o
+                .divergence
+                .as_ref()
+                .map(|d| d.violation())
+                .or_else(|| o.safety.as_ref().and_then(|r| r.first().cloned()))
+                .map(|v| format!("{} at t = {:.4} s", v.what, v.t_s))
+                .or_else(|| o.task.shortfalls.first().cloned())
+                .unwrap_or_default();
+            s.push_str(&format!("  {why}\n"));
+        }
+        s
+    }
+
+    /// The printed result: with a bench scenario one line per point and SVA joint (the
+    /// steady state beside eq. 17), then each point's verdict and task, then the thesis
+    /// tables if declared.
     pub fn table(&self) -> String {
+        if !self.has_steady() {
+            return self.outcome_table();
+        }
         let mut s = String::new();
         let mut header = String::new();
         for k in &self.keys {
@@ -281,18 +472,30 @@ impl SweepResult {
                     s.push_str(&format!("{v:<16}"));
                 }
                 let eq17 = c.b1_nms_per_rad / (c.b1_nms_per_rad + c.b2_nms_per_rad);
+                let (e17, err) = if p.bench_ratio {
+                    (
+                        format!("{eq17:>10.5}"),
+                        format!("{:>+10.1e}", summary::rel_error(c.simulated.ratio(), eq17)),
+                    )
+                } else {
+                    (format!("{:>10}", "n/a"), format!("{:>10}", "n/a"))
+                };
                 s.push_str(&format!(
-                    "{:<14} {:>13.6e} {:>13.6e} {:>13.6e} {:>10.5} {:>10.5} {:>+10.1e}{}\n",
+                    "{:<14} {:>13.6e} {:>13.6e} {:>13.6e} {:>10.5} {} {}{}\n",
                     c.joint,
                     c.simulated.omega1_rad_s,
                     c.simulated.omega2_rad_s,
                     c.simulated.tau_nm,
                     c.simulated.ratio(),
-                    eq17,
-                    summary::rel_error(c.simulated.ratio(), eq17),
+                    e17,
+                    err,
                     if c.settled { "" } else { "  (not settled)" }
                 ));
             }
+        }
+        if self.points.iter().any(|p| !p.outcome.complete()) {
+            s.push('\n');
+            s.push_str(&self.outcome_table());
         }
         if let Some(t) = self.thesis_tables() {
             s.push('\n');

@@ -458,6 +458,59 @@ pub struct ScenarioFile {
     pub controller: Option<patient::ControllerFile>,
     /// Safety-limit overrides.
     pub safety: Option<patient::SafetyFile>,
+    /// What counts as doing the task (see [`crate::task`]).
+    #[serde(default)]
+    pub task: TaskFile,
+}
+
+/// `[task]`: when a run counts as having done its task (see [`crate::task`]).
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TaskFile {
+    /// Largest tolerated |q_ref − q| in the window, rad (default 5° = 0.0873 rad).
+    pub tracking_error_limit_rad: Option<f64>,
+    /// Largest tolerated fraction of the window at the supply or current limit, 0–1
+    /// (default 0.05).
+    pub saturation_limit_fraction: Option<f64>,
+    /// `[t0, t1]`, s: the part of the run the task is judged over (default the whole run).
+    pub window_s: Option<[f64; 2]>,
+}
+
+fn resolve_task(
+    path: &Path,
+    f: &TaskFile,
+    duration_s: f64,
+) -> Result<crate::task::TaskLimits, ScenarioError> {
+    let d = crate::task::TaskLimits::default();
+    let tracking = match f.tracking_error_limit_rad {
+        Some(v) => positive(path, "task.tracking_error_limit_rad", v)?,
+        None => d.tracking_error_limit_rad,
+    };
+    let sat = match f.saturation_limit_fraction {
+        Some(v) if v.is_finite() && (0.0..=1.0).contains(&v) => v,
+        Some(v) => {
+            return Err(err(
+                path,
+                "task.saturation_limit_fraction",
+                format!("must be a fraction from 0 to 1, got {v}"),
+            ))
+        }
+        None => d.saturation_limit_fraction,
+    };
+    if let Some([t0, t1]) = f.window_s {
+        if !(t0.is_finite() && t1.is_finite() && 0.0 <= t0 && t0 < t1 && t1 <= duration_s) {
+            return Err(err(
+                path,
+                "task.window_s",
+                format!("must be [t0, t1] with 0 <= t0 < t1 <= duration_s = {duration_s} s, got [{t0}, {t1}]"),
+            ));
+        }
+    }
+    Ok(crate::task::TaskLimits {
+        tracking_error_limit_rad: tracking,
+        saturation_limit_fraction: sat,
+        window_s: f.window_s,
+    })
 }
 
 fn default_gravity() -> [f64; 3] {
@@ -533,9 +586,17 @@ pub struct Scenario {
     pub controller: Option<crate::rehab_control::Controller>,
     /// Safety limits for the verdict.
     pub safety: crate::metrics::SafetyLimits,
+    /// What counts as doing the task.
+    pub task: crate::task::TaskLimits,
 }
 
 impl Scenario {
+    /// Whether this is a bench-rig run, the only kind eqs. 14–17 speak of: one joint, no
+    /// patient and no controller (the voltage is the scenario's command profile).
+    pub fn is_bench(&self) -> bool {
+        self.joints.len() == 1 && self.patient.is_none() && self.controller.is_none()
+    }
+
     /// The same scenario with the patient unstrapped (no cuffs): the patient's unassisted
     /// movement, the reference of the transparency figures.
     pub fn without_cuffs(&self) -> Scenario {
@@ -912,10 +973,12 @@ pub fn resolve(path: &Path, file: ScenarioFile) -> Result<Scenario, ScenarioErro
         &file.safety.clone().unwrap_or_default(),
         patient.as_ref().map_or(&[][..], |p| &p.cuffs[..]),
     )?;
+    let task = resolve_task(path, &file.task, duration_s)?;
     Ok(Scenario {
         patient,
         controller,
         safety,
+        task,
         name,
         description: file.description,
         source: path.to_path_buf(),

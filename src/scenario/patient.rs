@@ -193,9 +193,9 @@ pub struct SafetyCuffFile {
     pub force_limit_n: Option<f64>,
     /// Quasi-static pressure limit, N/cm² (default Table A.2; transient 2×).
     pub pressure_limit_n_per_cm2: Option<f64>,
-    /// Limit on the energy transferred into the patient, J (default the transient
-    /// (2F)²/(2k) of Annex A with the ISO k).
-    pub energy_limit_j: Option<f64>,
+    /// Limit on the peak contact energy |F|²/(2k) stored in the soft tissue, J (default
+    /// the transient (2F)²/(2k) of Annex A with the ISO k).
+    pub contact_energy_limit_j: Option<f64>,
 }
 
 /// `[safety]`.
@@ -634,10 +634,10 @@ pub fn resolve_safety(
                 f.pressure_limit_n_per_cm2
                     .unwrap_or(c.region.iso_pressure_limit_n_per_cm2()),
             )?,
-            energy_limit_j: positive(
+            contact_energy_limit_j: positive(
                 path,
-                &k("energy_limit_j"),
-                f.energy_limit_j
+                &k("contact_energy_limit_j"),
+                f.contact_energy_limit_j
                     .unwrap_or((2.0 * iso_f).powi(2) / (2.0 * c.region.iso_stiffness_n_per_m())),
             )?,
         });

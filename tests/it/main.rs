@@ -18,4 +18,5 @@ mod replay;
 mod stepping;
 mod table5;
 mod udp;
+mod verdict;
 mod visuals;

@@ -203,15 +203,15 @@ fn a_cuff_reports_k_times_its_stretch_equal_and_opposite_on_the_two_bodies() {
 }
 
 #[test]
-fn in_a_spasm_the_sva_lets_less_force_through_the_cuff_than_the_stiff_actuator() {
+fn in_a_spasm_the_svas_torque_stays_within_its_damper_bound_and_the_comparison_is_fair() {
     let scn = spasm();
     let v = compare::run(&scn, &[ActuatorKind::Sva, ActuatorKind::Stiff]).unwrap();
-    let forearm = |i: usize| v[i].safety.cuffs[1].peak_force_n;
+    let forearm = |i: usize| v[i].safety().cuffs[1].peak_force_n;
     let (sva, stiff) = (forearm(0), forearm(1));
     // The SVA's torque on the elbow is B1·(ω1 − ω2) at every sample, so bounded by
     // B1·max|Δω|; the cuff force it can cause is that over the lever arm.
     let elbow = 1;
-    let b1 = 0.5;
+    let b1 = 2.0;
     let log = &v[0].log;
     let max_slip = log
         .samples
@@ -232,7 +232,15 @@ fn in_a_spasm_the_sva_lets_less_force_through_the_cuff_than_the_stiff_actuator()
         b1 * max_slip
     );
     assert!(max_tau <= b1 * max_slip * (1.0 + 1e-9));
-    assert!(sva < stiff, "SVA {sva} N vs stiff {stiff} N");
+    // Both drives do the task (sized to hold through the spasm), so the comparison is
+    // fair: under this 20 N.m/rad impedance the rendered impedance, not the actuator, sets
+    // the slow spasm's cuff force, and the two agree within 5 %. (With the first version's
+    // B1 = 0.5 the SVA's 40 % lower force came from its drive giving up at the supply limit.)
+    assert!(v[0].counts() && v[1].counts());
+    assert!(
+        (sva - stiff).abs() < 0.05 * stiff,
+        "SVA {sva} N vs stiff {stiff} N"
+    );
     // The robot's forearm link has inertia of its own: to follow the patient it is
     // accelerated by the cuff too, so the cuff force may pass B1·max|Δω|/lever by the
     // link's inertial torque I_link·|α| / lever (I_link about the elbow from the URDF:
@@ -257,17 +265,23 @@ fn in_a_spasm_the_sva_lets_less_force_through_the_cuff_than_the_stiff_actuator()
     );
     // Both produce a verdict; the default ISO limits are far away here.
     for x in &v {
-        assert!(x.safety.pass(), "{:?}", x.safety.first());
+        assert!(x.safety().pass(), "{:?}", x.safety().first());
     }
 }
 
 #[test]
 fn transparency_the_sva_disturbs_the_patients_reach_less_than_the_stiff_actuator() {
     let scn = scenario::load(&at("scenarios/transparency.toml")).unwrap();
-    let reference = metrics::reference_run(&scn).unwrap().expect("a reach");
+    let reference = runner::run(&scn.without_cuffs(), Logging::Every(1)).unwrap();
     let v = compare::run(&scn, &[ActuatorKind::Sva, ActuatorKind::Stiff]).unwrap();
-    let (sva_max, sva_rms) = metrics::path_deviation(&v[0].log, &reference);
-    let (st_max, st_rms) = metrics::path_deviation(&v[1].log, &reference);
+    let (sva_max, sva_rms) = v[0].outcome.transparency.expect("a reach");
+    let (st_max, st_rms) = v[1].outcome.transparency.expect("a reach");
+    // The full-rate figure is the logged one here: one substep, logged at every step.
+    assert_eq!(scn.substeps, 1);
+    assert_eq!(
+        (sva_max, sva_rms),
+        metrics::path_deviation(&v[0].log, &reference)
+    );
     println!(
         "transparency: hand path deviation from the unassisted reach: SVA max {sva_max:.4} m rms {sva_rms:.4} m; \
          stiff max {st_max:.4} m rms {st_rms:.4} m"
@@ -314,7 +328,9 @@ fn every_patient_scenario_runs_and_gives_a_verdict_in_the_summary_and_compare_js
                 "peak_force_n",
                 "rms_force_n",
                 "peak_pressure_n_per_cm2",
-                "energy_j",
+                "transferred_energy_j",
+                "peak_contact_energy_j",
+                "contact_energy_limit_j",
             ] {
                 assert!(
                     json["cuffs"][cuff][key].as_f64().is_some(),
@@ -337,7 +353,7 @@ fn every_patient_scenario_runs_and_gives_a_verdict_in_the_summary_and_compare_js
     )
     .unwrap();
     for k in ["sva", "stiff", "sea"] {
-        assert!(json["safety"][k]["verdict"]["result"].is_string());
+        assert!(json["outcomes"][k]["verdict"]["result"].is_string());
         assert!(json["safety"][k]["cuffs"]["forearm"]["peak_force_n"]
             .as_f64()
             .is_some());
@@ -345,18 +361,19 @@ fn every_patient_scenario_runs_and_gives_a_verdict_in_the_summary_and_compare_js
 }
 
 #[test]
-fn the_reference_hand_path_is_the_unstrapped_runs_hand_at_the_logged_samples() {
+fn the_reference_hand_path_is_the_unstrapped_runs_hand_at_every_substep() {
     let scn = scenario::load(&at("scenarios/transparency.toml")).unwrap();
-    let full = metrics::reference_run(&scn).unwrap().expect("a reach");
-    let every = scn.output.log_every_n_steps;
-    let path = metrics::reference_hand_path(&scn, every).unwrap().unwrap();
+    let full = runner::run(&scn.without_cuffs(), Logging::Every(1)).unwrap();
+    let path = svasim::outcome::reference_hand_path(&scn).unwrap().unwrap();
+    assert_eq!(scn.substeps, 1);
     assert_eq!(path, full.hand_m);
-    // Logged every 3rd step, it is every 3rd sample of that run (bit for bit: the same run).
-    let sparse = metrics::reference_hand_path(&scn, 3 * every)
+    // With 3 substeps, one entry per substep.
+    let mut three = scn.clone();
+    three.substeps = 3;
+    let p3 = svasim::outcome::reference_hand_path(&three)
         .unwrap()
         .unwrap();
-    let expected: Vec<[f64; 3]> = full.hand_m.iter().step_by(3).copied().collect();
-    assert_eq!(sparse, expected);
+    assert_eq!(p3.len(), 3 * (path.len() - 1) + 1);
     // The streamed deviation is the in-memory one.
     let mut d = metrics::PathDeviation::new(&path);
     let shifted: Vec<[f64; 3]> = path.iter().map(|h| [h[0] + 1e-3, h[1], h[2]]).collect();
@@ -370,7 +387,9 @@ fn the_reference_hand_path_is_the_unstrapped_runs_hand_at_the_logged_samples() {
     );
     // A patient who does not reach has none.
     let hold = scenario::load(&at("scenarios/spasm_elbow.toml")).unwrap();
-    assert!(metrics::reference_hand_path(&hold, 1).unwrap().is_none());
+    assert!(svasim::outcome::reference_hand_path(&hold)
+        .unwrap()
+        .is_none());
 }
 
 #[test]
@@ -457,6 +476,9 @@ fn spasm_at(dt: f64, substeps: i64) -> Result<Vec<compare::Variant>, compare::Co
     spasm_with(dt, substeps, None)
 }
 
+/// One Euler step past the forearm cuff's stability limit on `spasm_elbow`, s.
+const DT_UNSTABLE_S: f64 = 4e-3;
+
 /// [`spasm_at`] with another `integration.method`.
 fn spasm_with(
     dt: f64,
@@ -489,30 +511,35 @@ fn spasm_with(
 #[test]
 fn the_explicit_cuffs_are_stable_and_converged_up_to_2_ms_and_an_unstable_step_stops() {
     let fine = spasm_at(2.5e-4, 1).unwrap();
-    // Within 0.5 % (at 4 ms the controller also runs 4× less often).
-    for (dt, sub) in [(1e-3, 1), (2e-3, 1), (4e-3, 4)] {
+    // Within 0.5 %, and 1 % at 4 ms (where the controller also runs 4× less often, at
+    // 250 Hz: a different controller, not only a different step).
+    for (dt, sub, tol) in [(1e-3, 1, 5e-3), (2e-3, 1, 5e-3), (4e-3, 4, 1e-2)] {
         let v = spasm_at(dt, sub).unwrap();
         for (a, b) in v.iter().zip(&fine) {
             let (x, y) = (
-                a.safety.cuffs[1].peak_force_n,
-                b.safety.cuffs[1].peak_force_n,
+                a.safety().cuffs[1].peak_force_n,
+                b.safety().cuffs[1].peak_force_n,
             );
             println!(
                 "dt {dt} s × {sub}: {} peak forearm force {x:.4} N (0.25 ms: {y:.4} N)",
                 a.kind.name()
             );
             assert!(
-                (x - y).abs() < 5e-3 * y,
+                (x - y).abs() < tol * y,
                 "{} at dt {dt}: {x} vs {y}",
                 a.kind.name()
             );
         }
     }
-    // 4 ms in one Euler step is past the forearm cuff's stability limit (40 N/mm): the run
-    // stops with a message naming the cuff instead of reporting kilonewtons. (The default
-    // extrapolated step runs substeps of 4, 2, 1.33 and 1 ms inside, and survives it.)
-    let e = spasm_with(4e-3, 1, Some("euler")).unwrap_err().to_string();
-    assert!(e.contains("diverged") && e.contains("cuff"), "{e}");
+    // A step past the forearm cuff's stability limit (40 N/mm) in one Euler step: the run
+    // stops at the cuff stretch bound and says so, instead of reporting kilonewtons as a
+    // result. (The default extrapolated step runs shorter substeps inside and survives it.)
+    let v = spasm_with(DT_UNSTABLE_S, 1, Some("euler")).unwrap();
+    let d = v
+        .iter()
+        .find_map(|x| x.outcome.divergence.as_ref())
+        .expect("a variant diverges");
+    assert!(d.what.contains("cuff"), "{d:?}");
 }
 
 #[test]

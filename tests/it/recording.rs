@@ -477,7 +477,24 @@ fn a_streamed_patient_run_logs_the_verdict_of_the_in_memory_evaluation_at_its_ti
     let expected = metrics::evaluate(&scn, &runner::run(&scn, Logging::Every(1)).unwrap());
     assert!(!expected.pass());
     let json = crate::common::read_json(&out.join("spasm_elbow.summary.json"));
-    assert_eq!(json["verdict"], metrics::verdict_json(&expected));
+    let want = metrics::verdict_json(&expected);
+    assert_eq!(json["verdict"]["result"], want["result"]);
+    assert_eq!(json["verdict"]["diverged"], want["diverged"]);
+    let (got, want) = (
+        json["verdict"]["violations"].as_array().unwrap(),
+        want["violations"].as_array().unwrap(),
+    );
+    assert_eq!(got.len(), want.len());
+    assert_eq!(json["verdict"]["first_violation"]["what"], want[0]["what"]);
+    for (g, w) in got.iter().zip(want) {
+        assert_eq!(
+            (&g["what"], &g["t_s"], &g["limit"]),
+            (&w["what"], &w["t_s"], &w["limit"])
+        );
+        // JSON's decimal form parses back to within an ulp.
+        let (a, b) = (g["value"].as_f64().unwrap(), w["value"].as_f64().unwrap());
+        assert!((a - b).abs() <= 1e-15 * b.abs(), "{a} vs {b}");
+    }
     assert!(stdout.contains("verdict: FAIL"), "{stdout}");
     let rec = record::read_rrd(&out.join("spasm_elbow.rrd")).unwrap();
     let logged: Vec<_> = rec
@@ -487,12 +504,13 @@ fn a_streamed_patient_run_logs_the_verdict_of_the_in_memory_evaluation_at_its_ti
         .collect();
     assert_eq!(logged.len(), expected.violations.len());
     for (t, v) in logged.iter().zip(&expected.violations) {
-        assert_eq!(t.t_s, Some(v.t_s), "{}", t.text);
+        // The recording keeps its time in whole nanoseconds.
+        assert!((t.t_s.unwrap() - v.t_s).abs() < 1e-9, "{}", t.text);
         assert!(
             t.text.starts_with(&format!("VERDICT FAIL: {} = ", v.what)),
             "{}",
             t.text
         );
-        assert_eq!(t.level.as_deref(), Some("WARN"));
+        assert_eq!(t.level.as_deref(), Some("ERROR"));
     }
 }
