@@ -10,7 +10,8 @@
 //! * Speed mode: constant ω2 = w; `Z = −τ̄/w` with τ̄ the steady mean (the thesis's figures
 //!   8–9, where friction shows as τc/w).
 //!
-//! The motor is shorted (Vin = 0) unless the scenario's own command is asked for.
+//! The motor is shorted (Vin = 0) unless the scenario's own command (its profile or its
+//! `[controller]`) is asked for.
 
 use crate::actuator::ActuatorKind;
 use crate::runner::{RunError, Sim};
@@ -106,6 +107,10 @@ fn variant(
             _ => 1e4,
         },
     };
+    if setup.shorted {
+        // Shorted means 0 V, whatever a `[controller]` would command.
+        v.controller = None;
+    }
     Ok(v)
 }
 
@@ -118,6 +123,9 @@ fn run_with(
     let mut sim = Sim::new(scn)?;
     let h = scn.dt_s / scn.substeps as f64;
     for k in 1..=scn.n_steps() {
+        // A `[controller]` (under the scenario's own command) runs once per step, as in
+        // `svasim run`.
+        sim.control(scn);
         for s in 0..scn.substeps {
             let t_end = (k - 1) as f64 * scn.dt_s + (s + 1) as f64 * h;
             let hh = t_end - sim.t_s;

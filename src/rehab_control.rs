@@ -1,13 +1,15 @@
 //! Robot controllers: they see only what a real robot measures (its joint angles and
 //! speeds, and each actuator's own encoder ω1) and produce motor voltages.
 //!
-//! Every law computes a desired joint torque τ_d and turns it into a voltage through the
-//! actuator's drive model: V = τ_d / (g·KT/R) + g·KT·ω1 (stall torque per volt, eq. 7, plus
-//! back-EMF compensation from the motor-side encoder), then the supply limit. Laws
-//! (e = q_ref(t) − q, ė = q̇_ref(t) − q̇):
+//! Every law computes a desired joint torque τ_d; the actuator turns it into a voltage
+//! from its own model ([`crate::actuator::ActuatorModel::voltage_for_torque`]: the voltage
+//! at which that actuator puts τ_d on its joint in steady state — τ_d/(g·KT/R) for the
+//! ideal source, the stall voltage plus the back-EMF of the motor-side speed and the
+//! viscous drive friction for the geared ones), then the supply limit. So the laws are
+//! actuator-agnostic. Laws (e = q_ref(t) − q, ė = q̇_ref(t) − q̇):
 //! - `zero`: V = 0 (terminals shorted): the drive as built, back-EMF damping included;
-//! - `zero_torque`: τ_d = 0, i.e. V = g·KT·ω1 (back-EMF compensation only): the usual
-//!   transparency mode;
+//! - `zero_torque`: τ_d = 0: the usual transparency mode; the joint feels the actuator
+//!   without its motor's damping (0 for the ideal source);
 //! - `impedance` and `passive_rom`: τ_d = K·e + D·ė (passive range of motion is the same law
 //!   tracking a slow reference);
 //! - `assist_as_needed`: τ_d = K·(|e| − w)⁺·sign(e) + D·ė when |e| > w, else 0: the robot
@@ -22,7 +24,7 @@ use crate::scenario::profile::Profile;
 pub enum ControlLaw {
     /// V = 0.
     Zero,
-    /// τ_d = 0 (back-EMF compensated).
+    /// τ_d = 0 (the actuator's motor damping compensated).
     ZeroTorque,
     /// Joint impedance about a reference.
     Impedance,
@@ -118,12 +120,5 @@ impl Controller {
                 }
             }
         }
-    }
-
-    /// The voltage for a desired torque through a drive with stall torque per volt
-    /// `torque_per_volt` (g·KT/R) and output torque constant `gk` (g·KT), before the supply
-    /// limit.
-    pub fn voltage(tau_d: f64, torque_per_volt: f64, gk: f64, omega1: f64) -> f64 {
-        tau_d / torque_per_volt + gk * omega1
     }
 }

@@ -365,10 +365,7 @@ impl Sim {
         j: usize,
         js: &crate::scenario::JointSetup,
     ) -> f64 {
-        let Some(drive) = js.actuator.drive() else {
-            return 0.0;
-        };
-        if ctrl.law == ControlLaw::Zero {
+        if js.actuator.drive().is_none() || ctrl.law == ControlLaw::Zero {
             return 0.0;
         }
         let omega2 = self.physics.qd(j);
@@ -381,12 +378,8 @@ impl Sim {
             omega1_rad_s: o.omega1_rad_s,
         };
         let tau = ctrl.desired_torque(j, self.t_s, &m);
-        Controller::voltage(
-            tau,
-            drive.torque_per_volt_nm_per_v(),
-            drive.gk(),
-            m.omega1_rad_s,
-        )
+        js.actuator
+            .voltage_for_torque(&self.actuators[j], tau, omega2)
     }
 
     /// The cuff wrenches and the patient's joint loads for the next substep at `t`.

@@ -89,6 +89,19 @@ impl MotorGearbox {
             1.0 / self.gearbox_efficiency
         }
     }
+
+    /// The terminal voltage at which the motor puts `torque_nm` on its gearbox output shaft
+    /// turning at `omega1_rad_s`, in steady state (before the supply limit), V.
+    ///
+    /// From the motor's own equations (thesis eqs. 6–7, with the inductance and the
+    /// gearbox efficiency of the rotor equations above): the output torque is e·g·KT·i and,
+    /// once L·i' = 0, V = R·i + g·KT·ω1. Hence i = τ/(e·g·KT) with e the efficiency factor
+    /// of the power direction τ·ω1, and V = R·τ/(e·g·KT) + g·KT·ω1: the stall voltage of τ
+    /// plus the back-EMF of ω1. With e = 1 this is V = τ/(g·KT/R) + g·KT·ω1.
+    pub fn voltage_for_output_torque(&self, torque_nm: f64, omega1_rad_s: f64) -> f64 {
+        let e = self.efficiency_factor(torque_nm * omega1_rad_s);
+        self.resistance_ohm * torque_nm / (e * self.gk()) + self.gk() * omega1_rad_s
+    }
 }
 
 /// Friction at the gearbox output (where the thesis found it dominates at low speed and low

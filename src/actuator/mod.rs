@@ -221,6 +221,58 @@ impl ActuatorModel {
         self.drive().map_or(0.0, |d| d.saturate(vin_v))
     }
 
+    /// The terminal voltage (before the supply limit) that makes this actuator put
+    /// `tau_d_nm` on its joint in steady state, from the actuator's own equations and what
+    /// a robot measures: its encoder ω1 (in `state`) and the joint speed `omega2_rad_s`.
+    ///
+    /// Steady state means the actuator's own derivatives are zero (ω1' = 0, i' = 0, the
+    /// spring's wind-up rate zero); the motor then puts e·g·KT·i on its output shaft, and
+    /// [`MotorGearbox::voltage_for_output_torque`] gives the voltage for a shaft torque. Per
+    /// kind, the shaft torque τm that makes the joint torque τ_d:
+    ///
+    /// - `ideal`: τ = (g·KT/R)·Vin (see [`ideal`]), so V = τ_d/(g·KT/R). No back-EMF term:
+    ///   the source has none, and adding g·KT·ω would be a negative damping −Beff·ω2.
+    /// - `sva`: eq. 7 with ω1' = 0 gives e·g·KT·i − bv·ω1 = B1·(ω1 − ω2) = τ (eq. 9; the
+    ///   steady state of eqs. 14–16), so τm = τ_d + bv·ω1 at the encoder's ω1.
+    /// - `sea`: the same rotor balance with the spring torque k·φ + c·(ω1 − ω2) = τ:
+    ///   τm = τ_d + bv·ω1, ω1 the motor-side speed.
+    /// - `stiff`: the gearbox output is the joint (ω1 = ω2): τ = τm − bv·ω2 − Jd·ω2', so at
+    ///   constant speed τm = τ_d + bv·ω2. The reflected inertia Jd is not fed forward: it
+    ///   needs the joint acceleration, which a robot only gets by differentiating its
+    ///   encoder twice, and over-compensating it makes a negative inertia; it is part of
+    ///   the stiff actuator's own impedance s·Jd.
+    /// - `none`: 0 V.
+    ///
+    /// Dry friction (τc, τs) is not compensated: at rest its direction is undetermined,
+    /// and a compensation by the sign of a measured speed chatters and pushes the joint
+    /// when that sign is wrong. So under τ_d = 0 the joint feels what the actuator is
+    /// without its motor's damping: 0 (ideal), s·Jd plus dry friction (stiff), and the
+    /// rotor inertia behind the series element, ke·s·Jd/(s·Jd + ke) with ke = B1 or
+    /// k/s + c (sva, sea) — each at most its shorted impedance, never a negative damping.
+    pub fn voltage_for_torque(
+        &self,
+        state: &ActuatorState,
+        tau_d_nm: f64,
+        omega2_rad_s: f64,
+    ) -> f64 {
+        match (self, state) {
+            (ActuatorModel::None, _) => 0.0,
+            (ActuatorModel::Ideal(p), _) => tau_d_nm / p.drive.torque_per_volt_nm_per_v(),
+            (ActuatorModel::Stiff(p), _) => p.drive.voltage_for_output_torque(
+                tau_d_nm + p.friction.viscous_nms_per_rad * omega2_rad_s,
+                omega2_rad_s,
+            ),
+            (ActuatorModel::Sva(_) | ActuatorModel::Sea(_), ActuatorState::Rotor(r)) => {
+                let Some((d, f, _)) = self.rotor() else {
+                    return 0.0;
+                };
+                let w1 = r.omega1_rad_s;
+                d.voltage_for_output_torque(tau_d_nm + f.viscous_nms_per_rad * w1, w1)
+            }
+            _ => 0.0,
+        }
+    }
+
     /// Inertia the actuator adds to its joint, kg·m² (only the stiff actuator's Jd).
     pub fn armature_kgm2(&self) -> f64 {
         match self {

@@ -4,6 +4,7 @@ mod actuators;
 mod bench_rig;
 mod cli;
 mod common;
+mod controllers;
 mod drive;
 mod errors;
 mod exo;
