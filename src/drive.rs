@@ -192,8 +192,36 @@ pub fn build_hardware(
     })
 }
 
-/// The driver `opts` names for `scn`, wrapped in the scenario's safety layer.
+/// `svasim drive` runs each joint's `[joints.NAME.controller]` against the robot alone;
+/// a scenario with `[patient]`, `[[cuffs]]` or a robot `[controller]` would lose them (the
+/// joints open loop at 0 V, no patient, no verdict), so it is refused, naming what would be
+/// dropped.
+pub fn refuse_dropped_sections(scn: &Scenario) -> Result<(), DriverError> {
+    let mut dropped = Vec::new();
+    if let Some(p) = &scn.patient {
+        dropped.push("[patient]");
+        if !p.cuffs.is_empty() {
+            dropped.push("[[cuffs]]");
+        }
+    }
+    if scn.controller.is_some() {
+        dropped.push("[controller]");
+    }
+    if dropped.is_empty() {
+        return Ok(());
+    }
+    Err(DriverError::Scenario(format!(
+        "{}: {}: svasim drive does not run the patient, the cuffs or the robot [controller] (only each joint's [joints.NAME.controller]), so it would drive the arm without them and give no verdict; use svasim run",
+        scn.source.display(),
+        dropped.join(", ")
+    )))
+}
+
+/// The driver `opts` names for `scn`, wrapped in the scenario's safety layer; refuses a
+/// scenario whose patient, cuffs or robot controller it would drop
+/// ([`refuse_dropped_sections`]).
 pub fn build_driver(scn: &Scenario, opts: &DriveOptions) -> Result<Driver, DriverError> {
+    refuse_dropped_sections(scn)?;
     let hw = build_hardware(scn, opts)?;
     Ok(Driver::new(Box::new(SafetyLayer::new(
         hw,

@@ -157,6 +157,10 @@ pub enum DriverError {
         /// Commands given.
         got: usize,
     },
+    /// The scenario asks for something the drive loop cannot run (the message names the
+    /// file and the sections).
+    #[error("{0}")]
+    Scenario(String),
     /// The hardware (or the simulation behind it) failed.
     #[error("driver '{driver}': {reason}")]
     Hardware {

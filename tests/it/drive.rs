@@ -474,3 +474,38 @@ fn drive_cli_writes_the_recording_and_refuses_bad_drivers_in_one_line() {
         );
     }
 }
+
+#[test]
+fn drive_refuses_a_scenario_whose_patient_and_controller_it_would_drop() {
+    // `drive` runs the joints' own controllers only: with the patient, the cuffs and the
+    // robot [controller] dropped, the arm would run open loop at 0 V with no verdict.
+    let out = crate::common::scratch("drive-refuses-patient").join("out");
+    let (ok, stdout, stderr) = crate::common::svasim(&[
+        "drive",
+        "scenarios/spasm_elbow.toml",
+        "--driver",
+        "sim",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!ok, "drive accepted it: {stdout}");
+    assert_eq!(
+        stderr.trim_end().lines().count(),
+        1,
+        "not one line: {stderr}"
+    );
+    assert!(
+        stderr.contains("scenarios/spasm_elbow.toml: [patient], [[cuffs]], [controller]: ")
+            && stderr.contains("use svasim run"),
+        "{stderr}"
+    );
+    let written = std::fs::read_dir(&out).map_or(0, |d| d.count());
+    assert_eq!(written, 0, "files written in {}", out.display());
+    // The library entry point refuses it too, before any hardware is built.
+    let scn = scenario::load(&at("scenarios/spasm_elbow.toml")).unwrap();
+    let e = drive::refuse_dropped_sections(&scn).unwrap_err();
+    assert!(matches!(e, DriverError::Scenario(_)), "{e}");
+    // A scenario without them still drives.
+    let bench = scenario::load(&at("scenarios/bench_torque_step.toml")).unwrap();
+    assert!(drive::refuse_dropped_sections(&bench).is_ok());
+}
