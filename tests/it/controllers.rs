@@ -206,7 +206,7 @@ fn zero_torque_leaves_no_steady_drag_and_never_pushes() {
 
 /// Peak |F| over every cuff of a variant, N.
 fn peak_cuff_force_n(v: &compare::Variant) -> f64 {
-    v.safety
+    v.safety()
         .cuffs
         .iter()
         .map(|c| c.peak_force_n)
@@ -227,7 +227,7 @@ fn the_ideal_source_is_the_most_transparent_and_passes() {
                 "{rel} under zero_torque {:>5}: peak cuff force {:.3} N, {}",
                 v.kind.name(),
                 peak_cuff_force_n(v),
-                if v.safety.pass() { "PASS" } else { "FAIL" }
+                if v.safety().pass() { "PASS" } else { "FAIL" }
             );
         }
         let ideal = variants
@@ -235,9 +235,9 @@ fn the_ideal_source_is_the_most_transparent_and_passes() {
             .find(|v| v.kind == ActuatorKind::Ideal)
             .unwrap();
         assert!(
-            ideal.safety.pass(),
+            ideal.safety().pass(),
             "{rel}: ideal fails: {:?}",
-            ideal.safety.first()
+            ideal.safety().first()
         );
         for v in variants.iter().filter(|v| v.kind != ActuatorKind::Ideal) {
             assert!(
