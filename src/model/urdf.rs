@@ -197,10 +197,22 @@ pub fn parse_urdf_str(text: &str, source: &Path) -> Result<ArmModel, ModelError>
     for (l, inertial) in inertials.iter().enumerate() {
         group_mass[group[l]] += inertial.as_ref().map_or(0.0, |i| i.mass_kg);
     }
+    // A massless group between two joints (a "virtual link", common in exported humanoid
+    // and exoskeleton models) is fine when the bodies below it carry mass: the joint-space
+    // mass matrix gets its inertia from them, and a zero-mass rapier body adds nothing to
+    // it. Only a moving chain with no mass anywhere below is refused.
+    let mut mass_below: Vec<f64> = inertials
+        .iter()
+        .map(|i| i.as_ref().map_or(0.0, |i| i.mass_kg))
+        .collect();
+    for &ji in order.iter().rev() {
+        let j = &joints[ji];
+        mass_below[j.parent.0] += mass_below[j.child.0];
+    }
     for &ji in &order {
         let j = &joints[ji];
         let c = j.child.0;
-        if j.kind != JointKind::Fixed && group_mass[c] <= 0.0 {
+        if j.kind != JointKind::Fixed && group_mass[c] <= 0.0 && mass_below[c] <= 0.0 {
             let welded: Vec<String> = (0..n)
                 .filter(|&l| l != c && group[l] == c)
                 .map(|l| format!("'{}'", robot.links[l].name))
@@ -216,8 +228,9 @@ pub fn parse_urdf_str(text: &str, source: &Path) -> Result<ArmModel, ModelError>
             return Err(bad(
                 link_el(&robot.links[c].name),
                 format!(
-                    "no <inertial> (mass 0){also}, but it moves with joint '{}'; every \
-                     moving body needs mass",
+                    "no <inertial> (mass 0){also}, nor on any link below it, but it moves \
+                     with joint '{}'; a moving chain needs mass (a massless link between \
+                     joints is fine when the bodies below it carry mass)",
                     j.name
                 ),
             ));
@@ -895,6 +908,38 @@ mod tests {
             r#"<link name="b"><inertial><mass value="1"/><inertia {disc}/></inertial></link>"#
         ))
         .is_ok());
+    }
+
+    #[test]
+    fn massless_virtual_link_between_joints_loads_when_the_bodies_below_carry_mass() {
+        let body = format!(
+            r#"<link name="b"/>{}<link name="virtual"/>{}{}{}{}"#,
+            link("l1"),
+            link("l2"),
+            joint("j1", "revolute", "b", "l1", LIM),
+            joint("j2", "revolute", "l1", "virtual", LIM),
+            joint("j3", "revolute", "virtual", "l2", LIM),
+        );
+        let m = parse(&body).unwrap();
+        assert!(m.links[m.link_id("virtual").unwrap().0].inertial.is_none());
+        assert_eq!(m.moving_joints().count(), 3);
+        // A massless virtual link whose chain ends in another massless link is refused.
+        let body = format!(
+            r#"<link name="b"/>{}<link name="virtual"/><link name="tip"/>{}{}{}"#,
+            link("l1"),
+            joint("j1", "revolute", "b", "l1", LIM),
+            joint("j2", "revolute", "l1", "virtual", LIM),
+            joint("j3", "revolute", "virtual", "tip", LIM),
+        );
+        rejects(
+            &body,
+            &[
+                "link 'virtual'",
+                "no <inertial> (mass 0)",
+                "nor on any link below it",
+                "joint 'j2'",
+            ],
+        );
     }
 
     #[test]
