@@ -13,7 +13,7 @@ pub use visual::{
     PackagePath, Visual,
 };
 
-use nalgebra::{Isometry3, Matrix3, Unit, Vector3};
+use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
 use std::path::PathBuf;
 
 /// Index of a link in [`ArmModel::links`], resolved once from its name.
@@ -42,7 +42,8 @@ pub struct Link {
     /// URDF link name.
     pub name: String,
     /// Mass properties; `None` for a link with no `<inertial>`: allowed where the group
-    /// of links welded to it by fixed joints has mass (or is fixed to the root).
+    /// of links welded to it by fixed joints has mass, where links below it do (a massless
+    /// virtual link between joints), or where it is fixed to the root.
     pub inertial: Option<Inertial>,
     /// What the link looks like (its `<visual>` elements, in URDF order).
     pub visuals: Vec<Visual>,
@@ -121,8 +122,9 @@ pub struct Joint {
 ///
 /// Invariants (checked by [`load_urdf`]): exactly one root link; every joint's parent and
 /// child exist; the links form a tree; `joints` is in topological order (a joint's parent
-/// link is the root or the child of an earlier joint); every group of links welded by fixed
-/// joints that moves has positive mass, and every stated inertial is valid.
+/// link is the root or the child of an earlier joint); every moving link has positive mass
+/// on itself, on the links welded to it by fixed joints or on the links below it, and every
+/// stated inertial is valid.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ArmModel {
     /// Robot name from the URDF.
@@ -167,6 +169,40 @@ impl ArmModel {
             moving[j.child.0] = moving[j.parent.0] || j.kind.ndofs() == 1;
         }
         moving
+    }
+
+    /// Forward kinematics: the world pose of every link (indexed by `LinkId`) with the root
+    /// at the world origin and `q[i]` the coordinate of the i-th moving joint (in
+    /// [`ArmModel::moving_joints`] order), by the URDF convention `origin · motion(axis, q)`,
+    /// the same one the multibody is built with.
+    ///
+    /// # Panics
+    /// If `q` has fewer entries than the model has moving joints.
+    pub fn link_poses(&self, q: &[f64]) -> Vec<Isometry3<f64>> {
+        let mut poses = vec![Isometry3::identity(); self.links.len()];
+        let mut dof = 0;
+        // Joints are in topological order, so the parent's pose is already known.
+        for j in &self.joints {
+            let motion = match j.kind {
+                JointKind::Fixed => Isometry3::identity(),
+                JointKind::Revolute | JointKind::Continuous => {
+                    dof += 1;
+                    Isometry3::from_parts(
+                        Translation3::identity(),
+                        UnitQuaternion::from_axis_angle(&j.axis, q[dof - 1]),
+                    )
+                }
+                JointKind::Prismatic => {
+                    dof += 1;
+                    Isometry3::from_parts(
+                        Translation3::from(j.axis.into_inner() * q[dof - 1]),
+                        UnitQuaternion::identity(),
+                    )
+                }
+            };
+            poses[j.child.0] = poses[j.parent.0] * j.origin * motion;
+        }
+        poses
     }
 
     /// Ids of the joints that have a degree of freedom, in model order.
