@@ -10,6 +10,12 @@
 //! to the 3rd metacarpale 86.2 mm; female 275.1 / 264.3 / 78.0 mm [R]) scaled by
 //! height / de Leva's mean stature (1.741 m male, 1.735 m female [R]); a scenario may give
 //! the lengths instead.
+//!
+//! Plausibility ([`BODY_MASS_RANGE_KG`], [`HEIGHT_RANGE_M`], [`segment_length_range_m`]):
+//! bounds that catch unit slips (cm for m, g for kg) and typos, not percentiles. They
+//! enclose the adult stature and weight distributions of the US NHANES surveys (McDowell et
+//! al., "Anthropometric reference data for children and adults: United States, 2003–2006",
+//! Natl Health Stat Report 10, 2008) with a wide margin on both sides.
 
 /// Sex, for the de Leva table.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -129,4 +135,25 @@ pub fn segments(
             inertia_kgm2: row.rg_fraction.map(|r| mass * (r * length_m).powi(2)),
         }
     })
+}
+
+/// Adult body mass accepted, kg (inclusive).
+pub const BODY_MASS_RANGE_KG: [f64; 2] = [25.0, 250.0];
+
+/// Adult height accepted, m (inclusive).
+pub const HEIGHT_RANGE_M: [f64; 2] = [1.2, 2.3];
+
+/// How far a stated segment length may stray from de Leva's mean scaled to the height, as
+/// a fraction (±30 %: several times the few-per-cent spread of limb proportions, so only a
+/// length in the wrong unit or of the wrong segment is refused).
+pub const SEGMENT_LENGTH_TOLERANCE: f64 = 0.3;
+
+/// The accepted length of `seg` for a patient of `height_m` and `sex`, m: de Leva's mean
+/// length scaled by height / mean stature, ±[`SEGMENT_LENGTH_TOLERANCE`].
+pub fn segment_length_range_m(sex: Sex, seg: Segment, height_m: f64) -> [f64; 2] {
+    let mean = de_leva(sex, seg).mean_length_m * height_m / mean_stature_m(sex);
+    [
+        mean * (1.0 - SEGMENT_LENGTH_TOLERANCE),
+        mean * (1.0 + SEGMENT_LENGTH_TOLERANCE),
+    ]
 }

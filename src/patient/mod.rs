@@ -16,6 +16,11 @@
 //! `robots/exo4.urdf`; the two links between the shoulder DoFs carry a token 1 g (rapier
 //! needs a mass on every moving body; the segments downstream dominate each axis).
 //! In both, the hand is welded to the forearm (no wrist DoF).
+//!
+//! Placement ([`Placement`]): the thorax frame sits at `shoulder_position_m`, turned by
+//! `shoulder_rpy_rad` (URDF roll–pitch–yaw); a left arm ([`Side::Left`]) is the right one
+//! reflected through the thorax frame's x–z plane (the sagittal plane of the exo4 convention:
+//! x forward, y left, z up), so every joint still flexes for positive q.
 
 pub mod anthropometry;
 pub mod behaviour;
@@ -92,6 +97,60 @@ pub struct PatientJoint {
     pub q0_rad: f64,
 }
 
+/// Which arm the patient model is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Side {
+    /// The right arm (the layouts as documented).
+    Right,
+    /// The left arm: the right one mirrored through the thorax frame's x–z plane.
+    Left,
+}
+
+impl Side {
+    /// The scenario spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            Side::Right => "right",
+            Side::Left => "left",
+        }
+    }
+}
+
+/// Where the patient's arm is: the thorax frame (origin at the shoulder joint centre) in
+/// the world, and which arm.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Placement {
+    /// Shoulder joint centre in the world, m.
+    pub shoulder_position_m: [f64; 3],
+    /// Orientation of the thorax frame in the world, URDF roll–pitch–yaw (fixed axes x, y,
+    /// z), rad.
+    pub shoulder_rpy_rad: [f64; 3],
+    /// Right or left arm.
+    pub side: Side,
+}
+
+impl Placement {
+    /// A right arm with its shoulder at `shoulder_position_m` and the thorax frame aligned
+    /// with the world.
+    pub fn right_at(shoulder_position_m: [f64; 3]) -> Self {
+        Placement {
+            shoulder_position_m,
+            shoulder_rpy_rad: [0.0; 3],
+            side: Side::Right,
+        }
+    }
+
+    /// The thorax frame in the world.
+    pub fn base_pose(&self) -> Isometry3<f64> {
+        let [x, y, z] = self.shoulder_position_m;
+        let [r, p, yaw] = self.shoulder_rpy_rad;
+        Isometry3::from_parts(
+            Translation3::new(x, y, z),
+            UnitQuaternion::from_euler_angles(r, p, yaw),
+        )
+    }
+}
+
 /// The immutable patient.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PatientModel {
@@ -107,6 +166,10 @@ pub struct PatientModel {
     pub segments: [SegmentParams; 3],
     /// Shoulder joint centre in the world, m.
     pub shoulder_position_m: [f64; 3],
+    /// Orientation of the thorax frame in the world (roll, pitch, yaw), rad.
+    pub shoulder_rpy_rad: [f64; 3],
+    /// Right or left arm.
+    pub side: Side,
     /// The moving joints, in multibody DoF order.
     pub joints: Vec<PatientJoint>,
     /// The behaviours, all summed.
@@ -153,6 +216,15 @@ impl Layout {
         match self {
             Layout::Planar => [LinkId(1), LinkId(2), LinkId(3)],
             Layout::Spatial => [LinkId(3), LinkId(4), LinkId(5)],
+        }
+    }
+
+    /// The unit direction of every segment in its link frame, proximal → distal joint
+    /// centre (+x planar, −z spatial; the same for a left arm, the mirror keeping x and z).
+    pub fn segment_axis(self) -> Vector3<f64> {
+        match self {
+            Layout::Planar => Vector3::x(),
+            Layout::Spatial => -Vector3::z(),
         }
     }
 }
@@ -220,9 +292,10 @@ fn link(name: &str, inertial: Option<Inertial>) -> Link {
     }
 }
 
-/// The arm multibody of `layout` (see the module documentation).
-pub fn arm_model(segments: &[SegmentParams; 3], shoulder_m: [f64; 3], layout: Layout) -> ArmModel {
-    let (links, joints) = match layout {
+/// The arm multibody of `layout`, placed by `placement` (see the module documentation).
+pub fn arm_model(segments: &[SegmentParams; 3], placement: &Placement, layout: Layout) -> ArmModel {
+    let shoulder_m = [0.0; 3];
+    let (mut links, mut joints) = match layout {
         Layout::Planar => planar_parts(segments, shoulder_m),
         Layout::Spatial => {
             let c = JointKind::Continuous;
@@ -253,12 +326,45 @@ pub fn arm_model(segments: &[SegmentParams; 3], shoulder_m: [f64; 3], layout: La
             )
         }
     };
+    if placement.side == Side::Left {
+        mirror_y(&mut links, &mut joints);
+    }
+    // The first joint's origin (at the thorax origin so far) carries the placement; for the
+    // default right arm at rpy 0 the product is exact, so such models are unchanged.
+    joints[0].origin = placement.base_pose() * joints[0].origin;
     ArmModel {
         name: "patient_arm".into(),
         source: "(generated patient arm)".into(),
         links,
         joints,
         root: LinkId(0),
+    }
+}
+
+/// Reflects the arm through the x–z plane (S = diag(1, −1, 1)): every link frame F
+/// becomes S·F·S, a proper frame again, so world points map as S·p. A rotation R(a, q)
+/// becomes S·R(a, q)·S = R(−S·a, q) (a reflection reverses the sense of rotation), so a
+/// revolute axis a turns into −S·a and a prismatic one into S·a; translations, centres of
+/// mass and inertia tensors (S·I·S) follow S.
+fn mirror_y(links: &mut [Link], joints: &mut [Joint]) {
+    let s = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, 1.0));
+    for j in joints.iter_mut() {
+        let t = s * j.origin.translation.vector;
+        let q = j.origin.rotation.quaternion();
+        // S·R·S for R about axis a: the rotation about −S·a by the same angle.
+        let r = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q.w, -q.i, q.j, -q.k));
+        j.origin = Isometry3::from_parts(Translation3::from(t), r);
+        let a = j.axis.into_inner();
+        j.axis = Unit::new_normalize(match j.kind {
+            JointKind::Prismatic => s * a,
+            _ => -(s * a),
+        });
+    }
+    for l in links.iter_mut() {
+        if let Some(i) = l.inertial.as_mut() {
+            i.com_m = s * i.com_m;
+            i.inertia_kgm2 = s * i.inertia_kgm2 * s;
+        }
     }
 }
 

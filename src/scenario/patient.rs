@@ -10,9 +10,10 @@ use crate::metrics::{CuffLimits, SafetyLimits};
 use crate::model::ArmModel;
 use crate::patient::anthropometry::{self, Segment, Sex};
 use crate::patient::behaviour::{Reach, Spasm, Spasticity, Tremor};
-use crate::patient::{self, Behaviour, PatientJoint, PatientModel};
+use crate::patient::{self, Behaviour, PatientJoint, PatientModel, Placement, Side};
 use crate::rehab_control::{ControlLaw, Controller, JointGains};
 
+use nalgebra::{DMatrix, DVector, Point3, Vector3};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -119,6 +120,16 @@ pub struct PatientFile {
     /// Shoulder joint centre in the world, m (default the origin).
     #[serde(default)]
     pub shoulder_position_m: [f64; 3],
+    /// Orientation of the thorax frame in the world, URDF roll–pitch–yaw, rad (default 0).
+    #[serde(default)]
+    pub shoulder_rpy_rad: [f64; 3],
+    /// "right" (default) or "left": a left arm mirrors the right through the sagittal plane.
+    pub side: Option<String>,
+    /// "as_given" (default: the cuffs must sit within the tolerance of their segments at
+    /// t = 0) or "fit" (the shoulder position and the joints' q0 are fitted to the cuffs).
+    pub place_patient: Option<String>,
+    /// How far a robot cuff point may be from its patient segment at t = 0, m (default 0.02).
+    pub registration_tolerance_m: Option<f64>,
     /// Upper arm, forearm, hand lengths, m (default de Leva's means scaled by height).
     pub segment_lengths_m: Option<[f64; 3]>,
     /// Per joint (`shoulder`, `elbow`).
@@ -155,6 +166,8 @@ pub struct CuffFile {
     pub rot_damping_nms_per_rad: Option<f64>,
     /// Contact area, cm² (default 40).
     pub contact_area_cm2: Option<f64>,
+    /// This cuff's registration tolerance, m (default `patient.registration_tolerance_m`).
+    pub registration_tolerance_m: Option<f64>,
 }
 
 /// `[controller.joints.NAME]`.
@@ -217,6 +230,43 @@ pub struct SafetyFile {
     pub cuffs: BTreeMap<String, SafetyCuffFile>,
 }
 
+/// How the patient is put where the cuffs are (`patient.place_patient`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PlacePatient {
+    /// As the scenario states; every cuff must already sit on its segment.
+    AsGiven,
+    /// Shoulder position and joint q0 fitted to the cuff points by least squares.
+    Fit,
+}
+
+impl PlacePatient {
+    /// The scenario spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            PlacePatient::AsGiven => "as_given",
+            PlacePatient::Fit => "fit",
+        }
+    }
+}
+
+/// How one cuff lines up with the patient at t = 0 (robot and patient at their q0): the
+/// initial misalignment that strapping absorbs (the cuff starts unloaded, its patient point
+/// moved onto the robot's).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CuffRegistration {
+    /// The cuff.
+    pub name: String,
+    /// Distance from the robot's cuff point to the patient segment (the line segment from
+    /// its proximal to its distal joint centre), m: what the tolerance bounds under
+    /// `as_given`.
+    pub distance_m: f64,
+    /// Distance from the robot's cuff point to the patient's stated cuff point (segment and
+    /// `patient_position_m`), m: the residual `fit` minimises and bounds.
+    pub point_distance_m: f64,
+    /// The tolerance it was checked against, m.
+    pub tolerance_m: f64,
+}
+
 /// The patient part of a scenario, resolved.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PatientSetup {
@@ -224,6 +274,121 @@ pub struct PatientSetup {
     pub model: PatientModel,
     /// The cuffs.
     pub cuffs: Vec<CuffModel>,
+    /// How the patient was placed.
+    pub place_patient: PlacePatient,
+    /// Per cuff (in `cuffs` order), the misalignment at t = 0 after placement.
+    pub registration: Vec<CuffRegistration>,
+}
+
+/// `value` if it lies in `[lo, hi]`, else an error naming the range and its reason.
+fn in_range(
+    path: &Path,
+    key: &str,
+    v: f64,
+    [lo, hi]: [f64; 2],
+    unit: &str,
+    why: &str,
+) -> Result<f64, ScenarioError> {
+    if v.is_finite() && (lo..=hi).contains(&v) {
+        Ok(v)
+    } else {
+        Err(err(
+            path,
+            key,
+            format!("{v} {unit} is outside {lo}–{hi} {unit} ({why})"),
+        ))
+    }
+}
+
+/// Distance from `p` to the line segment `a`–`b`.
+fn distance_to_segment(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+    let ab = b - a;
+    let t = ((p - a).dot(&ab) / ab.norm_squared()).clamp(0.0, 1.0);
+    (p - (a + ab * t)).norm()
+}
+
+/// The patient's stated cuff points (world, at joint angles `q`) for `arm`.
+fn patient_points(
+    arm: &crate::model::ArmModel,
+    q: &[f64],
+    cuffs: &[CuffModel],
+) -> Vec<Vector3<f64>> {
+    let poses = arm.link_poses(q);
+    cuffs
+        .iter()
+        .map(|c| (poses[c.patient_link] * Point3::from(c.patient_point_m)).coords)
+        .collect()
+}
+
+/// Least-squares fit of the shoulder position and the joint angles that put each cuff's
+/// patient point onto `targets` (Levenberg–Marquardt, central-difference Jacobian). Starts
+/// from `placement` and `q`; the base orientation and side stay as given (a base yaw is
+/// redundant with the first joint of the planar layout). Returns (shoulder, q).
+fn fit_placement(
+    segments: &[anthropometry::SegmentParams; 3],
+    layout: patient::Layout,
+    placement: &Placement,
+    q: &[f64],
+    cuffs: &[CuffModel],
+    targets: &[Vector3<f64>],
+) -> ([f64; 3], Vec<f64>) {
+    let n = 3 + q.len();
+    let unpack = |x: &DVector<f64>| {
+        let mut pl = *placement;
+        pl.shoulder_position_m = [x[0], x[1], x[2]];
+        (pl, x.rows(3, q.len()).iter().copied().collect::<Vec<_>>())
+    };
+    let residual = |x: &DVector<f64>| -> DVector<f64> {
+        let (pl, qq) = unpack(x);
+        let arm = patient::arm_model(segments, &pl, layout);
+        let pts = patient_points(&arm, &qq, cuffs);
+        DVector::from_iterator(
+            3 * cuffs.len(),
+            pts.iter()
+                .zip(targets)
+                .flat_map(|(p, t)| (p - t).iter().copied().collect::<Vec<_>>()),
+        )
+    };
+    let mut x = DVector::from_iterator(n, placement.shoulder_position_m.iter().chain(q).copied());
+    let mut r = residual(&x);
+    let mut lambda = 1e-6;
+    for _ in 0..200 {
+        let h = 1e-6;
+        let mut jac = DMatrix::zeros(r.len(), n);
+        for k in 0..n {
+            let (mut xp, mut xm) = (x.clone(), x.clone());
+            xp[k] += h;
+            xm[k] -= h;
+            jac.set_column(k, &((residual(&xp) - residual(&xm)) / (2.0 * h)));
+        }
+        let a = jac.transpose() * &jac;
+        let g = jac.transpose() * &r;
+        let cost = r.norm_squared();
+        let mut stepped = false;
+        while lambda < 1e8 {
+            let damped = &a + DMatrix::identity(n, n) * lambda;
+            let Some(chol) = damped.cholesky() else {
+                lambda *= 10.0;
+                continue;
+            };
+            let delta = -chol.solve(&g);
+            let x_new = &x + &delta;
+            let r_new = residual(&x_new);
+            if r_new.norm_squared() < cost {
+                let small = delta.norm() < 1e-12;
+                (x, r) = (x_new, r_new);
+                lambda = (lambda / 10.0).max(1e-12);
+                stepped = !small;
+                break;
+            }
+            lambda *= 10.0;
+        }
+        if !stepped {
+            break;
+        }
+    }
+    let (pl, qq) = unpack(&x);
+    (pl.shoulder_position_m, qq)
 }
 
 fn sex(path: &Path, s: &str) -> Result<Sex, ScenarioError> {
@@ -247,24 +412,89 @@ pub fn resolve_patient(
     robot: &ArmModel,
     robot_q0: &dyn Fn(&str) -> Option<f64>,
 ) -> Result<PatientSetup, ScenarioError> {
-    let mass = positive(path, "patient.mass_kg", file.mass_kg)?;
-    let height = positive(path, "patient.height_m", file.height_m)?;
+    let mass = in_range(
+        path,
+        "patient.mass_kg",
+        file.mass_kg,
+        anthropometry::BODY_MASS_RANGE_KG,
+        "kg",
+        "adult body mass; in kg, not g or lb",
+    )?;
+    let height = in_range(
+        path,
+        "patient.height_m",
+        file.height_m,
+        anthropometry::HEIGHT_RANGE_M,
+        "m",
+        "adult height; in m, not cm",
+    )?;
     let sex = sex(path, &file.sex)?;
     if !(0.0..=4.0).contains(&file.mas) {
         return Err(err(
             path,
             "patient.mas",
-            format!("{} must be a Modified Ashworth Score in [0, 4]", file.mas),
+            format!(
+                "{} must be a Modified Ashworth Score in [0, 4] (Bohannon & Smith 1987)",
+                file.mas
+            ),
         ));
     }
     for (i, x) in file.shoulder_position_m.iter().enumerate() {
         finite(path, &format!("patient.shoulder_position_m[{i}]"), *x)?;
     }
+    for (i, x) in file.shoulder_rpy_rad.iter().enumerate() {
+        finite(path, &format!("patient.shoulder_rpy_rad[{i}]"), *x)?;
+    }
     if let Some(l) = file.segment_lengths_m {
         for (i, x) in l.iter().enumerate() {
-            positive(path, &format!("patient.segment_lengths_m[{i}]"), *x)?;
+            let seg = Segment::ALL[i];
+            in_range(
+                path,
+                &format!("patient.segment_lengths_m[{i}]"),
+                *x,
+                anthropometry::segment_length_range_m(sex, seg, height)
+                    .map(|v| (v * 1e3).round() / 1e3),
+                "m",
+                &format!(
+                    "the {} length of de Leva 1996 scaled to height_m = {height} m, ±{:.0} %",
+                    seg.name(),
+                    anthropometry::SEGMENT_LENGTH_TOLERANCE * 100.0
+                ),
+            )?;
         }
     }
+    let side = match file.side.as_deref() {
+        None | Some("right") => Side::Right,
+        Some("left") => Side::Left,
+        Some(other) => {
+            return Err(err(
+                path,
+                "patient.side",
+                format!("'{other}' must be \"right\" or \"left\""),
+            ))
+        }
+    };
+    let place = match file.place_patient.as_deref() {
+        None | Some("as_given") => PlacePatient::AsGiven,
+        Some("fit") => PlacePatient::Fit,
+        Some(other) => {
+            return Err(err(
+                path,
+                "patient.place_patient",
+                format!("'{other}' must be \"as_given\" or \"fit\""),
+            ))
+        }
+    };
+    let tolerance = positive(
+        path,
+        "patient.registration_tolerance_m",
+        file.registration_tolerance_m.unwrap_or(0.02),
+    )?;
+    let mut placement = Placement {
+        shoulder_position_m: file.shoulder_position_m,
+        shoulder_rpy_rad: file.shoulder_rpy_rad,
+        side,
+    };
     let segments = anthropometry::segments(mass, height, sex, file.segment_lengths_m);
     let layout = match file.layout.as_deref() {
         None | Some("planar") => patient::Layout::Planar,
@@ -278,7 +508,6 @@ pub fn resolve_patient(
         }
     };
     let names = layout.joints();
-    let arm = patient::arm_model(&segments, file.shoulder_position_m, layout);
     for name in file.joints.keys() {
         if !names.contains(&name.as_str()) {
             return Err(err(
@@ -292,6 +521,7 @@ pub fn resolve_patient(
         }
     }
     let mut joints = Vec::new();
+    let mut rest_given = Vec::new();
     for &name in names {
         let k = |s: &str| format!("patient.joints.{name}.{s}");
         let jf = file.joints.get(name).cloned().unwrap_or_default();
@@ -330,6 +560,171 @@ pub fn resolve_patient(
             passive: p,
             q0_rad: q0,
         });
+        rest_given.push(jf.rest_rad.is_some());
+    }
+    let mut resolved_cuffs = Vec::new();
+    for (i, c) in cuffs.iter().enumerate() {
+        let k = |s: &str| format!("cuffs[{i}].{s}");
+        if resolved_cuffs.iter().any(|r: &CuffModel| r.name == c.name) {
+            return Err(err(path, k("name"), format!("'{}' given twice", c.name)));
+        }
+        let region = BodyRegion::from_name(&c.region).ok_or_else(|| {
+            err(
+                path,
+                k("region"),
+                format!("'{}' is not one of upper_arm, forearm, hand", c.region),
+            )
+        })?;
+        let robot_link = robot.link_id(&c.robot_link).ok_or_else(|| {
+            err(
+                path,
+                k("robot_link"),
+                format!("no link '{}' in {}", c.robot_link, robot.source.display()),
+            )
+        })?;
+        if robot_link == robot.root {
+            return Err(err(path, k("robot_link"), "is the robot's fixed root"));
+        }
+        for (a, x) in c.robot_point_m.iter().enumerate() {
+            finite(path, &k(&format!("robot_point_m[{a}]")), *x)?;
+        }
+        let seg_name = c.patient_segment.as_deref().unwrap_or(region.name());
+        let seg = Segment::from_name(seg_name).ok_or_else(|| {
+            err(
+                path,
+                k("patient_segment"),
+                format!("'{seg_name}' is not one of upper_arm, forearm, hand"),
+            )
+        })?;
+        let len = segments[seg as usize].length_m;
+        let along = finite(
+            path,
+            &k("patient_position_m"),
+            c.patient_position_m.unwrap_or(0.5 * len),
+        )?;
+        let stiff = positive(
+            path,
+            &k("stiffness_n_per_m"),
+            c.stiffness_n_per_m
+                .unwrap_or(region.iso_stiffness_n_per_m()),
+        )?;
+        let damp = non_negative(
+            path,
+            &k("damping_ns_per_m"),
+            c.damping_ns_per_m
+                .unwrap_or(CuffModel::default_damping_ns_per_m(region, stiff)),
+        )?;
+        resolved_cuffs.push(CuffModel {
+            name: c.name.clone(),
+            region,
+            robot_link: robot_link.0,
+            robot_point_m: c.robot_point_m.into(),
+            patient_link: layout.segment_links()[seg as usize].0,
+            // Along the segment's axis: +x (planar) or −z (spatial).
+            patient_point_m: match layout {
+                patient::Layout::Planar => nalgebra::Vector3::new(along, 0.0, 0.0),
+                patient::Layout::Spatial => nalgebra::Vector3::new(0.0, 0.0, -along),
+            },
+            stiffness_n_per_m: stiff,
+            damping_ns_per_m: damp,
+            rot_stiffness_nm_per_rad: non_negative(
+                path,
+                &k("rot_stiffness_nm_per_rad"),
+                c.rot_stiffness_nm_per_rad
+                    .unwrap_or(stiff * CuffModel::ROT_FACTOR_M2),
+            )?,
+            rot_damping_nms_per_rad: non_negative(
+                path,
+                &k("rot_damping_nms_per_rad"),
+                c.rot_damping_nms_per_rad
+                    .unwrap_or(damp * CuffModel::ROT_FACTOR_M2),
+            )?,
+            contact_area_cm2: positive(
+                path,
+                &k("contact_area_cm2"),
+                c.contact_area_cm2.unwrap_or(40.0),
+            )?,
+        });
+    }
+    let robot_q: Vec<f64> = robot
+        .moving_joints()
+        .map(|id| robot_q0(&robot.joint(id).name).unwrap_or(0.0))
+        .collect();
+    let robot_poses = robot.link_poses(&robot_q);
+    let targets: Vec<Vector3<f64>> = resolved_cuffs
+        .iter()
+        .map(|c| (robot_poses[c.robot_link] * Point3::from(c.robot_point_m)).coords)
+        .collect();
+    if place == PlacePatient::Fit && !resolved_cuffs.is_empty() {
+        let q: Vec<f64> = joints.iter().map(|j| j.q0_rad).collect();
+        let (shoulder, q) =
+            fit_placement(&segments, layout, &placement, &q, &resolved_cuffs, &targets);
+        placement.shoulder_position_m = shoulder;
+        for ((j, q), given) in joints.iter_mut().zip(q).zip(&rest_given) {
+            j.q0_rad = q;
+            if !given {
+                j.passive.rest_rad = q;
+            }
+        }
+    }
+    let arm = patient::arm_model(&segments, &placement, layout);
+    let q: Vec<f64> = joints.iter().map(|j| j.q0_rad).collect();
+    let poses = arm.link_poses(&q);
+    let points = patient_points(&arm, &q, &resolved_cuffs);
+    let mut registration = Vec::new();
+    for (i, ((c, xr), xp)) in resolved_cuffs.iter().zip(&targets).zip(&points).enumerate() {
+        let seg = Segment::ALL
+            .into_iter()
+            .find(|&s| layout.segment_links()[s as usize].0 == c.patient_link)
+            .expect("a cuff's patient link is a segment link");
+        let pose = poses[c.patient_link];
+        let a = pose.translation.vector;
+        let b =
+            (pose * Point3::from(layout.segment_axis() * segments[seg as usize].length_m)).coords;
+        let (tol, tol_key) = match cuffs[i].registration_tolerance_m {
+            Some(t) => (
+                positive(path, &format!("cuffs[{i}].registration_tolerance_m"), t)?,
+                format!("cuffs[{i}].registration_tolerance_m"),
+            ),
+            None => (tolerance, "patient.registration_tolerance_m".to_string()),
+        };
+        let r = CuffRegistration {
+            name: c.name.clone(),
+            distance_m: distance_to_segment(xr, &a, &b),
+            point_distance_m: (xr - xp).norm(),
+            tolerance_m: tol,
+        };
+        let key = format!("cuffs[{i}] '{}'", c.name);
+        match place {
+            PlacePatient::AsGiven if r.distance_m > tol => {
+                return Err(err(
+                    path,
+                    key,
+                    format!(
+                        "the robot point is {:.3} m from the patient's {} at t = 0 (tolerance \
+                         {tol} m, {tol_key}); move the cuff, place the patient, or set \
+                         place_patient = \"fit\"",
+                        r.distance_m,
+                        seg.name()
+                    ),
+                ))
+            }
+            PlacePatient::Fit if r.point_distance_m > tol => {
+                return Err(err(
+                    path,
+                    key,
+                    format!(
+                        "after place_patient = \"fit\" the robot point is still {:.3} m from \
+                         the patient's cuff point on the {} (tolerance {tol} m, {tol_key}); \
+                         this arm cannot reach the cuffs: check robot_point_m, \
+                         patient_position_m, the segment lengths and the robot's q0",
+                        r.point_distance_m,
+                        seg.name()
+                    ),
+                ))
+            }
+            _ => registration.push(r),
+        }
     }
     let joint_of = |key: &str, name: &str| -> Result<usize, ScenarioError> {
         joints.iter().position(|j| j.name == name).ok_or_else(|| {
@@ -446,90 +841,6 @@ pub fn resolve_patient(
             }),
         });
     }
-    let mut resolved_cuffs = Vec::new();
-    for (i, c) in cuffs.iter().enumerate() {
-        let k = |s: &str| format!("cuffs[{i}].{s}");
-        if resolved_cuffs.iter().any(|r: &CuffModel| r.name == c.name) {
-            return Err(err(path, k("name"), format!("'{}' given twice", c.name)));
-        }
-        let region = BodyRegion::from_name(&c.region).ok_or_else(|| {
-            err(
-                path,
-                k("region"),
-                format!("'{}' is not one of upper_arm, forearm, hand", c.region),
-            )
-        })?;
-        let robot_link = robot.link_id(&c.robot_link).ok_or_else(|| {
-            err(
-                path,
-                k("robot_link"),
-                format!("no link '{}' in {}", c.robot_link, robot.source.display()),
-            )
-        })?;
-        if robot_link == robot.root {
-            return Err(err(path, k("robot_link"), "is the robot's fixed root"));
-        }
-        for (a, x) in c.robot_point_m.iter().enumerate() {
-            finite(path, &k(&format!("robot_point_m[{a}]")), *x)?;
-        }
-        let seg_name = c.patient_segment.as_deref().unwrap_or(region.name());
-        let seg = Segment::from_name(seg_name).ok_or_else(|| {
-            err(
-                path,
-                k("patient_segment"),
-                format!("'{seg_name}' is not one of upper_arm, forearm, hand"),
-            )
-        })?;
-        let len = segments[seg as usize].length_m;
-        let along = finite(
-            path,
-            &k("patient_position_m"),
-            c.patient_position_m.unwrap_or(0.5 * len),
-        )?;
-        let stiff = positive(
-            path,
-            &k("stiffness_n_per_m"),
-            c.stiffness_n_per_m
-                .unwrap_or(region.iso_stiffness_n_per_m()),
-        )?;
-        let damp = non_negative(
-            path,
-            &k("damping_ns_per_m"),
-            c.damping_ns_per_m
-                .unwrap_or(CuffModel::default_damping_ns_per_m(region, stiff)),
-        )?;
-        resolved_cuffs.push(CuffModel {
-            name: c.name.clone(),
-            region,
-            robot_link: robot_link.0,
-            robot_point_m: c.robot_point_m.into(),
-            patient_link: layout.segment_links()[seg as usize].0,
-            // Along the segment's axis: +x (planar) or −z (spatial).
-            patient_point_m: match layout {
-                patient::Layout::Planar => nalgebra::Vector3::new(along, 0.0, 0.0),
-                patient::Layout::Spatial => nalgebra::Vector3::new(0.0, 0.0, -along),
-            },
-            stiffness_n_per_m: stiff,
-            damping_ns_per_m: damp,
-            rot_stiffness_nm_per_rad: non_negative(
-                path,
-                &k("rot_stiffness_nm_per_rad"),
-                c.rot_stiffness_nm_per_rad
-                    .unwrap_or(stiff * CuffModel::ROT_FACTOR_M2),
-            )?,
-            rot_damping_nms_per_rad: non_negative(
-                path,
-                &k("rot_damping_nms_per_rad"),
-                c.rot_damping_nms_per_rad
-                    .unwrap_or(damp * CuffModel::ROT_FACTOR_M2),
-            )?,
-            contact_area_cm2: positive(
-                path,
-                &k("contact_area_cm2"),
-                c.contact_area_cm2.unwrap_or(40.0),
-            )?,
-        });
-    }
     Ok(PatientSetup {
         model: PatientModel {
             mass_kg: mass,
@@ -537,13 +848,17 @@ pub fn resolve_patient(
             sex,
             mas: file.mas,
             segments,
-            shoulder_position_m: file.shoulder_position_m,
+            shoulder_position_m: placement.shoulder_position_m,
+            shoulder_rpy_rad: placement.shoulder_rpy_rad,
+            side,
             joints,
             behaviours,
             layout,
             arm,
         },
         cuffs: resolved_cuffs,
+        place_patient: place,
+        registration,
     })
 }
 

@@ -14,6 +14,7 @@ mod multibody;
 mod patient;
 mod recording;
 mod reference;
+mod registration;
 mod replay;
 mod stepping;
 mod table5;
