@@ -475,6 +475,9 @@ fn cmd_run(path: &Path, opts: &RunOptions) -> Result<ExitCode> {
     if scn.is_bench() && outcome.complete() {
         print!("{}", summary::steady_table(&cmp));
     }
+    if let Some(p) = &scn.patient {
+        print!("{}", summary::registration_line(p));
+    }
     if let Some(report) = &outcome.safety {
         print!("{}", crate::metrics::table(&scn, report));
     } else {

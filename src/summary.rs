@@ -292,7 +292,48 @@ pub fn summary_json(
         m.remove("verdict");
         o.extend(m);
     }
+    if let Some(p) = &scn.patient {
+        out["registration"] = registration_json(p);
+    }
     out
+}
+
+/// The patient's placement and each cuff's misalignment at t = 0: `place_patient` and per
+/// cuff `distance_m` (robot point to the patient segment), `point_distance_m` (to the
+/// stated patient point) and `tolerance_m`.
+pub fn registration_json(p: &crate::scenario::patient::PatientSetup) -> Value {
+    let mut cuffs = serde_json::Map::new();
+    for r in &p.registration {
+        cuffs.insert(
+            r.name.clone(),
+            json!({
+                "distance_m": r.distance_m,
+                "point_distance_m": r.point_distance_m,
+                "tolerance_m": r.tolerance_m,
+            }),
+        );
+    }
+    json!({
+        "place_patient": p.place_patient.name(),
+        "cuffs": cuffs,
+    })
+}
+
+/// One console line: each cuff's misalignment at t = 0 after placement.
+pub fn registration_line(p: &crate::scenario::patient::PatientSetup) -> String {
+    let cuffs: Vec<String> = p
+        .registration
+        .iter()
+        .map(|r| format!("{} {:.2e} m", r.name, r.distance_m))
+        .collect();
+    format!(
+        "registration ({}): cuff point to patient segment at t = 0: {}\n",
+        match p.place_patient {
+            crate::scenario::patient::PlacePatient::AsGiven => "as given",
+            crate::scenario::patient::PlacePatient::Fit => "fitted",
+        },
+        cuffs.join(", ")
+    )
 }
 
 /// The stepping method and what the run estimated of its own error.

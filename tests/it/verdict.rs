@@ -449,3 +449,31 @@ fn a_diverging_run_without_a_patient_is_a_fail_with_its_cause_and_exit_status_3(
     assert_eq!(j["verdict"]["result"], "NOT_APPLICABLE");
     assert_eq!(j["complete"], true);
 }
+
+#[test]
+fn a_patient_runs_summary_reports_each_cuffs_misalignment_at_t0() {
+    let out = scratch("verdict-registration");
+    let (ok, stdout, stderr) = svasim(&[
+        "run",
+        "scenarios/transparency.toml",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("registration (as given)"), "{stdout}");
+    let j = read_json(&out.join("transparency.summary.json"));
+    let r = &j["registration"];
+    assert_eq!(r["place_patient"], "as_given");
+    // Independently: the scenario's own registration, to the bit.
+    let scn = scenario::load(&at("scenarios/transparency.toml")).unwrap();
+    for c in &scn.patient.as_ref().unwrap().registration {
+        let got = r["cuffs"][&c.name]["distance_m"].as_f64().unwrap();
+        // (JSON's decimal form parses back to within an ulp.)
+        assert!(
+            (got - c.distance_m).abs() <= 1e-15 * c.distance_m,
+            "{got} vs {}",
+            c.distance_m
+        );
+        assert!(c.distance_m < c.tolerance_m);
+    }
+}
