@@ -2,7 +2,7 @@
 //! decimated to 100 Hz. A benchmark, not a test: figures depend on the machine and are
 //! printed, never asserted.
 
-use crate::cli::log_every;
+use crate::cmd_common::log_every;
 use crate::model::PackagePath;
 use crate::output::{self, RunFiles};
 use crate::record::Viewer;

@@ -2,6 +2,8 @@
 //! files for a user is here or in [`crate::output`].
 
 use crate::bench;
+pub use crate::cmd_common::log_every;
+use crate::cmd_common::prepare_out_dir;
 use crate::compare;
 use crate::control::ControlLaw;
 use crate::drive::{self, DriveOptions};
@@ -241,14 +243,6 @@ pub struct RunOptions {
     pub meshes: MeshArgs,
 }
 
-/// Steps between logged samples for a logging rate of `hz` at step `dt_s`.
-pub fn log_every(hz: f64, dt_s: f64) -> Result<usize> {
-    if !(hz.is_finite() && hz > 0.0) {
-        bail!("--log-hz: must be a positive number of Hz, got {hz}");
-    }
-    Ok(((1.0 / (hz * dt_s)).round() as usize).max(1))
-}
-
 /// Runs the parsed command line.
 pub fn main(cli: Cli) -> Result<ExitCode> {
     match cli.command {
@@ -371,16 +365,6 @@ fn print_written(files: &RunFiles) {
         println!("wrote {}", p.display());
     }
     println!("wrote {}", files.summary.display());
-}
-
-/// Fails early, before a run, when the output folder cannot be created.
-pub(crate) fn prepare_out_dir(out: &Path) -> Result<()> {
-    std::fs::create_dir_all(out)
-        .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
-    if !out.is_dir() {
-        bail!("{}: the output path is not a folder", out.display());
-    }
-    Ok(())
 }
 
 /// `run` and `compare` apply the open-loop command; a closed-loop controller would be

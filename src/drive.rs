@@ -294,7 +294,7 @@ pub fn summary_json(scn: &Scenario, opts: &DriveOptions, log: &DriveLog, wall_s:
     for (j, js) in scn.joints.iter().enumerate() {
         let mut entry = json!({"controller": js.controller.kind_name()});
         if let ControllerSpec::Torque { target_nm, .. } = &js.controller {
-            if let crate::scenario::profile::ProfileFile::Step {
+            if let crate::signal::profile::ProfileFile::Step {
                 before: before_v,
                 after: after_v,
                 at_s,

@@ -15,8 +15,8 @@
 
 use crate::actuator::ActuatorKind;
 use crate::runner::{RunError, Sim};
-use crate::scenario::profile::{Profile, ProfileFile};
 use crate::scenario::{Backdrive, Scenario};
+use crate::signal::profile::{Profile, ProfileFile};
 use nalgebra::Complex;
 use std::f64::consts::TAU;
 

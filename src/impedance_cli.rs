@@ -317,7 +317,7 @@ pub fn run(req: &Request) -> Result<ExitCode> {
     let scn = scenario::load(&req.scenario)?;
     let (setup, points) = setup(req, &scn)?;
     let speed_mode = req.mode == "speed";
-    crate::cli::prepare_out_dir(&req.out)?;
+    crate::cmd_common::prepare_out_dir(&req.out)?;
     let curves = measure(&scn, &setup, &points, speed_mode)?;
     let stem = if speed_mode {
         "impedance_speed"

@@ -15,6 +15,7 @@
 pub mod actuator;
 pub mod bench;
 pub mod cli;
+pub mod cmd_common;
 pub mod compare;
 pub mod control;
 pub mod cuff;
@@ -38,7 +39,9 @@ pub mod reference;
 pub mod rehab_control;
 pub mod riglog;
 pub mod runner;
+pub mod sample;
 pub mod scenario;
+pub mod signal;
 pub mod stepping;
 pub mod summary;
 pub mod sweep;

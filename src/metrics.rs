@@ -23,46 +23,9 @@
 //! from there on).
 
 use crate::runner::{CuffSample, PatientSample, RunLog};
+pub use crate::scenario::limits::{CuffLimits, SafetyLimits};
 use crate::scenario::Scenario;
 use serde_json::{json, Value};
-
-/// Limits of one cuff.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CuffLimits {
-    /// Quasi-static force limit, N (transient: 2×).
-    pub force_limit_n: f64,
-    /// Quasi-static pressure limit, N/cm² (transient: 2×).
-    pub pressure_limit_n_per_cm2: f64,
-    /// Limit on the peak contact energy |F|²/(2k), J.
-    pub contact_energy_limit_j: f64,
-}
-
-/// The safety limits of a scenario.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SafetyLimits {
-    /// Patient joint speed limit, rad/s.
-    pub joint_speed_limit_rad_s: f64,
-    /// Tolerated excursion past the range of motion, rad.
-    pub rom_tolerance_rad: f64,
-    /// Interaction torque limit, N·m (none by default).
-    pub interaction_torque_limit_nm: Option<f64>,
-    /// Duration above the quasi-static limit that counts as a violation, s.
-    pub quasi_static_after_s: f64,
-    /// Per cuff, in scenario order.
-    pub cuffs: Vec<CuffLimits>,
-}
-
-impl Default for SafetyLimits {
-    fn default() -> Self {
-        SafetyLimits {
-            joint_speed_limit_rad_s: 270f64.to_radians(),
-            rom_tolerance_rad: 5f64.to_radians(),
-            interaction_torque_limit_nm: None,
-            quasi_static_after_s: 0.5,
-            cuffs: Vec::new(),
-        }
-    }
-}
 
 /// Metrics of one cuff.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

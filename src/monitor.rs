@@ -7,7 +7,7 @@
 //! way.
 
 use crate::model::JointKind;
-use crate::runner::JointSample;
+use crate::sample::JointSample;
 use crate::scenario::Scenario;
 
 /// How serious an event is.

@@ -17,7 +17,7 @@
 //!
 //! The controller runs once per `integration.dt_s` (zero-order hold over the substeps).
 
-use crate::scenario::profile::Profile;
+use crate::signal::profile::Profile;
 
 /// The law.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -16,30 +16,10 @@
 //! (default 5° = 0.0873 rad) and `[task] saturation_limit_fraction` (default 0.05).
 
 use crate::rehab_control::ControlLaw;
-use crate::runner::JointSample;
+use crate::sample::JointSample;
+pub use crate::scenario::limits::TaskLimits;
 use crate::scenario::Scenario;
 use serde::Serialize;
-
-/// The `[task]` thresholds, resolved.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TaskLimits {
-    /// Largest tolerated |q_ref − q| inside the window, rad.
-    pub tracking_error_limit_rad: f64,
-    /// Largest tolerated fraction of the window at the supply or current limit (0–1).
-    pub saturation_limit_fraction: f64,
-    /// The window the task is judged over, s (`None`: the whole run).
-    pub window_s: Option<[f64; 2]>,
-}
-
-impl Default for TaskLimits {
-    fn default() -> Self {
-        TaskLimits {
-            tracking_error_limit_rad: 5f64.to_radians(),
-            saturation_limit_fraction: 0.05,
-            window_s: None,
-        }
-    }
-}
 
 /// What one actuated joint did over the task window.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]

@@ -12,12 +12,12 @@
 //! Time is the drive's sample clock (`Measurement::t_s`) from the first sample on, so a
 //! controller runs the same against a simulated, replayed or real-time drive.
 
-pub mod estimator;
+pub mod io;
 pub mod pi;
 
-use crate::driver::{JointCommand, JointMeasurement, Measurement};
-use crate::scenario::profile::Profile as Command;
-use estimator::{DamperTorqueEstimator, TorqueEstimate};
+use crate::signal::estimator::{DamperTorqueEstimator, TorqueEstimate};
+use crate::signal::profile::Profile as Command;
+use io::{JointCommand, JointMeasurement, Measurement};
 use pi::Pi;
 
 /// The motor model the torque feedforward inverts (thesis eq. 7 at quasi-steady state).

@@ -17,28 +17,12 @@
 //! the `write` of the same control period.
 
 use super::{DriverError, Hardware, JointCommand, Measurement, SafetyEvent};
-use crate::control::estimator::DamperTorqueEstimator;
 use crate::runner::JointSample;
+pub use crate::scenario::limits::JointLimits;
+use crate::signal::estimator::DamperTorqueEstimator;
 use serde_json::{json, Value};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-
-/// The limits of one joint; `None` is no limit.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct JointLimits {
-    /// |Vin| command limit (clamped), V.
-    pub max_voltage_v: Option<f64>,
-    /// |current| command limit (clamped) and measured limit (trips), A.
-    pub max_current_a: Option<f64>,
-    /// Allowed measured joint position θ2 [lower, upper], rad.
-    pub position_rad: Option<(f64, f64)>,
-    /// |ω̂2| limit on the estimated joint speed, rad/s.
-    pub max_speed_rad_s: Option<f64>,
-    /// |τ̂| limit on the estimated damper torque, N·m (needs `b1_nms_per_rad`).
-    pub max_torque_nm: Option<f64>,
-    /// B1 for the torque estimate, N·m·s/rad (`None`: no torque check on this joint).
-    pub b1_nms_per_rad: Option<f64>,
-}
 
 /// Settings of the safety layer.
 #[derive(Debug, Clone, PartialEq)]

@@ -10,6 +10,7 @@
 //! left untouched.
 
 mod csv;
+mod format;
 mod read;
 mod rrd;
 mod scene;

@@ -14,7 +14,7 @@ use rerun::{
     Scalars, TextLog, TimelineName, Transform3D,
 };
 
-use super::rrd::{check_footer, SIM_TIME, STEP};
+use super::format::{check_footer, SIM_TIME, STEP};
 use super::{one_line, RecordError};
 
 /// One logged transform.

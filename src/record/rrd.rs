@@ -1,37 +1,13 @@
 //! Rerun `.rrd` recordings of a [`SeriesLog`] in one call, and the pieces the streaming
 //! writer and the reader share.
 
-use std::fs::File;
-use std::io::{Read as _, Seek as _, SeekFrom};
 use std::path::Path;
 
-use rerun::external::re_log_encoding::{Decodable as _, StreamFooter};
 use rerun::{EntityPath, EntityPathPart};
 
+pub use super::format::{SIM_TIME, STEP};
 use super::stream::{RecordingLayout, RrdStream, RrdTarget, SeriesSpec};
-use super::{one_line, RecordError, SeriesLog};
-
-/// Name of the duration timeline holding the simulated time of each sample.
-pub const SIM_TIME: &str = "sim_time";
-/// Name of the sequence timeline holding the step index of each sample (0, n, 2n, … when
-/// logging every n-th step).
-pub const STEP: &str = "step";
-
-/// Rows per chunk (one `Chunk` per entity, sent together): rerun's encoder spends about
-/// 100 µs on every chunk whatever its size (it re-parses each chunk's schema and indexes it
-/// for the footer), so at 4096 rows the chunk overhead was a quarter of its time on the
-/// 4-joint arm, and row-by-row logging cost 85 µs per step. 16384 rows of that arm buffer
-/// about 6 MB, which is all a run holds however long it is; rerun's writer keeps a few kB of
-/// index per chunk until it writes the footer.
-pub(super) const ROWS_PER_CHUNK: usize = 16384;
-
-/// The smallest chunk sent before the end of a run of known length (see
-/// `RrdStream::chunk_is_due`): below this the chunk overhead outweighs the wait it saves.
-pub(super) const TAIL_ROWS: usize = 512;
-
-/// Near the end of a run of known length, a chunk is sent once it is this many times larger
-/// than what is still to come.
-pub(super) const TAIL_RATIO: usize = 4;
+use super::{RecordError, SeriesLog};
 
 /// The canonical form rerun gives an entity path, as used for the keys of
 /// [`super::read_rrd`]: a leading `/`, parts separated by single slashes, special
@@ -117,28 +93,15 @@ fn write_rrd_on(
     // Events (safety verdicts, …) as text entries at the time they happened.
     for e in &log.events {
         let step = log.times_s.partition_point(|&t| t < e.t_s) as i64;
-        stream.event(&e.entity_path, step, e.t_s, "WARN", &e.text)?;
+        // The verdict events: a PASS is information, anything else a violation.
+        let level = if e.text.starts_with("VERDICT PASS") {
+            "INFO"
+        } else {
+            "ERROR"
+        };
+        stream.event(&e.entity_path, step, e.t_s, level, &e.text)?;
     }
     stream.finish().map(|_| ())
-}
-
-/// Checks that the file ends in rerun's stream footer. The writer thread only logs errors
-/// it meets after the last flush (e.g. while writing the footer), so this is how a failure
-/// there becomes an error instead of a truncated file under the final name.
-pub(super) fn check_footer(path: &Path) -> Result<(), String> {
-    let mut file = File::open(path).map_err(one_line)?;
-    let len = file.metadata().map_err(one_line)?.len();
-    let size = StreamFooter::ENCODED_SIZE_BYTES;
-    if len < size as u64 {
-        return Err(format!("the file has only {len} bytes"));
-    }
-    let mut tail = vec![0; size];
-    file.seek(SeekFrom::End(-(size as i64)))
-        .and_then(|_| file.read_exact(&mut tail))
-        .map_err(one_line)?;
-    StreamFooter::from_rrd_bytes(&tail)
-        .map(|_| ())
-        .map_err(|err| format!("no stream footer: {}", one_line(err)))
 }
 
 #[cfg(test)]

@@ -29,7 +29,7 @@ use rerun::{
     SeriesLines, TextLog, TimeColumn, TimelineName, Transform3D, ViewCoordinates,
 };
 
-use super::rrd::{check_footer, ROWS_PER_CHUNK, SIM_TIME, STEP, TAIL_RATIO, TAIL_ROWS};
+use super::format::{check_footer, ROWS_PER_CHUNK, SIM_TIME, STEP, TAIL_RATIO, TAIL_ROWS};
 use super::scene::{Arrow, Layout, Pose, Scene, ShapeKind, ViewKind};
 use super::sink::{ErrorSlot, RrdFileSink};
 use super::{one_line, RecordError, TempFile};

@@ -4,17 +4,17 @@
 //! Unknown keys are rejected. Every error names the file, the key and the reason on one line.
 
 pub mod actuator;
+pub mod limits;
 pub mod patient;
-pub mod profile;
 
 use crate::actuator::{ActuatorModel, CouplingScheme};
 use crate::control::{ControllerSpec, ImpedanceParams, MotorModel, TorqueLoopParams};
-use crate::driver::safety::JointLimits;
 use crate::model::{load_urdf, ArmModel, JointId, JointKind};
+use crate::signal::profile::{Profile, ProfileFile};
 use crate::stepping::{Method, Stepping, MAX_ORDER};
 use crate::thesis;
 use actuator::{ActuatorFile, ActuatorSpec};
-use profile::{Profile, ProfileFile};
+use limits::JointLimits;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -480,8 +480,8 @@ fn resolve_task(
     path: &Path,
     f: &TaskFile,
     duration_s: f64,
-) -> Result<crate::task::TaskLimits, ScenarioError> {
-    let d = crate::task::TaskLimits::default();
+) -> Result<limits::TaskLimits, ScenarioError> {
+    let d = limits::TaskLimits::default();
     let tracking = match f.tracking_error_limit_rad {
         Some(v) => positive(path, "task.tracking_error_limit_rad", v)?,
         None => d.tracking_error_limit_rad,
@@ -506,7 +506,7 @@ fn resolve_task(
             ));
         }
     }
-    Ok(crate::task::TaskLimits {
+    Ok(limits::TaskLimits {
         tracking_error_limit_rad: tracking,
         saturation_limit_fraction: sat,
         window_s: f.window_s,
@@ -585,9 +585,9 @@ pub struct Scenario {
     /// The robot controller, if any (it replaces the `command.vin_v` profiles).
     pub controller: Option<crate::rehab_control::Controller>,
     /// Safety limits for the verdict.
-    pub safety: crate::metrics::SafetyLimits,
+    pub safety: limits::SafetyLimits,
     /// What counts as doing the task.
-    pub task: crate::task::TaskLimits,
+    pub task: limits::TaskLimits,
 }
 
 impl Scenario {

@@ -3,15 +3,15 @@
 //! models of [`crate::patient`], [`crate::cuff`], [`crate::rehab_control`] and
 //! [`crate::metrics`].
 
-use super::profile::{Profile, ProfileFile};
+use super::limits::{CuffLimits, SafetyLimits};
 use super::{err, finite, non_negative, positive, ScenarioError};
 use crate::cuff::{BodyRegion, CuffModel};
-use crate::metrics::{CuffLimits, SafetyLimits};
 use crate::model::ArmModel;
 use crate::patient::anthropometry::{self, Segment, Sex};
 use crate::patient::behaviour::{Reach, Spasm, Spasticity, Tremor};
 use crate::patient::{self, Behaviour, PatientJoint, PatientModel, Placement, Side};
 use crate::rehab_control::{ControlLaw, Controller, JointGains};
+use crate::signal::profile::{Profile, ProfileFile};
 
 use nalgebra::{DMatrix, DVector, Point3, Vector3};
 use serde::Deserialize;

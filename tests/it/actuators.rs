@@ -122,8 +122,8 @@ fn a_stuck_gearbox_leaves_exactly_the_damper() {
     // And the rotor really does not move: no creep.
     let mut v = scn.clone();
     v.joints[0].backdrive = svasim::scenario::Backdrive::Speed {
-        profile: svasim::scenario::profile::Profile::new(
-            svasim::scenario::profile::ProfileFile::Constant { value: 5.0 },
+        profile: svasim::signal::profile::Profile::new(
+            svasim::signal::profile::ProfileFile::Constant { value: 5.0 },
         )
         .unwrap(),
         servo_nms_per_rad: 1e4,
@@ -193,7 +193,7 @@ fn energy_residual(kind: ActuatorKind, friction: bool) -> (f64, f64) {
     scn.dt_s = 1e-4;
     let js = &mut scn.joints[0];
     js.command =
-        svasim::scenario::profile::Profile::new(svasim::scenario::profile::ProfileFile::Sine {
+        svasim::signal::profile::Profile::new(svasim::signal::profile::ProfileFile::Sine {
             amplitude: 12.0,
             frequency_hz: 1.3,
             offset: 2.0,
