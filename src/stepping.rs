@@ -31,9 +31,25 @@
 //!   of the step), each controlled again.
 //!
 //! Discrete states (stick or slip of a drive with static friction, the patient's delay
-//! lines between substeps) are taken from the finest run; at a stick–slip transition or
-//! a joint limit the expansion breaks down and the order drops locally, which the error
-//! estimate shows.
+//! lines between substeps) are taken from the finest run; at a stick–slip transition the
+//! expansion breaks down and the order drops locally, which the error estimate shows.
+//!
+//! **End stops (event location).** A joint that reaches its URDF limit stops dead: rapier's
+//! limit is a rigid, inelastic constraint. The impact is a jump in the joint speed, so no
+//! step that contains it has an error expansion — and rapier on its own resolves it late
+//! (the constraint acts only once a substep starts past the limit: an overshoot of up to
+//! v·h, driven back within one substep), so an explicit cuff on the stopped link sees a
+//! stretch and a stretch rate that depend on the step. Each method therefore locates the
+//! contact (Shampine & Thompson 2000, "Event location for ordinary differential
+//! equations", *Comput. Math. Appl.* 39): a step in which a robot joint clear of its stops
+//! ends past one (or started a substep past one) is discarded and taken again in pieces,
+//! each a whole step of the method over a smooth stretch of the motion, the contact time
+//! predicted from the joint's speed and its acceleration over the last piece; a piece
+//! that overshoots is discarded and halved. The piece ending at the contact ends within
+//! [`STOP_CONTACT_BAND`] of the stop, where the physics turns the limit on from the next
+//! substep, so the impact falls on the first substep of the next piece, and the motion
+//! from there (in contact, or leaving it) is smooth again. Each step's error estimate is
+//! the sum of its pieces'; the discarded attempts' work is counted in `base_substeps`.
 //!
 //! **Error estimate.** Extrapolated and adaptive runs estimate the local error of every
 //! step from the tableau; Euler runs estimate it by step doubling on a sample of steps
@@ -46,6 +62,7 @@
 //! chaotic arm amplifies it, so treat it as a lower bound there. The summary warns when it
 //! exceeds `warn_error_rad`.
 
+use crate::physics::STOP_CONTACT_BAND;
 use crate::runner::{RunError, Sim, SimSnapshot};
 use crate::scenario::Scenario;
 
@@ -110,6 +127,11 @@ impl Default for Stepping {
     }
 }
 
+/// Smallest adaptive tolerance a scenario may ask for, rad: a few ulps of an angle of
+/// order π (ulp(π) = 4.4e-16) summed over the tableau's weights; a step's estimate cannot
+/// get below its round-off, so a smaller tolerance would split every step to the bottom.
+pub const MIN_TOLERANCE_RAD: f64 = 1e-14;
+
 /// Most tableau rows any method uses.
 pub const MAX_ORDER: u32 = 8;
 
@@ -135,6 +157,8 @@ pub struct AccuracyReport {
     pub unresolved: u64,
     /// Adaptive: accepted steps per order (index = order).
     pub order_counts: [u64; MAX_ORDER as usize + 1],
+    /// End-stop contacts located: a joint stopped at the instant it reached its limit.
+    pub stop_contacts: u64,
 }
 
 impl AccuracyReport {
@@ -166,8 +190,59 @@ pub struct Stepper {
     prev: Vec<Vec<f64>>,
     cur: Vec<Vec<f64>>,
     x: Vec<f64>,
+    /// The start of the piece being tried while an end-stop contact is located.
+    piece_start: SimSnapshot,
+    /// Robot joint speeds at the start of that piece, rad/s or m/s.
+    speeds: Vec<f64>,
+    /// Robot joint accelerations over the last accepted piece, rad/s² or m/s².
+    accel: Vec<f64>,
     /// The report so far.
     pub report: AccuracyReport,
+}
+
+/// Most pieces (tried or taken) spent on one step's end-stop contacts before the rest of
+/// the step is taken without location.
+const MAX_EVENT_TRIALS: u32 = 64;
+
+/// The robot DoFs with limits that are clear of both stops' contact bands (bit i: DoF i;
+/// DoFs past 63 are not watched).
+fn free_dofs(sim: &Sim) -> u64 {
+    let mut free = 0;
+    for i in 0..sim.physics.ndofs().min(64) {
+        if let Some([lo, hi]) = sim.physics.limits(i) {
+            let q = sim.physics.q(i);
+            if q > lo + STOP_CONTACT_BAND && q < hi - STOP_CONTACT_BAND {
+                free |= 1 << i;
+            }
+        }
+    }
+    free
+}
+
+/// Whether a DoF of `free` is now past a stop's contact band.
+fn beyond(sim: &Sim, free: u64) -> bool {
+    (0..sim.physics.ndofs().min(64)).any(|i| {
+        free & (1 << i) != 0
+            && sim.physics.limits(i).is_some_and(|[lo, hi]| {
+                let q = sim.physics.q(i);
+                q > hi + STOP_CONTACT_BAND || q < lo - STOP_CONTACT_BAND
+            })
+    })
+}
+
+/// The first τ > 0 with v·τ + a·τ²/2 = d (d > 0), infinite if there is none.
+fn first_reach(d: f64, v: f64, a: f64) -> f64 {
+    let disc = v * v + 2.0 * a * d;
+    if disc < 0.0 {
+        return f64::INFINITY;
+    }
+    // 2d / (v + √disc): the small root without cancellation.
+    let den = v + disc.sqrt();
+    if den > 0.0 {
+        2.0 * d / den
+    } else {
+        f64::INFINITY
+    }
 }
 
 /// Largest |a_i − b_i| over the first `n` entries (the joint angles).
@@ -180,7 +255,9 @@ fn angle_diff(a: &[f64], b: &[f64], n: usize) -> f64 {
 }
 
 impl Stepper {
-    /// Advances `sim` by `h` with `vin(j, t)` the terminal voltages, by `scn`'s method.
+    /// Advances `sim` by `h` with `vin(j, t)` the terminal voltages, by `scn`'s method,
+    /// stopping exactly at every end-stop contact of the robot within the step (see the
+    /// module documentation).
     pub fn advance(
         &mut self,
         sim: &mut Sim,
@@ -190,30 +267,167 @@ impl Stepper {
     ) -> Result<(), RunError> {
         let t_end = sim.t_s + h;
         self.report.steps += 1;
-        match scn.stepping.method {
-            Method::Euler => {
-                let every = scn.stepping.estimate_every_n_steps as u64;
-                if every > 0 && self.report.steps % every == 1 % every {
-                    self.euler_with_estimate(sim, scn, h, vin)?;
-                } else {
-                    sim.substep_with(scn, h, vin)?;
-                    self.report.base_substeps += 1;
-                }
-            }
-            Method::Extrapolated { order } => {
-                let err = self.extrapolate(sim, scn, h, order, None, 0, vin)?;
-                self.report.local(err.1);
-            }
-            Method::Adaptive {
-                tolerance_rad,
-                max_order,
-            } => {
-                let err = self.adaptive(sim, scn, h, tolerance_rad, max_order, 0, vin)?;
-                self.report.local(err);
+        let free = free_dofs(sim);
+        if free == 0 {
+            let err = self.method_step(sim, scn, h, true, false, vin)?;
+            self.record(err);
+        } else {
+            sim.physics.take_stop_penetrations();
+            let before = self.report;
+            let err = self.method_step(sim, scn, h, true, true, vin)?;
+            if sim.physics.take_stop_penetrations() & free == 0 && !beyond(sim, free) {
+                self.record(err);
+            } else {
+                // A free joint reached its stop inside the step: the step is taken again,
+                // in pieces that end where the contact begins. The discarded attempt's
+                // work is counted, its error estimate and tallies are not.
+                self.discard(before);
+                std::mem::swap(&mut self.piece_start, &mut self.starts[0]);
+                sim.restore(&self.piece_start);
+                self.locate(sim, scn, t_end, vin)?;
             }
         }
         sim.t_s = t_end;
         Ok(())
+    }
+
+    fn record(&mut self, err: Option<f64>) {
+        if let Some(e) = err {
+            self.report.local(e);
+        }
+    }
+
+    /// Forgets what an attempt added to the report since `before`, except its cost.
+    fn discard(&mut self, before: AccuracyReport) {
+        let spent = self.report.base_substeps - before.base_substeps;
+        self.report = before;
+        self.report.base_substeps += spent;
+    }
+
+    /// One step of `h` by the method; with `keep_start`, `starts[0]` holds the state it
+    /// started from afterwards. `sampled`: an Euler run estimates on its sampled steps.
+    /// Returns the local error estimate, if the step was estimated.
+    #[allow(clippy::too_many_arguments)]
+    fn method_step(
+        &mut self,
+        sim: &mut Sim,
+        scn: &Scenario,
+        h: f64,
+        sampled: bool,
+        keep_start: bool,
+        vin: &impl Fn(usize, f64) -> f64,
+    ) -> Result<Option<f64>, RunError> {
+        Ok(match scn.stepping.method {
+            Method::Euler => {
+                let every = scn.stepping.estimate_every_n_steps as u64;
+                if sampled && every > 0 && self.report.steps % every == 1 % every {
+                    Some(self.euler_with_estimate(sim, scn, h, vin)?)
+                } else {
+                    if keep_start {
+                        self.snapshot_slot(0);
+                        sim.save(&mut self.starts[0]);
+                    }
+                    sim.substep_with(scn, h, vin)?;
+                    self.report.base_substeps += 1;
+                    None
+                }
+            }
+            Method::Extrapolated { order } => {
+                Some(self.extrapolate(sim, scn, h, order, None, 0, vin)?.1)
+            }
+            Method::Adaptive {
+                tolerance_rad,
+                max_order,
+            } => Some(self.adaptive(sim, scn, h, tolerance_rad, max_order, 0, vin)?),
+        })
+    }
+
+    /// Takes `sim` from the start of a step in which a joint reaches its end stop to
+    /// `t_end`, in pieces: each piece is a whole step of the method that ends before any
+    /// free joint's stop, and a piece whose predicted end is the contact ends inside
+    /// [`STOP_CONTACT_BAND`] of the stop, so the impact happens at the start of the next
+    /// piece (rapier's limit is on from its first substep). The contact time comes from a
+    /// quadratic in the joint's speed and its acceleration over the last accepted piece;
+    /// a piece that overshoots is discarded and halved.
+    fn locate(
+        &mut self,
+        sim: &mut Sim,
+        scn: &Scenario,
+        t_end: f64,
+        vin: &impl Fn(usize, f64) -> f64,
+    ) -> Result<(), RunError> {
+        let nominal = t_end - sim.t_s;
+        let n = sim.physics.ndofs();
+        self.accel.clear();
+        self.accel.resize(n, 0.0);
+        let mut cap = f64::INFINITY;
+        let mut trials = 0;
+        let mut err_sum: Option<f64> = None;
+        loop {
+            let t0 = sim.t_s;
+            let rem = t_end - t0;
+            if rem <= nominal * 1e-12 {
+                break;
+            }
+            let mut free = free_dofs(sim);
+            if trials >= MAX_EVENT_TRIALS {
+                // Give up locating: the rest of the step is taken as it comes (rapier
+                // resolves the impact a substep late, as without event location).
+                free = 0;
+            }
+            let mut tau = rem;
+            if free != 0 {
+                tau = tau.min(cap).min(self.contact_time(sim, free));
+            }
+            let last = tau >= rem;
+            sim.save(&mut self.piece_start);
+            self.speeds.clear();
+            self.speeds.extend((0..n).map(|i| sim.physics.qd(i)));
+            sim.physics.take_stop_penetrations();
+            let before = self.report;
+            let err =
+                self.method_step(sim, scn, if last { rem } else { tau }, false, false, vin)?;
+            sim.t_s = if last { t_end } else { t0 + tau };
+            trials += 1;
+            if free != 0 && (sim.physics.take_stop_penetrations() & free != 0 || beyond(sim, free))
+            {
+                self.discard(before);
+                sim.restore(&self.piece_start);
+                cap = 0.5 * tau;
+                continue;
+            }
+            if let Some(e) = err {
+                err_sum = Some(err_sum.unwrap_or(0.0) + e);
+            }
+            for i in 0..n {
+                self.accel[i] = (sim.physics.qd(i) - self.speeds[i]) / tau;
+            }
+            let now = free_dofs(sim);
+            self.report.stop_contacts += (free & !now).count_ones() as u64;
+            cap = f64::INFINITY;
+            if last {
+                break;
+            }
+        }
+        self.record(err_sum);
+        Ok(())
+    }
+
+    /// The earliest time, from now, at which a free joint (bit i of `free`) is predicted
+    /// to reach the middle of its stop's contact band, s (infinite if none approaches).
+    fn contact_time(&self, sim: &Sim, free: u64) -> f64 {
+        let mut t = f64::INFINITY;
+        for i in 0..sim.physics.ndofs().min(64) {
+            let Some([lo, hi]) = sim.physics.limits(i).filter(|_| free & (1 << i) != 0) else {
+                continue;
+            };
+            let (q, v, a) = (sim.physics.q(i), sim.physics.qd(i), self.accel[i]);
+            let target = 0.5 * STOP_CONTACT_BAND;
+            t = t
+                .min(first_reach(hi - target - q, v, a))
+                .min(first_reach(q - lo - target, -v, -a));
+        }
+        t
     }
 
     fn snapshot_slot(&mut self, level: usize) {
@@ -248,7 +462,7 @@ impl Stepper {
         scn: &Scenario,
         h: f64,
         vin: &impl Fn(usize, f64) -> f64,
-    ) -> Result<(), RunError> {
+    ) -> Result<f64, RunError> {
         self.snapshot_slot(0);
         sim.save(&mut self.starts[0]);
         self.run_base(sim, scn, h, 2, vin)?;
@@ -260,9 +474,7 @@ impl Stepper {
         }
         sim.gather(&mut self.cur[0]);
         // A first-order step: e(h) ≈ C·h², e(h/2 twice) ≈ C·h²/2, so x_h − x_{h/2} ≈ e(h)/2.
-        self.report
-            .local(2.0 * angle_diff(&self.cur[0], &self.x, nq));
-        Ok(())
+        Ok(2.0 * angle_diff(&self.cur[0], &self.x, nq))
     }
 
     /// One extrapolated step of `h` with up to `order` rows; with `tolerance`, stops at the

@@ -62,7 +62,22 @@ struct DofMap {
     axis_child: DVec3,
     /// Joint frame origin in the child link frame (the child frame origin: zero).
     anchor_child: DVec3,
+    /// The URDF limits [lower, upper] (rad or m), if rapier enforces any on this DoF.
+    limits: Option<[f64; 2]>,
 }
+
+/// Half-width of the band around a joint limit (rad, or m for a prismatic joint) inside
+/// which a degree of freedom counts as touching its end stop.
+///
+/// rapier enforces a multibody joint limit only once a step *starts* past it (the joint
+/// overshoots by up to v·h, then the constraint drives the overshoot back), so an impact
+/// would happen up to one substep late, with a penetration and a rebound that depend on
+/// the step. Inside this band [`Physics::step_arms`] moves rapier's limit to one ulp
+/// inside the current position, so the constraint acts from this substep on, with a bias
+/// velocity of an ulp per substep; the stepper locates each impact into the band (see
+/// [`crate::stepping`]). 10 nrad is far above the round-off of an angle and far below
+/// anything a stop's position is known to.
+pub const STOP_CONTACT_BAND: f64 = 1e-8;
 
 /// Which articulated body of a [`Physics`] world: the robot is `ArmId(0)` (built by
 /// [`Physics::build`]); further arms (the patient) come from [`Physics::add_arm`].
@@ -109,6 +124,9 @@ pub struct Physics {
     arms: Vec<ArmBody>,
     /// Per-DoF scratch of `set_arm_state`.
     scratch: Vec<f64>,
+    /// Robot DoFs (bit i: DoF i) that started a substep past a limit by more than
+    /// [`STOP_CONTACT_BAND`] since the last [`Physics::take_stop_penetrations`].
+    stop_penetrated: u64,
 }
 
 fn v3(v: &Vector3<f64>) -> DVec3 {
@@ -208,6 +226,10 @@ fn insert_arm(world: &mut PhysicsWorld, model: &ArmModel) -> Result<ArmBody, Phy
                 link_id: 0,
                 axis_child: v3(joint.axis.as_ref()),
                 anchor_child: DVec3::ZERO,
+                limits: joint
+                    .limit
+                    .filter(|_| joint.kind != JointKind::Continuous)
+                    .map(|l| [l.lower, l.upper]),
             });
         }
     }
@@ -253,6 +275,7 @@ impl Physics {
             world,
             arms: Vec::new(),
             scratch: Vec::new(),
+            stop_penetrated: 0,
         };
         physics.add_arm(model, q0, qd0)?;
         Ok(physics)
@@ -329,6 +352,7 @@ impl Physics {
             world,
             arms,
             scratch,
+            ..
         } = self;
         let body = &arms[arm.0];
         let Some(index) = body.multibody else {
@@ -374,6 +398,19 @@ impl Physics {
     /// Joint velocity of the robot's DoF `i`: rad/s or m/s.
     pub fn qd(&self, i: usize) -> f64 {
         self.arm_qd(ArmId::ROBOT, i)
+    }
+
+    /// The limits [lower, upper] rapier enforces on the robot's DoF `i` (the URDF's; rad
+    /// or m), if any.
+    pub fn limits(&self, i: usize) -> Option<[f64; 2]> {
+        self.arms[0].dofs[i].limits
+    }
+
+    /// Which robot DoFs (bit i: DoF i; DoFs past 63 share bit 63) started a substep past a
+    /// limit by more than [`STOP_CONTACT_BAND`] since the last call: an impact rapier
+    /// resolved late. Clears the record.
+    pub fn take_stop_penetrations(&mut self) -> u64 {
+        std::mem::take(&mut self.stop_penetrated)
     }
 
     /// Joint coordinate of DoF `i` of `arm`.
@@ -495,8 +532,51 @@ impl Physics {
             rb.add_force_at_point(DVec3::new(fx, fy, fz), DVec3::new(px, py, pz), false);
             rb.add_torque(DVec3::new(tx, ty, tz), false);
         }
+        self.touch_stops();
         self.world.integration_parameters.dt = h;
         self.world.step();
+    }
+
+    /// Sets rapier's limits for the next substep: a DoF inside [`STOP_CONTACT_BAND`] of a
+    /// limit gets that limit one ulp inside its position, so rapier's constraint is on now;
+    /// every other DoF gets its URDF limits. Records penetrations for the stepper.
+    fn touch_stops(&mut self) {
+        for (a, arm) in self.arms.iter().enumerate() {
+            let Some(mb) = arm
+                .multibody
+                .and_then(|m| self.world.multibody_joints.get_multibody_mut(m))
+            else {
+                continue;
+            };
+            for (i, d) in arm.dofs.iter().enumerate() {
+                let Some([lo, hi]) = d.limits else {
+                    continue;
+                };
+                let Some(link) = mb.link_mut(d.link_id) else {
+                    continue;
+                };
+                let (axis, q) = match d.kind {
+                    JointKind::Prismatic => (JointAxis::LinX, link.joint.coords()[0]),
+                    _ => (JointAxis::AngX, link.joint.coords()[3]),
+                };
+                let lo_now = if (lo..=lo + STOP_CONTACT_BAND).contains(&q) {
+                    q.next_up()
+                } else {
+                    lo
+                };
+                let hi_now = if (hi - STOP_CONTACT_BAND..=hi).contains(&q) {
+                    q.next_down()
+                } else {
+                    hi
+                };
+                if a == 0 && (q < lo - STOP_CONTACT_BAND || q > hi + STOP_CONTACT_BAND) {
+                    self.stop_penetrated |= 1 << i.min(63);
+                }
+                let l = &mut link.joint.data.limits[axis as usize];
+                l.min = lo_now;
+                l.max = hi_now;
+            }
+        }
     }
 }
 
