@@ -327,7 +327,7 @@ pub fn accuracy_lines(scn: &Scenario, log: &RunLog) -> (String, Option<String>) 
         );
     };
     let est = a.accumulated_rad();
-    let line = format!(
+    let mut line = format!(
         "stepping: {} (order {}), {:.1} base substeps per step; error estimate: accumulated {} (largest local {:.2e} rad, {} of {} steps estimated)",
         st.method.name(),
         st.method.order(),
@@ -337,17 +337,50 @@ pub fn accuracy_lines(scn: &Scenario, log: &RunLog) -> (String, Option<String>) 
         a.estimated_steps,
         a.steps
     );
+    if a.stop_contacts > 0 {
+        line += &format!("; {} end-stop impacts located", a.stop_contacts);
+    }
     let warning = a.warns(st.warn_error_rad).then(|| {
-        let mut w = format!(
-            "{}: the estimated joint-angle error {} exceeds integration.warn_error_rad = {} rad: the step is too coarse for this run (use a smaller integration.dt_s, or method = \"extrapolated\" / \"adaptive\")",
-            scn.source.display(),
-            est.map_or("?".into(), |e| format!("{e:.2e} rad")),
-            st.warn_error_rad
-        );
-        if a.unresolved > 0 {
-            w += &format!("; {} adaptive steps did not reach the tolerance at 1/1024 of the step", a.unresolved);
+        use crate::stepping::Method;
+        // Advice that applies to the run as configured: never the method it already uses.
+        let remedy = match st.method {
+            Method::Euler => "use a smaller integration.dt_s, or method = \"extrapolated\" (order 4) or \"adaptive\"".to_string(),
+            Method::Extrapolated { order } => format!(
+                "use a smaller integration.dt_s{}, or method = \"adaptive\" with a tolerance_rad",
+                if order < crate::stepping::MAX_ORDER {
+                    format!(" or a higher integration.order (now {order}, at most {})", crate::stepping::MAX_ORDER)
+                } else {
+                    String::new()
+                }
+            ),
+            Method::Adaptive { tolerance_rad, .. } => {
+                if est.is_some_and(|e| e > st.warn_error_rad) {
+                    format!("use a smaller integration.tolerance_rad (now {tolerance_rad:e} rad) or integration.dt_s")
+                } else {
+                    format!("a tolerance below the round-off of the estimate, or a motion that is not smooth there, does this: use a larger integration.tolerance_rad (now {tolerance_rad:e} rad) or a smaller integration.dt_s")
+                }
+            }
+        };
+        let mut why = Vec::new();
+        if let Some(e) = est.filter(|&e| e > st.warn_error_rad) {
+            why.push(format!(
+                "the estimated joint-angle error {e:.2e} rad exceeds integration.warn_error_rad = {} rad: the step is too coarse for this run",
+                st.warn_error_rad
+            ));
         }
-        w
+        if a.unresolved > 0 {
+            let tol = match st.method {
+                Method::Adaptive { tolerance_rad, .. } => format!(" = {tolerance_rad:e} rad"),
+                _ => String::new(),
+            };
+            why.push(format!(
+                "{} pieces of the {} steps did not reach integration.tolerance_rad{tol} even at 1/1024 of a step (they were accepted at their estimate; the accumulated estimate is {})",
+                a.unresolved,
+                a.steps,
+                est.map_or("not available".into(), |e| format!("{e:.2e} rad"))
+            ));
+        }
+        format!("{}: {} ({remedy})", scn.source.display(), why.join("; "))
     });
     (line, warning)
 }

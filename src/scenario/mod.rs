@@ -11,7 +11,7 @@ use crate::actuator::{ActuatorModel, CouplingScheme};
 use crate::control::{ControllerSpec, ImpedanceParams, MotorModel, TorqueLoopParams};
 use crate::driver::safety::JointLimits;
 use crate::model::{load_urdf, ArmModel, JointId, JointKind};
-use crate::stepping::{Method, Stepping, MAX_ORDER};
+use crate::stepping::{Method, Stepping, MAX_ORDER, MIN_TOLERANCE_RAD};
 use crate::thesis;
 use actuator::{ActuatorFile, ActuatorSpec};
 use profile::{Profile, ProfileFile};
@@ -116,14 +116,24 @@ fn resolve_stepping(
             only("tolerance_rad", i.tolerance_rad.is_some(), "\"adaptive\"")?;
             Method::Extrapolated { order: order(4)? }
         }
-        MethodFile::Adaptive => Method::Adaptive {
-            tolerance_rad: positive(
+        MethodFile::Adaptive => {
+            let tol = positive(
                 path,
                 "integration.tolerance_rad",
                 i.tolerance_rad.unwrap_or(1e-7),
-            )?,
-            max_order: order(6)?,
-        },
+            )?;
+            if tol < MIN_TOLERANCE_RAD {
+                return Err(err(
+                    path,
+                    "integration.tolerance_rad",
+                    format!("{tol:e} rad is below what double precision resolves on a joint angle: it must be ≥ {MIN_TOLERANCE_RAD:e} rad"),
+                ));
+            }
+            Method::Adaptive {
+                tolerance_rad: tol,
+                max_order: order(6)?,
+            }
+        }
     };
     if method != Method::Euler {
         only("coupling", i.coupling.is_some(), "\"euler\"")?;
