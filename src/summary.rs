@@ -338,7 +338,7 @@ pub fn accuracy_lines(scn: &Scenario, log: &RunLog) -> (String, Option<String>) 
         a.steps
     );
     if a.stop_contacts > 0 {
-        line += &format!("; {} end-stop impacts located", a.stop_contacts);
+        line += &format!("; end-stop impacts located: {}", a.stop_contacts);
     }
     let warning = a.warns(st.warn_error_rad).then(|| {
         use crate::stepping::Method;
@@ -348,7 +348,7 @@ pub fn accuracy_lines(scn: &Scenario, log: &RunLog) -> (String, Option<String>) 
             Method::Extrapolated { order } => format!(
                 "use a smaller integration.dt_s{}, or method = \"adaptive\" with a tolerance_rad",
                 if order < crate::stepping::MAX_ORDER {
-                    format!(" or a higher integration.order (now {order}, at most {})", crate::stepping::MAX_ORDER)
+                    format!(", a higher integration.order (now {order}; at most {})", crate::stepping::MAX_ORDER)
                 } else {
                     String::new()
                 }
@@ -364,7 +364,7 @@ pub fn accuracy_lines(scn: &Scenario, log: &RunLog) -> (String, Option<String>) 
         let mut why = Vec::new();
         if let Some(e) = est.filter(|&e| e > st.warn_error_rad) {
             why.push(format!(
-                "the estimated joint-angle error {e:.2e} rad exceeds integration.warn_error_rad = {} rad: the step is too coarse for this run",
+                "the estimated joint-angle error {e:.2e} rad exceeds integration.warn_error_rad = {:e} rad: the step is too coarse for this run",
                 st.warn_error_rad
             ));
         }
@@ -374,13 +374,13 @@ pub fn accuracy_lines(scn: &Scenario, log: &RunLog) -> (String, Option<String>) 
                 _ => String::new(),
             };
             why.push(format!(
-                "{} pieces of the {} steps did not reach integration.tolerance_rad{tol} even at 1/1024 of a step (they were accepted at their estimate; the accumulated estimate is {})",
+                "{} pieces of the {} steps did not reach integration.tolerance_rad{tol} even at 1/1024 of a step and were accepted at their estimate (accumulated estimate {})",
                 a.unresolved,
                 a.steps,
                 est.map_or("not available".into(), |e| format!("{e:.2e} rad"))
             ));
         }
-        format!("{}: {} ({remedy})", scn.source.display(), why.join("; "))
+        format!("{}: {}; {remedy}", scn.source.display(), why.join("; "))
     });
     (line, warning)
 }
