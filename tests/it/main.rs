@@ -8,6 +8,7 @@ mod drive;
 mod errors;
 mod exo;
 mod identify;
+mod impact;
 mod joint_torque;
 mod joints;
 mod multibody;

@@ -181,6 +181,11 @@ fn stepping_options_that_do_not_fit_the_method_are_refused_with_their_key() {
             "",
         ),
         ("method = \"rk45\"", "integration.method", ""),
+        (
+            "method = \"adaptive\"\ntolerance_rad = 1e-300",
+            "integration.tolerance_rad",
+            "must be ≥ 1e-14 rad",
+        ),
         ("warn_error_rad = 0.0", "integration.warn_error_rad", ""),
     ] {
         let t = base.replace("dt_s = 0.001", &format!("dt_s = 0.001\n{extra}"));
@@ -191,4 +196,57 @@ fn stepping_options_that_do_not_fit_the_method_are_refused_with_their_key() {
             "{extra}: {e}"
         );
     }
+}
+
+#[test]
+fn the_accuracy_warning_states_only_what_holds_and_advises_what_the_method_can_change() {
+    let mut scn = scenario::load(&at("scenarios/chain7_release.toml")).unwrap();
+    scn.duration_s = 0.2;
+    // An extrapolated run past a (deliberately tiny) threshold: the estimate does exceed it.
+    scn.stepping.warn_error_rad = 1e-12;
+    let log = runner::run(&scn, Logging::FinalOnly).unwrap();
+    let est = log.accuracy.unwrap().accumulated_rad().unwrap();
+    assert!(est > 1e-12, "{est}");
+    let w = svasim::summary::accuracy_lines(&scn, &log)
+        .1
+        .expect("a warning");
+    println!("{w}");
+    assert!(
+        w.contains(&format!(
+            "error {est:.2e} rad exceeds integration.warn_error_rad = 1e-12 rad"
+        )),
+        "{w}"
+    );
+    assert!(!w.contains("method = \"extrapolated\""), "{w}");
+    assert!(w.contains("integration.order (now 4"), "{w}");
+    assert!(w.contains("method = \"adaptive\""), "{w}");
+
+    // An adaptive run whose pieces did not reach the tolerance while the estimate stays
+    // below warn_error_rad: the warning is about the tolerance, not an "exceeds" it did not.
+    scn.stepping.warn_error_rad = 1e-3;
+    scn.stepping.method = Method::Adaptive {
+        tolerance_rad: 1e-14,
+        max_order: 6,
+    };
+    let mut log = runner::RunLog::for_scenario(&scn);
+    log.accuracy = Some(svasim::stepping::AccuracyReport {
+        steps: 100,
+        estimated_steps: 100,
+        local_max_rad: 1e-13,
+        local_sum_rad: 7.8e-12,
+        unresolved: 3,
+        ..Default::default()
+    });
+    let w = svasim::summary::accuracy_lines(&scn, &log)
+        .1
+        .expect("a warning");
+    println!("{w}");
+    assert!(!w.contains("exceeds"), "{w}");
+    assert!(
+        w.contains("3 pieces of the 100 steps did not reach integration.tolerance_rad = 1e-14 rad"),
+        "{w}"
+    );
+    assert!(w.contains("7.80e-12 rad"), "{w}");
+    assert!(w.contains("a larger integration.tolerance_rad"), "{w}");
+    assert!(!w.contains("method = \"adaptive\""), "{w}");
 }
