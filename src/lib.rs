@@ -42,6 +42,7 @@ pub mod runner;
 pub mod sample;
 pub mod scenario;
 pub mod signal;
+pub mod state;
 pub mod stepping;
 pub mod summary;
 pub mod sweep;

@@ -1,6 +1,6 @@
 //! How one step is integrated, and what the run learns about its own accuracy.
 //!
-//! The base method is svasim's coupled substep ([`Sim::substep_with`]): rapier's
+//! The base method is svasim's coupled substep ([`SimState::substep_with`]): rapier's
 //! symplectic Euler on the multibodies (v += h·M̃⁻¹f, then q += h·v⁺), the actuators'
 //! θ-method folded into rapier's implicit joint damping, the explicit cuffs and the
 //! patient's behaviours. It is first order in h for the arm, however accurate the actuator
@@ -63,77 +63,9 @@
 //! exceeds `warn_error_rad`.
 
 use crate::physics::STOP_CONTACT_BAND;
-use crate::runner::{RunError, Sim, SimSnapshot};
+pub use crate::scenario::integration::{Method, Stepping, MAX_ORDER, MIN_TOLERANCE_RAD};
 use crate::scenario::Scenario;
-
-/// The integration method of a run (see the module documentation for orders and stability).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Method {
-    /// The base substep: rapier's symplectic Euler with the θ-method actuators. Order 1.
-    Euler,
-    /// Extrapolation of the base over 1, 2, …, `order` substeps. Order `order`.
-    Extrapolated {
-        /// Number of tableau rows K (2–8), the order of the result.
-        order: u32,
-    },
-    /// Extrapolation with order control and step splitting.
-    Adaptive {
-        /// Accepted local error per step, rad.
-        tolerance_rad: f64,
-        /// Most tableau rows tried before the step is split (2–8).
-        max_order: u32,
-    },
-}
-
-impl Method {
-    /// The name used in scenario files and summaries.
-    pub fn name(&self) -> &'static str {
-        match self {
-            Method::Euler => "euler",
-            Method::Extrapolated { .. } => "extrapolated",
-            Method::Adaptive { .. } => "adaptive",
-        }
-    }
-
-    /// The order of accuracy claimed for the arm (the adaptive method's is variable; its
-    /// top order is given).
-    pub fn order(&self) -> u32 {
-        match self {
-            Method::Euler => 1,
-            Method::Extrapolated { order } => *order,
-            Method::Adaptive { max_order, .. } => *max_order,
-        }
-    }
-}
-
-/// The validated `[integration]` choices about stepping and its error report.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Stepping {
-    /// The method.
-    pub method: Method,
-    /// Euler runs: estimate the local error on every n-th step (0: never).
-    pub estimate_every_n_steps: u32,
-    /// The accumulated error estimate past which the summary warns, rad.
-    pub warn_error_rad: f64,
-}
-
-impl Default for Stepping {
-    fn default() -> Self {
-        Stepping {
-            method: Method::Extrapolated { order: 4 },
-            estimate_every_n_steps: 10,
-            warn_error_rad: 1e-3,
-        }
-    }
-}
-
-/// Smallest adaptive tolerance a scenario may ask for, rad: a few ulps of an angle of
-/// order π (ulp(π) = 4.4e-16) summed over the tableau's weights; a step's estimate cannot
-/// get below its round-off, so a smaller tolerance would split every step to the bottom.
-pub const MIN_TOLERANCE_RAD: f64 = 1e-14;
-
-/// Most tableau rows any method uses.
-pub const MAX_ORDER: u32 = 8;
+use crate::state::{RunError, SimSnapshot, SimState};
 
 /// Smallest fraction of a step the adaptive method splits down to.
 const MIN_SPLIT: f64 = 1.0 / 1024.0;
@@ -206,7 +138,7 @@ const MAX_EVENT_TRIALS: u32 = 64;
 
 /// The robot DoFs with limits that are clear of both stops' contact bands (bit i: DoF i;
 /// DoFs past 63 are not watched).
-fn free_dofs(sim: &Sim) -> u64 {
+fn free_dofs(sim: &SimState) -> u64 {
     let mut free = 0;
     for i in 0..sim.physics.ndofs().min(64) {
         if let Some([lo, hi]) = sim.physics.limits(i) {
@@ -220,7 +152,7 @@ fn free_dofs(sim: &Sim) -> u64 {
 }
 
 /// Whether a DoF of `free` is now past a stop's contact band.
-fn beyond(sim: &Sim, free: u64) -> bool {
+fn beyond(sim: &SimState, free: u64) -> bool {
     (0..sim.physics.ndofs().min(64)).any(|i| {
         free & (1 << i) != 0
             && sim.physics.limits(i).is_some_and(|[lo, hi]| {
@@ -260,7 +192,7 @@ impl Stepper {
     /// module documentation).
     pub fn advance(
         &mut self,
-        sim: &mut Sim,
+        sim: &mut SimState,
         scn: &Scenario,
         h: f64,
         vin: &impl Fn(usize, f64) -> f64,
@@ -310,7 +242,7 @@ impl Stepper {
     #[allow(clippy::too_many_arguments)]
     fn method_step(
         &mut self,
-        sim: &mut Sim,
+        sim: &mut SimState,
         scn: &Scenario,
         h: f64,
         sampled: bool,
@@ -351,7 +283,7 @@ impl Stepper {
     /// a piece that overshoots is discarded and halved.
     fn locate(
         &mut self,
-        sim: &mut Sim,
+        sim: &mut SimState,
         scn: &Scenario,
         t_end: f64,
         vin: &impl Fn(usize, f64) -> f64,
@@ -415,7 +347,7 @@ impl Stepper {
 
     /// The earliest time, from now, at which a free joint (bit i of `free`) is predicted
     /// to reach the middle of its stop's contact band, s (infinite if none approaches).
-    fn contact_time(&self, sim: &Sim, free: u64) -> f64 {
+    fn contact_time(&self, sim: &SimState, free: u64) -> f64 {
         let mut t = f64::INFINITY;
         for i in 0..sim.physics.ndofs().min(64) {
             let Some([lo, hi]) = sim.physics.limits(i).filter(|_| free & (1 << i) != 0) else {
@@ -440,7 +372,7 @@ impl Stepper {
     /// start so they do not drift by round-off.
     fn run_base(
         &mut self,
-        sim: &mut Sim,
+        sim: &mut SimState,
         scn: &Scenario,
         h: f64,
         n: u32,
@@ -458,7 +390,7 @@ impl Stepper {
 
     fn euler_with_estimate(
         &mut self,
-        sim: &mut Sim,
+        sim: &mut SimState,
         scn: &Scenario,
         h: f64,
         vin: &impl Fn(usize, f64) -> f64,
@@ -482,7 +414,7 @@ impl Stepper {
     #[allow(clippy::too_many_arguments)]
     fn extrapolate(
         &mut self,
-        sim: &mut Sim,
+        sim: &mut SimState,
         scn: &Scenario,
         h: f64,
         order: u32,
@@ -530,7 +462,7 @@ impl Stepper {
     #[allow(clippy::too_many_arguments)]
     fn adaptive(
         &mut self,
-        sim: &mut Sim,
+        sim: &mut SimState,
         scn: &Scenario,
         h: f64,
         tolerance: f64,

@@ -4,6 +4,7 @@
 //! Unknown keys are rejected. Every error names the file, the key and the reason on one line.
 
 pub mod actuator;
+pub mod integration;
 pub mod limits;
 pub mod patient;
 
@@ -11,9 +12,9 @@ use crate::actuator::{ActuatorModel, CouplingScheme};
 use crate::control::{ControllerSpec, ImpedanceParams, MotorModel, TorqueLoopParams};
 use crate::model::{load_urdf, ArmModel, JointId, JointKind};
 use crate::signal::profile::{Profile, ProfileFile};
-use crate::stepping::{Method, Stepping, MAX_ORDER, MIN_TOLERANCE_RAD};
 use crate::thesis;
 use actuator::{ActuatorFile, ActuatorSpec};
+use integration::{Method, Stepping, MAX_ORDER, MIN_TOLERANCE_RAD};
 use limits::JointLimits;
 use serde::Deserialize;
 use std::collections::BTreeMap;

@@ -1,6 +1,7 @@
 //! svasim's integration tests: one binary, a module per concern.
 
 mod actuators;
+mod architecture;
 mod bench_rig;
 mod cli;
 mod common;

@@ -1,0 +1,71 @@
+//! The `[integration]` choices of a scenario, resolved: the stepping method and its error
+//! report. [`crate::stepping`] carries them out.
+
+/// The integration method of a run (see [`crate::stepping`] for orders and stability).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Method {
+    /// The base substep: rapier's symplectic Euler with the θ-method actuators. Order 1.
+    Euler,
+    /// Extrapolation of the base over 1, 2, …, `order` substeps. Order `order`.
+    Extrapolated {
+        /// Number of tableau rows K (2–8), the order of the result.
+        order: u32,
+    },
+    /// Extrapolation with order control and step splitting.
+    Adaptive {
+        /// Accepted local error per step, rad.
+        tolerance_rad: f64,
+        /// Most tableau rows tried before the step is split (2–8).
+        max_order: u32,
+    },
+}
+
+impl Method {
+    /// The name used in scenario files and summaries.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Method::Euler => "euler",
+            Method::Extrapolated { .. } => "extrapolated",
+            Method::Adaptive { .. } => "adaptive",
+        }
+    }
+
+    /// The order of accuracy claimed for the arm (the adaptive method's is variable; its
+    /// top order is given).
+    pub fn order(&self) -> u32 {
+        match self {
+            Method::Euler => 1,
+            Method::Extrapolated { order } => *order,
+            Method::Adaptive { max_order, .. } => *max_order,
+        }
+    }
+}
+
+/// The validated `[integration]` choices about stepping and its error report.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stepping {
+    /// The method.
+    pub method: Method,
+    /// Euler runs: estimate the local error on every n-th step (0: never).
+    pub estimate_every_n_steps: u32,
+    /// The accumulated error estimate past which the summary warns, rad.
+    pub warn_error_rad: f64,
+}
+
+impl Default for Stepping {
+    fn default() -> Self {
+        Stepping {
+            method: Method::Extrapolated { order: 4 },
+            estimate_every_n_steps: 10,
+            warn_error_rad: 1e-3,
+        }
+    }
+}
+
+/// Smallest adaptive tolerance a scenario may ask for, rad: a few ulps of an angle of
+/// order π (ulp(π) = 4.4e-16) summed over the tableau's weights; a step's estimate cannot
+/// get below its round-off, so a smaller tolerance would split every step to the bottom.
+pub const MIN_TOLERANCE_RAD: f64 = 1e-14;
+
+/// Most tableau rows any method uses.
+pub const MAX_ORDER: u32 = 8;
