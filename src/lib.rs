@@ -7,9 +7,25 @@
 //! equations; declarative TOML scenarios say what to run; runs are written as rerun
 //! recordings, CSV and JSON summaries.
 //!
-//! Layout: [`model`] (immutable URDF model) → [`scenario`] (validated run description) →
-//! [`runner`] (the fixed-step loop over [`physics`] and [`actuator`]) → [`summary`],
-//! [`sweep`] (results) → [`output`], [`record`] (files) and [`cli`].
+//! Layers, lowest first; a module uses only modules of lower layers (checked by the
+//! `architecture` test, which builds this graph from the source and fails on a cycle):
+//!
+//! 1. Leaves: [`model`] (the immutable URDF model), [`actuator`] (the actuator models),
+//!    [`signal`] (profiles, estimators), [`sample`] (what a run reports at one instant),
+//!    [`record`] (recording formats), [`riglog`], [`prng`], [`par`], [`cmd_common`].
+//! 2. Built on them: [`physics`] (the rapier multibody), [`patient`], [`control`] and
+//!    [`rehab_control`] (controllers), [`thesis`] (the thesis's numbers), [`reference`]
+//!    (the independent dynamics), [`plot`]; then [`cuff`], [`identify`].
+//! 3. [`scenario`]: the validated, immutable description of a run (its limits and
+//!    integration choices included).
+//! 4. The simulation: [`state`] (the mutable state and its coupled substep), [`monitor`],
+//!    [`task`]; [`stepping`] (the methods over the substep); [`runner`] (the loop and its
+//!    sinks).
+//! 5. Over whole runs: [`metrics`], [`impedance`], [`workprec`], [`driver`] (hardware and
+//!    its safety layer); then [`outcome`] (the verdict of every run), [`drive`]; then
+//!    [`summary`], [`compare`], [`output`] (files and the viewer); then [`sweep`],
+//!    [`bench`], [`impedance_cli`].
+//! 6. [`cli`]: the command line.
 #![warn(missing_docs)]
 
 pub mod actuator;

@@ -82,6 +82,8 @@ pub struct RunOutcome {
     pub accuracy: Option<AccuracyReport>,
     /// States checked (one per substep, plus the initial state).
     pub states_checked: usize,
+    /// What was checked at every one of them, for the summary.
+    pub checked: &'static str,
 }
 
 impl RunOutcome {
@@ -119,11 +121,7 @@ impl RunOutcome {
             "first_violation": first.map(violation),
             "violations": earlier.iter().copied().chain(div.as_ref()).map(violation).collect::<Vec<_>>(),
             "diverged": self.divergence.is_some(),
-            "checked": if self.safety.is_some() {
-                "every substep: cuff force, pressure, contact energy; patient range of motion, speed, interaction torque; divergence"
-            } else {
-                "every substep: divergence (no patient, so no safety limits)"
-            },
+            "checked": self.checked,
             "states_checked": self.states_checked,
         })
     }
@@ -245,6 +243,11 @@ pub fn simulate(
         transparency: obs.deviation.map(|d| d.finish()),
         accuracy: obs.accuracy,
         states_checked: obs.states,
+        checked: match (&scn.patient, scn.safety.interaction_torque_limit_nm) {
+            (None, _) => "every substep: divergence (no patient, so no safety limits)",
+            (Some(_), None) => "every substep: cuff force, pressure and contact energy; patient range of motion and speed; divergence",
+            (Some(_), Some(_)) => "every substep: cuff force, pressure and contact energy; patient range of motion, speed and interaction torque; divergence",
+        },
     })
 }
 

@@ -948,8 +948,10 @@ pub fn verdict_events(outcome: &RunOutcome, prefix: &str) -> Vec<crate::record::
     match (&outcome.safety, &outcome.divergence) {
         (Some(r), _) => safety_events(r, outcome.t_end_s, prefix),
         (None, Some(d)) => {
-            let mut r = SafetyReport::default();
-            r.divergence = Some(d.violation());
+            let r = SafetyReport {
+                divergence: Some(d.violation()),
+                ..Default::default()
+            };
             safety_events(&r, outcome.t_end_s, prefix)
         }
         (None, None) => Vec::new(),

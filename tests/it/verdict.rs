@@ -202,7 +202,7 @@ fn compare_keeps_every_variant_when_one_diverges() {
     let diverged: Vec<_> = v.iter().filter(|x| !x.outcome.complete()).collect();
     assert!(!diverged.is_empty(), "the 400 N.m spasm diverges somewhere");
     for x in &v {
-        assert_eq!(x.outcome.verdict() == Verdict::Fail, true, "{:?}", x.kind);
+        assert_eq!(x.outcome.verdict(), Verdict::Fail, "{:?}", x.kind);
         assert!(!x.log.times_s.is_empty());
         if !x.outcome.complete() {
             assert!(!x.counts());
