@@ -110,3 +110,11 @@ pub fn rk4(accel: impl Fn(&[f64], &[f64]) -> Vec<f64>, q: &mut [f64], v: &mut [f
         v[i] += h / 6.0 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i]);
     }
 }
+
+/// A shipped scenario with one dotted key set (as `svasim sweep` sets it), resolved.
+pub fn shipped_with(rel: &str, key: &str, value: toml::Value) -> svasim::scenario::Scenario {
+    let path = at(rel);
+    let mut table = svasim::scenario::read_table(&path).unwrap();
+    svasim::scenario::set_key(&path, &mut table, key, value).unwrap();
+    svasim::scenario::resolve_table(&path, table).unwrap()
+}

@@ -394,16 +394,11 @@ fn the_reference_hand_path_is_the_unstrapped_runs_hand_at_every_substep() {
 
 #[test]
 fn a_low_force_limit_fails_with_the_first_violation_time_value_and_limit() {
-    let path = at("scenarios/spasm_elbow.toml");
-    let mut table = scenario::read_table(&path).unwrap();
-    scenario::set_key(
-        &path,
-        &mut table,
+    let scn = crate::common::shipped_with(
+        "scenarios/spasm_elbow.toml",
         "safety.cuffs.forearm.force_limit_n",
         toml::Value::Float(5.0),
-    )
-    .unwrap();
-    let scn = scenario::resolve_table(&path, table).unwrap();
+    );
     let log = runner::run(&scn, Logging::Every(1)).unwrap();
     let report = metrics::evaluate(&scn, &log);
     assert!(!report.pass());

@@ -78,16 +78,11 @@ fn the_verdict_and_every_peak_are_the_same_at_every_logging_rate() {
 #[test]
 fn at_one_substep_the_full_rate_report_is_the_report_over_the_full_log() {
     // Independent of the streaming path: the in-memory evaluation over a log of every step.
-    let path = at("scenarios/spasm_elbow.toml");
-    let mut table = scenario::read_table(&path).unwrap();
-    scenario::set_key(
-        &path,
-        &mut table,
+    let scn = crate::common::shipped_with(
+        "scenarios/spasm_elbow.toml",
         "safety.cuffs.forearm.force_limit_n",
         toml::Value::Float(7.0),
-    )
-    .unwrap();
-    let scn = scenario::resolve_table(&path, table).unwrap();
+    );
     assert_eq!(scn.substeps, 1);
     let log = runner::run(&scn, Logging::Every(1)).unwrap();
     let expected = svasim::metrics::evaluate(&scn, &log);
