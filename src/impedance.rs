@@ -14,7 +14,7 @@
 //! `[controller]`) is asked for.
 
 use crate::actuator::ActuatorKind;
-use crate::runner::{RunError, Sim};
+use crate::runner::{Period, PeriodCommand, RunError, Sim};
 use crate::scenario::{Backdrive, Scenario};
 use crate::signal::profile::{Profile, ProfileFile};
 use nalgebra::Complex;
@@ -121,17 +121,15 @@ fn run_with(
     mut f: impl FnMut(f64, f64, f64),
 ) -> Result<(), RunError> {
     let mut sim = Sim::new(scn)?;
-    let h = scn.dt_s / scn.substeps as f64;
     for k in 1..=scn.n_steps() {
         // A `[controller]` (under the scenario's own command) runs once per step, as in
-        // `svasim run`.
-        sim.control(scn);
-        for s in 0..scn.substeps {
-            let t_end = (k - 1) as f64 * scn.dt_s + (s + 1) as f64 * h;
-            let hh = t_end - sim.t_s;
-            sim.advance(scn, hh)?;
-            sim.t_s = t_end;
-        }
+        // `svasim run`: the same control period.
+        sim.period(
+            scn,
+            Period::Step(k),
+            PeriodCommand::Scenario,
+            &mut |_, _| Ok(()),
+        )?;
         let smp = sim.sample(scn, joint);
         f(sim.t_s, smp.tau_nm, smp.omega2_rad_s);
     }

@@ -144,7 +144,69 @@ impl std::ops::DerefMut for Sim {
     }
 }
 
+/// Which control period [`Sim::period`] advances, and so the end time of each substep.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Period {
+    /// Step k (1-based) of the scenario's grid, from (k − 1)·dt to k·dt: the substep ends
+    /// are recomputed from the step count so that they do not drift by round-off.
+    Step(usize),
+    /// From `t0` to `t1` (a replayed log's own sample times), in equal substeps.
+    Span(f64, f64),
+}
+
+/// Where [`Sim::period`] takes the terminal voltages from.
+pub enum PeriodCommand<'a> {
+    /// The scenario's own: its `[controller]` (run once at the start of the period, the
+    /// voltage held over it) or each joint's command profile.
+    Scenario,
+    /// A driver's: fills the voltage of every joint (before the supply limit) from the
+    /// state at the start of each substep.
+    PerSubstep(&'a mut dyn FnMut(&SimState, &mut Vec<f64>)),
+}
+
+impl Period {
+    fn substep_end(self, scn: &Scenario, s: u32) -> f64 {
+        match self {
+            Period::Step(k) => {
+                let h = scn.dt_s / scn.substeps as f64;
+                (k - 1) as f64 * scn.dt_s + (s + 1) as f64 * h
+            }
+            Period::Span(t0, t1) => t0 + (t1 - t0) * (s + 1) as f64 / scn.substeps as f64,
+        }
+    }
+}
+
 impl Sim {
+    /// Advances one control period by the scenario's substeps and stepping method: the one
+    /// period every caller uses (the run loop, the impedance measurement, the simulated and
+    /// replayed drives). `after(sim, s)` sees the state after substep `s`.
+    pub fn period(
+        &mut self,
+        scn: &Scenario,
+        period: Period,
+        mut command: PeriodCommand,
+        after: &mut dyn FnMut(&Sim, u32) -> Result<(), RunError>,
+    ) -> Result<(), RunError> {
+        if matches!(command, PeriodCommand::Scenario) {
+            self.control(scn);
+        }
+        let mut vins = Vec::new();
+        for s in 0..scn.substeps {
+            let t_end = period.substep_end(scn, s);
+            let h = t_end - self.t_s;
+            match &mut command {
+                PeriodCommand::Scenario => self.advance(scn, h)?,
+                PeriodCommand::PerSubstep(fill) => {
+                    fill(&self.state, &mut vins);
+                    self.advance_with(scn, h, |j, _| vins[j])?;
+                }
+            }
+            self.t_s = t_end;
+            after(self, s)?;
+        }
+        Ok(())
+    }
+
     /// The initial state of `scn`.
     pub fn new(scn: &Scenario) -> Result<Self, RunError> {
         Ok(Sim {
@@ -207,7 +269,6 @@ pub fn run(scn: &Scenario, logging: Logging) -> Result<RunLog, RunError> {
 pub fn run_with(scn: &Scenario, logging: Logging, sink: &mut dyn Sink) -> Result<(), RunError> {
     let mut sim = Sim::new(scn)?;
     let n_steps = scn.n_steps();
-    let h = scn.dt_s / scn.substeps as f64;
     let n_links = scn.robot.links.len();
     let mut poses = Vec::with_capacity(if sink.wants_link_poses() { n_links } else { 0 });
     let n_patient_links = scn.patient.as_ref().map_or(0, |p| p.model.arm.links.len());
@@ -279,17 +340,17 @@ pub fn run_with(scn: &Scenario, logging: Logging, sink: &mut dyn Sink) -> Result
     let log0 = matches!(logging, Logging::Every(_)) || n_steps == 0;
     emit(&sim, 0, &mut samples, observes, true, log0)?;
     for k in 1..=n_steps {
-        sim.control(scn);
-        for s in 0..scn.substeps {
-            // Times are recomputed from the step count so they do not drift by round-off.
-            let t_end = (k - 1) as f64 * scn.dt_s + (s + 1) as f64 * h;
-            let hh = t_end - sim.t_s;
-            sim.advance(scn, hh)?;
-            sim.t_s = t_end;
-            if observes && s + 1 < scn.substeps {
-                emit(&sim, k, &mut samples, true, false, false)?;
-            }
-        }
+        sim.period(
+            scn,
+            Period::Step(k),
+            PeriodCommand::Scenario,
+            &mut |sim, s| {
+                if observes && s + 1 < scn.substeps {
+                    emit(sim, k, &mut samples, true, false, false)?;
+                }
+                Ok(())
+            },
+        )?;
         let log = match logging {
             Logging::Every(n) => k % n as usize == 0,
             Logging::FinalOnly => k == n_steps,

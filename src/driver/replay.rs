@@ -14,7 +14,7 @@
 
 use super::{DriverError, Hardware, JointCommand, JointMeasurement, Measurement};
 use crate::riglog::{Calibration, RigLog};
-use crate::runner::{JointSample, Sim};
+use crate::runner::{JointSample, Period, PeriodCommand, Sim, SimState};
 use crate::scenario::Scenario;
 use serde_json::{json, Value};
 use std::path::Path;
@@ -245,18 +245,19 @@ impl Hardware for ReplayHardware {
             .iter()
             .map(|rj| self.log.joints[rj.log_index].vin_v[row])
             .collect();
-        let n = self.scn.substeps;
         let sim = self
             .sim
             .as_mut()
             .ok_or_else(|| DriverError::hardware("replay", "not configured"))?;
-        for s in 0..n {
-            let t_end = t0 + (t1 - t0) * (s + 1) as f64 / n as f64;
-            let h = t_end - sim.t_s;
-            sim.advance_with(&self.scn, h, |j, _| vins[j])
-                .map_err(|e| DriverError::hardware("replay", e))?;
-            sim.t_s = t_end;
-        }
+        // The log's voltages held over its own sample interval.
+        let mut fill = |_: &SimState, v: &mut Vec<f64>| v.clone_from(&vins);
+        sim.period(
+            &self.scn,
+            Period::Span(t0, t1),
+            PeriodCommand::PerSubstep(&mut fill),
+            &mut |_, _| Ok(()),
+        )
+        .map_err(|e| DriverError::hardware("replay", e))?;
         self.row += 1;
         self.compare(self.row);
         Ok(())

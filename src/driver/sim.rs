@@ -15,7 +15,7 @@
 use super::{DriverError, Hardware, JointCommand, JointMeasurement, Measurement};
 use crate::actuator::ActuatorModel;
 use crate::prng::SplitMix64;
-use crate::runner::{JointSample, Sim};
+use crate::runner::{JointSample, Period, PeriodCommand, Sim, SimState};
 use crate::scenario::Scenario;
 use serde_json::{json, Value};
 use std::f64::consts::TAU;
@@ -75,22 +75,6 @@ impl SimHardware {
         }
     }
 
-    /// The terminal voltage joint `j` gets under `cmd` with the actuator in `state`.
-    fn terminal_voltage(&self, j: usize, cmd: JointCommand, sim: &Sim) -> f64 {
-        let state = &sim.actuators[j];
-        let act = &self.scn.joints[j].actuator;
-        match (cmd, act.drive()) {
-            (JointCommand::Voltage(v), _) => v,
-            (JointCommand::Current(i), Some(d)) => {
-                let omega1 = act
-                    .outputs(state, 0.0, sim.physics.qd(j), sim.physics.q(j))
-                    .omega1_rad_s;
-                d.resistance_ohm * i + d.gear_ratio * d.torque_constant_nm_per_a * omega1
-            }
-            (JointCommand::Current(_), None) => 0.0,
-        }
-    }
-
     fn sim(&self) -> Result<&Sim, DriverError> {
         self.sim
             .as_ref()
@@ -144,22 +128,21 @@ impl Hardware for SimHardware {
 
     fn write(&mut self, commands: &[JointCommand]) -> Result<(), DriverError> {
         self.commands = commands.to_vec();
-        let scn = &self.scn;
-        let h = scn.dt_s / scn.substeps as f64;
-        let k = self.steps;
-        for s in 0..scn.substeps {
-            let sim = self.sim()?;
-            let vins: Vec<f64> = (0..scn.joints.len())
-                .map(|j| self.terminal_voltage(j, self.commands[j], sim))
-                .collect();
-            // Times from the step count, as in `runner::run`, so they do not drift.
-            let t_end = k as f64 * scn.dt_s + (s + 1) as f64 * h;
-            let sim = self.sim.as_mut().expect("configured");
-            let hh = t_end - sim.t_s;
-            sim.advance_with(scn, hh, |j, _| vins[j])
-                .map_err(|e| DriverError::hardware("sim", e))?;
-            sim.t_s = t_end;
-        }
+        self.sim()?;
+        let (scn, commands) = (&self.scn, &self.commands);
+        let sim = self.sim.as_mut().expect("configured");
+        // The period after `steps` periods: the same as `runner::run`'s step steps + 1.
+        let mut fill = |st: &SimState, v: &mut Vec<f64>| {
+            v.clear();
+            v.extend((0..scn.joints.len()).map(|j| terminal_voltage(scn, j, commands[j], st)));
+        };
+        sim.period(
+            scn,
+            Period::Step(self.steps as usize + 1),
+            PeriodCommand::PerSubstep(&mut fill),
+            &mut |_, _| Ok(()),
+        )
+        .map_err(|e| DriverError::hardware("sim", e))?;
         self.steps += 1;
         Ok(())
     }
@@ -189,9 +172,25 @@ impl SimHardware {
         let sim = self.sim()?;
         Ok((0..self.scn.joints.len())
             .map(|j| {
-                let v = self.terminal_voltage(j, self.commands[j], sim);
+                let v = terminal_voltage(&self.scn, j, self.commands[j], sim);
                 sim.sample_with(&self.scn, j, v)
             })
             .collect())
+    }
+}
+
+/// The terminal voltage joint `j` gets under `cmd` with the actuator in `state`.
+fn terminal_voltage(scn: &Scenario, j: usize, cmd: JointCommand, sim: &SimState) -> f64 {
+    let state = &sim.actuators[j];
+    let act = &scn.joints[j].actuator;
+    match (cmd, act.drive()) {
+        (JointCommand::Voltage(v), _) => v,
+        (JointCommand::Current(i), Some(d)) => {
+            let omega1 = act
+                .outputs(state, 0.0, sim.physics.qd(j), sim.physics.q(j))
+                .omega1_rad_s;
+            d.resistance_ohm * i + d.gear_ratio * d.torque_constant_nm_per_a * omega1
+        }
+        (JointCommand::Current(_), None) => 0.0,
     }
 }
