@@ -1,6 +1,6 @@
 //! Numbers from the thesis svasim comes from: Wiltsie, "Characterization of a Series Viscous
-//! Actuator For Use in Rehabilitative Robotics", MIT 2010 (restated in
-//! `shared/reference/sva-model.md`). Kept as data so that presets and checks cite one place.
+//! Actuator For Use in Rehabilitative Robotics", MIT 2010 (Tables 1 and 3, section 2).
+//! Kept as data so that presets and checks cite one place.
 
 use crate::actuator::sva::{MotorGearbox, SvaParams};
 

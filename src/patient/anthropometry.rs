@@ -1,6 +1,5 @@
 //! Segment parameters of the arm from body mass, height and sex: de Leva (1996), Table 4
-//! (the Zatsiorsky–Seluyanov data adjusted to joint centres), as transcribed in
-//! `../shared/reference/domain-numbers.md` §5.1 [V].
+//! (the Zatsiorsky–Seluyanov data adjusted to joint centres; J. Biomech. 29(9), 1223–1230).
 //!
 //! For a segment of length L (proximal joint centre → distal end), mass m = f_m·M (M = body
 //! mass), centre of mass at f_c·L from the proximal end, inertia about the centre of mass

@@ -1,5 +1,5 @@
-//! Closed-form results of the linear SVA model of the thesis (Wiltsie 2010), restated in
-//! `shared/reference/sva-model.md`: transfer functions, steady state, efficiency, shorted
+//! Closed-form results of the linear SVA model of the thesis (Wiltsie 2010, section 2,
+//! eqs. 10–21): transfer functions, steady state, efficiency, shorted
 //! output impedance, and the exact solution of the state equations for a constant input.
 //!
 //! All quantities are SI: volts, rad/s, N·m, N·m·s/rad, kg·m², seconds.

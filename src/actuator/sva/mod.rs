@@ -1,5 +1,5 @@
 //! The series viscous actuator (SVA): a geared DC motor whose output drives the joint
-//! through the rotary damper B1 (Wiltsie 2010, section 2; `shared/reference/sva-model.md`).
+//! through the rotary damper B1 (Wiltsie 2010, section 2, eqs. 5–9).
 //!
 //! # Equations
 //! Without inductance (the thesis's model, eq. 6 eliminates the current), state ω1:
