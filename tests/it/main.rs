@@ -6,6 +6,7 @@ mod bench_rig;
 mod cli;
 mod common;
 mod controllers;
+mod docs;
 mod drive;
 mod errors;
 mod exo;
