@@ -68,7 +68,7 @@ pub fn variant(scn: &Scenario, kind: ActuatorKind) -> Result<Scenario, CompareEr
     Ok(v)
 }
 
-/// The metrics of one joint in one variant (SI; see the README for definitions).
+/// The metrics of one joint in one variant (SI; see docs/commands/compare.md for definitions).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct JointMetrics {
     /// max |τ| of the actuator on the joint, N·m.

@@ -18,7 +18,7 @@
 //! stretch over that substep, exactly the velocity rapier's symplectic Euler used to move
 //! the poses). Stable while ω·h < 2 with ω = √(k/m_eff): for the shipped scenarios
 //! (forearm cuff 40 N/mm on a ≈ 1 kg effective mass, ω ≈ 200 rad/s) h = 1 ms gives
-//! ω·h ≈ 0.2; see the README for the measured limits.
+//! ω·h ≈ 0.2; see docs/models/patient-and-safety.md for the measured limits.
 
 use crate::physics::{ArmId, LinkWrench, Physics};
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};

@@ -195,7 +195,7 @@ impl RigLog {
                         Err(error(
                             path,
                             format!("column '{jn}.{q}'"),
-                            "missing (see the rig-log columns in the README)",
+                            "missing (see the rig-log columns in docs/hardware/drivers.md)",
                         ))
                     } else {
                         Ok(None)
