@@ -250,3 +250,55 @@ fn the_ideal_source_is_the_most_transparent_and_passes() {
         }
     }
 }
+
+#[test]
+fn the_impedance_measurement_runs_the_robot_controller() {
+    // An ideal torque source under an impedance law τ = K·(q_ref − q) + D·(q̇_ref − q̇) with
+    // a constant reference: back-driven at ω2 = A·sin(2πft) the joint feels
+    // Z(jω) = −τ/ω2 = D + K/(jω), the law itself, delayed by the one-period hold of the
+    // controller's voltage. Before the measurement ran the controller, it read Z = 0.
+    let dir = crate::common::scratch("impedance-controller");
+    let text = format!(
+        r#"robot = "{}/robots/sva_bench.urdf"
+duration_s = 1.0
+[integration]
+dt_s = 0.0002
+[joints.output_shaft]
+damping_nms_per_rad = 0.0
+[joints.output_shaft.actuator]
+type = "ideal"
+[controller]
+type = "impedance"
+[controller.joints.output_shaft]
+stiffness_nm_per_rad = 0.05
+damping_nms_per_rad = 0.004
+"#,
+        crate::common::root().display()
+    );
+    let path = crate::common::write(&dir, "impedance_controller.toml", &text);
+    let scn = scenario::load(&path).unwrap();
+    let setup = svasim::impedance::ImpedanceSetup {
+        joint: 0,
+        actuators: vec![ActuatorKind::Ideal],
+        amplitude_rad_s: 0.5,
+        shorted: false,
+    };
+    let (k, d) = (0.05, 0.004);
+    for f in [0.5, 2.0, 5.0] {
+        let z = svasim::impedance::measure_frequency(&scn, &setup, ActuatorKind::Ideal, f).unwrap();
+        let w = std::f64::consts::TAU * f;
+        let expected = Complex::new(d, -k / w);
+        let rel = (z - expected).norm() / expected.norm();
+        println!("{f} Hz: Z = {z:.5}, D + K/(jω) = {expected:.5}, rel. error {rel:.2e}");
+        // The hold delays τ by about dt/2: a phase of ω·dt/2 (6e-3 rad at 5 Hz).
+        assert!(rel < 1e-2, "{f} Hz: {z} vs {expected}");
+    }
+    // Shorted, the controller is off and the ideal source is nothing: Z = 0.
+    let shorted = svasim::impedance::ImpedanceSetup {
+        shorted: true,
+        ..setup
+    };
+    let z0 =
+        svasim::impedance::measure_frequency(&scn, &shorted, ActuatorKind::Ideal, 2.0).unwrap();
+    assert!(z0.norm() < 1e-9, "{z0}");
+}
