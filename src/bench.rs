@@ -103,7 +103,14 @@ fn median(mut v: Vec<f64>) -> f64 {
 /// Times each scenario `repeat` times in each [`Recording`] mode, run for `duration_s`
 /// instead of its own duration if given (files go to a temporary folder that is removed
 /// afterwards).
-pub fn run(paths: &[PathBuf], repeat: usize, duration_s: Option<f64>) -> Result<BenchReport> {
+/// Reports `(runs done, total)` to `on_done` after each timed run.
+pub fn run(
+    paths: &[PathBuf],
+    repeat: usize,
+    duration_s: Option<f64>,
+    on_done: crate::progress::OnDone,
+) -> Result<BenchReport> {
+    let total = paths.len() * 4 * repeat;
     if let Some(d) = duration_s {
         if !(d.is_finite() && d > 0.0) {
             anyhow::bail!("--duration-s: must be a positive number of seconds, got {d}");
@@ -139,11 +146,19 @@ pub fn run(paths: &[PathBuf], repeat: usize, duration_s: Option<f64>) -> Result<
                 if recording == Recording::Off {
                     std::hint::black_box(runner::run(&scn, Logging::FinalOnly)?);
                 } else {
-                    let (w, _) =
-                        output::run_to_files(&scn, &files, &drawn, Viewer::None, every, None)?;
+                    let (w, _) = output::run_to_files(
+                        &scn,
+                        &files,
+                        &drawn,
+                        Viewer::None,
+                        every,
+                        None,
+                        &|_| {},
+                    )?;
                     samples = w.samples;
                 }
                 times.push(t0.elapsed().as_secs_f64());
+                on_done(cases.len() * repeat + times.len(), total);
             }
             let cpu = cpu_times()
                 .zip(cpu0)

@@ -28,6 +28,9 @@ use std::time::Instant;
 #[derive(Debug, Parser)]
 #[command(name = "svasim", version, about)]
 pub struct Cli {
+    /// No progress bars on standard error (they are only drawn when it is a terminal).
+    #[arg(long, global = true)]
+    pub quiet: bool,
     /// What to do.
     #[command(subcommand)]
     pub command: Command,
@@ -245,6 +248,7 @@ pub struct RunOptions {
 
 /// Runs the parsed command line.
 pub fn main(cli: Cli) -> Result<ExitCode> {
+    let progress = crate::progress::Progress::new(cli.quiet);
     match cli.command {
         Command::Run {
             scenario,
@@ -265,9 +269,9 @@ pub fn main(cli: Cli) -> Result<ExitCode> {
                 viewer,
                 meshes,
             };
-            cmd_run(&scenario, &opts)
+            cmd_run(&scenario, &opts, progress)
         }
-        Command::Sweep { scenario, out } => cmd_sweep(&scenario, &out),
+        Command::Sweep { scenario, out } => cmd_sweep(&scenario, &out, progress),
         Command::Check { files, meshes } => Ok(cmd_check(&files, &meshes)),
         Command::Drive {
             scenario,
@@ -303,14 +307,18 @@ pub fn main(cli: Cli) -> Result<ExitCode> {
             scenario,
             actuators,
             out,
-        } => cmd_compare(&scenario, &actuators, &out),
-        Command::Impedance(req) => crate::impedance_cli::run(&req),
+        } => cmd_compare(&scenario, &actuators, &out, progress),
+        Command::Impedance(req) => crate::impedance_cli::run(&req, progress),
         Command::Bench {
             scenarios,
             repeat,
             duration_s,
         } => {
-            let report = bench::run(&scenarios, repeat.max(1), duration_s)?;
+            let bar = progress.items("bench", 0, "runs");
+            let report = bench::run(&scenarios, repeat.max(1), duration_s, &|d, n| {
+                bar.done(d, n)
+            })?;
+            drop(bar);
             print!("{}", report.table());
             Ok(ExitCode::SUCCESS)
         }
@@ -332,6 +340,7 @@ pub fn main(cli: Cli) -> Result<ExitCode> {
             &out,
             json.as_deref(),
             export_reference.as_deref(),
+            progress,
         ),
     }
 }
@@ -387,7 +396,11 @@ fn refuse_closed_loop(scn: &scenario::Scenario, command: &str) -> Result<()> {
     Ok(())
 }
 
-fn cmd_run(path: &Path, opts: &RunOptions) -> Result<ExitCode> {
+fn cmd_run(
+    path: &Path,
+    opts: &RunOptions,
+    progress: crate::progress::Progress,
+) -> Result<ExitCode> {
     let scn = scenario::load(path)?;
     refuse_closed_loop(&scn, "run")?;
     let every = match opts.log_hz {
@@ -421,10 +434,19 @@ fn cmd_run(path: &Path, opts: &RunOptions) -> Result<ExitCode> {
     // transparency reference (its hand path only is kept).
     let reference = crate::outcome::reference_hand_path(&scn)
         .context("the unassisted reference run (the patient without cuffs)")?;
+    let bar = progress.sim_time(&scn.name, scn.duration_s);
     let started = Instant::now();
-    let (written, outcome) =
-        output::run_to_files(&scn, &files, &drawn, viewer, every, reference.as_deref())?;
+    let (written, outcome) = output::run_to_files(
+        &scn,
+        &files,
+        &drawn,
+        viewer,
+        every,
+        reference.as_deref(),
+        &|t_s| bar.sim_time(t_s),
+    )?;
     let wall = started.elapsed().as_secs_f64();
+    drop(bar);
     let log = &written.summary_log;
     let cmp = if scn.is_bench() && outcome.complete() {
         summary::steady_comparisons(&scn, log)
@@ -605,7 +627,12 @@ fn cmd_fake_drive(
     Ok(ExitCode::SUCCESS)
 }
 
-fn cmd_compare(path: &Path, actuators: &str, out: &Path) -> Result<ExitCode> {
+fn cmd_compare(
+    path: &Path,
+    actuators: &str,
+    out: &Path,
+    progress: crate::progress::Progress,
+) -> Result<ExitCode> {
     let kinds = compare::parse_kinds(actuators)?;
     let scn = scenario::load(path)?;
     refuse_closed_loop(&scn, "compare")?;
@@ -613,7 +640,9 @@ fn cmd_compare(path: &Path, actuators: &str, out: &Path) -> Result<ExitCode> {
         compare::variant(&scn, k)?;
     }
     prepare_out_dir(out)?;
-    let variants = compare::run(&scn, &kinds)?;
+    let bar = progress.items("compare", kinds.len(), "variants");
+    let variants = compare::run_with_progress(&scn, &kinds, &|d, n| bar.done(d, n))?;
+    drop(bar);
     let mut columns = SeriesLog::default();
     for v in &variants {
         let cols = output::series_log_prefixed(&v.log, v.kind.name());
@@ -651,11 +680,13 @@ fn cmd_compare(path: &Path, actuators: &str, out: &Path) -> Result<ExitCode> {
     Ok(exit_for(&scn, &outcomes))
 }
 
-fn cmd_sweep(path: &Path, out: &Path) -> Result<ExitCode> {
+fn cmd_sweep(path: &Path, out: &Path, progress: crate::progress::Progress) -> Result<ExitCode> {
     // Resolve the whole grid before creating anything, so a bad point costs no run.
-    let (base, _) = sweep::expand(path)?;
+    let (base, points) = sweep::expand(path)?;
     prepare_out_dir(out)?;
-    let result = sweep::run(path)?;
+    let bar = progress.items("sweep", points.len(), "points");
+    let result = sweep::run_with_progress(path, &|d, n| bar.done(d, n))?;
+    drop(bar);
     print!("{}", result.table());
     let csv = out.join(format!("{}.sweep.csv", result.name));
     let json = out.join(format!("{}.sweep.json", result.name));
@@ -738,6 +769,7 @@ fn cmd_workprec(
     out: &Path,
     json: Option<&Path>,
     export_reference: Option<&Path>,
+    progress: crate::progress::Progress,
 ) -> Result<ExitCode> {
     let scn = scenario::load(path)?;
     if !(reference_step_s > 0.0 && reference_step_s.is_finite()) {
@@ -766,7 +798,16 @@ fn cmd_workprec(
                 .with_context(|| format!("--dts: '{d}' is not a positive number of seconds"))
         })
         .collect::<Result<Vec<_>>>()?;
-    let report = crate::workprec::measure(&scn, &methods, &dts, reference_step_s, repeat)?;
+    let bar = progress.items("workprec", 2 + methods.len() * dts.len(), "runs");
+    let report = crate::workprec::measure_with_progress(
+        &scn,
+        &methods,
+        &dts,
+        reference_step_s,
+        repeat,
+        &|d, n| bar.done(d, n),
+    )?;
+    drop(bar);
     print!("{}", report.table());
     for p in report.write(out)? {
         println!("wrote {}", p.display());

@@ -187,6 +187,17 @@ impl Variant {
 /// Runs every variant. A variant that diverges keeps its result (a FAIL with its
 /// divergence), and the others still run.
 pub fn run(scn: &Scenario, kinds: &[ActuatorKind]) -> Result<Vec<Variant>, CompareError> {
+    run_with_progress(scn, kinds, &crate::progress::silent)
+}
+
+/// [`run`], the variants in parallel (results in `kinds` order), reporting `(variants
+/// done, total)` to `on_done` as they finish.
+pub fn run_with_progress(
+    scn: &Scenario,
+    kinds: &[ActuatorKind],
+    on_done: crate::progress::OnDone,
+) -> Result<Vec<Variant>, CompareError> {
+    use rayon::prelude::*;
     // Build every variant first, so a missing parameter costs no run.
     let scenarios = kinds
         .iter()
@@ -197,8 +208,10 @@ pub fn run(scn: &Scenario, kinds: &[ActuatorKind]) -> Result<Vec<Variant>, Compa
             kind: "reference (patient without cuffs)",
             cause: source,
         })?;
-    scenarios
-        .into_iter()
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let total = scenarios.len();
+    let results: Vec<_> = scenarios
+        .into_par_iter()
         .map(|(kind, v)| {
             let (log, outcome) = crate::outcome::simulate_in_memory(
                 &v,
@@ -217,6 +230,10 @@ pub fn run(scn: &Scenario, kinds: &[ActuatorKind]) -> Result<Vec<Variant>, Compa
                     joint_metrics(&log, j, js.backdrive != crate::scenario::Backdrive::None)
                 })
                 .collect();
+            on_done(
+                done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1,
+                total,
+            );
             Ok(Variant {
                 kind,
                 log,
@@ -224,7 +241,9 @@ pub fn run(scn: &Scenario, kinds: &[ActuatorKind]) -> Result<Vec<Variant>, Compa
                 outcome,
             })
         })
-        .collect()
+        .collect();
+    // The first error in `kinds` order, as a sequential run would report it.
+    results.into_iter().collect()
 }
 
 /// `<name>.compare.json`: every metric keyed by actuator name, then joint; per actuator

@@ -120,28 +120,41 @@ pub fn setup(req: &Request, scn: &Scenario) -> Result<(ImpedanceSetup, Vec<f64>)
     ))
 }
 
-/// Measures every curve (frequencies in parallel).
+/// Measures every curve (frequencies in parallel), reporting `(points done, total)` over
+/// all actuators to `on_done`.
 pub fn measure(
     scn: &Scenario,
     setup: &ImpedanceSetup,
     points: &[f64],
     speed_mode: bool,
+    on_done: crate::progress::OnDone,
 ) -> Result<Vec<Curve>, ImpedanceError> {
+    use rayon::prelude::*;
     let js = &scn.joints[setup.joint];
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let total = setup.actuators.len() * points.len();
     setup
         .actuators
         .iter()
         .map(|&kind| {
             let model = js.spec.model(kind).map_err(ImpedanceError::Invalid)?;
-            let measured = crate::par::map(points, |&p| {
-                if speed_mode {
-                    impedance::measure_speed(scn, setup, kind, p).map(|z| Complex::new(z, 0.0))
-                } else {
-                    impedance::measure_frequency(scn, setup, kind, p)
-                }
-            })
-            .into_iter()
-            .collect::<Result<Vec<_>, _>>()?;
+            let measured = points
+                .par_iter()
+                .map(|&p| {
+                    let z = if speed_mode {
+                        impedance::measure_speed(scn, setup, kind, p).map(|z| Complex::new(z, 0.0))
+                    } else {
+                        impedance::measure_frequency(scn, setup, kind, p)
+                    };
+                    on_done(
+                        done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1,
+                        total,
+                    );
+                    z
+                })
+                .collect::<Vec<_>>()
+                .into_iter()
+                .collect::<Result<Vec<_>, _>>()?;
             let closed = |p: f64| {
                 let s = if speed_mode {
                     Complex::new(0.0, 0.0)
@@ -313,12 +326,14 @@ pub fn figure(points: &[f64], curves: &[Curve], speed_mode: bool, title: &str) -
 }
 
 /// Runs the command.
-pub fn run(req: &Request) -> Result<ExitCode> {
+pub fn run(req: &Request, progress: crate::progress::Progress) -> Result<ExitCode> {
     let scn = scenario::load(&req.scenario)?;
     let (setup, points) = setup(req, &scn)?;
     let speed_mode = req.mode == "speed";
     crate::cmd_common::prepare_out_dir(&req.out)?;
-    let curves = measure(&scn, &setup, &points, speed_mode)?;
+    let bar = progress.items("impedance", setup.actuators.len() * points.len(), "points");
+    let curves = measure(&scn, &setup, &points, speed_mode, &|d, n| bar.done(d, n))?;
+    drop(bar);
     let stem = if speed_mode {
         "impedance_speed"
     } else {

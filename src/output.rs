@@ -917,7 +917,7 @@ pub fn write_summary(files: &RunFiles, summary: &serde_json::Value) -> Result<()
 /// incomplete). The verdict (known at the end) is logged to the recording as events at
 /// `safety/violations` before it is finished ([`safety_events`]); given the unassisted
 /// reference run's hand path at every substep, the hand path deviation from it is measured
-/// too.
+/// too. `on_frame_t_s` sees each logged frame's time (a progress bar), nothing else.
 pub fn run_to_files(
     scn: &Scenario,
     files: &RunFiles,
@@ -925,6 +925,7 @@ pub fn run_to_files(
     viewer: Viewer,
     every: usize,
     reference_hand_m: Option<&[[f64; 3]]>,
+    on_frame_t_s: &dyn Fn(f64),
 ) -> anyhow::Result<(Written, RunOutcome)> {
     let every_u32 = u32::try_from(every)
         .map_err(|_| anyhow::anyhow!("the logging interval of {every} steps is too long"))?;
@@ -932,7 +933,7 @@ pub fn run_to_files(
     let outcome = crate::outcome::simulate(
         scn,
         Logging::Every(every_u32),
-        &mut writer,
+        &mut crate::progress::Watched::new(&mut writer, on_frame_t_s),
         reference_hand_m,
     )?;
     writer.log_events(&verdict_events(&outcome, ""))?;

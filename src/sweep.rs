@@ -138,12 +138,34 @@ pub fn expand(path: &Path) -> Result<(Scenario, Vec<GridPoint>), SweepError> {
 
 /// Runs every point of the grid in parallel (results in grid order).
 pub fn run(path: &Path) -> Result<SweepResult, SweepError> {
+    run_with_progress(path, &crate::progress::silent)
+}
+
+/// [`run`], reporting `(points done, total)` to `on_done` as points finish.
+pub fn run_with_progress(
+    path: &Path,
+    on_done: crate::progress::OnDone,
+) -> Result<SweepResult, SweepError> {
+    use rayon::prelude::*;
     let (base, points) = expand(path)?;
     let sweep = base
         .sweep
         .clone()
         .unwrap_or_else(|| unreachable!("expand checked"));
-    let results = crate::par::map(&points, |(settings, scn)| run_point(settings, scn));
+    // Work stealing: points of unequal length keep every core busy. The indexed collect
+    // keeps grid order, and the first error in grid order is the one reported.
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let results: Vec<_> = points
+        .par_iter()
+        .map(|(settings, scn)| {
+            let r = run_point(settings, scn);
+            on_done(
+                done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1,
+                points.len(),
+            );
+            r
+        })
+        .collect();
     let points = results.into_iter().collect::<Result<Vec<_>, _>>()?;
     Ok(SweepResult {
         name: base.name,

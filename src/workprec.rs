@@ -145,6 +145,27 @@ pub fn measure(
     reference_step_s: f64,
     repeat: usize,
 ) -> Result<Report> {
+    measure_with_progress(
+        scn,
+        methods,
+        dts,
+        reference_step_s,
+        repeat,
+        &crate::progress::silent,
+    )
+}
+
+/// [`measure`], reporting `(runs done, total)` to `on_done`: the two reference solutions,
+/// then one per method × step (its error run and timed repetitions).
+pub fn measure_with_progress(
+    scn: &Scenario,
+    methods: &[Method],
+    dts: &[f64],
+    reference_step_s: f64,
+    repeat: usize,
+    on_done: crate::progress::OnDone,
+) -> Result<Report> {
+    let total = 2 + methods.len() * dts.len();
     check_free_arm(scn)?;
     let grid = dts.iter().cloned().fold(f64::INFINITY, f64::min);
     for &dt in dts {
@@ -157,7 +178,9 @@ pub fn measure(
     // halving, so the difference bounds the reference's own error.
     let per = (grid / reference_step_s - 1e-9).ceil().max(2.0) as usize;
     let r1 = reference_per(scn, grid, per);
+    on_done(1, total);
     let r2 = reference_per(scn, grid, per / 2);
+    on_done(2, total);
     let reference_self_error_rad = r1
         .iter()
         .zip(&r2)
@@ -166,6 +189,8 @@ pub fn measure(
     let mut rows = Vec::new();
     for m in methods {
         for &dt in dts {
+            // Every earlier (method, step) left exactly one row.
+            on_done(2 + rows.len(), total);
             let mut s = scn.clone();
             s.dt_s = dt;
             s.substeps = 1;
@@ -222,6 +247,7 @@ pub fn measure(
             });
         }
     }
+    on_done(total, total);
     Ok(Report {
         scenario: scn.name.clone(),
         joints: scn.joints.len(),

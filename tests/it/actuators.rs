@@ -33,9 +33,11 @@ fn simulated_impedance_matches_the_closed_forms_from_0_1_to_50_hz() {
         .flat_map(|&k| freqs.iter().map(move |&f| (k, f)))
         .collect();
     let st = setup(&kinds);
-    let results = svasim::par::map(&jobs, |&(k, f)| {
-        impedance::measure_frequency(&scn, &st, k, f).unwrap()
-    });
+    use rayon::prelude::*;
+    let results: Vec<_> = jobs
+        .par_iter()
+        .map(|&(k, f)| impedance::measure_frequency(&scn, &st, k, f).unwrap())
+        .collect();
     for (&(k, f), z) in jobs.iter().zip(results) {
         let model = scn.joints[0].spec.model(k).unwrap();
         let exact = model.impedance_shorted(Complex::new(0.0, std::f64::consts::TAU * f));
@@ -81,9 +83,11 @@ fn coulomb_friction_shows_as_tau_c_over_speed_in_the_back_driven_impedance() {
     let z0 = b1 * beff / (b1 + beff);
     let st = setup(&[ActuatorKind::Sva]);
     let speeds: Vec<f64> = (1..=9).map(|w| w as f64).collect();
-    let zs = svasim::par::map(&speeds, |&w| {
-        impedance::measure_speed(&scn, &st, ActuatorKind::Sva, w).unwrap()
-    });
+    use rayon::prelude::*;
+    let zs: Vec<_> = speeds
+        .par_iter()
+        .map(|&w| impedance::measure_speed(&scn, &st, ActuatorKind::Sva, w).unwrap())
+        .collect();
     for (&w, &z) in speeds.iter().zip(&zs) {
         // Steady shorted rotor sliding at ω1 > 0: 0 = −Beff·ω1 − τc + B1·(ω2 − ω1), so the
         // damper passes τ = B1·(Beff·ω2 + τc)/(B1 + Beff): Z = Z(0) + [B1/(B1+Beff)]·τc/ω.
