@@ -304,3 +304,114 @@ fn bench_refuses_a_duration_that_is_not_a_positive_number_of_seconds() {
         assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
     }
 }
+
+/// A bench-rig sweep over `duration_s`, in `dir`: points of unequal length finish out of
+/// grid order on several threads.
+fn uneven_sweep(dir: &std::path::Path, durations_s: &[f64]) -> std::path::PathBuf {
+    let values: Vec<String> = durations_s.iter().map(|d| format!("{d:?}")).collect();
+    crate::common::write(
+        dir,
+        "uneven.toml",
+        &format!(
+            r#"name = "uneven"
+robot = "{}"
+duration_s = 0.1
+
+[integration]
+dt_s = 0.001
+
+[joints.output_shaft]
+damping_preset = "B2H"
+
+[joints.output_shaft.actuator]
+type = "sva"
+sva = {{ b1_preset = "B1H" }}
+
+[joints.output_shaft.command]
+vin_v = {{ type = "constant", value = 10.0 }}
+
+[[sweep.axis]]
+key = "duration_s"
+values = [{}]
+"#,
+            at("robots/sva_bench.urdf").display(),
+            values.join(", ")
+        ),
+    )
+}
+
+#[test]
+fn a_sweep_keeps_grid_order_when_a_long_point_finishes_last() {
+    let dir = scratch("uneven-order");
+    // The long point first: on more than one thread the short ones finish before it.
+    let durations = [1.5, 0.05, 0.1, 0.15, 0.2, 0.25];
+    let path = uneven_sweep(&dir, &durations);
+    let result = svasim::sweep::run(&path).unwrap();
+    assert_eq!(result.points.len(), durations.len());
+    for (p, d) in result.points.iter().zip(durations) {
+        assert_eq!(p.settings, [("duration_s".to_string(), format!("{d:?}"))]);
+        // Each result is the run of its own point: it simulated that point's duration.
+        assert!(
+            (p.outcome.t_end_s - d).abs() < 1e-9,
+            "{:?}: ran to {} s",
+            p.settings,
+            p.outcome.t_end_s
+        );
+    }
+}
+
+/// Runs the svasim binary under a pseudo-terminal (util-linux `script`), so that standard
+/// error is a terminal; returns everything it printed, or `None` without `script`.
+fn svasim_on_a_terminal(args: &[&str]) -> Option<String> {
+    let line = std::iter::once(env!("CARGO_BIN_EXE_svasim"))
+        .chain(args.iter().copied())
+        .map(|a| format!("'{a}'"))
+        .collect::<Vec<_>>()
+        .join(" ");
+    let out = std::process::Command::new("script")
+        .args(["-qec", &line, "/dev/null"])
+        .current_dir(at(""))
+        .stdin(std::process::Stdio::null())
+        .output()
+        .ok()?;
+    assert!(out.status.success(), "{line}");
+    Some(String::from_utf8_lossy(&out.stdout).into_owned())
+}
+
+#[test]
+fn progress_is_drawn_on_a_terminal_only_and_quiet_silences_it() {
+    let dir = scratch("progress");
+    let path = uneven_sweep(&dir, &[0.3, 0.05, 0.05]);
+    let (p, out) = (path.to_str().unwrap(), dir.to_str().unwrap());
+    // Standard error captured, not a terminal: the normal output and nothing else.
+    let (ok, stdout, stderr) = svasim(&["sweep", p, "--out", out]);
+    assert!(ok, "{stderr}");
+    assert_eq!(stderr, "", "no progress off a terminal");
+    let json = std::fs::read_to_string(dir.join("uneven.sweep.json")).unwrap();
+    // --quiet before or after the subcommand: the same output, no progress.
+    for args in [
+        vec!["--quiet", "sweep", p, "--out", out],
+        vec!["sweep", p, "--out", out, "--quiet"],
+    ] {
+        let (ok, quiet_stdout, quiet_stderr) = svasim(&args);
+        assert!(ok, "{quiet_stderr}");
+        assert_eq!(quiet_stderr, "");
+        assert_eq!(quiet_stdout, stdout);
+        assert_eq!(
+            std::fs::read_to_string(dir.join("uneven.sweep.json")).unwrap(),
+            json
+        );
+    }
+    let bar = "3/3 points";
+    let Some(shown) = svasim_on_a_terminal(&["sweep", p, "--out", out]) else {
+        println!("no `script` on PATH: the terminal half of this test did not run");
+        return;
+    };
+    assert!(shown.contains(bar), "no bar on a terminal:\n{shown}");
+    let quiet = svasim_on_a_terminal(&["--quiet", "sweep", p, "--out", out]).unwrap();
+    assert!(!quiet.contains(bar) && !quiet.contains("ETA"), "{quiet}");
+    assert!(quiet.contains("wrote"), "{quiet}");
+    // The run's bar counts simulated time.
+    let run = svasim_on_a_terminal(&["run", "scenarios/thesis_step.toml", "--out", out]).unwrap();
+    assert!(run.contains("s simulated"), "{run}");
+}

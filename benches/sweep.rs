@@ -1,0 +1,131 @@
+//! An uneven sweep on all cores (`cargo bench --bench sweep`): one point 10× longer than
+//! the others. Prints each case's lower bound, max(longest point, total work ÷ cores),
+//! from every point timed alone, beside the wall time of `sweep::run` (rayon, work
+//! stealing) and of the fixed-stride split it replaced (point i on thread i mod cores),
+//! and whether the sweep finished within 15 % of the bound. A benchmark, not a test: the
+//! figures depend on the machine and its load, which is printed with them.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use svasim::runner::Logging;
+use svasim::scenario::Scenario;
+use svasim::sweep;
+
+/// Simulated seconds of the long point and of every short one.
+const LONG_S: f64 = 20.0;
+const SHORT_S: f64 = 2.0;
+/// Timed repetitions of each parallel run (the fastest is kept: load only slows it).
+const REPEAT: usize = 3;
+
+fn scenario_file(dir: &Path, shorts: usize) -> PathBuf {
+    let robot = Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/sva_bench.urdf");
+    let mut values = vec![format!("{LONG_S:?}")];
+    values.extend((0..shorts).map(|_| format!("{SHORT_S:?}")));
+    let text = format!(
+        r#"name = "uneven_sweep_{shorts}"
+robot = "{}"
+duration_s = {SHORT_S:?}
+
+[integration]
+dt_s = 0.001
+
+[joints.output_shaft]
+damping_preset = "B2H"
+
+[joints.output_shaft.actuator]
+type = "sva"
+sva = {{ b1_preset = "B1H" }}
+
+[joints.output_shaft.command]
+vin_v = {{ type = "constant", value = 10.0 }}
+
+[[sweep.axis]]
+key = "duration_s"
+values = [{}]
+"#,
+        robot.display(),
+        values.join(", ")
+    );
+    let p = dir.join(format!("uneven_sweep_{shorts}.toml"));
+    std::fs::write(&p, text).expect("the scratch folder is writable");
+    p
+}
+
+/// One point as `sweep::run` runs it (twenty logged samples; no reference run, as the
+/// bench rig has no patient).
+fn run_point(scn: &Scenario) {
+    let every = (scn.n_steps() / 20).max(1) as u32;
+    std::hint::black_box(
+        svasim::outcome::simulate_in_memory(scn, Logging::Every(every), None)
+            .expect("the bench rig runs"),
+    );
+}
+
+/// The split `sweep::run` used before rayon: point i on thread i mod `threads`.
+fn strided(points: &[Scenario], threads: usize) {
+    std::thread::scope(|s| {
+        for t in 0..threads {
+            s.spawn(move || {
+                for scn in points.iter().skip(t).step_by(threads) {
+                    run_point(scn);
+                }
+            });
+        }
+    });
+}
+
+fn best_of(mut f: impl FnMut()) -> f64 {
+    (0..REPEAT)
+        .map(|_| {
+            let t0 = Instant::now();
+            f();
+            t0.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+fn main() {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let dir = std::env::temp_dir().join(format!("svasim-bench-sweep-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a scratch folder");
+    let load = |when: &str| {
+        let l = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+        println!("load average {when}: {}", l.trim());
+    };
+    println!("{cores} cores; points of {LONG_S} s and {SHORT_S} s simulated on the SVA bench rig");
+    load("before");
+    for shorts in [9, 19] {
+        let path = scenario_file(&dir, shorts);
+        let (_, points) = sweep::expand(&path).expect("the sweep resolves");
+        let points: Vec<Scenario> = points.into_iter().map(|(_, s)| s).collect();
+        let alone: Vec<f64> = points
+            .iter()
+            .map(|scn| best_of(|| run_point(scn)))
+            .collect();
+        let longest = alone.iter().cloned().fold(0.0, f64::max);
+        let total: f64 = alone.iter().sum();
+        let bound = longest.max(total / cores as f64);
+        let rayon_s = best_of(|| {
+            sweep::run(&path).expect("the sweep runs");
+        });
+        let strided_s = best_of(|| strided(&points, cores));
+        println!(
+            "1 x {LONG_S} s + {shorts} x {SHORT_S} s: longest point {longest:.3} s, total work {total:.3} s, bound {bound:.3} s"
+        );
+        println!(
+            "  sweep::run (rayon)   {rayon_s:.3} s = {:.3} x bound: {}",
+            rayon_s / bound,
+            if rayon_s <= 1.15 * bound {
+                "within 15 %"
+            } else {
+                "NOT within 15 %"
+            }
+        );
+        println!(
+            "  fixed strides (old)  {strided_s:.3} s = {:.3} x bound",
+            strided_s / bound
+        );
+    }
+    load("after");
+    let _ = std::fs::remove_dir_all(&dir);
+}
