@@ -74,14 +74,33 @@ fn strided(points: &[Scenario], threads: usize) {
     });
 }
 
-fn best_of(mut f: impl FnMut()) -> f64 {
+/// User + system CPU time of this process, s (Linux: `/proc/self/stat`, 100 ticks/s).
+fn cpu_s() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let after = stat.rsplit(')').next().unwrap_or("");
+    let f: Vec<f64> = after
+        .split_whitespace()
+        .filter_map(|x| x.parse().ok())
+        .collect();
+    // Fields 14 and 15 of the line, counted after the command name in parentheses.
+    f.get(10)
+        .zip(f.get(11))
+        .map_or(f64::NAN, |(u, s)| (u + s) / 100.0)
+}
+
+/// The fastest of `REPEAT` runs: (wall s, cores it kept busy = CPU s / wall s).
+fn best_of(mut f: impl FnMut()) -> (f64, f64) {
     (0..REPEAT)
         .map(|_| {
-            let t0 = Instant::now();
+            let (t0, c0) = (Instant::now(), cpu_s());
             f();
-            t0.elapsed().as_secs_f64()
+            let wall = t0.elapsed().as_secs_f64();
+            (wall, (cpu_s() - c0) / wall)
         })
-        .fold(f64::INFINITY, f64::min)
+        .fold(
+            (f64::INFINITY, f64::NAN),
+            |a, b| if b.0 < a.0 { b } else { a },
+        )
 }
 
 fn main() {
@@ -100,21 +119,25 @@ fn main() {
         let points: Vec<Scenario> = points.into_iter().map(|(_, s)| s).collect();
         let alone: Vec<f64> = points
             .iter()
-            .map(|scn| best_of(|| run_point(scn)))
+            .map(|scn| best_of(|| run_point(scn)).0)
             .collect();
         let longest = alone.iter().cloned().fold(0.0, f64::max);
         let total: f64 = alone.iter().sum();
         let bound = longest.max(total / cores as f64);
-        let rayon_s = best_of(|| {
+        let (rayon_s, rayon_cores) = best_of(|| {
             sweep::run(&path).expect("the sweep runs");
         });
-        let strided_s = best_of(|| strided(&points, cores));
+        let (strided_s, strided_cores) = best_of(|| strided(&points, cores));
         println!(
             "1 x {LONG_S} s + {shorts} x {SHORT_S} s: longest point {longest:.3} s, total work {total:.3} s, bound {bound:.3} s"
         );
+        // On a loaded machine the process gets fewer cores than it has threads: the bound
+        // with the cores it actually kept busy says whether the split, not the load, lost.
+        let busy_bound = |c: f64| longest.max(total / c.clamp(1.0, cores as f64));
         println!(
-            "  sweep::run (rayon)   {rayon_s:.3} s = {:.3} x bound: {}",
+            "  sweep::run (rayon)   {rayon_s:.3} s = {:.3} x bound ({rayon_cores:.2} cores busy; {:.3} x the bound on those): {}",
             rayon_s / bound,
+            rayon_s / busy_bound(rayon_cores),
             if rayon_s <= 1.15 * bound {
                 "within 15 %"
             } else {
@@ -122,8 +145,9 @@ fn main() {
             }
         );
         println!(
-            "  fixed strides (old)  {strided_s:.3} s = {:.3} x bound",
-            strided_s / bound
+            "  fixed strides (old)  {strided_s:.3} s = {:.3} x bound ({strided_cores:.2} cores busy; {:.3} x the bound on those)",
+            strided_s / bound,
+            strided_s / busy_bound(strided_cores)
         );
     }
     load("after");

@@ -12,7 +12,7 @@
 //!
 //! 1. Leaves: [`model`] (the immutable URDF model), [`actuator`] (the actuator models),
 //!    [`signal`] (profiles, estimators), [`sample`] (what a run reports at one instant),
-//!    [`record`] (recording formats), [`riglog`], [`prng`], [`par`], [`cmd_common`].
+//!    [`record`] (recording formats), [`riglog`], [`prng`], [`cmd_common`].
 //! 2. Built on them: [`physics`] (the rapier multibody), [`patient`], [`control`] and
 //!    [`rehab_control`] (controllers), [`thesis`] (the thesis's numbers), [`reference`]
 //!    (the independent dynamics), [`plot`]; then [`cuff`], [`identify`].
@@ -20,7 +20,7 @@
 //!    integration choices included).
 //! 4. The simulation: [`state`] (the mutable state and its coupled substep), [`monitor`],
 //!    [`task`]; [`stepping`] (the methods over the substep); [`runner`] (the loop and its
-//!    sinks).
+//!    sinks); [`progress`] (bars watching a run's sink or a job's count).
 //! 5. Over whole runs: [`metrics`], [`impedance`], [`workprec`], [`driver`] (hardware and
 //!    its safety layer); then [`outcome`] (the verdict of every run), [`drive`]; then
 //!    [`summary`], [`compare`], [`output`] (files and the viewer); then [`sweep`],
