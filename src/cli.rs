@@ -5,8 +5,7 @@ use crate::bench;
 pub use crate::cmd_common::log_every;
 use crate::cmd_common::prepare_out_dir;
 use crate::compare;
-use crate::control::ControlLaw;
-use crate::drive::{self, DriveOptions};
+use crate::control::JointControllers;
 use crate::driver::fake_drive::{self, FakeDriveConfig, FakeFaults};
 use crate::driver::{safety, DriverSpec};
 use crate::identify::{self, IdentifyOptions};
@@ -16,6 +15,7 @@ use crate::record::SeriesLog;
 use crate::record::{self, Viewer};
 use crate::riglog::{Calibration, RigLog};
 use crate::scenario;
+use crate::session::{self, DriveOptions};
 use crate::summary;
 use crate::sweep;
 use anyhow::{bail, Context, Result};
@@ -541,17 +541,17 @@ fn cmd_drive(
         calibration,
         interrupt: Some(safety::interrupt_flag()),
     };
-    let mut drv = drive::build_driver(&scn, &opts)?;
-    let mut law = ControlLaw::new(&drive::controller_specs(&scn));
+    let mut drv = session::build_driver(&scn, &opts)?;
+    let mut law = JointControllers::new(&session::controller_specs(&scn));
     let started = Instant::now();
-    let log = drive::run(&mut drv, &mut law, scn.n_steps())
+    let log = session::run(&mut drv, &mut law, scn.n_steps())
         .with_context(|| format!("{}: drive with {driver}", path.display()))?;
     let wall = started.elapsed().as_secs_f64();
-    let json = drive::summary_json(&scn, &opts, &log, wall);
+    let json = session::summary_json(&scn, &opts, &log, wall);
     let name = format!("{}.drive-{}", scn.name, opts.spec.tag());
     let files = RunFiles::new(out, &name, scn.output.rrd, scn.output.csv);
     output::write_drive(&files, "svasim", &log, &json)?;
-    print!("{}", drive::summary_text(&json));
+    print!("{}", session::summary_text(&json));
     print_written(&files);
     Ok(ExitCode::SUCCESS)
 }

@@ -22,7 +22,7 @@
 //!    [`task`]; [`stepping`] (the methods over the substep); [`runner`] (the loop and its
 //!    sinks); [`progress`] (bars watching a run's sink or a job's count).
 //! 5. Over whole runs: [`metrics`], [`impedance`], [`workprec`], [`driver`] (hardware and
-//!    its safety layer); then [`outcome`] (the verdict of every run), [`drive`]; then
+//!    its safety layer); then [`outcome`] (the verdict of every run), [`session`] (the `svasim drive` session); then
 //!    [`summary`], [`compare`], [`output`] (files and the viewer); then [`sweep`],
 //!    [`bench`], [`impedance_cli`].
 //! 6. [`cli`]: the command line.
@@ -35,7 +35,6 @@ pub mod cmd_common;
 pub mod compare;
 pub mod control;
 pub mod cuff;
-pub mod drive;
 pub mod driver;
 pub mod identify;
 pub mod impedance;
@@ -57,6 +56,7 @@ pub mod riglog;
 pub mod runner;
 pub mod sample;
 pub mod scenario;
+pub mod session;
 pub mod signal;
 pub mod state;
 pub mod stepping;

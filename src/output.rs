@@ -2,7 +2,6 @@
 //! events and the viewer layout), the CSV and the summary. The edge between the pure
 //! simulation and the file system: [`RunWriter`] is the runner's [`Sink`] for `svasim run`.
 
-use crate::drive::{DriveLog, DriveSample};
 use crate::metrics::SafetyReport;
 use crate::model::{ArmModel, DrawnShape, DrawnVisual, Geometry};
 use crate::monitor::Event;
@@ -15,6 +14,7 @@ use crate::runner::{
     CuffSample, Frame, JointSample, Logging, PatientSample, RunLog, Sink, SinkError,
 };
 use crate::scenario::Scenario;
+use crate::session::{DriveLog, DriveSample};
 use nalgebra::Isometry3;
 use std::path::{Path, PathBuf};
 

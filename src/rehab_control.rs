@@ -84,7 +84,7 @@ pub struct Controller {
 
 /// What the controller reads from one joint.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Measurement {
+pub struct JointReading {
     /// Joint angle, rad.
     pub q_rad: f64,
     /// Joint speed, rad/s.
@@ -95,7 +95,7 @@ pub struct Measurement {
 
 impl Controller {
     /// The desired joint torque of joint `j` at `t`, N·m.
-    pub fn desired_torque(&self, j: usize, t: f64, m: &Measurement) -> f64 {
+    pub fn desired_torque(&self, j: usize, t: f64, m: &JointReading) -> f64 {
         let Some(g) = self.joints.get(j).and_then(|g| g.as_ref()) else {
             // A joint without gains gets no torque (zero_torque still compensates).
             return 0.0;

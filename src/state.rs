@@ -10,7 +10,7 @@ use crate::actuator::{ActuatorOutputs, ActuatorState, JointLoad, Pending};
 use crate::cuff::{CuffState, CuffWrench};
 use crate::patient::{behaviour, PatientState};
 use crate::physics::{ArmId, DofLoad, LinkWrench, Physics, PhysicsError};
-use crate::rehab_control::{ControlLaw, Controller, Measurement};
+use crate::rehab_control::{ControlLaw, Controller, JointReading};
 use crate::sample::{CuffSample, JointSample, PatientSample};
 use crate::scenario::{Backdrive, Scenario};
 use nalgebra::{Point3, Vector3};
@@ -205,7 +205,7 @@ impl SimState {
         let o = js
             .actuator
             .outputs(&self.actuators[j], 0.0, omega2, self.physics.q(j));
-        let m = Measurement {
+        let m = JointReading {
             q_rad: self.physics.q(j),
             qd_rad_s: omega2,
             omega1_rad_s: o.omega1_rad_s,

@@ -101,7 +101,7 @@ pub fn steady_comparisons(scn: &Scenario, log: &RunLog) -> Vec<SteadyComparison>
         let vin = js.command.final_value().map(|v| p.drive.saturate(v));
         // The closed form is the thesis's linear model on the bench rig: one joint, nothing
         // back-driving it, no friction, limits or gearbox loss.
-        let linear = p.friction == crate::actuator::drive::DriveFriction::NONE
+        let linear = p.friction == crate::actuator::motor::DriveFriction::NONE
             && p.drive.gearbox_efficiency == 1.0
             && p.drive.current_limit_a.is_none()
             && js.backdrive == crate::scenario::Backdrive::None;

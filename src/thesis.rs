@@ -83,6 +83,6 @@ pub fn sva_b1h() -> SvaParams {
     SvaParams {
         drive: drive(),
         b1_nms_per_rad: TABLE3_NMS_PER_RAD[0].1,
-        friction: crate::actuator::drive::DriveFriction::NONE,
+        friction: crate::actuator::motor::DriveFriction::NONE,
     }
 }

@@ -5,7 +5,7 @@
 //! delivers the torque the same drive would give at stall for that voltage:
 //! `τ = (g·KT/R)·Vin` (after the supply limit).
 
-use super::drive::MotorGearbox;
+use super::motor::MotorGearbox;
 use nalgebra::Complex;
 
 /// Ideal torque source parameters: the drive only sets the volts-to-torque gain.

@@ -2,7 +2,7 @@
 //!
 //! Each actuator is an immutable parameter set ([`ActuatorModel`]) and a mutable state
 //! ([`ActuatorState`]) that a step advances. All of them share one motor + gearbox
-//! description ([`drive::MotorGearbox`]) so that a comparison changes only the series
+//! description ([`motor::MotorGearbox`]) so that a comparison changes only the series
 //! element:
 //!
 //! | actuator | file | series element | shorted impedance Z(s) |
@@ -18,14 +18,14 @@
 //! then finishes its own state from the ω2⁺ it got, so actuator and link are advanced as one
 //! implicit system.
 
-pub mod drive;
 pub mod ideal;
+pub mod motor;
 pub mod sea;
 pub mod stiff;
 pub mod sva;
 
-use drive::{MotorGearbox, RotorInputs, RotorPending, RotorState, SeriesElement};
 use ideal::IdealParams;
+use motor::{MotorGearbox, RotorInputs, RotorPending, RotorState, SeriesElement};
 use nalgebra::Complex;
 use sea::SeaParams;
 use stiff::{StiffParams, StiffPending, StiffState};
@@ -208,7 +208,7 @@ impl ActuatorModel {
         }
     }
 
-    fn rotor(&self) -> Option<(&MotorGearbox, &drive::DriveFriction, SeriesElement)> {
+    fn rotor(&self) -> Option<(&MotorGearbox, &motor::DriveFriction, SeriesElement)> {
         match self {
             ActuatorModel::Sva(p) => Some((&p.drive, &p.friction, p.series())),
             ActuatorModel::Sea(p) => Some((&p.drive, &p.friction, p.series())),
@@ -346,7 +346,7 @@ impl ActuatorModel {
                     h,
                     theta,
                 };
-                let (t, pe) = drive::prepare(d, f, &series, s, &u);
+                let (t, pe) = motor::prepare(d, f, &series, s, &u);
                 (
                     JointLoad {
                         force: t.force,
@@ -375,7 +375,7 @@ impl ActuatorModel {
             }
             (_, ActuatorState::Rotor(s), Pending::Rotor(pe)) => {
                 if let Some((d, _, series)) = self.rotor() {
-                    drive::finish(d, &series, s, pe, omega2_new, theta2_new, vin_end_v);
+                    motor::finish(d, &series, s, pe, omega2_new, theta2_new, vin_end_v);
                 }
             }
             _ => {}
@@ -411,7 +411,7 @@ impl ActuatorModel {
             },
             (_, ActuatorState::Rotor(s)) => {
                 let tau = self.rotor().map_or(0.0, |(_, _, series)| {
-                    drive::series_torque(&series, s, omega2)
+                    motor::series_torque(&series, s, omega2)
                 });
                 ActuatorOutputs {
                     vin_v: vin,
@@ -478,7 +478,7 @@ impl ActuatorModel {
             ActuatorModel::None => Complex::new(0.0, 0.0),
             ActuatorModel::Ideal(p) => p.impedance_shorted(s),
             ActuatorModel::Stiff(p) => p.impedance_shorted(s),
-            ActuatorModel::Sva(p) => drive::series_impedance(
+            ActuatorModel::Sva(p) => motor::series_impedance(
                 &p.drive,
                 p.friction.viscous_nms_per_rad,
                 Complex::new(p.b1_nms_per_rad, 0.0),
@@ -495,7 +495,7 @@ impl ActuatorModel {
             ActuatorModel::Ideal(p) => p.transfer(jl_kgm2, b2, s),
             ActuatorModel::Stiff(p) => p.transfer(jl_kgm2, b2, s),
             ActuatorModel::Sva(p) => {
-                let (_, w2, tau) = drive::series_transfer(
+                let (_, w2, tau) = motor::series_transfer(
                     &p.drive,
                     p.friction.viscous_nms_per_rad,
                     Complex::new(p.b1_nms_per_rad, 0.0),

@@ -3,7 +3,7 @@
 //! alternative to the SVA.
 //!
 //! # Equations
-//! Rotor states θ1, ω1 (and i when L > 0) follow [`crate::actuator::drive`] with the series
+//! Rotor states θ1, ω1 (and i when L > 0) follow [`crate::actuator::motor`] with the series
 //! torque `T_series = −k·(θ1 − θ2) − c·(ω1 − ω2)`; the joint gets
 //! `τ = k·(θ1 − θ2) + c·(ω1 − ω2)`. θ2⁺ = θ2 + h·ω2⁺ (the multibody's position update) keeps
 //! the spring torque affine in ω2⁺, so the coupling is implicit like the SVA's.
@@ -12,10 +12,10 @@
 //! ```text
 //! Z(s) = (k + c·s)·(s·Jd + Beff + bv) / (s²·Jd + s·(Beff + bv + c) + k)     (shorted)
 //! ```
-//! and the transfer functions from Vin of [`crate::actuator::drive::series_transfer`].
+//! and the transfer functions from Vin of [`crate::actuator::motor::series_transfer`].
 //! Sign: θ1 > θ2 winds the spring to push the joint positively.
 
-use super::drive::{series_impedance, series_transfer, DriveFriction, MotorGearbox, SeriesElement};
+use super::motor::{series_impedance, series_transfer, DriveFriction, MotorGearbox, SeriesElement};
 use nalgebra::Complex;
 
 /// SEA parameters.

@@ -22,7 +22,7 @@
 //! Z(s)   = s·Jd + Beff + bv        (shorted: grows with frequency)
 //! ```
 
-use super::drive::{DriveFriction, MotorGearbox};
+use super::motor::{DriveFriction, MotorGearbox};
 use super::JointLoad;
 use nalgebra::Complex;
 

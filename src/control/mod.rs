@@ -178,14 +178,14 @@ enum JointLaw {
 }
 
 /// One controller per joint, stepped together once per control period.
-pub struct ControlLaw {
+pub struct JointControllers {
     joints: Vec<JointLaw>,
     states: Vec<JointControlState>,
     t0_s: Option<f64>,
     last_sample_s: Option<f64>,
 }
 
-impl ControlLaw {
+impl JointControllers {
     /// The controllers of `specs`, one per joint in driver order, at rest.
     pub fn new(specs: &[ControllerSpec]) -> Self {
         let joints = specs
@@ -212,7 +212,7 @@ impl ControlLaw {
             tau_nm: f64::NAN,
             tau_ref_nm: f64::NAN,
         };
-        ControlLaw {
+        JointControllers {
             states: vec![nan; joints.len()],
             joints,
             t0_s: None,

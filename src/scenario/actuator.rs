@@ -3,8 +3,8 @@
 //! swap the kind and change nothing else.
 
 use super::{damper, err, finite, non_negative, positive, ScenarioError};
-use crate::actuator::drive::{DriveFriction, MotorGearbox};
 use crate::actuator::ideal::IdealParams;
+use crate::actuator::motor::{DriveFriction, MotorGearbox};
 use crate::actuator::sea::SeaParams;
 use crate::actuator::stiff::StiffParams;
 use crate::actuator::sva::SvaParams;
@@ -17,7 +17,7 @@ use std::path::Path;
 /// documented inertia estimates), with no limits and a lossless gearbox.
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct DriveFile {
+pub struct MotorGearboxFile {
     /// g (default 837/13).
     pub gear_ratio: Option<f64>,
     /// KT, N·m/A (default 0.049).
@@ -79,7 +79,7 @@ pub struct ActuatorFile {
     pub kind: Option<String>,
     /// The motor and gearbox, shared by every kind.
     #[serde(default)]
-    pub drive: DriveFile,
+    pub drive: MotorGearboxFile,
     /// Drive friction, shared by every kind.
     #[serde(default)]
     pub friction: FrictionFile,

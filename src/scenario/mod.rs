@@ -285,7 +285,7 @@ pub struct JointFile {
     /// The environment back-driving the joint (default: none).
     pub backdrive: Option<BackdriveFile>,
     /// The closed-loop controller of `svasim drive` (default: open loop on `command`).
-    pub controller: Option<ControllerFile>,
+    pub controller: Option<JointControllerFile>,
     /// Safety limits of `svasim drive` (defaults from the URDF and the actuator).
     pub limits: Option<LimitsFile>,
 }
@@ -308,7 +308,7 @@ pub enum ControllerKind {
 /// kind does not use is an error.
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct ControllerFile {
+pub struct JointControllerFile {
     /// `"open_loop"`, `"torque"` or `"impedance"`.
     #[serde(rename = "type")]
     pub kind: ControllerKind,
@@ -357,7 +357,7 @@ pub struct LimitsFile {
 /// `[drive]`: settings of `svasim drive` shared by all joints.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct DriveFile {
+pub struct DriveSettingsFile {
     /// Consecutive control periods without a fresh measurement that trip the watchdog
     /// (default 1).
     #[serde(default = "default_one")]
@@ -395,9 +395,9 @@ fn default_mock_gain() -> f64 {
     1.0
 }
 
-impl Default for DriveFile {
+impl Default for DriveSettingsFile {
     fn default() -> Self {
-        DriveFile {
+        DriveSettingsFile {
             watchdog_missed_periods: 1,
             estimator_bandwidth_hz: default_bandwidth(),
             encoder_counts_per_rev: None,
@@ -459,14 +459,14 @@ pub struct ScenarioFile {
     pub sweep: Option<SweepFile>,
     /// Settings of `svasim drive`.
     #[serde(default)]
-    pub drive: DriveFile,
+    pub drive: DriveSettingsFile,
     /// The patient's arm (default: none).
     pub patient: Option<patient::PatientFile>,
     /// Straps between robot links and patient segments.
     #[serde(default)]
     pub cuffs: Vec<patient::CuffFile>,
     /// The robot's controller (default: none, each joint follows its `command.vin_v`).
-    pub controller: Option<patient::ControllerFile>,
+    pub controller: Option<patient::RobotControllerFile>,
     /// Safety-limit overrides.
     pub safety: Option<patient::SafetyFile>,
     /// What counts as doing the task (see [`crate::task`]).
@@ -590,7 +590,7 @@ pub struct Scenario {
     /// The sweep grid, if declared.
     pub sweep: Option<SweepFile>,
     /// Settings of `svasim drive`.
-    pub drive: DriveFile,
+    pub drive: DriveSettingsFile,
     /// The patient and the cuffs, if any.
     pub patient: Option<patient::PatientSetup>,
     /// The robot controller, if any (it replaces the `command.vin_v` profiles).

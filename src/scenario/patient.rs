@@ -189,7 +189,7 @@ pub struct ControllerJointFile {
 /// `[controller]`.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct ControllerFile {
+pub struct RobotControllerFile {
     /// "zero", "zero_torque", "impedance", "passive_rom", "assist_as_needed".
     #[serde(rename = "type")]
     pub law: String,
@@ -865,7 +865,7 @@ pub fn resolve_patient(
 /// Resolves `[controller]`; `joints` are the robot's moving joints (name, q0).
 pub fn resolve_controller(
     path: &Path,
-    file: &ControllerFile,
+    file: &RobotControllerFile,
     joints: &[(String, f64)],
 ) -> Result<Controller, ScenarioError> {
     let law = ControlLaw::from_name(&file.law).ok_or_else(|| {

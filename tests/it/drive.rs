@@ -2,12 +2,12 @@
 
 use crate::common::at;
 use std::sync::{Arc, Mutex};
-use svasim::control::ControlLaw;
-use svasim::drive::{self, DriveLog, DriveOptions};
+use svasim::control::JointControllers;
 use svasim::driver::mock::{MockFaults, MockHardware, MockTrace};
 use svasim::driver::safety::{SafetyConfig, SafetyLayer};
 use svasim::driver::{Driver, DriverError, DriverSpec, JointCommand, Lifecycle};
 use svasim::scenario::{self, Scenario};
+use svasim::session::{self, DriveLog, DriveOptions};
 
 /// A shipped scenario with some keys replaced.
 pub fn scenario_with(rel: &str, keys: &[(&str, toml::Value)]) -> Scenario {
@@ -30,9 +30,9 @@ fn opts(spec: DriverSpec) -> DriveOptions {
 
 /// The scenario's controllers against `spec`, through its safety layer.
 pub fn drive_with(scn: &Scenario, spec: DriverSpec, periods: usize) -> Result<DriveLog, String> {
-    let mut d = drive::build_driver(scn, &opts(spec)).map_err(|e| e.to_string())?;
-    let mut law = ControlLaw::new(&drive::controller_specs(scn));
-    drive::run(&mut d, &mut law, periods).map_err(|e| e.to_string())
+    let mut d = session::build_driver(scn, &opts(spec)).map_err(|e| e.to_string())?;
+    let mut law = JointControllers::new(&session::controller_specs(scn));
+    session::run(&mut d, &mut law, periods).map_err(|e| e.to_string())
 }
 
 fn mock(faults: MockFaults) -> (Driver, Arc<Mutex<MockTrace>>) {
@@ -91,12 +91,12 @@ fn safe_last(trace: &Arc<Mutex<MockTrace>>) {
 #[test]
 fn deactivate_runs_on_every_exit_path() {
     let scn = scenario_with("scenarios/bench_torque_step.toml", &[]);
-    let specs = drive::controller_specs(&scn);
+    let specs = session::controller_specs(&scn);
     let run = |faults: MockFaults| {
         let (hw, trace) = MockHardware::new(vec!["output_shaft".into()], scn.dt_s, 1.0, faults);
-        let layer = SafetyLayer::new(Box::new(hw), drive::safety_config(&scn), None);
+        let layer = SafetyLayer::new(Box::new(hw), session::safety_config(&scn), None);
         let mut d = Driver::new(Box::new(layer));
-        let result = drive::run(&mut d, &mut ControlLaw::new(&specs), 50);
+        let result = session::run(&mut d, &mut JointControllers::new(&specs), 50);
         (result, trace)
     };
     // A normal end.
@@ -146,11 +146,11 @@ fn watchdog_trips_when_measurements_stop_and_latches() {
             ..Default::default()
         },
     );
-    let layer = SafetyLayer::new(Box::new(hw), drive::safety_config(&scn), None);
+    let layer = SafetyLayer::new(Box::new(hw), session::safety_config(&scn), None);
     let mut d = Driver::new(Box::new(layer));
-    let log = drive::run(
+    let log = session::run(
         &mut d,
-        &mut ControlLaw::new(&drive::controller_specs(&scn)),
+        &mut JointControllers::new(&session::controller_specs(&scn)),
         100,
     )
     .unwrap();
@@ -244,7 +244,7 @@ fn safety_layer_wraps_any_hardware_and_ctrl_c_stops_the_loop() {
     let layer = SafetyLayer::new(Box::new(hw), cfg, Some(flag.clone()));
     let mut d = Driver::new(Box::new(layer));
     d.configure().unwrap();
-    let mut law = ControlLaw::new(&drive::controller_specs(&scn));
+    let mut law = JointControllers::new(&session::controller_specs(&scn));
     let mut s = d.activate().unwrap();
     for k in 0..10 {
         if k == 6 {
@@ -281,7 +281,7 @@ fn damper_torque_loop_tracks_a_step_on_the_simulated_bench() {
         .iter()
         .map(|s| s[0].truth.unwrap().tau_nm)
         .collect();
-    let m = drive::step_metrics(&t, &tau, 0.1, 0.0, 0.005);
+    let m = session::step_metrics(&t, &tau, 0.1, 0.0, 0.005);
     // Independent of the summary code: the true torque's own numbers.
     let peak = tau.iter().cloned().fold(f64::MIN, f64::max);
     assert!((m.overshoot_percent - 100.0 * (peak / 0.005 - 1.0)).abs() < 1e-9);
@@ -300,7 +300,7 @@ fn damper_torque_loop_tracks_a_step_on_the_simulated_bench() {
     };
     let est = settled(&log);
     assert!(est < 0.02 * 0.005, "estimate error {est} N·m");
-    let (max_all, rms_all) = drive::estimate_error(&log, 0, 0.0).unwrap();
+    let (max_all, rms_all) = session::estimate_error(&log, 0, 0.0).unwrap();
     // Exact encoders: only the differentiators' lag remains.
     let exact = scenario_with(
         "scenarios/bench_torque_step.toml",
@@ -503,9 +503,9 @@ fn drive_refuses_a_scenario_whose_patient_and_controller_it_would_drop() {
     assert_eq!(written, 0, "files written in {}", out.display());
     // The library entry point refuses it too, before any hardware is built.
     let scn = scenario::load(&at("scenarios/spasm_elbow.toml")).unwrap();
-    let e = drive::refuse_dropped_sections(&scn).unwrap_err();
+    let e = session::refuse_dropped_sections(&scn).unwrap_err();
     assert!(matches!(e, DriverError::Scenario(_)), "{e}");
     // A scenario without them still drives.
     let bench = scenario::load(&at("scenarios/bench_torque_step.toml")).unwrap();
-    assert!(drive::refuse_dropped_sections(&bench).is_ok());
+    assert!(session::refuse_dropped_sections(&bench).is_ok());
 }

@@ -2,12 +2,12 @@
 //! bounded in packets. 127.0.0.1 only.
 
 use crate::drive::scenario_with;
-use svasim::control::ControlLaw;
-use svasim::drive::{self, DriveOptions};
+use svasim::control::JointControllers;
 use svasim::driver::fake_drive::{self, FakeDriveConfig, FakeDriveReport, FakeFaults};
 use svasim::driver::protocol::Mode;
 use svasim::driver::DriverSpec;
 use svasim::scenario::Scenario;
+use svasim::session::{self, DriveOptions};
 
 macro_rules! check {
     ($cond:expr, $($fmt:tt)+) => {
@@ -39,7 +39,7 @@ fn run_udp(
     scn: &Scenario,
     faults: FakeFaults,
     periods: usize,
-) -> (drive::DriveLog, FakeDriveReport) {
+) -> (session::DriveLog, FakeDriveReport) {
     let _rt = REALTIME.lock().unwrap_or_else(|e| e.into_inner());
     let handle = fake(scn, faults);
     let opts = DriveOptions {
@@ -48,9 +48,9 @@ fn run_udp(
         calibration: None,
         interrupt: None,
     };
-    let mut d = drive::build_driver(scn, &opts).unwrap();
-    let mut law = ControlLaw::new(&drive::controller_specs(scn));
-    let log = drive::run(&mut d, &mut law, periods).unwrap();
+    let mut d = session::build_driver(scn, &opts).unwrap();
+    let mut law = JointControllers::new(&session::controller_specs(scn));
+    let log = session::run(&mut d, &mut law, periods).unwrap();
     (log, handle.stop().unwrap())
 }
 

@@ -11,7 +11,7 @@
 //!
 //! and the joint (the load, eq. 5 on the bench rig) is whatever the multibody is, with τ
 //! added. With a terminal inductance, drive friction, a current limit or a gearbox
-//! efficiency below one, the rotor follows [`crate::actuator::drive`]'s equations, which
+//! efficiency below one, the rotor follows [`crate::actuator::motor`]'s equations, which
 //! reduce to eq. 7 without them. θ1 (gearbox output angle) integrates ω1 for logging and for
 //! encoder-style drivers. Jd = Jg + g²·Jm sits in this state only; it is never added to the
 //! joint as armature.
@@ -30,7 +30,7 @@ mod params;
 
 pub use params::{BenchLoad, DriveFriction, MotorGearbox, SvaParams};
 
-use super::drive::SeriesElement;
+use super::motor::SeriesElement;
 
 impl SvaParams {
     /// The series element: the damper B1.

@@ -1,6 +1,6 @@
 //! Parameters of the SVA (immutable model data).
 
-pub use crate::actuator::drive::{DriveFriction, MotorGearbox};
+pub use crate::actuator::motor::{DriveFriction, MotorGearbox};
 
 /// A series viscous actuator: a [`MotorGearbox`] whose output drives the joint through
 /// the rotary damper B1 (thesis section 3.1).

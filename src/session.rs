@@ -7,7 +7,7 @@
 //! `read` and overrides the commands in `write` of the same period. The session guard
 //! deactivates the driver on every exit path.
 
-use crate::control::{ControlLaw, ControllerSpec, JointControlState};
+use crate::control::{ControllerSpec, JointControlState, JointControllers};
 use crate::driver::mock::{MockFaults, MockHardware};
 use crate::driver::replay::ReplayHardware;
 use crate::driver::safety::{SafetyConfig, SafetyLayer};
@@ -79,7 +79,7 @@ pub fn controller_specs(scn: &Scenario) -> Vec<ControllerSpec> {
 /// must not look complete.
 pub fn run(
     driver: &mut Driver,
-    law: &mut ControlLaw,
+    law: &mut JointControllers,
     periods: usize,
 ) -> Result<DriveLog, DriveError> {
     driver.configure()?;
