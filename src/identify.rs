@@ -24,7 +24,7 @@
 //! the best c is closed-form, and n is found by golden-section search), each with R² and
 //! RMS residual.
 
-use crate::plot::{Figure, Panel, Series, Style};
+use crate::plot::{Curve, Figure, Panel, Style};
 use crate::riglog::{Calibration, RigJoint, RigLog};
 use serde::Serialize;
 use serde_json::{json, Value};
@@ -551,31 +551,31 @@ impl Identification {
             self.power_law.param("n"),
         );
         let series = vec![
-            Series {
+            Curve {
                 name: "steady samples".into(),
                 points: pts,
                 style: Style::Markers,
                 color: 7,
             },
-            Series {
+            Curve {
                 name: format!("linear B = {:.3} mN·m·s/rad", 1e3 * b),
                 points: curve(&|w| b * w),
                 style: Style::Line,
                 color: 0,
             },
-            Series {
+            Curve {
                 name: format!("Coulomb + viscous (R² {:.4})", self.coulomb_viscous.r2),
                 points: curve(&|w| tc * w.signum() + bv * w),
                 style: Style::Dashed,
                 color: 1,
             },
-            Series {
+            Curve {
                 name: format!("power law n = {:.3} (R² {:.4})", n, self.power_law.r2),
                 points: curve(&|w| c * w.abs().powf(n) * w.signum()),
                 style: Style::Dashed,
                 color: 2,
             },
-            Series {
+            Curve {
                 name: "step means".into(),
                 points: self
                     .steps

@@ -4,7 +4,7 @@
 use crate::actuator::ActuatorKind;
 use crate::compare::parse_kinds;
 use crate::impedance::{self, ImpedanceError, ImpedanceSetup};
-use crate::plot::{Figure, Panel, Series, Style};
+use crate::plot::{Curve as PlotCurve, Figure, Panel, Style};
 use crate::record;
 use crate::scenario::{self, Scenario};
 use anyhow::{bail, Result};
@@ -292,25 +292,25 @@ pub fn figure(points: &[f64], curves: &[Curve], speed_mode: bool, title: &str) -
                 .map(|&(x, z)| (x, f(z)))
                 .collect::<Vec<_>>()
         };
-        mag.series.push(Series {
+        mag.series.push(PlotCurve {
             name: format!("{} closed form", c.kind.name()),
             points: dense(&|z| z.norm()),
             style: Style::Dashed,
             color: i,
         });
-        mag.series.push(Series {
+        mag.series.push(PlotCurve {
             name: format!("{} simulated", c.kind.name()),
             points: pts(&|z| z.norm(), &c.measured),
             style: Style::Markers,
             color: i,
         });
-        ph.series.push(Series {
+        ph.series.push(PlotCurve {
             name: format!("{} closed form", c.kind.name()),
             points: dense(&|z| phase_deg(z)),
             style: Style::Dashed,
             color: i,
         });
-        ph.series.push(Series {
+        ph.series.push(PlotCurve {
             name: format!("{} simulated", c.kind.name()),
             points: pts(&|z| phase_deg(z), &c.measured),
             style: Style::Markers,

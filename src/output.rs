@@ -282,14 +282,14 @@ pub fn safety_events(
     report: &crate::metrics::SafetyReport,
     t_end_s: f64,
     prefix: &str,
-) -> Vec<crate::record::Event> {
+) -> Vec<crate::record::TextEvent> {
     let entity = if prefix.is_empty() {
         "safety/violations".to_string()
     } else {
         format!("{prefix}/safety/violations")
     };
     if report.pass() {
-        return vec![crate::record::Event {
+        return vec![crate::record::TextEvent {
             t_s: t_end_s,
             entity_path: entity,
             text: "VERDICT PASS".into(),
@@ -298,7 +298,7 @@ pub fn safety_events(
     report
         .all()
         .into_iter()
-        .map(|v| crate::record::Event {
+        .map(|v| crate::record::TextEvent {
             t_s: v.t_s,
             entity_path: entity.clone(),
             text: if v.limit.is_finite() {
@@ -451,7 +451,7 @@ pub fn cuff_arrow_entity_path(cuff: &str) -> String {
 /// link index of each (their poses come with every frame, in this order).
 pub fn patient_bodies(model: &crate::patient::PatientModel) -> (Vec<Body>, Vec<usize>) {
     use crate::patient::anthropometry::Segment;
-    use crate::patient::Layout as ArmLayout;
+    use crate::patient::ArmLayout;
     use nalgebra::{UnitQuaternion, Vector3};
     let mut bodies = Vec::new();
     let mut links = Vec::new();
@@ -765,7 +765,7 @@ impl RunWriter {
 
     /// Logs `events` (the safety verdict, found only once the run is over) to the recording
     /// at their times: a PASS as information, a FAIL as an error.
-    pub fn log_events(&mut self, events: &[record::Event]) -> Result<(), RecordError> {
+    pub fn log_events(&mut self, events: &[record::TextEvent]) -> Result<(), RecordError> {
         if let Some(rrd) = &mut self.rrd {
             for e in events {
                 let step = (e.t_s / self.dt_s).round() as i64;
@@ -945,7 +945,7 @@ pub fn run_to_files(
 
 /// The verdict of a run as recording events under `<prefix>/safety/violations`: with a
 /// patient, [`safety_events`]; without one, the divergence if the run diverged.
-pub fn verdict_events(outcome: &RunOutcome, prefix: &str) -> Vec<crate::record::Event> {
+pub fn verdict_events(outcome: &RunOutcome, prefix: &str) -> Vec<crate::record::TextEvent> {
     match (&outcome.safety, &outcome.divergence) {
         (Some(r), _) => safety_events(r, outcome.t_end_s, prefix),
         (None, Some(d)) => {

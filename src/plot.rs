@@ -24,7 +24,7 @@ pub enum Style {
 
 /// One curve of a panel.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Series {
+pub struct Curve {
     /// Legend text.
     pub name: String,
     /// (x, y) points, in order of x for lines.
@@ -49,7 +49,7 @@ pub struct Panel {
     /// Logarithmic y axis.
     pub log_y: bool,
     /// The curves.
-    pub series: Vec<Series>,
+    pub series: Vec<Curve>,
 }
 
 /// A column of panels.
@@ -315,13 +315,13 @@ mod tests {
                     log_x: true,
                     log_y: true,
                     series: vec![
-                        Series {
+                        Curve {
                             name: "closed form".into(),
                             points: f.iter().map(|&x| (x, 1.0 / (1.0 + x))).collect(),
                             style: Style::Dashed,
                             color: 0,
                         },
-                        Series {
+                        Curve {
                             name: "simulated".into(),
                             points: f.iter().map(|&x| (x, 1.0 / (1.0 + x))).collect(),
                             style: Style::Markers,
@@ -335,7 +335,7 @@ mod tests {
                     y_label: "phase [deg]".into(),
                     log_x: true,
                     log_y: false,
-                    series: vec![Series {
+                    series: vec![Curve {
                         name: "closed form".into(),
                         points: f.iter().map(|&x| (x, -x.atan().to_degrees())).collect(),
                         style: Style::Line,

@@ -4,7 +4,7 @@
 //! nothing with rapier), beside the wall time of the run. A benchmark: the figures depend
 //! on the machine and are printed and written, never asserted.
 
-use crate::plot::{Figure, Panel, Series, Style};
+use crate::plot::{Curve, Figure, Panel, Style};
 use crate::reference::Dynamics;
 use crate::runner::{self, Logging};
 use crate::scenario::Scenario;
@@ -393,7 +393,7 @@ impl Report {
                     .map(|r| (r.wall_s, r.max_error_rad.max(1e-16)))
                     .collect();
                 pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-                Series {
+                Curve {
                     name: m.to_string(),
                     points: pts,
                     style: Style::Line,

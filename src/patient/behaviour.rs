@@ -218,7 +218,7 @@ pub fn torques(model: &PatientModel, state: &PatientState, t: f64, out: &mut [f6
                 for j in 0..n {
                     (qd[j], vd[j], ad[j]) = r.desired(j, t);
                 }
-                let ff = if model.layout == super::Layout::Planar {
+                let ff = if model.layout == super::ArmLayout::Planar {
                     model.planar_dynamics(&qd, &vd, &ad)
                 } else {
                     [0.0; 2]

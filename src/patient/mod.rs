@@ -8,7 +8,7 @@
 //! the model, the state and the joint measurements, and returns generalised joint torques
 //! (N·m, flexion positive).
 //!
-//! Layouts ([`Layout`]): `"planar"` — shoulder horizontal flexion and elbow flexion about
+//! Layouts ([`ArmLayout`]): `"planar"` — shoulder horizontal flexion and elbow flexion about
 //! the vertical world axis +z, the arm in the horizontal plane through
 //! `shoulder_position_m`; at q = 0 the upper arm points along +x and the elbow is straight.
 //! `"spatial"` — a right arm hanging along −z at q = 0 with shoulder abduction (−x),
@@ -175,34 +175,34 @@ pub struct PatientModel {
     /// The behaviours, all summed.
     pub behaviours: Vec<Behaviour>,
     /// The joint layout.
-    pub layout: Layout,
+    pub layout: ArmLayout,
     /// The generated multibody.
     pub arm: ArmModel,
 }
 
 /// The joint layout of the patient's arm.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Layout {
+pub enum ArmLayout {
     /// Shoulder and elbow about +z, in the horizontal plane (for `rehab_planar2`).
     Planar,
     /// Three shoulder DoFs and the elbow, hanging under gravity (for `exo4`).
     Spatial,
 }
 
-impl Layout {
+impl ArmLayout {
     /// The scenario spelling.
     pub fn name(self) -> &'static str {
         match self {
-            Layout::Planar => "planar",
-            Layout::Spatial => "spatial",
+            ArmLayout::Planar => "planar",
+            ArmLayout::Spatial => "spatial",
         }
     }
 
     /// The moving joints, in DoF order.
     pub fn joints(self) -> &'static [&'static str] {
         match self {
-            Layout::Planar => &["shoulder", "elbow"],
-            Layout::Spatial => &[
+            ArmLayout::Planar => &["shoulder", "elbow"],
+            ArmLayout::Spatial => &[
                 "shoulder_abduction",
                 "shoulder_flexion",
                 "shoulder_rotation",
@@ -214,8 +214,8 @@ impl Layout {
     /// The model link of each segment (upper arm, forearm, hand) in the generated arm.
     pub fn segment_links(self) -> [LinkId; 3] {
         match self {
-            Layout::Planar => [LinkId(1), LinkId(2), LinkId(3)],
-            Layout::Spatial => [LinkId(3), LinkId(4), LinkId(5)],
+            ArmLayout::Planar => [LinkId(1), LinkId(2), LinkId(3)],
+            ArmLayout::Spatial => [LinkId(3), LinkId(4), LinkId(5)],
         }
     }
 
@@ -223,24 +223,24 @@ impl Layout {
     /// centre (+x planar, −z spatial; the same for a left arm, the mirror keeping x and z).
     pub fn segment_axis(self) -> Vector3<f64> {
         match self {
-            Layout::Planar => Vector3::x(),
-            Layout::Spatial => -Vector3::z(),
+            ArmLayout::Planar => Vector3::x(),
+            ArmLayout::Spatial => -Vector3::z(),
         }
     }
 }
 
-fn inertial(s: &SegmentParams, layout: Layout) -> Inertial {
+fn inertial(s: &SegmentParams, layout: ArmLayout) -> Inertial {
     let [sag, trans, long] = s.inertia_kgm2;
     match layout {
         // Segment along +x, flexion axis +z: sagittal r_g about z, transverse about y,
         // longitudinal about x.
-        Layout::Planar => Inertial {
+        ArmLayout::Planar => Inertial {
             mass_kg: s.mass_kg,
             com_m: Vector3::new(s.com_m, 0.0, 0.0),
             inertia_kgm2: Matrix3::from_diagonal(&Vector3::new(long, trans, sag)),
         },
         // Segment along −z, flexion axis y: sagittal about y, transverse about x.
-        Layout::Spatial => Inertial {
+        ArmLayout::Spatial => Inertial {
             mass_kg: s.mass_kg,
             com_m: Vector3::new(0.0, 0.0, -s.com_m),
             inertia_kgm2: Matrix3::from_diagonal(&Vector3::new(trans, sag, long)),
@@ -293,11 +293,15 @@ fn link(name: &str, inertial: Option<Inertial>) -> Link {
 }
 
 /// The arm multibody of `layout`, placed by `placement` (see the module documentation).
-pub fn arm_model(segments: &[SegmentParams; 3], placement: &Placement, layout: Layout) -> ArmModel {
+pub fn arm_model(
+    segments: &[SegmentParams; 3],
+    placement: &Placement,
+    layout: ArmLayout,
+) -> ArmModel {
     let shoulder_m = [0.0; 3];
     let (mut links, mut joints) = match layout {
-        Layout::Planar => planar_parts(segments, shoulder_m),
-        Layout::Spatial => {
+        ArmLayout::Planar => planar_parts(segments, shoulder_m),
+        ArmLayout::Spatial => {
             let c = JointKind::Continuous;
             let (lu, lf) = (segments[0].length_m, segments[1].length_m);
             (
@@ -375,9 +379,9 @@ fn planar_parts(segments: &[SegmentParams; 3], shoulder_m: [f64; 3]) -> (Vec<Lin
     (
         vec![
             link("thorax", None),
-            link("upper_arm", Some(inertial(&segments[0], Layout::Planar))),
-            link("forearm", Some(inertial(&segments[1], Layout::Planar))),
-            link("hand", Some(inertial(&segments[2], Layout::Planar))),
+            link("upper_arm", Some(inertial(&segments[0], ArmLayout::Planar))),
+            link("forearm", Some(inertial(&segments[1], ArmLayout::Planar))),
+            link("hand", Some(inertial(&segments[2], ArmLayout::Planar))),
         ],
         vec![
             joint("shoulder", c, 0, 1, shoulder_m, z),
@@ -473,8 +477,8 @@ impl PatientModel {
     pub fn hand_tip_m(&self) -> Vector3<f64> {
         let l = self.segments[2].length_m;
         match self.layout {
-            Layout::Planar => Vector3::new(l, 0.0, 0.0),
-            Layout::Spatial => Vector3::new(0.0, 0.0, -l),
+            ArmLayout::Planar => Vector3::new(l, 0.0, 0.0),
+            ArmLayout::Spatial => Vector3::new(0.0, 0.0, -l),
         }
     }
 }

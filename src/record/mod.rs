@@ -52,7 +52,7 @@ pub struct Series {
 
 /// A discrete event of a run (a safety violation), logged as a text entry.
 #[derive(Debug, Clone, PartialEq, Default)]
-pub struct Event {
+pub struct TextEvent {
     /// Simulated time, s.
     pub t_s: f64,
     /// Rerun entity path, e.g. `safety/violations`.
@@ -69,7 +69,7 @@ pub struct SeriesLog {
     /// The series; each has exactly `times_s.len()` values.
     pub series: Vec<Series>,
     /// Events (recording only; the CSV has none), logged at their time as warnings.
-    pub events: Vec<Event>,
+    pub events: Vec<TextEvent>,
 }
 
 impl SeriesLog {

@@ -326,7 +326,7 @@ fn patient_points(
 /// redundant with the first joint of the planar layout). Returns (shoulder, q).
 fn fit_placement(
     segments: &[anthropometry::SegmentParams; 3],
-    layout: patient::Layout,
+    layout: patient::ArmLayout,
     placement: &Placement,
     q: &[f64],
     cuffs: &[CuffModel],
@@ -497,8 +497,8 @@ pub fn resolve_patient(
     };
     let segments = anthropometry::segments(mass, height, sex, file.segment_lengths_m);
     let layout = match file.layout.as_deref() {
-        None | Some("planar") => patient::Layout::Planar,
-        Some("spatial") => patient::Layout::Spatial,
+        None | Some("planar") => patient::ArmLayout::Planar,
+        Some("spatial") => patient::ArmLayout::Spatial,
         Some(other) => {
             return Err(err(
                 path,
@@ -622,8 +622,8 @@ pub fn resolve_patient(
             patient_link: layout.segment_links()[seg as usize].0,
             // Along the segment's axis: +x (planar) or −z (spatial).
             patient_point_m: match layout {
-                patient::Layout::Planar => nalgebra::Vector3::new(along, 0.0, 0.0),
-                patient::Layout::Spatial => nalgebra::Vector3::new(0.0, 0.0, -along),
+                patient::ArmLayout::Planar => nalgebra::Vector3::new(along, 0.0, 0.0),
+                patient::ArmLayout::Spatial => nalgebra::Vector3::new(0.0, 0.0, -along),
             },
             stiffness_n_per_m: stiff,
             damping_ns_per_m: damp,

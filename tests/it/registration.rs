@@ -5,7 +5,7 @@
 use crate::common::{scenario_copy, scratch, svasim};
 use nalgebra::{Isometry3, Matrix3, Vector3};
 use svasim::patient::anthropometry::{segments, Sex};
-use svasim::patient::{arm_model, Layout, Placement, Side};
+use svasim::patient::{arm_model, ArmLayout, Placement, Side};
 use svasim::scenario::{self, patient::PlacePatient};
 
 /// The one-line error of loading a copy of spasm_elbow with `edits`, also printed by
@@ -226,8 +226,8 @@ fn reflect(p: &Isometry3<f64>) -> (Vector3<f64>, Matrix3<f64>) {
 fn a_left_arm_is_the_mirror_image_of_the_right() {
     let segs = segments(75.0, 1.75, Sex::Male, None);
     for (layout, q) in [
-        (Layout::Planar, vec![0.6, 1.1]),
-        (Layout::Spatial, vec![0.4, 0.7, -0.3, 1.2]),
+        (ArmLayout::Planar, vec![0.6, 1.1]),
+        (ArmLayout::Spatial, vec![0.4, 0.7, -0.3, 1.2]),
     ] {
         let right = arm_model(&segs, &Placement::right_at([0.0; 3]), layout);
         let left = arm_model(
@@ -259,7 +259,7 @@ fn a_left_arm_is_the_mirror_image_of_the_right() {
             side: Side::Left,
             ..Placement::right_at([0.0; 3])
         },
-        Layout::Planar,
+        ArmLayout::Planar,
     );
     let l1 = segs[0].length_m;
     let elbow = left.link_poses(&[0.5, 0.0])[2].translation.vector;
@@ -271,7 +271,7 @@ fn a_left_arm_is_the_mirror_image_of_the_right() {
             side: Side::Left,
             ..Placement::right_at([0.0; 3])
         },
-        Layout::Spatial,
+        ArmLayout::Spatial,
     );
     let elbow = left.link_poses(&[0.5, 0.0, 0.0, 0.0])[4].translation.vector;
     assert!((elbow - Vector3::new(0.0, l1 * 0.5f64.sin(), -l1 * 0.5f64.cos())).norm() < 1e-12);
@@ -288,7 +288,7 @@ fn the_patient_base_is_placed_by_position_and_roll_pitch_yaw() {
             shoulder_rpy_rad: [0.0, 0.0, 0.3],
             side: Side::Right,
         },
-        Layout::Planar,
+        ArmLayout::Planar,
     );
     let elbow = placed.link_poses(&[0.0, 0.0])[2].translation.vector;
     let expect = Vector3::new(0.1 + l1 * 0.3f64.cos(), 0.2 + l1 * 0.3f64.sin(), 0.3);
@@ -301,7 +301,7 @@ fn the_patient_base_is_placed_by_position_and_roll_pitch_yaw() {
             shoulder_rpy_rad: [0.0, -std::f64::consts::FRAC_PI_2, 0.0],
             side: Side::Right,
         },
-        Layout::Planar,
+        ArmLayout::Planar,
     );
     let elbow = up.link_poses(&[0.0, 0.0])[2].translation.vector;
     assert!(
