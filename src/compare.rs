@@ -5,7 +5,7 @@
 use crate::actuator::ActuatorKind;
 use crate::metrics::SafetyReport;
 use crate::outcome::RunOutcome;
-use crate::runner::{Logging, RunError, RunLog};
+use crate::runner::{Frame, Logging, RunError, RunLog, Sink, SinkError};
 use crate::scenario::Scenario;
 use serde_json::{json, Value};
 
@@ -158,6 +158,30 @@ impl JointMetrics {
     }
 }
 
+/// A variant's log at its logging rate, and its joints at every substep for the metrics
+/// (so that a peak does not depend on the logging rate, as the verdict does not).
+struct FullRate {
+    logged: RunLog,
+    every: RunLog,
+}
+
+impl Sink for FullRate {
+    fn observes(&self) -> bool {
+        true
+    }
+    fn observe(&mut self, frame: &Frame) -> Result<(), SinkError> {
+        self.every.times_s.push(frame.t_s);
+        self.every.samples.push(frame.joints.to_vec());
+        Ok(())
+    }
+    fn frame(&mut self, frame: &Frame) -> Result<(), SinkError> {
+        self.logged.frame(frame)
+    }
+    fn accuracy(&mut self, report: &crate::stepping::AccuracyReport) -> Result<(), SinkError> {
+        self.logged.accuracy(report)
+    }
+}
+
 /// One variant's run.
 #[derive(Debug, Clone)]
 pub struct Variant {
@@ -165,7 +189,7 @@ pub struct Variant {
     pub kind: ActuatorKind,
     /// Its log (up to the divergence, if it diverged).
     pub log: RunLog,
-    /// Metrics per joint (in scenario joint order), from the log.
+    /// Metrics per joint (in scenario joint order), over every substep.
     pub metrics: Vec<JointMetrics>,
     /// How it ended: complete or diverged, its full-rate safety report, task report and
     /// verdict.
@@ -213,9 +237,14 @@ pub fn run_with_progress(
     let results: Vec<_> = scenarios
         .into_par_iter()
         .map(|(kind, v)| {
-            let (log, outcome) = crate::outcome::simulate_in_memory(
+            let mut sink = FullRate {
+                logged: RunLog::for_scenario(&v),
+                every: RunLog::for_scenario(&v),
+            };
+            let outcome = crate::outcome::simulate(
                 &v,
                 Logging::Every(v.output.log_every_n_steps),
+                &mut sink,
                 reference.as_deref(),
             )
             .map_err(|source| CompareError::Run {
@@ -227,9 +256,14 @@ pub fn run_with_progress(
                 .iter()
                 .enumerate()
                 .map(|(j, js)| {
-                    joint_metrics(&log, j, js.backdrive != crate::scenario::Backdrive::None)
+                    joint_metrics(
+                        &sink.every,
+                        j,
+                        js.backdrive != crate::scenario::Backdrive::None,
+                    )
                 })
                 .collect();
+            let log = sink.logged;
             on_done(
                 done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1,
                 total,

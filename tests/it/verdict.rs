@@ -472,3 +472,34 @@ fn a_patient_runs_summary_reports_each_cuffs_misalignment_at_t0() {
         assert!(c.distance_m < c.tolerance_m);
     }
 }
+
+#[test]
+fn compare_metrics_are_the_same_at_every_logging_rate() {
+    let full = crate::common::shipped_with(
+        "scenarios/thesis_compare_backdrive.toml",
+        "output.log_every_n_steps",
+        toml::Value::Integer(1),
+    );
+    let sparse = crate::common::shipped_with(
+        "scenarios/thesis_compare_backdrive.toml",
+        "output.log_every_n_steps",
+        toml::Value::Integer(50),
+    );
+    let kinds = [ActuatorKind::Sva, ActuatorKind::Stiff];
+    let (a, b) = (
+        compare::run(&full, &kinds).unwrap(),
+        compare::run(&sparse, &kinds).unwrap(),
+    );
+    for (x, y) in a.iter().zip(&b) {
+        assert!(y.log.times_s.len() * 10 < x.log.times_s.len());
+        assert_eq!(x.metrics, y.metrics, "{}", x.kind.name());
+    }
+    // And they are the peaks of the full log (computed here, not by the metrics code).
+    let peak = a[0]
+        .log
+        .samples
+        .iter()
+        .map(|s| s[0].tau_nm.abs())
+        .fold(0.0, f64::max);
+    assert_eq!(a[0].metrics[0].peak_actuator_torque_nm, peak);
+}
