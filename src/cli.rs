@@ -777,7 +777,7 @@ fn cmd_workprec(
     }
     if let Some(p) = export_reference {
         let text = crate::workprec::Report::reference_csv(&scn, 1e-3, reference_step_s);
-        std::fs::write(p, text).with_context(|| format!("{}: cannot write", p.display()))?;
+        record::write_text(p, &text)?;
         println!(
             "reference trajectory (RNEA + RK4 at {reference_step_s} s, every 1 ms) written to {}",
             p.display()
@@ -814,7 +814,7 @@ fn cmd_workprec(
     }
     if let Some(p) = json {
         let text = serde_json::to_string_pretty(&report.json())?;
-        std::fs::write(p, text).with_context(|| format!("{}: cannot write", p.display()))?;
+        record::write_text(p, &text)?;
         println!("wrote {}", p.display());
     }
     Ok(ExitCode::SUCCESS)

@@ -424,9 +424,7 @@ impl Report {
             .with_context(|| format!("{}: cannot create", dir.display()))?;
         let file = |ext: &str| dir.join(format!("{}.workprec.{ext}", self.scenario));
         let (json_p, csv_p, png_p) = (file("json"), file("csv"), file("png"));
-        let text = serde_json::to_string_pretty(&self.json())?;
-        std::fs::write(&json_p, text)
-            .with_context(|| format!("{}: cannot write", json_p.display()))?;
+        crate::record::write_json(&json_p, &self.json())?;
         let mut csv = String::from(
             "method,dt_s,max_error_rad,estimate_rad,wall_s,steps_per_s,substeps_per_step\n",
         );
@@ -442,8 +440,7 @@ impl Report {
                 r.substeps_per_step
             );
         }
-        std::fs::write(&csv_p, csv)
-            .with_context(|| format!("{}: cannot write", csv_p.display()))?;
+        crate::record::write_text(&csv_p, &csv)?;
         self.figure().write_png(&png_p)?;
         Ok(vec![json_p, csv_p, png_p])
     }
