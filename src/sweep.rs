@@ -178,7 +178,8 @@ pub fn run_with_progress(
 fn run_point(settings: &[(String, String)], scn: &Scenario) -> Result<SweepPoint, SweepError> {
     // Twenty samples are enough for the settling check; the steady state is the last one.
     // The safety and task checks see every substep whatever is logged.
-    let every = (scn.n_steps() / 20).max(1) as u32;
+    // (Saturated, never wrapped: a cast of a huge step count to u32 could make it 0.)
+    let every = u32::try_from((scn.n_steps() / 20).max(1)).unwrap_or(u32::MAX);
     let point = || {
         settings
             .iter()
