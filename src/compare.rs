@@ -297,9 +297,7 @@ pub fn json(scn: &Scenario, variants: &[Variant]) -> Value {
             v.kind.name().into(),
             json!({
                 "complete": v.outcome.complete(),
-                "divergence": v.outcome.divergence.as_ref().map(|d| json!({
-                    "t_s": d.t_s, "what": d.what, "value": d.value,
-                })),
+                "divergence": v.outcome.divergence.as_ref().map(|d| d.json()),
                 "verdict": v.outcome.verdict_json(),
                 "task": v.outcome.task.json(),
                 "counts": v.counts(),

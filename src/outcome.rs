@@ -27,6 +27,11 @@ pub struct Divergence {
 }
 
 impl Divergence {
+    /// `{t_s, what, value}`, as every output reports it.
+    pub fn json(&self) -> Value {
+        json!({"t_s": self.t_s, "what": self.what, "value": self.value})
+    }
+
     /// As a safety violation (limit: the bound the state crossed, NaN for non-finite).
     pub fn violation(&self) -> Violation {
         Violation {
@@ -102,6 +107,15 @@ impl RunOutcome {
         }
     }
 
+    /// The first violation: the divergence if the run diverged, else the earliest limit
+    /// crossed.
+    pub fn first_violation(&self) -> Option<Violation> {
+        self.divergence
+            .as_ref()
+            .map(Divergence::violation)
+            .or_else(|| self.safety.as_ref().and_then(|r| r.first().cloned()))
+    }
+
     /// The summary's `verdict` object: `result`, `first_violation` (`t_s`, `what`, `value`,
     /// `limit`), every `violations` entry in time order, and `diverged`.
     pub fn verdict_json(&self) -> Value {
@@ -115,10 +129,9 @@ impl RunOutcome {
             .as_ref()
             .map(|r| r.violations.iter().collect())
             .unwrap_or_default();
-        let first = div.as_ref().or(earlier.first().copied());
         json!({
             "result": self.verdict().as_str(),
-            "first_violation": first.map(violation),
+            "first_violation": self.first_violation().as_ref().map(violation),
             "violations": earlier.iter().copied().chain(div.as_ref()).map(violation).collect::<Vec<_>>(),
             "diverged": self.divergence.is_some(),
             "checked": self.checked,

@@ -293,6 +293,7 @@ pub fn safety_events(
             t_s: t_end_s,
             entity_path: entity,
             text: "VERDICT PASS".into(),
+            level: "INFO",
         }];
     }
     report
@@ -309,6 +310,7 @@ pub fn safety_events(
             } else {
                 format!("VERDICT FAIL: {} = {:.6e}", v.what, v.value)
             },
+            level: "ERROR",
         })
         .collect()
 }
@@ -769,12 +771,7 @@ impl RunWriter {
         if let Some(rrd) = &mut self.rrd {
             for e in events {
                 let step = (e.t_s / self.dt_s).round() as i64;
-                let level = if e.text.starts_with("VERDICT PASS") {
-                    "INFO"
-                } else {
-                    "ERROR"
-                };
-                rrd.event(&e.entity_path, step, e.t_s, level, &e.text)?;
+                rrd.event(&e.entity_path, step, e.t_s, e.level, &e.text)?;
             }
         }
         Ok(())

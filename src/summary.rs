@@ -279,9 +279,7 @@ pub fn summary_json(
         "samples": samples,
         "wall_time_s": wall_time_s,
         "complete": outcome.complete(),
-        "divergence": outcome.divergence.as_ref().map(|d| json!({
-            "t_s": d.t_s, "what": d.what, "value": d.value,
-        })),
+        "divergence": outcome.divergence.as_ref().map(|d| d.json()),
         "final_t_s": outcome.t_end_s,
         "verdict": outcome.verdict_json(),
         "task": outcome.task.json(),

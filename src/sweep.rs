@@ -228,11 +228,7 @@ fn csv_cell(s: &str) -> String {
 /// per cuff its peak force and per actuated joint its tracking error and saturation.
 fn outcome_cells(p: &SweepPoint) -> Vec<(String, String)> {
     let o = &p.outcome;
-    let first = o
-        .divergence
-        .as_ref()
-        .map(|d| d.violation())
-        .or_else(|| o.safety.as_ref().and_then(|r| r.first().cloned()));
+    let first = o.first_violation();
     let mut cells = vec![
         ("complete".to_string(), o.complete().to_string()),
         ("verdict".into(), o.verdict().as_str().into()),
@@ -335,9 +331,7 @@ impl SweepResult {
                     "settings": settings,
                     "joints": joints,
                     "complete": o.complete(),
-                    "divergence": o.divergence.as_ref().map(|d| json!({
-                        "t_s": d.t_s, "what": d.what, "value": d.value,
-                    })),
+                    "divergence": o.divergence.as_ref().map(|d| d.json()),
                     "verdict": o.verdict_json(),
                     "task": o.task.json(),
                 });
@@ -458,10 +452,7 @@ impl SweepResult {
                 }
             }
             let why = o
-                .divergence
-                .as_ref()
-                .map(|d| d.violation())
-                .or_else(|| o.safety.as_ref().and_then(|r| r.first().cloned()))
+                .first_violation()
                 .map(|v| format!("{} at t = {:.4} s", v.what, v.t_s))
                 .or_else(|| o.task.shortfalls.first().cloned())
                 .unwrap_or_default();

@@ -59,6 +59,8 @@ pub struct TextEvent {
     pub entity_path: String,
     /// The message.
     pub text: String,
+    /// Its level as rerun's text log shows it (`INFO`, `WARN`, `ERROR`).
+    pub level: &'static str,
 }
 
 /// A run's logged data: sample times and series of equal length, and events.

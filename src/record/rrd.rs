@@ -93,13 +93,7 @@ fn write_rrd_on(
     // Events (safety verdicts, …) as text entries at the time they happened.
     for e in &log.events {
         let step = log.times_s.partition_point(|&t| t < e.t_s) as i64;
-        // The verdict events: a PASS is information, anything else a violation.
-        let level = if e.text.starts_with("VERDICT PASS") {
-            "INFO"
-        } else {
-            "ERROR"
-        };
-        stream.event(&e.entity_path, step, e.t_s, level, &e.text)?;
+        stream.event(&e.entity_path, step, e.t_s, e.level, &e.text)?;
     }
     stream.finish().map(|_| ())
 }
