@@ -5,9 +5,9 @@
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use svasim::actuator::ActuatorModel;
-use svasim::runner::Sim;
 use svasim::scenario::{self, Scenario};
-use svasim::stepping::Method;
+use svasim::sim::runner::Sim;
+use svasim::sim::stepping::Method;
 
 const STEPS: usize = 200;
 

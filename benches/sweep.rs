@@ -7,9 +7,9 @@
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use svasim::runner::Logging;
+use svasim::analysis::sweep;
 use svasim::scenario::Scenario;
-use svasim::sweep;
+use svasim::sim::runner::Logging;
 
 /// Simulated seconds of the long point and of every short one.
 const LONG_S: f64 = 20.0;
@@ -56,7 +56,7 @@ values = [{}]
 fn run_point(scn: &Scenario) {
     let every = (scn.n_steps() / 20).max(1) as u32;
     std::hint::black_box(
-        svasim::outcome::simulate_in_memory(scn, Logging::Every(every), None)
+        svasim::analysis::outcome::simulate_in_memory(scn, Logging::Every(every), None)
             .expect("the bench rig runs"),
     );
 }

@@ -7,8 +7,8 @@
 //! base substeps per step.
 
 use std::path::PathBuf;
-use svasim::runner::{run, Logging};
-use svasim::stepping::Method;
+use svasim::sim::runner::{run, Logging};
+use svasim::sim::stepping::Method;
 
 fn main() -> anyhow::Result<()> {
     let path = std::env::args().nth(1).map_or_else(
@@ -35,7 +35,7 @@ fn main() -> anyhow::Result<()> {
             scn.stepping.method = method;
             scn.dt_s = base.dt_s / div as f64;
             let log = run(&scn, Logging::Every(1))?;
-            let report = svasim::metrics::evaluate(&scn, &log);
+            let report = svasim::analysis::metrics::evaluate(&scn, &log);
             let peaks: Vec<String> = log
                 .cuff_names
                 .iter()

@@ -7,61 +7,44 @@
 //! equations; declarative TOML scenarios say what to run; runs are written as rerun
 //! recordings, CSV and JSON summaries.
 //!
-//! Layers, lowest first; a module uses only modules of lower layers (checked by the
-//! `architecture` test, which builds this graph from the source and fails on a cycle):
+//! Layers, lowest first, one folder each. A module uses only its own layer and the layers
+//! above it in this list, never one below (checked by the `architecture` test, which builds
+//! the module graph from the source, fails on any cycle and on any edge against this order,
+//! read from this list):
 //!
-//! 1. Leaves: [`model`] (the immutable URDF model), [`actuator`] (the actuator models),
-//!    [`signal`] (profiles, estimators), [`sample`] (what a run reports at one instant),
-//!    [`record`] (recording formats), [`riglog`], [`prng`], [`cmd_common`].
-//! 2. Built on them: [`physics`] (the rapier multibody), [`patient`], [`control`] and
-//!    [`rehab_control`] (controllers), [`thesis`] (the thesis's numbers), [`reference`]
-//!    (the independent dynamics), [`plot`]; then [`cuff`], [`identify`].
-//! 3. [`scenario`]: the validated, immutable description of a run (its limits and
-//!    integration choices included).
-//! 4. The simulation: [`state`] (the mutable state and its coupled substep), [`monitor`],
-//!    [`task`]; [`stepping`] (the methods over the substep); [`runner`] (the loop and its
-//!    sinks); [`progress`] (bars watching a run's sink or a job's count).
-//! 5. Over whole runs: [`metrics`], [`impedance`], [`workprec`], [`driver`] (hardware and
-//!    its safety layer); then [`outcome`] (the verdict of every run), [`session`] (the `svasim drive` session); then
-//!    [`summary`], [`compare`], [`output`] (files and the viewer); then [`sweep`],
-//!    [`bench`], [`impedance_cli`].
-//! 6. [`cli`]: the command line.
+//! - [`util`]: job progress callbacks, the seeded random numbers.
+//! - [`format`]: file formats free of the simulation: recordings (`.rrd`, CSV), rig logs,
+//!   plots.
+//! - [`signal`]: profiles in time, estimators.
+//! - [`model`]: the immutable URDF arm model and its visuals.
+//! - [`actuator`]: the actuator models (SVA, stiff, SEA, ideal) and the thesis's numbers.
+//! - [`physics`]: the rigid-body engine, and the independent reference dynamics.
+//! - [`patient`]: the patient arm, its behaviours, and the cuffs coupling it to the robot.
+//! - [`control`]: joint and rehabilitation controllers.
+//! - [`scenario`]: the validated, immutable description of a run (limits, integration,
+//!   controllers resolved).
+//! - [`sim`]: one run: samples, the mutable state and its coupled substep, the stepping
+//!   methods, the monitors, the loop and its sinks.
+//! - [`hw`]: the same controllers on a drive: drivers (sim, mock, replay, UDP), the safety
+//!   layer, the wire protocol, the drive session.
+//! - [`analysis`]: over whole runs: safety metrics and verdicts, summaries, compare, sweep,
+//!   impedance, identification, work–precision.
+//! - [`report`]: what a run writes: column schema, the 3-D scene, the viewer blueprint, the
+//!   writers.
+//! - [`cmd`]: the command line, one file per subcommand; orchestration of runs into files.
 #![warn(missing_docs)]
 
 pub mod actuator;
-pub mod bench;
-pub mod cli;
-pub mod cmd_common;
-pub mod compare;
+pub mod analysis;
+pub mod cmd;
 pub mod control;
-pub mod cuff;
-pub mod driver;
-pub mod identify;
-pub mod impedance;
-pub mod impedance_cli;
-pub mod metrics;
+pub mod format;
+pub mod hw;
 pub mod model;
-pub mod monitor;
-pub mod outcome;
-pub mod output;
 pub mod patient;
 pub mod physics;
-pub mod plot;
-pub mod prng;
-pub mod progress;
-pub mod record;
-pub mod reference;
-pub mod rehab_control;
-pub mod riglog;
-pub mod runner;
-pub mod sample;
+pub mod report;
 pub mod scenario;
-pub mod session;
 pub mod signal;
-pub mod state;
-pub mod stepping;
-pub mod summary;
-pub mod sweep;
-pub mod task;
-pub mod thesis;
-pub mod workprec;
+pub mod sim;
+pub mod util;

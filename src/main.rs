@@ -5,13 +5,37 @@ use std::process::ExitCode;
 
 fn main() -> ExitCode {
     keep_freed_memory();
-    let cli = svasim::cli::Cli::parse();
-    match svasim::cli::main(cli) {
+    let cli = match svasim::cmd::Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => return usage_error(e),
+    };
+    match svasim::cmd::main(cli) {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {}", error_line(&e));
             ExitCode::FAILURE
         }
+    }
+}
+
+/// A bad value of an argument (a list element, a driver, a mode) is reported as every other
+/// bad input is, on one line naming the argument and the reason; clap's own rendering adds a
+/// blank line and a pointer to `--help`. Other usage errors (a missing argument, `--help`)
+/// keep clap's text, which needs its lines. Usage errors exit with 2.
+fn usage_error(e: clap::Error) -> ExitCode {
+    use clap::error::ErrorKind;
+    match e.kind() {
+        ErrorKind::ValueValidation | ErrorKind::InvalidValue => {
+            let text = e.render().to_string();
+            let line: Vec<&str> = text
+                .lines()
+                .map(str::trim)
+                .filter(|l| !l.is_empty() && !l.starts_with("For more information"))
+                .collect();
+            eprintln!("{}", line.join(" "));
+            ExitCode::from(2)
+        }
+        _ => e.exit(),
     }
 }
 

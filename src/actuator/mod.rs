@@ -23,6 +23,7 @@ pub mod motor;
 pub mod sea;
 pub mod stiff;
 pub mod sva;
+pub mod thesis;
 
 use ideal::IdealParams;
 use motor::{MotorGearbox, RotorInputs, RotorPending, RotorState, SeriesElement};

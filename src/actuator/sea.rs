@@ -75,7 +75,7 @@ mod tests {
     #[test]
     fn impedance_is_the_textbook_form() {
         let p = SeaParams {
-            drive: crate::thesis::drive(),
+            drive: crate::actuator::thesis::drive(),
             spring_nm_per_rad: 0.8,
             spring_damping_nms_per_rad: 0.0,
             friction: DriveFriction::NONE,

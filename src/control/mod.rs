@@ -14,6 +14,7 @@
 
 pub mod io;
 pub mod pi;
+pub mod rehab;
 
 use crate::signal::estimator::{DamperTorqueEstimator, TorqueEstimate};
 use crate::signal::profile::Profile as Command;

@@ -24,6 +24,7 @@
 
 pub mod anthropometry;
 pub mod behaviour;
+pub mod cuff;
 
 use crate::model::{ArmModel, Inertial, Joint, JointKind, Link, LinkId};
 use anthropometry::{Segment, SegmentParams, Sex};

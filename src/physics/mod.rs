@@ -13,6 +13,8 @@
 //! that maps X onto the URDF axis; the relative motion is then `origin · Rot(axis, q)`, exactly
 //! URDF's convention, and q is rapier's own joint coordinate.
 
+pub mod reference;
+
 use crate::model::{ArmModel, JointId, JointKind};
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use rapier3d_f64::glamx::{DMat3, DQuat, DVec3};
@@ -75,7 +77,7 @@ struct DofMap {
 /// the step. Inside this band [`Physics::step_arms`] moves rapier's limit to one ulp
 /// inside the current position, so the constraint acts from this substep on, with a bias
 /// velocity of an ulp per substep; the stepper locates each impact into the band (see
-/// [`crate::stepping`]). 10 nrad is far above the round-off of an angle and far below
+/// [`crate::sim::stepping`]). 10 nrad is far above the round-off of an angle and far below
 /// anything a stop's position is known to.
 pub const STOP_CONTACT_BAND: f64 = 1e-8;
 

@@ -8,8 +8,8 @@ use crate::actuator::motor::{DriveFriction, MotorGearbox};
 use crate::actuator::sea::SeaParams;
 use crate::actuator::stiff::StiffParams;
 use crate::actuator::sva::SvaParams;
+use crate::actuator::thesis;
 use crate::actuator::{ActuatorKind, ActuatorModel};
-use crate::thesis;
 use serde::Deserialize;
 use std::path::Path;
 

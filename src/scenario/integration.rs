@@ -1,7 +1,7 @@
 //! The `[integration]` choices of a scenario, resolved: the stepping method and its error
-//! report. [`crate::stepping`] carries them out.
+//! report. [`crate::sim::stepping`] carries them out.
 
-/// The integration method of a run (see [`crate::stepping`] for orders and stability).
+/// The integration method of a run (see [`crate::sim::stepping`] for orders and stability).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Method {
     /// The base substep: rapier's symplectic Euler with the θ-method actuators. Order 1.

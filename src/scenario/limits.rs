@@ -1,7 +1,7 @@
 //! The limits a scenario states: what the verdict (patient safety), the task check and the
 //! hardware safety layer judge a run against. Plain values, resolved and validated by the
-//! scenario; the modules that apply them ([`crate::metrics`], [`crate::task`],
-//! [`crate::driver::safety`]) re-export them.
+//! scenario; the modules that apply them ([`crate::analysis::metrics`], [`crate::sim::task`],
+//! [`crate::hw::safety`]) re-export them.
 
 /// Limits of one cuff.
 #[derive(Debug, Clone, Copy, PartialEq)]

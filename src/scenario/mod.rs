@@ -8,11 +8,11 @@ pub mod integration;
 pub mod limits;
 pub mod patient;
 
+use crate::actuator::thesis;
 use crate::actuator::{ActuatorModel, CouplingScheme};
 use crate::control::{ControllerSpec, ImpedanceParams, MotorModel, TorqueLoopParams};
 use crate::model::{load_urdf, ArmModel, JointId, JointKind};
 use crate::signal::profile::{Profile, ProfileFile};
-use crate::thesis;
 use actuator::{ActuatorFile, ActuatorSpec};
 use integration::{Method, Stepping, MAX_ORDER, MIN_TOLERANCE_RAD};
 use limits::JointLimits;
@@ -45,7 +45,7 @@ pub struct IntegrationFile {
     /// `"trapezoidal"` (default) or `"backward_euler"`; `method = "euler"` only (the
     /// extrapolating methods use backward Euler as their base).
     pub coupling: Option<CouplingFile>,
-    /// `"extrapolated"` (default), `"adaptive"` or `"euler"`: see [`crate::stepping`].
+    /// `"extrapolated"` (default), `"adaptive"` or `"euler"`: see [`crate::sim::stepping`].
     pub method: Option<MethodFile>,
     /// Extrapolated: the order (tableau rows, 2–8, default 4); adaptive: the top order
     /// (default 6).
@@ -469,12 +469,12 @@ pub struct ScenarioFile {
     pub controller: Option<patient::RobotControllerFile>,
     /// Safety-limit overrides.
     pub safety: Option<patient::SafetyFile>,
-    /// What counts as doing the task (see [`crate::task`]).
+    /// What counts as doing the task (see [`crate::sim::task`]).
     #[serde(default)]
     pub task: TaskFile,
 }
 
-/// `[task]`: when a run counts as having done its task (see [`crate::task`]).
+/// `[task]`: when a run counts as having done its task (see [`crate::sim::task`]).
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TaskFile {
@@ -594,7 +594,7 @@ pub struct Scenario {
     /// The patient and the cuffs, if any.
     pub patient: Option<patient::PatientSetup>,
     /// The robot controller, if any (it replaces the `command.vin_v` profiles).
-    pub controller: Option<crate::rehab_control::Controller>,
+    pub controller: Option<crate::control::rehab::Controller>,
     /// Safety limits for the verdict.
     pub safety: limits::SafetyLimits,
     /// What counts as doing the task.

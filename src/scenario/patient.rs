@@ -1,16 +1,16 @@
 //! `[patient]`, `[[cuffs]]`, `[controller]` and `[safety]`: the patient arm, its straps to
 //! the robot, the robot's controller and the safety limits, resolved into the immutable
-//! models of [`crate::patient`], [`crate::cuff`], [`crate::rehab_control`] and
-//! [`crate::metrics`].
+//! models of [`crate::patient`], [`crate::patient::cuff`], [`crate::control::rehab`] and
+//! [`crate::analysis::metrics`].
 
 use super::limits::{CuffLimits, SafetyLimits};
 use super::{err, finite, non_negative, positive, ScenarioError};
-use crate::cuff::{BodyRegion, CuffModel};
+use crate::control::rehab::{ControlLaw, Controller, JointGains};
 use crate::model::ArmModel;
 use crate::patient::anthropometry::{self, Segment, Sex};
 use crate::patient::behaviour::{Reach, Spasm, Spasticity, Tremor};
+use crate::patient::cuff::{BodyRegion, CuffModel};
 use crate::patient::{self, Behaviour, PatientJoint, PatientModel, Placement, Side};
-use crate::rehab_control::{ControlLaw, Controller, JointGains};
 use crate::signal::profile::{Profile, ProfileFile};
 
 use nalgebra::{DMatrix, DVector, Point3, Vector3};

@@ -5,10 +5,10 @@
 use crate::common::{at, scratch, svasim};
 use nalgebra::Complex;
 use svasim::actuator::{ActuatorKind, ActuatorModel};
-use svasim::compare;
-use svasim::impedance::{self, ImpedanceSetup};
-use svasim::runner::{self, Logging};
+use svasim::analysis::compare;
+use svasim::analysis::impedance::{self, ImpedanceSetup};
 use svasim::scenario::{self, Scenario};
+use svasim::sim::runner::{self, Logging};
 
 fn impedance_scenario() -> Scenario {
     scenario::load(&at("scenarios/thesis_impedance.toml")).unwrap()
@@ -299,7 +299,8 @@ fn compare_shows_the_sva_bounded_by_its_damper_and_below_the_stiff_actuator() {
     );
     // The recording holds every variant under its prefix.
     let scalars =
-        svasim::record::read_rrd_scalars(&out.join("thesis_compare_backdrive.rrd")).unwrap();
+        svasim::format::record::read_rrd_scalars(&out.join("thesis_compare_backdrive.rrd"))
+            .unwrap();
     for kind in ["sva", "stiff", "sea", "ideal"] {
         let key = format!("/{kind}/joints/output_shaft/tau_nm");
         assert_eq!(
@@ -320,10 +321,15 @@ fn compare_refuses_an_actuator_the_scenario_cannot_build() {
         err.contains("thesis_step.toml") && err.contains("spring_nm_per_rad"),
         "{err}"
     );
-    assert!(compare::parse_kinds("sva,hydraulic")
+    assert!(svasim::cmd::common::actuator_kind("hydraulic")
         .unwrap_err()
-        .to_string()
         .contains("hydraulic"));
+    assert!(
+        svasim::cmd::common::distinct_kinds(&[ActuatorKind::Sva, ActuatorKind::Sva])
+            .unwrap_err()
+            .to_string()
+            .contains("twice")
+    );
 }
 
 #[test]
@@ -359,7 +365,7 @@ fn impedance_writes_a_real_bode_plot_and_rejects_bad_arguments_before_running() 
         "the stiff curve (red) is drawn: {colored} pixels"
     );
     // The recording holds the same curves, one row per frequency on the `point` timeline.
-    let rec = svasim::record::read_rrd_scalars_indexed(
+    let rec = svasim::format::record::read_rrd_scalars_indexed(
         &out.join("thesis_impedance.impedance.rrd"),
         "point",
     )
@@ -406,7 +412,8 @@ fn impedance_writes_a_real_bode_plot_and_rejects_bad_arguments_before_running() 
 
 #[test]
 fn the_thesis_within_1_percent_claim_holds_only_for_r_12_ohm() {
-    let r = svasim::sweep::run(&at("scenarios/thesis_discussion_impedance.toml")).unwrap();
+    let r =
+        svasim::analysis::sweep::run(&at("scenarios/thesis_discussion_impedance.toml")).unwrap();
     let rows = r.within_1_percent();
     assert_eq!(rows.len(), 6);
     for w in rows {

@@ -270,7 +270,11 @@ fn the_module_graph_has_no_cycle() {
     assert!(files.len() > 20, "read {} files", files.len());
     let g = graph(&files);
     // Not vacuous: the graph has the edges the layer map says.
-    assert!(g["outcome"].contains("runner"), "{:?}", g["outcome"]);
+    assert!(
+        g["analysis::outcome"].contains("sim::runner"),
+        "{:?}",
+        g["analysis::outcome"]
+    );
     let comps = cycles(&g);
     assert!(comps.is_empty(), "{}", describe(&g, &comps));
 }
@@ -308,4 +312,76 @@ fn the_cycle_check_finds_a_cycle_in_a_fixture_and_none_without_it() {
             .collect();
     let tested = graph(&tested);
     assert!(cycles(&tested).is_empty());
+}
+
+/// The layers in the order `src/lib.rs` states them (its `//! - [`name`]:` list), lowest
+/// first.
+fn stated_layers(lib_rs: &str) -> Vec<String> {
+    lib_rs
+        .lines()
+        .filter_map(|l| l.strip_prefix("//! - [`"))
+        .filter_map(|l| l.split_once("`]").map(|(name, _)| name.to_string()))
+        .collect()
+}
+
+/// Every edge between top-level modules that goes against `layers` (to a later layer), or
+/// leaves a module of no stated layer, as `from -> to` lines.
+fn against_layers(g: &BTreeMap<String, BTreeSet<String>>, layers: &[String]) -> Vec<String> {
+    let top = |m: &str| m.split("::").next().unwrap_or("").to_string();
+    let rank = |m: &str| layers.iter().position(|l| *l == top(m));
+    let mut bad = Vec::new();
+    for (a, targets) in g {
+        for b in targets {
+            match (rank(a), rank(b)) {
+                (Some(ra), Some(rb)) if rb <= ra => {}
+                _ => bad.push(format!("{a} -> {b}")),
+            }
+        }
+    }
+    bad
+}
+
+#[test]
+fn every_dependency_points_to_a_lower_layer_as_lib_rs_states() {
+    let root = crate::common::at("src");
+    let lib = std::fs::read_to_string(root.join("lib.rs")).unwrap();
+    let layers = stated_layers(&lib);
+    // The stated layers are exactly the crate's top-level modules.
+    let mut declared: Vec<String> = lib
+        .lines()
+        .filter_map(|l| l.strip_prefix("pub mod "))
+        .map(|l| l.trim_end_matches(';').to_string())
+        .collect();
+    declared.sort();
+    let mut stated = layers.clone();
+    stated.sort();
+    assert_eq!(
+        stated, declared,
+        "the layer list in src/lib.rs vs its `pub mod` lines"
+    );
+    let mut files = Vec::new();
+    source_files(&root, &root, &mut files);
+    let g = graph(&files);
+    let bad = against_layers(&g, &layers);
+    assert!(
+        bad.is_empty(),
+        "edges against the layer order {layers:?}:\n{}",
+        bad.join("\n")
+    );
+}
+
+#[test]
+fn the_layer_check_finds_an_edge_against_the_order() {
+    let lib = "//! - [`low`]: first.\n//! - [`high`]: second.\n";
+    let layers = stated_layers(lib);
+    assert_eq!(layers, ["low", "high"]);
+    let files = |code: &str| {
+        vec![
+            ("low".to_string(), code.to_string()),
+            ("high::x".to_string(), "use crate::low::A;\n".to_string()),
+        ]
+    };
+    assert!(against_layers(&graph(&files("pub struct A;\n")), &layers).is_empty());
+    let g = graph(&files("use crate::high::x::B;\n"));
+    assert_eq!(against_layers(&g, &layers), ["low -> high::x"]);
 }

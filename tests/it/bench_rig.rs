@@ -5,9 +5,9 @@ use nalgebra::Vector2;
 use svasim::actuator::sva::analytic;
 use svasim::actuator::sva::{BenchLoad, SvaParams};
 use svasim::actuator::{ActuatorModel, CouplingScheme};
-use svasim::runner::{self, Logging};
 use svasim::scenario::{self, Scenario};
-use svasim::stepping::Method;
+use svasim::sim::runner::{self, Logging};
+use svasim::sim::stepping::Method;
 
 fn bench(dt: f64, coupling: CouplingScheme) -> Scenario {
     let mut scn = scenario::load(&at("scenarios/thesis_step.toml")).unwrap();

@@ -170,7 +170,7 @@ fn log_hz_decimates_the_csv_and_the_recording() {
     for (k, t) in times.iter().enumerate() {
         assert!((t - k as f64 * 0.01).abs() < 1e-12, "row {k}: {t}");
     }
-    let rec = svasim::record::read_rrd(&out.join("thesis_step.rrd")).unwrap();
+    let rec = svasim::format::record::read_rrd(&out.join("thesis_step.rrd")).unwrap();
     assert!(rec.scalars.values().all(|s| s.len() == 101));
     let summary = crate::common::read_json(&out.join("thesis_step.summary.json"));
     assert_eq!(summary["samples"], 101);
@@ -216,7 +216,7 @@ fn spawn_without_a_viewer_says_how_to_install_one_and_still_writes_the_file() {
         "{stderr}"
     );
     assert!(stdout.contains("wrote"), "{stdout}");
-    svasim::record::read_rrd(&out.join("thesis_step.rrd")).unwrap();
+    svasim::format::record::read_rrd(&out.join("thesis_step.rrd")).unwrap();
 }
 
 #[test]
@@ -268,7 +268,7 @@ fn crossing_a_urdf_limit_is_an_event_at_the_step_it_happens() {
         })
         .find(|r| r[3].abs() > 1.0)
         .expect("ω2 passes 1 rad/s");
-    let rec = svasim::record::read_rrd(&out.join("thesis_step.rrd")).unwrap();
+    let rec = svasim::format::record::read_rrd(&out.join("thesis_step.rrd")).unwrap();
     assert_eq!(rec.texts.len(), 1, "{:?}", rec.texts);
     let e = &rec.texts[0];
     assert_eq!(e.entity_path, "/events/limits");
@@ -346,7 +346,7 @@ fn a_sweep_keeps_grid_order_when_a_long_point_finishes_last() {
     // The long point first: on more than one thread the short ones finish before it.
     let durations = [1.5, 0.05, 0.1, 0.15, 0.2, 0.25];
     let path = uneven_sweep(&dir, &durations);
-    let result = svasim::sweep::run(&path).unwrap();
+    let result = svasim::analysis::sweep::run(&path).unwrap();
     assert_eq!(result.points.len(), durations.len());
     for (p, d) in result.points.iter().zip(durations) {
         assert_eq!(p.settings, [("duration_s".to_string(), format!("{d:?}"))]);

@@ -6,9 +6,9 @@
 use crate::common::{at, root, scratch, write};
 use nalgebra::Complex;
 use svasim::actuator::{ActuatorKind, ActuatorModel};
-use svasim::compare;
-use svasim::impedance::{self, ImpedanceSetup};
-use svasim::rehab_control::ControlLaw;
+use svasim::analysis::compare;
+use svasim::analysis::impedance::{self, ImpedanceSetup};
+use svasim::control::rehab::ControlLaw;
 use svasim::scenario::{self, Scenario};
 
 const KINDS: [ActuatorKind; 4] = [
@@ -277,7 +277,7 @@ damping_nms_per_rad = 0.004
     );
     let path = crate::common::write(&dir, "impedance_controller.toml", &text);
     let scn = scenario::load(&path).unwrap();
-    let setup = svasim::impedance::ImpedanceSetup {
+    let setup = svasim::analysis::impedance::ImpedanceSetup {
         joint: 0,
         actuators: vec![ActuatorKind::Ideal],
         amplitude_rad_s: 0.5,
@@ -285,7 +285,9 @@ damping_nms_per_rad = 0.004
     };
     let (k, d) = (0.05, 0.004);
     for f in [0.5, 2.0, 5.0] {
-        let z = svasim::impedance::measure_frequency(&scn, &setup, ActuatorKind::Ideal, f).unwrap();
+        let z =
+            svasim::analysis::impedance::measure_frequency(&scn, &setup, ActuatorKind::Ideal, f)
+                .unwrap();
         let w = std::f64::consts::TAU * f;
         let expected = Complex::new(d, -k / w);
         let rel = (z - expected).norm() / expected.norm();
@@ -294,11 +296,12 @@ damping_nms_per_rad = 0.004
         assert!(rel < 1e-2, "{f} Hz: {z} vs {expected}");
     }
     // Shorted, the controller is off and the ideal source is nothing: Z = 0.
-    let shorted = svasim::impedance::ImpedanceSetup {
+    let shorted = svasim::analysis::impedance::ImpedanceSetup {
         shorted: true,
         ..setup
     };
     let z0 =
-        svasim::impedance::measure_frequency(&scn, &shorted, ActuatorKind::Ideal, 2.0).unwrap();
+        svasim::analysis::impedance::measure_frequency(&scn, &shorted, ActuatorKind::Ideal, 2.0)
+            .unwrap();
     assert!(z0.norm() < 1e-9, "{z0}");
 }

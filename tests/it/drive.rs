@@ -3,11 +3,11 @@
 use crate::common::at;
 use std::sync::{Arc, Mutex};
 use svasim::control::JointControllers;
-use svasim::driver::mock::{MockFaults, MockHardware, MockTrace};
-use svasim::driver::safety::{SafetyConfig, SafetyLayer};
-use svasim::driver::{Driver, DriverError, DriverSpec, JointCommand, Lifecycle};
+use svasim::hw::mock::{MockFaults, MockHardware, MockTrace};
+use svasim::hw::safety::{SafetyConfig, SafetyLayer};
+use svasim::hw::session::{self, DriveLog, DriveOptions};
+use svasim::hw::{Driver, DriverError, DriverSpec, JointCommand, Lifecycle};
 use svasim::scenario::{self, Scenario};
-use svasim::session::{self, DriveLog, DriveOptions};
 
 /// A shipped scenario with some keys replaced.
 pub fn scenario_with(rel: &str, keys: &[(&str, toml::Value)]) -> Scenario {
@@ -439,7 +439,8 @@ fn drive_cli_writes_the_recording_and_refuses_bad_drivers_in_one_line() {
             > 0.0
     );
     let recorded =
-        svasim::record::read_rrd_scalars(&out.join("bench_torque_step.drive-sim.rrd")).unwrap();
+        svasim::format::record::read_rrd_scalars(&out.join("bench_torque_step.drive-sim.rrd"))
+            .unwrap();
     assert!(
         recorded
             .keys()

@@ -4,10 +4,10 @@ use crate::common::{scratch, svasim};
 use crate::drive::{drive_with, scenario_with};
 use std::fmt::Write as _;
 use std::path::Path;
-use svasim::driver::DriverSpec;
-use svasim::identify::{self, IdentifyOptions};
-use svasim::prng::SplitMix64;
-use svasim::riglog::{Calibration, RigLog};
+use svasim::analysis::identify::{self, IdentifyOptions};
+use svasim::format::riglog::{Calibration, RigLog};
+use svasim::hw::DriverSpec;
+use svasim::util::prng::SplitMix64;
 
 /// A gage calibration that is not linear, so the table matters: τ = 0.02·v + 0.001·v².
 fn calibration() -> Calibration {

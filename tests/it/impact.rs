@@ -2,10 +2,10 @@
 //! force must be a property of the motion, not of the step (issue 10, item 6).
 
 use crate::common::at;
-use svasim::metrics;
-use svasim::runner::{self, Logging, RunLog};
+use svasim::analysis::metrics;
 use svasim::scenario::{self, Scenario};
-use svasim::stepping::Method;
+use svasim::sim::runner::{self, Logging, RunLog};
+use svasim::sim::stepping::Method;
 
 /// What one run of `endstop_impact` shows about its impact.
 struct Impact {

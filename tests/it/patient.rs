@@ -3,14 +3,14 @@
 
 use crate::common::{at, scratch, svasim};
 use svasim::actuator::ActuatorKind;
-use svasim::compare;
-use svasim::cuff::CuffState;
-use svasim::metrics;
+use svasim::analysis::compare;
+use svasim::analysis::metrics;
 use svasim::model::load_urdf;
 use svasim::patient::anthropometry::{segments, Sex};
+use svasim::patient::cuff::CuffState;
 use svasim::physics::{ArmId, DofLoad, Physics};
-use svasim::runner::{self, Logging};
 use svasim::scenario::{self, Scenario};
+use svasim::sim::runner::{self, Logging};
 
 /// Rounds to `digits` decimals (the table's printed precision).
 fn round(x: f64, digits: i32) -> f64 {
@@ -364,13 +364,15 @@ fn every_patient_scenario_runs_and_gives_a_verdict_in_the_summary_and_compare_js
 fn the_reference_hand_path_is_the_unstrapped_runs_hand_at_every_substep() {
     let scn = scenario::load(&at("scenarios/transparency.toml")).unwrap();
     let full = runner::run(&scn.without_cuffs(), Logging::Every(1)).unwrap();
-    let path = svasim::outcome::reference_hand_path(&scn).unwrap().unwrap();
+    let path = svasim::analysis::outcome::reference_hand_path(&scn)
+        .unwrap()
+        .unwrap();
     assert_eq!(scn.substeps, 1);
     assert_eq!(path, full.hand_m);
     // With 3 substeps, one entry per substep.
     let mut three = scn.clone();
     three.substeps = 3;
-    let p3 = svasim::outcome::reference_hand_path(&three)
+    let p3 = svasim::analysis::outcome::reference_hand_path(&three)
         .unwrap()
         .unwrap();
     assert_eq!(p3.len(), 3 * (path.len() - 1) + 1);
@@ -387,7 +389,7 @@ fn the_reference_hand_path_is_the_unstrapped_runs_hand_at_every_substep() {
     );
     // A patient who does not reach has none.
     let hold = scenario::load(&at("scenarios/spasm_elbow.toml")).unwrap();
-    assert!(svasim::outcome::reference_hand_path(&hold)
+    assert!(svasim::analysis::outcome::reference_hand_path(&hold)
         .unwrap()
         .is_none());
 }

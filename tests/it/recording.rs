@@ -2,11 +2,11 @@
 
 use crate::common::{at, scenario_copy, scratch, svasim};
 use nalgebra::Isometry3;
+use svasim::format::record;
 use svasim::model::{ArmModel, JointKind};
-use svasim::output::link_entity_path;
-use svasim::record;
-use svasim::runner::{self, Frame, Logging, Sink, SinkError};
+use svasim::report::link_entity_path;
 use svasim::scenario;
+use svasim::sim::runner::{self, Frame, Logging, Sink, SinkError};
 
 #[test]
 fn the_recording_holds_every_documented_path_with_one_row_per_step() {
@@ -248,7 +248,7 @@ fn the_arm_recording_holds_geometry_poses_scalars_events_and_the_blueprint() {
     }
 
     // The blueprint: the 3-D view, the plots (placeholders included) and the event log.
-    use svasim::output::panels;
+    use svasim::report::panels;
     for (class, name) in [
         ("3D", panels::ARM),
         ("TimeSeries", panels::TORQUE),
@@ -300,8 +300,8 @@ fn patient_cases() -> [(&'static str, &'static str, usize); 2] {
 
 #[test]
 fn a_patient_run_records_every_segment_and_a_force_arrow_per_cuff_at_every_logged_step() {
-    use svasim::output::{cuff_arrow_entity_path, patient_entity_path, CUFF_ARROW_M_PER_N};
     use svasim::patient::anthropometry::Segment;
+    use svasim::report::{cuff_arrow_entity_path, patient_entity_path, CUFF_ARROW_M_PER_N};
     for (shipped, hz, every) in patient_cases() {
         let (scn, rec) = patient_recording("patient-rrd", shipped, hz);
         let p = scn.patient.as_ref().unwrap();
@@ -392,7 +392,7 @@ fn a_patient_run_records_every_segment_and_a_force_arrow_per_cuff_at_every_logge
         assert_eq!(verdicts[0].t_s, Some(scn.n_steps() as f64 * scn.dt_s));
 
         // The layout plots the force per cuff and the patient's angles.
-        use svasim::output::panels;
+        use svasim::report::panels;
         for name in [panels::CUFF_FORCE, panels::PATIENT_ANGLES, panels::ARM] {
             assert!(
                 rec.views.iter().any(|v| v.1 == name),
@@ -424,7 +424,7 @@ fn patient_segment_poses_agree_with_forward_kinematics_of_the_logged_patient_ang
             let qk: Vec<f64> = q.iter().map(|s| s[k].1).collect();
             let fk = forward_kinematics(arm, &qk);
             for &l in &segments {
-                let path = svasim::output::patient_entity_path(&arm.links[l].name);
+                let path = svasim::report::patient_entity_path(&arm.links[l].name);
                 let r = &rec.transforms[&path][k];
                 assert_eq!(r.t_s, Some(q[0][k].0), "{path} row {k}");
                 let t = nalgebra::Vector3::from(r.translation.unwrap().map(f64::from));
@@ -454,7 +454,7 @@ fn patient_segment_poses_agree_with_forward_kinematics_of_the_logged_patient_ang
 
 #[test]
 fn a_streamed_patient_run_logs_the_verdict_of_the_in_memory_evaluation_at_its_times() {
-    use svasim::metrics;
+    use svasim::analysis::metrics;
     let dir = scratch("patient-verdict");
     // The forearm cuff's limit lowered to 5 N (transient 10 N): the spasm violates it.
     let text = std::fs::read_to_string(at("scenarios/spasm_elbow.toml"))

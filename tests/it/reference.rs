@@ -1,10 +1,10 @@
 //! rapier's multibody against the independent reference (recursive Newton–Euler + RK4,
-//! `svasim::reference`) on the shipped robots: free dynamics under gravity.
+//! `svasim::physics::reference`) on the shipped robots: free dynamics under gravity.
 
 use crate::common::at;
 use svasim::model::load_urdf;
+use svasim::physics::reference::Dynamics;
 use svasim::physics::{DofLoad, Physics};
-use svasim::reference::Dynamics;
 
 /// Max |q − q_ref| over 1 s of free swing at step `dt`, against RK4 at 1e-4 s.
 fn free_swing_error(robot: &str, dt: f64) -> f64 {
@@ -167,8 +167,8 @@ fn a_massless_virtual_link_between_two_revolute_joints_simulates_like_its_refere
         ),
     );
     let scn = svasim::scenario::load(&scn).unwrap();
-    let method = svasim::workprec::parse_method("extrapolated-4").unwrap();
-    let report = svasim::workprec::measure(&scn, &[method], &[1e-3], 1e-5, 1).unwrap();
+    let method = svasim::analysis::workprec::parse_method("extrapolated-4").unwrap();
+    let report = svasim::analysis::workprec::measure(&scn, &[method], &[1e-3], 1e-5, 1).unwrap();
     let err = report.rows[0].max_error_rad;
     println!(
         "massless virtual link, extrapolated-4 at 1 ms: max |q − q_ref| over 1 s {err:.3e} rad (reference self-error {:.1e})",

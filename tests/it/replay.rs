@@ -6,9 +6,9 @@ use nalgebra::Vector2;
 use svasim::actuator::sva::analytic;
 use svasim::actuator::sva::BenchLoad;
 use svasim::actuator::ActuatorModel;
-use svasim::driver::fake_drive::{self, FakeDriveConfig, FakeFaults};
-use svasim::driver::DriverSpec;
-use svasim::output::{self, RunFiles};
+use svasim::hw::fake_drive::{self, FakeDriveConfig, FakeFaults};
+use svasim::hw::DriverSpec;
+use svasim::report::{self, RunFiles};
 
 fn stair(substeps: i64) -> svasim::scenario::Scenario {
     let stair = toml::toml! { type = "stair"
@@ -29,10 +29,10 @@ fn stair(substeps: i64) -> svasim::scenario::Scenario {
 fn write_log(
     dir: &std::path::Path,
     name: &str,
-    log: &svasim::session::DriveLog,
+    log: &svasim::hw::session::DriveLog,
 ) -> std::path::PathBuf {
     let files = RunFiles::new(dir, name, false, true);
-    output::write_drive(
+    report::write_drive(
         &files,
         "svasim-test",
         log,
@@ -114,7 +114,7 @@ fn replay_of_a_simulated_log_reproduces_it_within_the_integration_error() {
 }
 
 /// The mean torque estimate of joint 0 over the periods `range`.
-fn mean_tau(log: &svasim::session::DriveLog, range: std::ops::Range<usize>) -> f64 {
+fn mean_tau(log: &svasim::hw::session::DriveLog, range: std::ops::Range<usize>) -> f64 {
     let n = range.len() as f64;
     log.samples[range]
         .iter()
@@ -219,7 +219,7 @@ fn the_same_controller_runs_unchanged_on_sim_mock_replay_and_udp() {
         println!("{name}: τ̂ over 0.15–0.2 s = {:.3} mN·m", 1e3 * mean);
     }
     // On the sim, the udp drive and the replay, the same physics: the torques agree.
-    let tau_at = |log: &svasim::session::DriveLog, k: usize| log.samples[k][0].control.tau_nm;
+    let tau_at = |log: &svasim::hw::session::DriveLog, k: usize| log.samples[k][0].control.tau_nm;
     assert!((tau_at(&sim, 199) - tau_at(&replay, 199)).abs() < 1e-15);
     assert!((tau_at(&sim, 199) - tau_at(&udp, 199)).abs() < 0.1 * 0.005);
 }

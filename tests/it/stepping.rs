@@ -1,17 +1,17 @@
-//! The stepping methods against the independent reference (`svasim::reference`: recursive
+//! The stepping methods against the independent reference (`svasim::physics::reference`: recursive
 //! Newton–Euler + RK4 at a small step, sharing nothing with rapier): accuracy, energy,
 //! and whether the error estimate tells the truth.
 
 use crate::common::at;
-use svasim::reference::Dynamics;
-use svasim::runner::{self, Logging};
+use svasim::physics::reference::Dynamics;
 use svasim::scenario::{self, Scenario};
-use svasim::stepping::Method;
+use svasim::sim::runner::{self, Logging};
+use svasim::sim::stepping::Method;
 
 /// The reference trajectory of `scn`'s free arm (no actuators, no load): joint angles at
 /// every multiple of `scn.dt_s`, by RK4 at `h`.
 fn reference(scn: &Scenario, h: f64) -> Vec<Vec<f64>> {
-    svasim::workprec::reference(scn, scn.dt_s, h)
+    svasim::analysis::workprec::reference(scn, scn.dt_s, h)
 }
 
 fn max_error(scn: &Scenario, reference: &[Vec<f64>]) -> (f64, runner::RunLog) {
@@ -207,7 +207,7 @@ fn the_accuracy_warning_states_only_what_holds_and_advises_what_the_method_can_c
     let log = runner::run(&scn, Logging::FinalOnly).unwrap();
     let est = log.accuracy.unwrap().accumulated_rad().unwrap();
     assert!(est > 1e-12, "{est}");
-    let w = svasim::summary::accuracy_lines(&scn, log.accuracy.as_ref())
+    let w = svasim::analysis::summary::accuracy_lines(&scn, log.accuracy.as_ref())
         .1
         .expect("a warning");
     println!("{w}");
@@ -229,7 +229,7 @@ fn the_accuracy_warning_states_only_what_holds_and_advises_what_the_method_can_c
         max_order: 6,
     };
     let mut log = runner::RunLog::for_scenario(&scn);
-    log.accuracy = Some(svasim::stepping::AccuracyReport {
+    log.accuracy = Some(svasim::sim::stepping::AccuracyReport {
         steps: 100,
         estimated_steps: 100,
         local_max_rad: 1e-13,
@@ -237,7 +237,7 @@ fn the_accuracy_warning_states_only_what_holds_and_advises_what_the_method_can_c
         unresolved: 3,
         ..Default::default()
     });
-    let w = svasim::summary::accuracy_lines(&scn, log.accuracy.as_ref())
+    let w = svasim::analysis::summary::accuracy_lines(&scn, log.accuracy.as_ref())
         .1
         .expect("a warning");
     println!("{w}");

@@ -1,8 +1,8 @@
 //! `svasim sweep` on the thesis damper grid reproduces Table 5 from simulated steady states.
 
 use crate::common::at;
-use svasim::sweep;
-use svasim::thesis;
+use svasim::actuator::thesis;
+use svasim::analysis::sweep;
 
 #[test]
 fn the_simulated_damper_grid_reproduces_table_5() {

@@ -3,11 +3,11 @@
 
 use crate::drive::scenario_with;
 use svasim::control::JointControllers;
-use svasim::driver::fake_drive::{self, FakeDriveConfig, FakeDriveReport, FakeFaults};
-use svasim::driver::protocol::Mode;
-use svasim::driver::DriverSpec;
+use svasim::hw::fake_drive::{self, FakeDriveConfig, FakeDriveReport, FakeFaults};
+use svasim::hw::protocol::Mode;
+use svasim::hw::session::{self, DriveOptions};
+use svasim::hw::DriverSpec;
 use svasim::scenario::Scenario;
-use svasim::session::{self, DriveOptions};
 
 macro_rules! check {
     ($cond:expr, $($fmt:tt)+) => {

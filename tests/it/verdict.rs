@@ -4,10 +4,10 @@
 
 use crate::common::{at, read_json, scenario_copy, scratch, svasim};
 use svasim::actuator::ActuatorKind;
-use svasim::compare;
-use svasim::outcome::{self, Verdict};
-use svasim::runner::{self, Logging};
+use svasim::analysis::compare;
+use svasim::analysis::outcome::{self, Verdict};
 use svasim::scenario;
+use svasim::sim::runner::{self, Logging};
 
 const PATIENT_SCENARIOS: [&str; 6] = [
     "spasm_elbow",
@@ -85,7 +85,7 @@ fn at_one_substep_the_full_rate_report_is_the_report_over_the_full_log() {
     );
     assert_eq!(scn.substeps, 1);
     let log = runner::run(&scn, Logging::Every(1)).unwrap();
-    let expected = svasim::metrics::evaluate(&scn, &log);
+    let expected = svasim::analysis::metrics::evaluate(&scn, &log);
     let (_, o) = outcome::simulate_in_memory(&scn, Logging::Every(1000), None).unwrap();
     assert_eq!(o.safety.as_ref(), Some(&expected));
     assert_eq!(o.verdict(), Verdict::Fail);

@@ -3,9 +3,9 @@
 
 use crate::common::{at, copy_dir, scratch, svasim, svasim_env};
 use std::ffi::OsStr;
+use svasim::format::record::{self, RrdContents, StaticShape};
 use svasim::model::{load_urdf, Geometry};
-use svasim::output::link_entity_path;
-use svasim::record::{self, RrdContents, StaticShape};
+use svasim::report::link_entity_path;
 
 const SCENARIO: &str = "tests/data/meshes/mesh_arm.toml";
 const URDF: &str = "tests/data/meshes/mesh_arm.urdf";

@@ -1,0 +1,403 @@
+//! `svasim compare`: one scenario run once per actuator kind — every actuated joint's
+//! actuator swapped, everything else (drive, friction, command, environment) identical —
+//! and the results side by side.
+
+use crate::actuator::ActuatorKind;
+use crate::analysis::metrics::SafetyReport;
+use crate::analysis::outcome::RunOutcome;
+use crate::scenario::Scenario;
+use crate::sim::runner::{Frame, Logging, RunError, RunLog, Sink, SinkError};
+use serde_json::{json, Value};
+
+/// Why a comparison cannot run.
+#[derive(Debug, thiserror::Error)]
+pub enum CompareError {
+    /// A bad request, said before anything runs.
+    #[error("{0}")]
+    Invalid(String),
+    /// A variant's run could not be judged (not a divergence: that is an outcome).
+    #[error("actuator '{kind}': {cause}")]
+    Run {
+        /// The variant.
+        kind: &'static str,
+        /// Why (in the message, so not a `source`: the chain prints each cause once).
+        cause: RunError,
+    },
+}
+
+/// The scenario with every actuated joint's actuator replaced by `kind`.
+pub fn variant(scn: &Scenario, kind: ActuatorKind) -> Result<Scenario, CompareError> {
+    let mut v = scn.clone();
+    for js in v.joints.iter_mut() {
+        if js.spec.kind == ActuatorKind::None {
+            continue;
+        }
+        js.actuator = js.spec.model(kind).map_err(|e| {
+            CompareError::Invalid(format!(
+                "{}: joints.{}.actuator: cannot build '{}': {e}",
+                scn.source.display(),
+                js.name,
+                kind.name()
+            ))
+        })?;
+    }
+    Ok(v)
+}
+
+/// The metrics of one joint in one variant (SI; see docs/commands/compare.md for definitions).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct JointMetrics {
+    /// max |τ| of the actuator on the joint, N·m.
+    pub peak_actuator_torque_nm: f64,
+    /// RMS of that torque, N·m.
+    pub rms_actuator_torque_nm: f64,
+    /// max |τ_env|, the torque between the joint and its environment (a backdrive), N·m
+    /// (`None` without a backdrive: there is no environment torque to speak of).
+    pub peak_env_torque_nm: Option<f64>,
+    /// RMS of τ_env, N·m (`None` without a backdrive).
+    pub rms_env_torque_nm: Option<f64>,
+    /// max of the power flowing into the environment, −τ_env·ω2, W (`None` without a
+    /// backdrive).
+    pub peak_power_into_env_w: Option<f64>,
+    /// ∫ −τ_env·ω2 dt: net energy delivered into the environment (negative when the
+    /// environment drives the robot), J (`None` without a backdrive).
+    pub energy_into_env_j: Option<f64>,
+    /// ∫ electrical power in, J.
+    pub electrical_energy_j: f64,
+    /// ∫ power dissipated in the actuator (winding, damper, friction, gearbox), J.
+    pub dissipated_energy_j: f64,
+    /// max |ω1 − ω2| (the series element's slip or wind-up rate), rad/s.
+    pub peak_slip_rad_s: f64,
+    /// RMS of (ω_ref − ω2) under a speed backdrive, rad/s.
+    pub speed_tracking_rms_rad_s: Option<f64>,
+}
+
+/// Trapezoidal integral of samples over the log's times.
+fn integral(t: &[f64], f: impl Fn(usize) -> f64) -> f64 {
+    (1..t.len())
+        .map(|k| 0.5 * (f(k) + f(k - 1)) * (t[k] - t[k - 1]))
+        .sum()
+}
+
+fn rms(t: &[f64], f: impl Fn(usize) -> f64) -> f64 {
+    let span = t.last().copied().unwrap_or(0.0) - t.first().copied().unwrap_or(0.0);
+    if span <= 0.0 {
+        return 0.0;
+    }
+    (integral(t, |k| f(k).powi(2)) / span).sqrt()
+}
+
+/// Metrics of joint `j` over a run; `backdriven`: whether the joint has an environment
+/// (a backdrive) whose torque and power mean something.
+pub fn joint_metrics(log: &RunLog, j: usize, backdriven: bool) -> JointMetrics {
+    let t = &log.times_s;
+    let s = |k: usize| log.samples[k][j];
+    let peak = |f: &dyn Fn(usize) -> f64| (0..t.len()).map(f).fold(0.0, f64::max);
+    let has_ref = t
+        .iter()
+        .enumerate()
+        .any(|(k, _)| s(k).env_speed_ref_rad_s.is_finite());
+    JointMetrics {
+        peak_actuator_torque_nm: peak(&|k| s(k).tau_nm.abs()),
+        rms_actuator_torque_nm: rms(t, |k| s(k).tau_nm),
+        peak_env_torque_nm: backdriven.then(|| peak(&|k| s(k).env_tau_nm.abs())),
+        rms_env_torque_nm: backdriven.then(|| rms(t, |k| s(k).env_tau_nm)),
+        peak_power_into_env_w: backdriven.then(|| peak(&|k| -s(k).env_tau_nm * s(k).omega2_rad_s)),
+        energy_into_env_j: backdriven
+            .then(|| integral(t, |k| -s(k).env_tau_nm * s(k).omega2_rad_s)),
+        electrical_energy_j: integral(t, |k| s(k).electrical_w),
+        dissipated_energy_j: integral(t, |k| s(k).dissipated_w),
+        peak_slip_rad_s: peak(&|k| (s(k).omega1_rad_s - s(k).omega2_rad_s).abs()),
+        speed_tracking_rms_rad_s: has_ref
+            .then(|| rms(t, |k| s(k).env_speed_ref_rad_s - s(k).omega2_rad_s)),
+    }
+}
+
+impl JointMetrics {
+    /// The rows of the printed table and the keys of the JSON, in order.
+    pub fn fields(&self) -> Vec<(&'static str, Option<f64>)> {
+        vec![
+            (
+                "peak_actuator_torque_nm",
+                Some(self.peak_actuator_torque_nm),
+            ),
+            ("rms_actuator_torque_nm", Some(self.rms_actuator_torque_nm)),
+            ("peak_env_torque_nm", self.peak_env_torque_nm),
+            ("rms_env_torque_nm", self.rms_env_torque_nm),
+            ("peak_power_into_env_w", self.peak_power_into_env_w),
+            ("energy_into_env_j", self.energy_into_env_j),
+            ("electrical_energy_j", Some(self.electrical_energy_j)),
+            ("dissipated_energy_j", Some(self.dissipated_energy_j)),
+            ("peak_slip_rad_s", Some(self.peak_slip_rad_s)),
+            ("speed_tracking_rms_rad_s", self.speed_tracking_rms_rad_s),
+        ]
+    }
+}
+
+/// A variant's log at its logging rate, and its joints at every substep for the metrics
+/// (so that a peak does not depend on the logging rate, as the verdict does not).
+struct FullRate {
+    logged: RunLog,
+    every: RunLog,
+}
+
+impl Sink for FullRate {
+    fn observes(&self) -> bool {
+        true
+    }
+    fn observe(&mut self, frame: &Frame) -> Result<(), SinkError> {
+        self.every.times_s.push(frame.t_s);
+        self.every.samples.push(frame.joints.to_vec());
+        Ok(())
+    }
+    fn frame(&mut self, frame: &Frame) -> Result<(), SinkError> {
+        self.logged.frame(frame)
+    }
+    fn accuracy(&mut self, report: &crate::sim::stepping::AccuracyReport) -> Result<(), SinkError> {
+        self.logged.accuracy(report)
+    }
+}
+
+/// One variant's run.
+#[derive(Debug, Clone)]
+pub struct Variant {
+    /// The actuator kind.
+    pub kind: ActuatorKind,
+    /// Its log (up to the divergence, if it diverged).
+    pub log: RunLog,
+    /// Metrics per joint (in scenario joint order), over every substep.
+    pub metrics: Vec<JointMetrics>,
+    /// How it ended: complete or diverged, its full-rate safety report, task report and
+    /// verdict.
+    pub outcome: RunOutcome,
+}
+
+impl Variant {
+    /// The patient's safety report (empty without a patient).
+    pub fn safety(&self) -> SafetyReport {
+        self.outcome.safety.clone().unwrap_or_default()
+    }
+
+    /// Whether its numbers may be read as a result: it completed and did its task.
+    pub fn counts(&self) -> bool {
+        self.outcome.complete() && self.outcome.task.achieved
+    }
+}
+
+/// Runs every variant. A variant that diverges keeps its result (a FAIL with its
+/// divergence), and the others still run.
+pub fn run(scn: &Scenario, kinds: &[ActuatorKind]) -> Result<Vec<Variant>, CompareError> {
+    run_with_progress(scn, kinds, &crate::util::jobs::silent)
+}
+
+/// [`run`], the variants in parallel (results in `kinds` order), reporting `(variants
+/// done, total)` to `on_done` as they finish.
+pub fn run_with_progress(
+    scn: &Scenario,
+    kinds: &[ActuatorKind],
+    on_done: crate::util::jobs::OnDone,
+) -> Result<Vec<Variant>, CompareError> {
+    use rayon::prelude::*;
+    // Build every variant first, so a missing parameter costs no run.
+    let scenarios = kinds
+        .iter()
+        .map(|&k| variant(scn, k).map(|v| (k, v)))
+        .collect::<Result<Vec<_>, _>>()?;
+    let reference =
+        crate::analysis::outcome::reference_hand_path(scn).map_err(|source| CompareError::Run {
+            kind: "reference (patient without cuffs)",
+            cause: source,
+        })?;
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let total = scenarios.len();
+    let results: Vec<_> = scenarios
+        .into_par_iter()
+        .map(|(kind, v)| {
+            let mut sink = FullRate {
+                logged: RunLog::for_scenario(&v),
+                every: RunLog::for_scenario(&v),
+            };
+            let outcome = crate::analysis::outcome::simulate(
+                &v,
+                Logging::Every(v.output.log_every_n_steps),
+                &mut sink,
+                reference.as_deref(),
+            )
+            .map_err(|source| CompareError::Run {
+                kind: kind.name(),
+                cause: source,
+            })?;
+            let metrics = v
+                .joints
+                .iter()
+                .enumerate()
+                .map(|(j, js)| {
+                    joint_metrics(
+                        &sink.every,
+                        j,
+                        js.backdrive != crate::scenario::Backdrive::None,
+                    )
+                })
+                .collect();
+            let log = sink.logged;
+            on_done(
+                done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1,
+                total,
+            );
+            Ok(Variant {
+                kind,
+                log,
+                metrics,
+                outcome,
+            })
+        })
+        .collect();
+    // The first error in `kinds` order, as a sequential run would report it.
+    results.into_iter().collect()
+}
+
+/// `<name>.compare.json`: every metric keyed by actuator name, then joint; per actuator
+/// its `outcome` (`complete`, `divergence`, `verdict`, `task`, and whether its numbers
+/// `count`: complete and task achieved); with a patient, `safety` keyed by actuator name
+/// (cuffs, patient joints and, for a reach, transparency).
+pub fn json(scn: &Scenario, variants: &[Variant]) -> Value {
+    let mut safety = serde_json::Map::new();
+    let mut outcomes = serde_json::Map::new();
+    for v in variants {
+        if let Some(r) = &v.outcome.safety {
+            let mut m = crate::analysis::metrics::patient_json(scn, r, v.outcome.transparency);
+            m.remove("verdict");
+            safety.insert(v.kind.name().into(), Value::Object(m));
+        }
+        outcomes.insert(
+            v.kind.name().into(),
+            json!({
+                "complete": v.outcome.complete(),
+                "divergence": v.outcome.divergence.as_ref().map(|d| d.json()),
+                "verdict": v.outcome.verdict_json(),
+                "task": v.outcome.task.json(),
+                "counts": v.counts(),
+            }),
+        );
+    }
+    let mut by_kind = serde_json::Map::new();
+    for v in variants {
+        let mut joints = serde_json::Map::new();
+        for (j, js) in scn.joints.iter().enumerate() {
+            let mut m = serde_json::Map::new();
+            for (k, val) in v.metrics[j].fields() {
+                m.insert(k.into(), json!(val));
+            }
+            joints.insert(js.name.clone(), Value::Object(m));
+        }
+        by_kind.insert(v.kind.name().into(), Value::Object(joints));
+    }
+    json!({
+        "scenario": scn.name,
+        "scenario_file": scn.source.display().to_string(),
+        "actuators": variants.iter().map(|v| v.kind.name()).collect::<Vec<_>>(),
+        "outcomes": Value::Object(outcomes),
+        "metrics": Value::Object(by_kind),
+        "safety": if scn.patient.is_some() { Value::Object(safety) } else { Value::Null },
+        "complete": variants.iter().all(|v| v.outcome.complete()),
+    })
+}
+
+/// The side-by-side table: per joint the actuator metrics, then per variant its task
+/// outcome and (with a patient) its safety table; a variant that diverged or did not do
+/// its task is flagged, so that its lower forces are not read as a win.
+pub fn table(scn: &Scenario, variants: &[Variant]) -> String {
+    let mut s = String::new();
+    for (j, js) in scn.joints.iter().enumerate() {
+        if js.spec.kind == ActuatorKind::None {
+            continue;
+        }
+        s.push_str(&format!("joint {}\n{:<26}", js.name, "metric"));
+        for v in variants {
+            s.push_str(&format!("{:>14}", v.kind.name()));
+        }
+        s.push('\n');
+        let rows = variants[0].metrics[j].fields();
+        for (r, (name, _)) in rows.iter().enumerate() {
+            if variants
+                .iter()
+                .all(|v| v.metrics[j].fields()[r].1.is_none())
+            {
+                continue;
+            }
+            s.push_str(&format!("{name:<26}"));
+            for v in variants {
+                match v.metrics[j].fields()[r].1 {
+                    Some(x) => s.push_str(&format!("{x:>14.4e}")),
+                    None => s.push_str(&format!("{:>14}", "n/a")),
+                }
+            }
+            s.push('\n');
+        }
+        for (label, get) in [
+            (
+                "max_tracking_error_rad",
+                (|t: &crate::sim::task::JointTask| t.tracking_error_max_rad) as fn(&_) -> _,
+            ),
+            ("rms_tracking_error_rad", |t| t.tracking_error_rms_rad),
+            ("at_supply_limit_fraction", |t| {
+                Some(t.supply_limit_fraction)
+            }),
+            ("at_current_limit_fraction", |t| {
+                Some(t.current_limit_fraction)
+            }),
+        ] {
+            s.push_str(&format!("{label:<26}"));
+            for v in variants {
+                let x = v
+                    .outcome
+                    .task
+                    .joints
+                    .iter()
+                    .find(|(n, _)| n == &js.name)
+                    .and_then(|(_, t)| get(t));
+                match x {
+                    Some(x) => s.push_str(&format!("{x:>14.4e}")),
+                    None => s.push_str(&format!("{:>14}", "n/a")),
+                }
+            }
+            s.push('\n');
+        }
+    }
+    s.push_str(&format!("{:<26}", "outcome"));
+    for v in variants {
+        let word = match (v.outcome.complete(), v.outcome.task.achieved) {
+            (false, _) => "DIVERGED",
+            (true, false) => "TASK FAILED",
+            (true, true) => v.outcome.verdict().as_str(),
+        };
+        s.push_str(&format!("{word:>14}"));
+    }
+    s.push('\n');
+    for v in variants {
+        s.push_str(&format!("actuator {}:\n", v.kind.name()));
+        if let Some(r) = &v.outcome.safety {
+            s.push_str(&crate::analysis::metrics::table(scn, r));
+        } else {
+            s.push_str(&v.outcome.verdict_line());
+        }
+        s.push_str(&v.outcome.task.table());
+        if let Some((max, rms)) = v.outcome.transparency {
+            s.push_str(&format!(
+                "hand path deviation from the unassisted reach: max {max:.4e} m, rms {rms:.4e} m\n"
+            ));
+        }
+        if !v.counts() {
+            s.push_str(&format!(
+                "NOTE: actuator {} {}: its interaction forces are not comparable with the others'\n",
+                v.kind.name(),
+                if v.outcome.complete() {
+                    "did not do its task"
+                } else {
+                    "diverged"
+                }
+            ));
+        }
+    }
+    s
+}

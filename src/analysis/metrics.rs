@@ -1,0 +1,506 @@
+//! Safety metrics and the verdict of a run with a patient.
+//!
+//! Per cuff (ISO/TS 15066:2016 Annex A, sheet §4.1): peak and RMS force, peak pressure
+//! |F|/A over the stated contact area, the energy transferred into the patient (∫(F·v_p)⁺dt,
+//! the positive work of the cuff force on the patient segment over the run) and the peak
+//! contact energy |F|²/(2k) (the energy stored in the soft tissue of stiffness k, Annex A's
+//! transferred energy of one contact). Limits: a force or pressure above twice the Table
+//! A.2 quasi-static value (the transient limit) at any sample, or above the quasi-static
+//! value for longer than `quasi_static_after_s`; the contact energy above the transient
+//! Annex A energy (2F)²/(2k) (with the ISO k; with a cuff of the ISO stiffness this is the
+//! transient force limit again, said in joules).
+//!
+//! Per patient joint: peak interaction torque (Jᵀ of the cuff wrenches), excursions past
+//! the anatomical range by more than `rom_tolerance_rad`, peak speed against
+//! `joint_speed_limit_rad_s` (default 270°/s, the fast Tardieu stretch of §4.4, since no
+//! published speed cap for impaired joints exists).
+//!
+//! The checks read the state after every substep of the run (see
+//! [`crate::analysis::outcome::simulate`]), whatever the logging rate: peaks, first violations and
+//! their times are those of the simulation, and the log rate only thins what is written.
+//! The first violation is the earliest state at which any check fails; a run that
+//! diverged has its divergence as its first violation (its numbers are not to be trusted
+//! from there on).
+
+pub use crate::scenario::limits::{CuffLimits, SafetyLimits};
+use crate::scenario::Scenario;
+use crate::sim::runner::{CuffSample, PatientSample, RunLog};
+use serde_json::{json, Value};
+
+/// Metrics of one cuff.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct CuffMetrics {
+    /// max |F|, N.
+    pub peak_force_n: f64,
+    /// RMS |F|, N.
+    pub rms_force_n: f64,
+    /// max |F|/A, N/cm².
+    pub peak_pressure_n_per_cm2: f64,
+    /// ∫(F·v_p)⁺ dt over the run: the work the cuff did on the patient, J (no limit applies).
+    pub transferred_energy_j: f64,
+    /// max |F|²/(2k), J.
+    pub peak_contact_energy_j: f64,
+    /// max |T|, N·m.
+    pub peak_torque_nm: f64,
+}
+
+/// Metrics of one patient joint.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PatientJointMetrics {
+    /// max |interaction torque|, N·m.
+    pub peak_interaction_torque_nm: f64,
+    /// max |q̇|, rad/s.
+    pub peak_speed_rad_s: f64,
+    /// Largest excursion beyond the anatomical range, rad (0 inside).
+    pub max_rom_excursion_rad: f64,
+}
+
+/// A limit exceeded.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Violation {
+    /// When, s.
+    pub t_s: f64,
+    /// What (e.g. `cuff forearm: force (transient)`).
+    pub what: String,
+    /// The value.
+    pub value: f64,
+    /// The limit.
+    pub limit: f64,
+}
+
+/// The safety outcome of a run.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SafetyReport {
+    /// Per cuff.
+    pub cuffs: Vec<CuffMetrics>,
+    /// Per patient joint.
+    pub joints: Vec<PatientJointMetrics>,
+    /// Every violation's first occurrence, per check, in time order.
+    pub violations: Vec<Violation>,
+    /// Where the simulation diverged, if it did: the state named went non-finite or past
+    /// its bound at `t_s`.
+    pub divergence: Option<Violation>,
+}
+
+impl SafetyReport {
+    /// PASS when nothing was violated and the run did not diverge.
+    pub fn pass(&self) -> bool {
+        self.violations.is_empty() && self.divergence.is_none()
+    }
+
+    /// The first violation: the divergence if the run diverged, else the earliest limit
+    /// crossed.
+    pub fn first(&self) -> Option<&Violation> {
+        self.divergence.as_ref().or(self.violations.first())
+    }
+
+    /// Every violation in time order, the divergence (the last state of a diverged run)
+    /// included.
+    pub fn all(&self) -> Vec<&Violation> {
+        self.violations.iter().chain(&self.divergence).collect()
+    }
+}
+
+/// Evaluates the safety metrics and limits of a run of `scn` kept in memory.
+pub fn evaluate(scn: &Scenario, log: &RunLog) -> SafetyReport {
+    let mut monitor = SafetyMonitor::new(scn);
+    for k in 0..log.cuffs.len() {
+        monitor.push(log.times_s[k], &log.cuffs[k], &log.patient[k]);
+    }
+    monitor.finish()
+}
+
+/// The safety metrics and limits evaluated sample by sample as a run goes, so a streamed
+/// run needs no more memory than a short one. [`evaluate`] over a whole log gives the same.
+pub struct SafetyMonitor<'a> {
+    scn: &'a Scenario,
+    report: SafetyReport,
+    seen: Vec<String>,
+    above_force_since: Vec<Option<f64>>,
+    above_pressure_since: Vec<Option<f64>>,
+    /// ∫|F|² dt per cuff, for the RMS.
+    sq: Vec<f64>,
+    /// The previous sample: time, and per cuff the positive power and |F|.
+    prev: Option<(f64, Vec<(f64, f64)>)>,
+    first_t: Option<f64>,
+}
+
+impl<'a> SafetyMonitor<'a> {
+    /// A monitor for the patient of `scn` (it does nothing without one).
+    pub fn new(scn: &'a Scenario) -> Self {
+        let (nc, nj) = scn
+            .patient
+            .as_ref()
+            .map_or((0, 0), |p| (p.cuffs.len(), p.model.joints.len()));
+        SafetyMonitor {
+            scn,
+            report: SafetyReport {
+                cuffs: vec![CuffMetrics::default(); nc],
+                joints: vec![PatientJointMetrics::default(); nj],
+                violations: Vec::new(),
+                divergence: None,
+            },
+            seen: Vec::new(),
+            above_force_since: vec![None; nc],
+            above_pressure_since: vec![None; nc],
+            sq: vec![0.0; nc],
+            prev: None,
+            first_t: None,
+        }
+    }
+
+    fn flag(&mut self, t_s: f64, what: String, value: f64, limit: f64) {
+        if !self.seen.contains(&what) {
+            self.seen.push(what.clone());
+            self.report.violations.push(Violation {
+                t_s,
+                what,
+                value,
+                limit,
+            });
+        }
+    }
+
+    /// The next state (in time order): each cuff and each patient joint at `t`.
+    pub fn push(&mut self, t: f64, cuffs: &[CuffSample], patient: &[PatientSample]) {
+        let Some(setup) = &self.scn.patient else {
+            return;
+        };
+        let lim = &self.scn.safety;
+        self.first_t.get_or_insert(t);
+        let dt = self.prev.as_ref().map_or(0.0, |p| t - p.0);
+        let mut now = Vec::with_capacity(setup.cuffs.len());
+        for (c, cm) in setup.cuffs.iter().enumerate() {
+            let s = &cuffs[c];
+            let f = s.force_magnitude_n();
+            let p = f / cm.contact_area_cm2;
+            let m = &mut self.report.cuffs[c];
+            m.peak_force_n = m.peak_force_n.max(f);
+            m.peak_pressure_n_per_cm2 = m.peak_pressure_n_per_cm2.max(p);
+            m.peak_torque_nm = m
+                .peak_torque_nm
+                .max(nalgebra::Vector3::from(s.torque_nm).norm());
+            // Trapezoidal integrals over the interval since the previous sample.
+            if let Some((_, prev)) = &self.prev {
+                let (prev_power, prev_f) = prev[c];
+                m.transferred_energy_j += 0.5 * (s.power_w.max(0.0) + prev_power) * dt;
+                self.sq[c] += 0.5 * (f * f + prev_f * prev_f) * dt;
+            }
+            now.push((s.power_w.max(0.0), f));
+            let energy = f * f / (2.0 * cm.stiffness_n_per_m);
+            m.peak_contact_energy_j = m.peak_contact_energy_j.max(energy);
+            let Some(l) = lim.cuffs.get(c).copied() else {
+                continue;
+            };
+            let name = &cm.name;
+            if f > 2.0 * l.force_limit_n {
+                self.flag(
+                    t,
+                    format!("cuff {name}: force (transient)"),
+                    f,
+                    2.0 * l.force_limit_n,
+                );
+            }
+            if p > 2.0 * l.pressure_limit_n_per_cm2 {
+                self.flag(
+                    t,
+                    format!("cuff {name}: pressure (transient)"),
+                    p,
+                    2.0 * l.pressure_limit_n_per_cm2,
+                );
+            }
+            for (value, limit, what) in [
+                (f, l.force_limit_n, "force"),
+                (p, l.pressure_limit_n_per_cm2, "pressure"),
+            ] {
+                let since = if what == "force" {
+                    &mut self.above_force_since[c]
+                } else {
+                    &mut self.above_pressure_since[c]
+                };
+                if value > limit {
+                    let t0 = *since.get_or_insert(t);
+                    if t - t0 > lim.quasi_static_after_s {
+                        self.flag(
+                            t,
+                            format!("cuff {name}: {what} (quasi-static)"),
+                            value,
+                            limit,
+                        );
+                    }
+                } else {
+                    *since = None;
+                }
+            }
+            if energy > l.contact_energy_limit_j {
+                self.flag(
+                    t,
+                    format!("cuff {name}: contact energy"),
+                    energy,
+                    l.contact_energy_limit_j,
+                );
+            }
+        }
+        self.prev = Some((t, now));
+        for (i, pj) in setup.model.joints.iter().enumerate() {
+            let s = &patient[i];
+            let m = &mut self.report.joints[i];
+            let [lo, hi] = pj.passive.rom_rad;
+            let exc = (lo - s.q_rad).max(s.q_rad - hi).max(0.0);
+            m.max_rom_excursion_rad = m.max_rom_excursion_rad.max(exc);
+            m.peak_speed_rad_s = m.peak_speed_rad_s.max(s.qd_rad_s.abs());
+            m.peak_interaction_torque_nm = m.peak_interaction_torque_nm.max(s.interaction_nm.abs());
+            let name = &pj.name;
+            if exc > lim.rom_tolerance_rad {
+                self.flag(
+                    t,
+                    format!("patient {name}: range of motion exceeded (rad past the limit)"),
+                    exc,
+                    lim.rom_tolerance_rad,
+                );
+            }
+            if s.qd_rad_s.abs() > lim.joint_speed_limit_rad_s {
+                self.flag(
+                    t,
+                    format!("patient {name}: speed"),
+                    s.qd_rad_s.abs(),
+                    lim.joint_speed_limit_rad_s,
+                );
+            }
+            if let Some(tl) = lim.interaction_torque_limit_nm {
+                if s.interaction_nm.abs() > tl {
+                    self.flag(
+                        t,
+                        format!("patient {name}: interaction torque"),
+                        s.interaction_nm.abs(),
+                        tl,
+                    );
+                }
+            }
+        }
+    }
+
+    /// The report over every sample pushed.
+    pub fn finish(mut self) -> SafetyReport {
+        let span = match (&self.prev, self.first_t) {
+            (Some((last, _)), Some(first)) => last - first,
+            _ => 0.0,
+        };
+        for (c, m) in self.report.cuffs.iter_mut().enumerate() {
+            m.rms_force_n = if span > 0.0 {
+                (self.sq[c] / span).sqrt()
+            } else {
+                0.0
+            };
+        }
+        self.report
+    }
+}
+
+fn violation_json(v: &Violation) -> Value {
+    json!({"t_s": v.t_s, "what": v.what, "value": v.value, "limit": v.limit})
+}
+
+/// The top-level `verdict` object of a run with a patient.
+pub fn verdict_json(r: &SafetyReport) -> Value {
+    json!({
+        "result": if r.pass() { "PASS" } else { "FAIL" },
+        "first_violation": r.first().map(violation_json),
+        "violations": r.all().into_iter().map(violation_json).collect::<Vec<_>>(),
+        "diverged": r.divergence.is_some(),
+    })
+}
+
+/// Per cuff and per patient joint metrics, keyed by name.
+pub fn metrics_json(scn: &Scenario, r: &SafetyReport) -> (Value, Value) {
+    let mut cuffs = serde_json::Map::new();
+    let mut joints = serde_json::Map::new();
+    if let Some(setup) = &scn.patient {
+        for (c, cm) in setup.cuffs.iter().enumerate() {
+            let m = &r.cuffs[c];
+            let l = scn.safety.cuffs.get(c);
+            cuffs.insert(
+                cm.name.clone(),
+                json!({
+                    "region": cm.region.name(),
+                    "peak_force_n": m.peak_force_n,
+                    "rms_force_n": m.rms_force_n,
+                    "peak_pressure_n_per_cm2": m.peak_pressure_n_per_cm2,
+                    "transferred_energy_j": m.transferred_energy_j,
+                    "peak_contact_energy_j": m.peak_contact_energy_j,
+                    "peak_torque_nm": m.peak_torque_nm,
+                    "force_limit_n": l.map(|l| l.force_limit_n),
+                    "pressure_limit_n_per_cm2": l.map(|l| l.pressure_limit_n_per_cm2),
+                    "contact_energy_limit_j": l.map(|l| l.contact_energy_limit_j),
+                }),
+            );
+        }
+        for (i, pj) in setup.model.joints.iter().enumerate() {
+            let m = &r.joints[i];
+            joints.insert(
+                pj.name.clone(),
+                json!({
+                    "peak_interaction_torque_nm": m.peak_interaction_torque_nm,
+                    "peak_speed_rad_s": m.peak_speed_rad_s,
+                    "max_rom_excursion_rad": m.max_rom_excursion_rad,
+                }),
+            );
+        }
+    }
+    (Value::Object(cuffs), Value::Object(joints))
+}
+
+/// The printed safety table.
+pub fn table(scn: &Scenario, r: &SafetyReport) -> String {
+    let Some(setup) = &scn.patient else {
+        return String::new();
+    };
+    let mut s = format!(
+        "{:<12} {:>11} {:>11} {:>11} {:>14} {:>15} {:>13} {:>14}\n",
+        "cuff",
+        "peak F [N]",
+        "F limit [N]",
+        "rms F [N]",
+        "peak p [N/cm2]",
+        "contact E [J]",
+        "E limit [J]",
+        "transferred [J]"
+    );
+    for (c, cm) in setup.cuffs.iter().enumerate() {
+        let m = &r.cuffs[c];
+        let l = scn.safety.cuffs.get(c);
+        let or_na = |v: Option<f64>, p: usize| v.map_or("n/a".into(), |x| format!("{x:.p$}"));
+        s.push_str(&format!(
+            "{:<12} {:>11.3} {:>11} {:>11.3} {:>14.4} {:>15.4e} {:>13} {:>14.4e}\n",
+            cm.name,
+            m.peak_force_n,
+            or_na(l.map(|l| l.force_limit_n), 1),
+            m.rms_force_n,
+            m.peak_pressure_n_per_cm2,
+            m.peak_contact_energy_j,
+            or_na(l.map(|l| l.contact_energy_limit_j), 4),
+            m.transferred_energy_j,
+        ));
+    }
+    s.push_str(&format!(
+        "{:<12} {:>18} {:>16} {:>18}\n",
+        "patient", "peak tau_int [N.m]", "peak speed [r/s]", "ROM excursion [rad]"
+    ));
+    for (i, pj) in setup.model.joints.iter().enumerate() {
+        let m = &r.joints[i];
+        s.push_str(&format!(
+            "{:<12} {:>18.4} {:>16.4} {:>18.4}\n",
+            pj.name, m.peak_interaction_torque_nm, m.peak_speed_rad_s, m.max_rom_excursion_rad
+        ));
+    }
+    s.push_str(&verdict_line(r));
+    s
+}
+
+/// `verdict: PASS` or `verdict: FAIL: …` naming the first violation (or the divergence).
+pub fn verdict_line(r: &SafetyReport) -> String {
+    match (&r.divergence, r.first()) {
+        (_, None) => "verdict: PASS\n".into(),
+        (Some(d), _) => format!(
+            "verdict: FAIL: at t = {:.6} s {} = {:.4e}{}\n",
+            d.t_s,
+            d.what,
+            d.value,
+            r.violations
+                .first()
+                .map(|v| format!(
+                    " (earlier: {} = {:.4} > limit {:.4} at t = {:.4} s)",
+                    v.what, v.value, v.limit, v.t_s
+                ))
+                .unwrap_or_default()
+        ),
+        (None, Some(v)) => format!(
+            "verdict: FAIL: first violation at t = {:.4} s: {} = {:.4} > limit {:.4}\n",
+            v.t_s, v.what, v.value, v.limit
+        ),
+    }
+}
+
+/// How far the hand path of `log` strays from that of `reference` (the same patient
+/// unstrapped) at equal times: (max, RMS) of |x_hand − x_hand,ref|, m.
+pub fn path_deviation(log: &RunLog, reference: &RunLog) -> (f64, f64) {
+    let mut d = PathDeviation::new(&reference.hand_m);
+    for &h in &log.hand_m {
+        d.push(h);
+    }
+    d.finish()
+}
+
+/// [`path_deviation`] sample by sample as a run goes, against a reference hand path held in
+/// memory (three numbers per sample).
+#[derive(Debug, Clone)]
+pub struct PathDeviation<'a> {
+    reference: &'a [[f64; 3]],
+    k: usize,
+    max: f64,
+    sum_sq: f64,
+}
+
+impl<'a> PathDeviation<'a> {
+    /// Against `reference`, the hand position at each logged sample of the unstrapped run.
+    pub fn new(reference: &'a [[f64; 3]]) -> Self {
+        PathDeviation {
+            reference,
+            k: 0,
+            max: 0.0,
+            sum_sq: 0.0,
+        }
+    }
+
+    /// The hand position at the next logged sample (samples past the reference's end are
+    /// not compared).
+    pub fn push(&mut self, hand_m: [f64; 3]) {
+        if let Some(r) = self.reference.get(self.k) {
+            let d = (nalgebra::Vector3::from(hand_m) - nalgebra::Vector3::from(*r)).norm();
+            self.max = self.max.max(d);
+            self.sum_sq += d * d;
+            self.k += 1;
+        }
+    }
+
+    /// (max, RMS) over the samples compared, m; (0, 0) if none.
+    pub fn finish(&self) -> (f64, f64) {
+        if self.k == 0 {
+            return (0.0, 0.0);
+        }
+        (self.max, (self.sum_sq / self.k as f64).sqrt())
+    }
+}
+
+/// Whether the patient moves voluntarily (a reach), so that the transparency figures
+/// (deviation from the unassisted path) mean something.
+pub fn has_reach(scn: &Scenario) -> bool {
+    scn.patient.as_ref().is_some_and(|p| {
+        p.model
+            .behaviours
+            .iter()
+            .any(|b| matches!(b, crate::patient::Behaviour::Reach(_)))
+    })
+}
+
+/// The patient part of a summary: `verdict`, `cuffs`, `patient_joints` and, given the hand
+/// path deviation from an unassisted reference run ((max, RMS), m, see
+/// [`path_deviation`]), `transparency` (`hand_path_deviation_max_m`, `_rms_m`).
+pub fn patient_json(
+    scn: &Scenario,
+    report: &SafetyReport,
+    transparency: Option<(f64, f64)>,
+) -> serde_json::Map<String, Value> {
+    let mut m = serde_json::Map::new();
+    m.insert("verdict".into(), verdict_json(report));
+    let (cuffs, joints) = metrics_json(scn, report);
+    m.insert("cuffs".into(), cuffs);
+    m.insert("patient_joints".into(), joints);
+    if let Some((max, rms)) = transparency {
+        m.insert(
+            "transparency".into(),
+            json!({"hand_path_deviation_max_m": max, "hand_path_deviation_rms_m": rms}),
+        );
+    }
+    m
+}

@@ -1,0 +1,467 @@
+//! `svasim workprec`: work–precision of the stepping methods on a free arm — for each
+//! method and step, the largest joint-angle error over the run against an independent
+//! reference (recursive Newton–Euler + RK4 at a small step, [`crate::physics::reference`], sharing
+//! nothing with rapier), beside the wall time of the run. A benchmark: the figures depend
+//! on the machine and are printed and written, never asserted.
+
+use crate::format::plot::{Curve, Figure, Panel, Style};
+use crate::physics::reference::Dynamics;
+use crate::scenario::Scenario;
+use crate::sim::runner::{self, Logging};
+use crate::sim::stepping::Method;
+use anyhow::{bail, Context, Result};
+use serde_json::{json, Value};
+use std::path::Path;
+use std::time::Instant;
+
+/// One method at one step.
+#[derive(Debug, Clone)]
+pub struct Row {
+    /// The method's label (`euler`, `extrapolated-4`, `adaptive-1e-7`).
+    pub method: String,
+    /// The step, s.
+    pub dt_s: f64,
+    /// Largest |q − q_ref| over every joint and sample, rad.
+    pub max_error_rad: f64,
+    /// Median wall time of the run (recording off), s.
+    pub wall_s: f64,
+    /// Steps per second of wall time.
+    pub steps_per_s: f64,
+    /// Base substeps per step (the method's cost in rapier steps).
+    pub substeps_per_step: f64,
+    /// The run's own accumulated error estimate, rad.
+    pub estimate_rad: Option<f64>,
+    /// Why the run stopped, if it diverged (the row then has no error or time).
+    pub diverged: Option<String>,
+}
+
+/// The whole measurement.
+#[derive(Debug, Clone)]
+pub struct Report {
+    /// Scenario name.
+    pub scenario: String,
+    /// Moving joints.
+    pub joints: usize,
+    /// Simulated time, s.
+    pub duration_s: f64,
+    /// The reference's step, s.
+    pub reference_step_s: f64,
+    /// The reference against itself at twice its step: a bound on its own error, rad.
+    pub reference_self_error_rad: f64,
+    /// The rows, by method then step.
+    pub rows: Vec<Row>,
+}
+
+/// Parses `euler`, `extrapolated-K` and `adaptive-TOL`.
+pub fn parse_method(s: &str) -> Result<Method> {
+    if s == "euler" {
+        return Ok(Method::Euler);
+    }
+    if let Some(k) = s.strip_prefix("extrapolated-") {
+        let order: u32 = k.parse().with_context(|| format!("method '{s}': order"))?;
+        if !(2..=crate::sim::stepping::MAX_ORDER).contains(&order) {
+            bail!(
+                "method '{s}': order must be 2..={}",
+                crate::sim::stepping::MAX_ORDER
+            );
+        }
+        return Ok(Method::Extrapolated { order });
+    }
+    if let Some(t) = s.strip_prefix("adaptive-") {
+        let tolerance_rad: f64 = t
+            .parse()
+            .with_context(|| format!("method '{s}': tolerance"))?;
+        if !(tolerance_rad > 0.0 && tolerance_rad.is_finite()) {
+            bail!("method '{s}': the tolerance must be positive");
+        }
+        return Ok(Method::Adaptive {
+            tolerance_rad,
+            max_order: 6,
+        });
+    }
+    bail!("unknown method '{s}' (known: euler, extrapolated-K, adaptive-TOL)")
+}
+
+fn label(m: &Method) -> String {
+    match m {
+        Method::Euler => "euler".into(),
+        Method::Extrapolated { order } => format!("extrapolated-{order}"),
+        Method::Adaptive { tolerance_rad, .. } => format!("adaptive-{tolerance_rad:e}"),
+    }
+}
+
+/// Refuses what the reference does not model: it is the rigid arm alone.
+fn check_free_arm(scn: &Scenario) -> Result<()> {
+    if scn.patient.is_some() {
+        bail!("{}: workprec needs a free arm; this scenario has a patient (the reference models the rigid arm only)", scn.source.display());
+    }
+    for j in &scn.joints {
+        if j.actuator.kind() != crate::actuator::ActuatorKind::None
+            || j.friction_nm != 0.0
+            || !matches!(j.backdrive, crate::scenario::Backdrive::None)
+        {
+            bail!(
+                "{}: joint '{}' has an actuator, dry friction or a back-drive; workprec needs a free arm (the reference models the rigid arm and its viscous joint damping only)",
+                scn.source.display(),
+                j.name
+            );
+        }
+    }
+    Ok(())
+}
+
+/// The reference joint angles of `scn`'s free arm at every multiple of `grid_s` up to its
+/// duration, by RK4 at `grid_s / per` where `per` is the whole number of steps per grid
+/// interval nearest `grid_s / h` from above (so the reference lands on the grid exactly).
+pub fn reference(scn: &Scenario, grid_s: f64, h: f64) -> Vec<Vec<f64>> {
+    let per = (grid_s / h - 1e-9).ceil().max(1.0) as usize;
+    reference_per(scn, grid_s, per)
+}
+
+fn reference_per(scn: &Scenario, grid_s: f64, per: usize) -> Vec<Vec<f64>> {
+    let h = grid_s / per as f64;
+    let damping: Vec<f64> = scn.joints.iter().map(|j| j.damping_nms_per_rad).collect();
+    let d = Dynamics::new(&scn.robot, scn.gravity_m_s2, &damping);
+    let mut q: Vec<f64> = scn.joints.iter().map(|j| j.q0).collect();
+    let mut v: Vec<f64> = scn.joints.iter().map(|j| j.qd0).collect();
+    let tau = vec![0.0; q.len()];
+    let n = (scn.duration_s / grid_s).round() as usize;
+    let mut out = Vec::with_capacity(n + 1);
+    out.push(q.clone());
+    for _ in 0..n {
+        for _ in 0..per {
+            d.rk4_step(&mut q, &mut v, &tau, h);
+        }
+        out.push(q.clone());
+    }
+    out
+}
+
+/// Runs every method at every step; `repeat` timed runs each (the median is kept).
+pub fn measure(
+    scn: &Scenario,
+    methods: &[Method],
+    dts: &[f64],
+    reference_step_s: f64,
+    repeat: usize,
+) -> Result<Report> {
+    measure_with_progress(
+        scn,
+        methods,
+        dts,
+        reference_step_s,
+        repeat,
+        &crate::util::jobs::silent,
+    )
+}
+
+/// [`measure`], reporting `(runs done, total)` to `on_done`: the two reference solutions,
+/// then one per method × step (its error run and timed repetitions).
+pub fn measure_with_progress(
+    scn: &Scenario,
+    methods: &[Method],
+    dts: &[f64],
+    reference_step_s: f64,
+    repeat: usize,
+    on_done: crate::util::jobs::OnDone,
+) -> Result<Report> {
+    let total = 2 + methods.len() * dts.len();
+    check_free_arm(scn)?;
+    let grid = dts.iter().cloned().fold(f64::INFINITY, f64::min);
+    for &dt in dts {
+        let r = dt / grid;
+        if (r - r.round()).abs() > 1e-9 {
+            bail!("every step must be a multiple of the smallest ({grid} s); {dt} s is not");
+        }
+    }
+    // The reference against itself at (about) twice its step: RK4's error falls 16× per
+    // halving, so the difference bounds the reference's own error.
+    let per = (grid / reference_step_s - 1e-9).ceil().max(2.0) as usize;
+    let r1 = reference_per(scn, grid, per);
+    on_done(1, total);
+    let r2 = reference_per(scn, grid, per / 2);
+    on_done(2, total);
+    let reference_self_error_rad = r1
+        .iter()
+        .zip(&r2)
+        .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs()))
+        .fold(0.0, f64::max);
+    let mut rows = Vec::new();
+    for m in methods {
+        for &dt in dts {
+            // Every earlier (method, step) left exactly one row.
+            on_done(2 + rows.len(), total);
+            let mut s = scn.clone();
+            s.dt_s = dt;
+            s.substeps = 1;
+            s.stepping.method = *m;
+            let log = match runner::run(&s, Logging::Every(1)) {
+                Ok(log) => log,
+                // A step too long for the method is a result of the sweep, not its end.
+                Err(e @ runner::RunError::Diverged { .. }) => {
+                    rows.push(Row {
+                        method: label(m),
+                        dt_s: dt,
+                        max_error_rad: f64::INFINITY,
+                        wall_s: f64::NAN,
+                        steps_per_s: f64::NAN,
+                        substeps_per_step: f64::NAN,
+                        estimate_rad: None,
+                        diverged: Some(e.to_string()),
+                    });
+                    continue;
+                }
+                Err(e) => return Err(e.into()),
+            };
+            let every = (dt / grid).round() as usize;
+            let mut err: f64 = 0.0;
+            for (k, smp) in log.samples.iter().enumerate() {
+                let Some(q_ref) = r1.get(k * every) else {
+                    break;
+                };
+                for (j, js) in smp.iter().enumerate() {
+                    err = err.max((js.theta2_rad - q_ref[j]).abs());
+                }
+            }
+            // The timed runs measure the method alone: the Euler step's sampled estimate
+            // (two extra half steps on every tenth step by default) is turned off.
+            s.stepping.estimate_every_n_steps = 0;
+            let mut times = Vec::with_capacity(repeat);
+            for _ in 0..repeat.max(1) {
+                let t0 = Instant::now();
+                runner::run(&s, Logging::FinalOnly)?;
+                times.push(t0.elapsed().as_secs_f64());
+            }
+            times.sort_by(f64::total_cmp);
+            let wall_s = times[times.len() / 2];
+            let acc = log.accuracy.unwrap_or_default();
+            rows.push(Row {
+                method: label(m),
+                dt_s: dt,
+                max_error_rad: err,
+                wall_s,
+                steps_per_s: s.n_steps() as f64 / wall_s,
+                substeps_per_step: acc.base_substeps as f64 / acc.steps.max(1) as f64,
+                estimate_rad: acc.accumulated_rad(),
+                diverged: None,
+            });
+        }
+    }
+    on_done(total, total);
+    Ok(Report {
+        scenario: scn.name.clone(),
+        joints: scn.joints.len(),
+        duration_s: scn.duration_s,
+        reference_step_s,
+        reference_self_error_rad,
+        rows,
+    })
+}
+
+/// Wall time at which a method's error-vs-time curve crosses `target` rad, by log-log
+/// interpolation between the two rows that bracket it, with `true` when it is only an
+/// upper bound (the cheapest row is already below the target); `None` when no row reaches
+/// it. Rows need not be sorted.
+pub fn time_to_reach(rows: &[&Row], target: f64) -> Option<(f64, bool)> {
+    let mut pts: Vec<(f64, f64)> = rows
+        .iter()
+        .filter(|r| r.max_error_rad > 0.0 && r.max_error_rad.is_finite() && r.wall_s > 0.0)
+        .map(|r| (r.wall_s, r.max_error_rad))
+        .collect();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // The cheapest run that already meets the target, if any run is below it.
+    if let Some(i) = pts.iter().position(|p| p.1 <= target) {
+        let t = pts[i].0;
+        // Interpolate with the previous (cheaper, less accurate) point when there is one.
+        if i == 0 {
+            return Some((t, true));
+        }
+        let (t0, e0) = pts[i - 1];
+        let (t1, e1) = pts[i];
+        if e0 <= e1 {
+            return Some((t, false));
+        }
+        let f = (target.ln() - e0.ln()) / (e1.ln() - e0.ln());
+        return Some(((t0.ln() + f * (t1.ln() - t0.ln())).exp(), false));
+    }
+    None
+}
+
+impl Report {
+    fn methods(&self) -> Vec<&str> {
+        let mut m: Vec<&str> = Vec::new();
+        for r in &self.rows {
+            if !m.contains(&r.method.as_str()) {
+                m.push(&r.method);
+            }
+        }
+        m
+    }
+
+    fn of(&self, method: &str) -> Vec<&Row> {
+        self.rows.iter().filter(|r| r.method == method).collect()
+    }
+
+    /// The table, as markdown.
+    pub fn table(&self) -> String {
+        let mut s = format!(
+            "work–precision: {} ({} joints), {} s; reference RNEA + RK4 at {} s (self-check {:.1e} rad)\n\n",
+            self.scenario, self.joints, self.duration_s, self.reference_step_s, self.reference_self_error_rad
+        );
+        s += "| method | dt (s) | max error (rad) | own estimate (rad) | wall (s) | steps/s | substeps/step |\n|---|---|---|---|---|---|---|\n";
+        for r in &self.rows {
+            if r.diverged.is_some() {
+                s += &format!("| {} | {} | diverged | – | – | – | – |\n", r.method, r.dt_s);
+                continue;
+            }
+            s += &format!(
+                "| {} | {} | {:.3e} | {} | {:.4} | {:.0} | {:.1} |\n",
+                r.method,
+                r.dt_s,
+                r.max_error_rad,
+                r.estimate_rad.map_or("–".into(), |e| format!("{e:.2e}")),
+                r.wall_s,
+                r.steps_per_s,
+                r.substeps_per_step
+            );
+        }
+        s += "\n| method | wall time to reach 1e-3 rad (s) |\n|---|---|\n";
+        for m in self.methods() {
+            s += &format!(
+                "| {m} | {} |\n",
+                match time_to_reach(&self.of(m), 1e-3) {
+                    None => "not reached".into(),
+                    Some((t, true)) => format!("≤ {t:.4} (every row below)"),
+                    Some((t, false)) => format!("{t:.4}"),
+                }
+            );
+        }
+        s
+    }
+
+    /// The report as JSON (`rows` with `method`, `dt_s`, `max_error_rad`, `wall_s`,
+    /// `steps_per_s`, …, and `time_to_1e-3_rad_s` per method).
+    pub fn json(&self) -> Value {
+        let rows: Vec<Value> = self
+            .rows
+            .iter()
+            .map(|r| {
+                json!({
+                    "engine": "svasim",
+                    "method": r.method,
+                    "dt_s": r.dt_s,
+                    "max_error_rad": r.max_error_rad,
+                    "wall_s": r.wall_s,
+                    "steps_per_s": r.steps_per_s,
+                    "substeps_per_step": r.substeps_per_step,
+                    "estimate_rad": r.estimate_rad,
+                    "diverged": r.diverged,
+                })
+            })
+            .collect();
+        let reach: serde_json::Map<String, Value> = self
+            .methods()
+            .into_iter()
+            .map(|m| {
+                let v = time_to_reach(&self.of(m), 1e-3)
+                    .map(|(t, bound)| json!({"wall_s": t, "upper_bound": bound}));
+                (m.to_string(), json!(v))
+            })
+            .collect();
+        json!({
+            "scenario": self.scenario,
+            "joints": self.joints,
+            "duration_s": self.duration_s,
+            "reference": format!("recursive Newton–Euler + RK4 at {} s", self.reference_step_s),
+            "reference_self_error_rad": self.reference_self_error_rad,
+            "rows": rows,
+            "time_to_1e-3_rad_s": reach,
+        })
+    }
+
+    /// Error against wall time, log–log, one curve per method (the points are the steps).
+    pub fn figure(&self) -> Figure {
+        let series = self
+            .methods()
+            .into_iter()
+            .enumerate()
+            .map(|(i, m)| {
+                let mut pts: Vec<(f64, f64)> = self
+                    .of(m)
+                    .iter()
+                    .filter(|r| r.diverged.is_none())
+                    .map(|r| (r.wall_s, r.max_error_rad.max(1e-16)))
+                    .collect();
+                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                Curve {
+                    name: m.to_string(),
+                    points: pts,
+                    style: Style::Line,
+                    color: i,
+                }
+            })
+            .collect();
+        Figure {
+            width_px: 900,
+            panel_height_px: 600,
+            panels: vec![Panel {
+                title: format!(
+                    "work–precision, {} ({} joints, {} s): max joint-angle error vs wall time",
+                    self.scenario, self.joints, self.duration_s
+                ),
+                x_label: "wall time (s)".into(),
+                y_label: "max |q − q_ref| (rad)".into(),
+                log_x: true,
+                log_y: true,
+                series,
+            }],
+        }
+    }
+
+    /// Writes `DIR/<name>.workprec.{json,csv,png}` and returns their paths.
+    pub fn write(&self, dir: &Path) -> Result<Vec<std::path::PathBuf>> {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("{}: cannot create", dir.display()))?;
+        let file = |ext: &str| dir.join(format!("{}.workprec.{ext}", self.scenario));
+        let (json_p, csv_p, png_p) = (file("json"), file("csv"), file("png"));
+        crate::format::record::write_json(&json_p, &self.json())?;
+        let mut csv = String::from(
+            "method,dt_s,max_error_rad,estimate_rad,wall_s,steps_per_s,substeps_per_step\n",
+        );
+        for r in &self.rows {
+            csv += &format!(
+                "{},{},{},{},{},{},{}\n",
+                r.method,
+                r.dt_s,
+                r.max_error_rad,
+                r.estimate_rad.map_or(String::new(), |e| e.to_string()),
+                r.wall_s,
+                r.steps_per_s,
+                r.substeps_per_step
+            );
+        }
+        crate::format::record::write_text(&csv_p, &csv)?;
+        self.figure().write_png(&png_p)?;
+        Ok(vec![json_p, csv_p, png_p])
+    }
+
+    /// The reference trajectory as CSV (`t_s,<joint>…`, one row per `grid_s`) for other
+    /// engines (benches/mujoco_compare.py).
+    pub fn reference_csv(scn: &Scenario, grid_s: f64, h: f64) -> String {
+        let r = reference(scn, grid_s, h);
+        let mut s = String::from("t_s");
+        for j in &scn.joints {
+            s += ",";
+            s += &j.name;
+        }
+        s += "\n";
+        for (k, q) in r.iter().enumerate() {
+            s += &format!("{}", k as f64 * grid_s);
+            for v in q {
+                s += &format!(",{v:.17e}");
+            }
+            s += "\n";
+        }
+        s
+    }
+}

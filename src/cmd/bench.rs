@@ -1,0 +1,258 @@
+//! `svasim bench`: run time of shipped scenarios with recording off, at full rate, and
+//! decimated to 100 Hz. A benchmark, not a test: figures depend on the machine and are
+//! printed, never asserted.
+
+use crate::cmd::common::log_every;
+use crate::format::record::Viewer;
+use crate::model::PackagePath;
+use crate::report::RunFiles;
+use crate::scenario;
+use crate::sim::runner::{self, Logging};
+use anyhow::{Context, Result};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// The command line of `svasim bench`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// Scenarios to time.
+    #[arg(default_values = ["scenarios/thesis_step.toml", "scenarios/arm4_sva.toml", "scenarios/chain7_sva.toml"])]
+    pub scenarios: Vec<PathBuf>,
+    /// Repetitions per case (the median is reported).
+    #[arg(long, default_value_t = 5)]
+    pub repeat: usize,
+    /// Run each scenario for this long instead of its own duration_s (e.g. 60 for the
+    /// long-run figures).
+    #[arg(long, value_name = "S")]
+    pub duration_s: Option<f64>,
+}
+
+/// Runs the command: times every case, prints the table.
+pub fn exec(args: &Args, progress: super::progress::Progress) -> Result<std::process::ExitCode> {
+    let bar = progress.items("bench", 0, "runs");
+    let report = run(
+        &args.scenarios,
+        args.repeat.max(1),
+        args.duration_s,
+        &|d, n| bar.done(d, n),
+    )?;
+    drop(bar);
+    print!("{}", report.table());
+    Ok(std::process::ExitCode::SUCCESS)
+}
+
+/// What a case writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Recording {
+    /// Nothing: the final state only, in memory.
+    Off,
+    /// The `.rrd` at every step (geometry, poses, scalars).
+    RrdFull,
+    /// The `.rrd` at 100 Hz (`--log-hz 100`).
+    Rrd100Hz,
+    /// What `svasim run` writes by default: `.rrd` and `.csv` at every step.
+    RrdCsvFull,
+}
+
+impl Recording {
+    /// The label in the table.
+    pub fn label(self) -> &'static str {
+        match self {
+            Recording::Off => "off",
+            Recording::RrdFull => "rrd full",
+            Recording::Rrd100Hz => "rrd 100 Hz",
+            Recording::RrdCsvFull => "rrd+csv full",
+        }
+    }
+}
+
+/// One timed case.
+#[derive(Debug, Clone)]
+pub struct BenchCase {
+    /// Scenario name.
+    pub scenario: String,
+    /// Moving joints.
+    pub joints: usize,
+    /// What the case writes.
+    pub recording: Recording,
+    /// Steps per run.
+    pub steps: usize,
+    /// Samples logged per run.
+    pub samples: usize,
+    /// Median wall time per run, s.
+    pub median_s: f64,
+    /// Median wall time of the same scenario with recording off, s.
+    pub off_s: f64,
+    /// Mean CPU time per run of the whole process (rerun's writer threads included), s,
+    /// where the platform tells (Linux `/proc`).
+    pub cpu_s: Option<f64>,
+    /// Mean CPU time per run of the simulating thread alone, s: the critical path when
+    /// rerun's threads have a core of their own.
+    pub main_cpu_s: Option<f64>,
+}
+
+/// CPU time (user + system) of the process and of the calling thread, s, from Linux's
+/// `/proc` (in clock ticks of 10 ms, so it is summed over all repetitions).
+fn cpu_times() -> Option<(f64, f64)> {
+    let ticks = |path: &str| -> Option<f64> {
+        let text = std::fs::read_to_string(path).ok()?;
+        // Fields after the parenthesised command name; utime and stime are the 14th and
+        // 15th fields of the whole line.
+        let rest = &text[text.rfind(')')? + 2..];
+        let f: Vec<&str> = rest.split_whitespace().collect();
+        Some((f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?) / 100.0)
+    };
+    Some((ticks("/proc/self/stat")?, ticks("/proc/thread-self/stat")?))
+}
+
+impl BenchCase {
+    /// Steps per second at the median.
+    pub fn steps_per_s(&self) -> f64 {
+        self.steps as f64 / self.median_s
+    }
+
+    /// Extra run time over recording off, as a fraction.
+    pub fn overhead(&self) -> f64 {
+        self.median_s / self.off_s - 1.0
+    }
+}
+
+/// All cases of one `bench` call.
+#[derive(Debug, Clone)]
+pub struct BenchReport {
+    /// The cases, in order.
+    pub cases: Vec<BenchCase>,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Times each scenario `repeat` times in each [`Recording`] mode, run for `duration_s`
+/// instead of its own duration if given (files go to a temporary folder that is removed
+/// afterwards).
+/// Reports `(runs done, total)` to `on_done` after each timed run.
+pub fn run(
+    paths: &[PathBuf],
+    repeat: usize,
+    duration_s: Option<f64>,
+    on_done: crate::util::jobs::OnDone,
+) -> Result<BenchReport> {
+    let total = paths.len() * 4 * repeat;
+    if let Some(d) = duration_s {
+        if !(d.is_finite() && d > 0.0) {
+            anyhow::bail!("--duration-s: must be a positive number of seconds, got {d}");
+        }
+    }
+    let dir = std::env::temp_dir().join(format!("svasim-bench-{}", std::process::id()));
+    let mut cases = Vec::new();
+    for p in paths {
+        let mut scn = scenario::load(p)?;
+        if let Some(d) = duration_s {
+            scn.duration_s = d;
+        }
+        let (drawn, _) = scn.robot.resolve_visuals(&PackagePath::from_env(&[]));
+        let mut off_s = f64::NAN;
+        for recording in [
+            Recording::Off,
+            Recording::RrdFull,
+            Recording::Rrd100Hz,
+            Recording::RrdCsvFull,
+        ] {
+            let (every, csv) = match recording {
+                Recording::Off => (0, false),
+                Recording::RrdFull => (1, false),
+                Recording::Rrd100Hz => (log_every(100.0, scn.dt_s)?, false),
+                Recording::RrdCsvFull => (1, true),
+            };
+            let files = RunFiles::new(&dir, "bench", true, csv);
+            let mut times = Vec::with_capacity(repeat);
+            let mut samples = 1;
+            let cpu0 = cpu_times();
+            for _ in 0..repeat {
+                let t0 = Instant::now();
+                if recording == Recording::Off {
+                    std::hint::black_box(runner::run(&scn, Logging::FinalOnly)?);
+                } else {
+                    let (w, _) = super::run::run_to_files(
+                        &scn,
+                        &files,
+                        &drawn,
+                        Viewer::None,
+                        every,
+                        None,
+                        &|_| {},
+                    )?;
+                    samples = w.samples;
+                }
+                times.push(t0.elapsed().as_secs_f64());
+                on_done(cases.len() * repeat + times.len(), total);
+            }
+            let cpu = cpu_times()
+                .zip(cpu0)
+                .map(|(b, a)| ((b.0 - a.0) / repeat as f64, (b.1 - a.1) / repeat as f64));
+            let median_s = median(times);
+            if recording == Recording::Off {
+                off_s = median_s;
+            }
+            cases.push(BenchCase {
+                scenario: scn.name.clone(),
+                joints: scn.joints.len(),
+                recording,
+                steps: scn.n_steps(),
+                samples,
+                median_s,
+                off_s,
+                cpu_s: cpu.map(|c| c.0),
+                main_cpu_s: cpu.map(|c| c.1),
+            });
+        }
+    }
+    if dir.exists() {
+        std::fs::remove_dir_all(&dir)
+            .with_context(|| format!("{}: cannot clean up", dir.display()))?;
+    }
+    Ok(BenchReport { cases })
+}
+
+impl BenchReport {
+    /// The printed table.
+    pub fn table(&self) -> String {
+        let mut s = format!(
+            "{:<12} {:>6} {:>13} {:>7} {:>8} {:>10} {:>8} {:>9} {:>7} {:>11}\n",
+            "scenario",
+            "joints",
+            "recording",
+            "steps",
+            "samples",
+            "median s",
+            "µs/step",
+            "overhead",
+            "cpu s",
+            "main cpu s"
+        );
+        let opt = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.3}"));
+        for c in &self.cases {
+            s.push_str(&format!(
+                "{:<12} {:>6} {:>13} {:>7} {:>8} {:>10.4} {:>8.2} {:>8.1}% {:>7} {:>11}\n",
+                c.scenario,
+                c.joints,
+                c.recording.label(),
+                c.steps,
+                c.samples,
+                c.median_s,
+                1e6 / c.steps_per_s(),
+                100.0 * c.overhead(),
+                opt(c.cpu_s),
+                opt(c.main_cpu_s)
+            ));
+        }
+        s.push_str(
+            "overhead: median wall time over recording off. cpu s: mean CPU per run, all \
+             threads (the recording is encoded and written on threads of its own); main cpu \
+             s: the simulating thread alone.\n",
+        );
+        s
+    }
+}

@@ -1,0 +1,85 @@
+//! `svasim check`: validate URDF and scenario files without running them.
+
+use super::common::MeshArgs;
+use crate::analysis::sweep;
+use crate::model::load_urdf;
+use crate::scenario;
+use anyhow::Result;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// The command line of `svasim check`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// Files to check.
+    #[arg(required = true)]
+    pub files: Vec<PathBuf>,
+    /// Mesh search path and strictness.
+    #[command(flatten)]
+    pub meshes: MeshArgs,
+}
+
+/// Runs the command: every file is checked, each failure reported, the status failing if
+/// any did.
+pub fn exec(args: &Args) -> ExitCode {
+    let (files, meshes) = (&args.files, &args.meshes);
+    let mut failed = false;
+    for f in files {
+        let is_urdf = f
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("urdf"));
+        let outcome: Result<String> = if is_urdf {
+            load_urdf(f)
+                .map_err(anyhow::Error::from)
+                .and_then(|m| meshes.visuals(&m).map(|_| m.joint_table()))
+        } else {
+            check_scenario(f, meshes)
+        };
+        match outcome {
+            Ok(text) => {
+                println!("ok: {}", f.display());
+                print!("{text}");
+            }
+            Err(e) => {
+                failed = true;
+                eprintln!("error: {e:#}");
+            }
+        }
+    }
+    if failed {
+        ExitCode::FAILURE
+    } else {
+        ExitCode::SUCCESS
+    }
+}
+
+fn check_scenario(path: &Path, meshes: &MeshArgs) -> Result<String> {
+    let scn = scenario::load(path)?;
+    meshes.visuals(&scn.robot)?;
+    let mut s = format!(
+        "scenario '{}': robot {} ({} moving joints), {} s at dt = {} s × {} substep(s)\n",
+        scn.name,
+        scn.robot.source.display(),
+        scn.joints.len(),
+        scn.duration_s,
+        scn.dt_s,
+        scn.substeps
+    );
+    for j in &scn.joints {
+        s.push_str(&format!(
+            "  {:<16} actuator {:<5} damping {:.4e} N·m·s/rad  command {:?}\n",
+            j.name,
+            j.actuator.kind_name(),
+            j.damping_nms_per_rad,
+            j.command.file()
+        ));
+    }
+    if scn.sweep.is_some() {
+        let (_, points) = sweep::expand(path)?;
+        s.push_str(&format!(
+            "  sweep: {} grid points, all valid\n",
+            points.len()
+        ));
+    }
+    Ok(s)
+}

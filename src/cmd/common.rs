@@ -1,0 +1,147 @@
+//! What every command shares at the edge: the logging interval from a rate, the output
+//! folder made ready before a run, mesh lookup, the exit status of runs that diverged, and
+//! the typed parsers of list arguments.
+
+use crate::actuator::ActuatorKind;
+use crate::analysis::outcome::RunOutcome;
+use crate::model::{ArmModel, DrawnVisual, PackagePath};
+use crate::report::RunFiles;
+use crate::scenario::Scenario;
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// Steps between logged samples for a logging rate of `hz` at step `dt_s`.
+pub fn log_every(hz: f64, dt_s: f64) -> Result<usize> {
+    if !(hz.is_finite() && hz > 0.0) {
+        bail!("--log-hz: must be a positive number of Hz, got {hz}");
+    }
+    Ok(((1.0 / (hz * dt_s)).round() as usize).max(1))
+}
+
+/// Fails early, before a run, when the output folder cannot be created.
+pub fn prepare_out_dir(out: &Path) -> Result<()> {
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
+    if !out.is_dir() {
+        bail!("{}: the output path is not a folder", out.display());
+    }
+    Ok(())
+}
+
+/// Where meshes are looked for, and what a missing one means.
+#[derive(Debug, Clone, Args)]
+pub struct MeshArgs {
+    /// A folder searched for `package://NAME/…` meshes (a package is a folder named NAME or
+    /// holding a package.xml naming it); may be repeated; searched before ROS_PACKAGE_PATH.
+    #[arg(long = "package-path", value_name = "DIR")]
+    pub package_path: Vec<PathBuf>,
+    /// Make a mesh that cannot be found or read an error instead of a warning.
+    #[arg(long)]
+    pub strict: bool,
+}
+
+impl MeshArgs {
+    /// Resolves the visuals of `model`: prints a warning per unusable mesh, or fails on the
+    /// first one under `--strict`.
+    pub fn visuals(&self, model: &ArmModel) -> Result<Vec<Vec<DrawnVisual>>> {
+        let (drawn, warnings) = model.resolve_visuals(&PackagePath::from_env(&self.package_path));
+        if let (true, Some(w)) = (self.strict, warnings.first()) {
+            bail!(
+                "{}: link '{}' visual {}: mesh '{}' {} (--strict)",
+                w.urdf.display(),
+                w.link,
+                w.visual,
+                w.problem.uri,
+                w.problem.reason
+            );
+        }
+        for w in &warnings {
+            eprintln!("warning: {w}");
+        }
+        Ok(drawn)
+    }
+}
+
+/// One actuator kind of a comma-separated `--actuators` list (sva, stiff, sea, ideal, none).
+pub fn actuator_kind(name: &str) -> Result<ActuatorKind, String> {
+    ActuatorKind::from_name(name.trim())
+        .ok_or_else(|| format!("unknown actuator '{name}' (known: sva, stiff, sea, ideal, none)"))
+}
+
+/// The `--actuators` list checked as a whole: at least one, none twice.
+pub fn distinct_kinds(kinds: &[ActuatorKind]) -> Result<()> {
+    if kinds.is_empty() {
+        bail!("--actuators: name at least one actuator");
+    }
+    for (i, k) in kinds.iter().enumerate() {
+        if kinds[..i].contains(k) {
+            bail!("--actuators: '{}' given twice", k.name());
+        }
+    }
+    Ok(())
+}
+
+/// A positive, finite number of seconds (one element of `--dts`).
+pub fn positive_seconds(s: &str) -> Result<f64, String> {
+    s.trim()
+        .parse::<f64>()
+        .ok()
+        .filter(|v| *v > 0.0 && v.is_finite())
+        .ok_or_else(|| format!("'{s}' is not a positive number of seconds"))
+}
+
+/// Exit status of a run that could not be judged completely: one of its simulations
+/// diverged (its files were written up to the divergence and say `"complete": false`).
+pub const EXIT_DIVERGED: u8 = 3;
+
+/// `EXIT_DIVERGED` when any outcome diverged (and a line on standard error saying so),
+/// else success: a FAIL verdict is a result, not an error.
+pub fn exit_for(scn: &Scenario, outcomes: &[RunOutcome]) -> ExitCode {
+    let diverged: Vec<_> = outcomes
+        .iter()
+        .filter_map(|o| o.divergence.as_ref())
+        .collect();
+    if diverged.is_empty() {
+        return ExitCode::SUCCESS;
+    }
+    for d in diverged {
+        eprintln!(
+            "error: {}: the simulation diverged at t = {:.6} s: {} = {:.4e} (verdict FAIL; outputs written up to there, marked \"complete\": false; check the parameters and the initial state, or try a smaller integration.dt_s)",
+            scn.source.display(),
+            d.t_s,
+            d.what,
+            d.value
+        );
+    }
+    ExitCode::from(EXIT_DIVERGED)
+}
+
+/// Lists the files a run wrote (the summary last, as it was written).
+pub fn print_written(files: &RunFiles) {
+    for p in [&files.rrd, &files.csv].into_iter().flatten() {
+        println!("wrote {}", p.display());
+    }
+    println!("wrote {}", files.summary.display());
+}
+
+/// `run` and `compare` apply the open-loop command; a closed-loop controller would be
+/// silently skipped there, so it is refused with a pointer to `drive`.
+pub fn refuse_closed_loop(scn: &Scenario, command: &str) -> Result<()> {
+    use crate::control::ControllerSpec;
+    if let Some(js) = scn.joints.iter().find(|j| {
+        matches!(
+            j.controller,
+            ControllerSpec::Torque { .. } | ControllerSpec::Impedance { .. }
+        )
+    }) {
+        bail!(
+            "{}: joints.{}.controller: `svasim {command}` applies the open-loop command only; run this closed-loop controller with `svasim drive {} --driver sim`",
+            scn.source.display(),
+            js.name,
+            scn.source.display()
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,88 @@
+//! The command line: one file per subcommand, each with its typed clap `Args` and its
+//! `exec`. Everything that prints or writes files for a user is here or in
+//! [`crate::report`]; orchestration of runs into files (reference runs, the streaming
+//! writer around a run) lives here too, so the layers below stay free of I/O policy.
+
+pub mod bench;
+pub mod check;
+pub mod common;
+pub mod compare;
+pub mod drive;
+pub mod fake_drive;
+pub mod identify;
+pub mod impedance;
+pub mod progress;
+pub mod run;
+pub mod sweep;
+pub mod workprec;
+
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+pub use common::{log_every, EXIT_DIVERGED};
+use std::process::ExitCode;
+
+/// svasim: simulate rehabilitation arms driven by series viscous actuators.
+#[derive(Debug, Parser)]
+#[command(name = "svasim", version, about)]
+pub struct Cli {
+    /// No progress bars on standard error (they are only drawn when it is a terminal).
+    #[arg(long, global = true)]
+    pub quiet: bool,
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run a scenario: writes DIR/<name>.rrd, DIR/<name>.csv and DIR/<name>.summary.json,
+    /// and prints the steady state beside the thesis's closed form.
+    Run(run::Args),
+    /// Run the parameter grid declared in a scenario's [sweep]; writes
+    /// DIR/<name>.sweep.csv and DIR/<name>.sweep.json.
+    Sweep(sweep::Args),
+    /// Run a scenario once per actuator kind (every actuated joint swapped, all else
+    /// equal); writes DIR/<name>.rrd (variants under <actuator>/…), DIR/<name>.<actuator>.csv
+    /// and DIR/<name>.compare.json, and prints the metrics side by side.
+    Compare(compare::Args),
+    /// Measure the output impedance Z = τ/ω at a joint by back-driving it in simulation
+    /// (sinusoids, or constant speeds with --mode speed); writes a CSV, a Bode plot (PNG
+    /// and SVG) and prints the table beside the closed form.
+    Impedance(impedance::Args),
+    /// Validate URDF (.urdf) and scenario (.toml) files without running them.
+    Check(check::Args),
+    /// Run the scenario's controllers against a driver (sim, mock, replay:LOG.csv,
+    /// udp://HOST:PORT) through the limits and watchdog; writes
+    /// DIR/<name>.drive-<driver>.rrd, .csv and .summary.json.
+    Drive(drive::Args),
+    /// Act as a drive on UDP (the svasim drive protocol), simulating the scenario's arm:
+    /// for testing `drive --driver udp://…` without hardware.
+    FakeDrive(fake_drive::Args),
+    /// Identify a damper from a rig log (thesis section 3.2, Tables 2 and 3) with linear,
+    /// Coulomb + viscous and power-law fits; writes DIR/<log>.identify.json and .png.
+    Identify(identify::Args),
+    /// Measure run time with recording off, at full rate, at 100 Hz, and with .rrd + .csv.
+    Bench(bench::Args),
+    /// Work–precision of the stepping methods on a free arm (no actuators or patient):
+    /// max joint-angle error against an independent reference (recursive Newton–Euler +
+    /// RK4) vs wall time, per method and step; writes DIR/<name>.workprec.{json,csv,png}.
+    Workprec(workprec::Args),
+}
+
+/// Runs the parsed command line.
+pub fn main(cli: Cli) -> Result<ExitCode> {
+    let progress = progress::Progress::new(cli.quiet);
+    match &cli.command {
+        Command::Run(a) => run::exec(a, progress),
+        Command::Sweep(a) => sweep::exec(a, progress),
+        Command::Compare(a) => compare::exec(a, progress),
+        Command::Impedance(a) => impedance::exec(a, progress),
+        Command::Check(a) => Ok(check::exec(a)),
+        Command::Drive(a) => drive::exec(a),
+        Command::FakeDrive(a) => fake_drive::exec(a),
+        Command::Identify(a) => identify::exec(a),
+        Command::Bench(a) => bench::exec(a, progress),
+        Command::Workprec(a) => workprec::exec(a, progress),
+    }
+}

@@ -1,0 +1,38 @@
+//! `svasim sweep`: the parameter grid of a scenario's `[sweep]`, one run per point.
+
+use super::common::{self, prepare_out_dir};
+use super::progress::Progress;
+use crate::analysis::sweep;
+use crate::format::record;
+use anyhow::Result;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// The command line of `svasim sweep`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// The scenario file (TOML) with a [sweep] table.
+    pub scenario: PathBuf,
+    /// Output folder.
+    #[arg(long, default_value = "runs")]
+    pub out: PathBuf,
+}
+
+/// Runs the command.
+pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
+    let (path, out) = (args.scenario.as_path(), args.out.as_path());
+    // Resolve the whole grid before creating anything, so a bad point costs no run.
+    let (base, points) = sweep::expand(path)?;
+    prepare_out_dir(out)?;
+    let bar = progress.items("sweep", points.len(), "points");
+    let result = sweep::run_with_progress(path, &|d, n| bar.done(d, n))?;
+    drop(bar);
+    print!("{}", result.table());
+    let csv = out.join(format!("{}.sweep.csv", result.name));
+    let json = out.join(format!("{}.sweep.json", result.name));
+    record::write_text(&csv, &result.csv())?;
+    record::write_json(&json, &result.json())?;
+    println!("wrote {}\nwrote {}", csv.display(), json.display());
+    let outcomes: Vec<_> = result.points.iter().map(|p| p.outcome.clone()).collect();
+    Ok(common::exit_for(&base, &outcomes))
+}

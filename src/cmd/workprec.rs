@@ -1,0 +1,94 @@
+//! `svasim workprec`: error against an independent reference vs wall time, per stepping
+//! method and step.
+
+use super::common;
+use super::progress::Progress;
+use crate::analysis::workprec;
+use crate::format::record;
+use crate::scenario;
+use crate::sim::stepping::Method;
+use anyhow::Result;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// A stepping method of `--methods`, for clap.
+fn method(s: &str) -> Result<Method, String> {
+    workprec::parse_method(s.trim()).map_err(|e| format!("{e:#}"))
+}
+
+/// The command line of `svasim workprec`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// The scenario file (TOML) of a free arm, e.g. scenarios/chain7_release.toml.
+    pub scenario: PathBuf,
+    /// Comma-separated methods: euler, extrapolated-K (K = 2..8), adaptive-TOL.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_parser = method,
+        default_value = "euler,extrapolated-2,extrapolated-4,extrapolated-6,adaptive-1e-8"
+    )]
+    pub methods: Vec<Method>,
+    /// Comma-separated steps, s (each a multiple of the smallest).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_parser = common::positive_seconds,
+        default_value = "0.008,0.004,0.002,0.001,0.0005,0.00025"
+    )]
+    pub dts: Vec<f64>,
+    /// The reference's RK4 step, s.
+    #[arg(long, default_value_t = 1e-5)]
+    pub reference_step_s: f64,
+    /// Timed repetitions per row (the median is reported).
+    #[arg(long, default_value_t = 3)]
+    pub repeat: usize,
+    /// Output folder.
+    #[arg(long, default_value = "runs")]
+    pub out: PathBuf,
+    /// Also write the report's JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Only write the reference trajectory (CSV, one row per ms) here and stop.
+    #[arg(long)]
+    pub export_reference: Option<PathBuf>,
+}
+
+/// Runs the command.
+pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
+    let (reference_step_s, out) = (args.reference_step_s, args.out.as_path());
+    let scn = scenario::load(&args.scenario)?;
+    if !(reference_step_s > 0.0 && reference_step_s.is_finite()) {
+        anyhow::bail!("--reference-step-s must be positive, not {reference_step_s}");
+    }
+    if let Some(p) = &args.export_reference {
+        let text = workprec::Report::reference_csv(&scn, 1e-3, reference_step_s);
+        record::write_text(p, &text)?;
+        println!(
+            "reference trajectory (RNEA + RK4 at {reference_step_s} s, every 1 ms) written to {}",
+            p.display()
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
+    let (methods, dts) = (&args.methods, &args.dts);
+    let bar = progress.items("workprec", 2 + methods.len() * dts.len(), "runs");
+    let report = workprec::measure_with_progress(
+        &scn,
+        methods,
+        dts,
+        reference_step_s,
+        args.repeat,
+        &|d, n| bar.done(d, n),
+    )?;
+    drop(bar);
+    print!("{}", report.table());
+    for p in report.write(out)? {
+        println!("wrote {}", p.display());
+    }
+    if let Some(p) = &args.json {
+        let text = serde_json::to_string_pretty(&report.json())?;
+        record::write_text(p, &text)?;
+        println!("wrote {}", p.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,424 @@
+//! The control loop of `svasim drive`: read → control → write → record, once per control
+//! period, against any [`Driver`].
+//!
+//! The loop knows nothing of the hardware behind the driver: the simulator and a replayed
+//! log advance in `write` (as fast as possible), a udp drive paces the loop on its own
+//! clock (real time). The safety layer, when the driver is wrapped in one, trips inside
+//! `read` and overrides the commands in `write` of the same period. The session guard
+//! deactivates the driver on every exit path.
+
+use crate::control::{ControllerSpec, JointControlState, JointControllers};
+use crate::hw::mock::{MockFaults, MockHardware};
+use crate::hw::replay::ReplayHardware;
+use crate::hw::safety::{SafetyConfig, SafetyLayer};
+use crate::hw::simulated::{SimHardware, SimSensors};
+use crate::hw::udp::{UdpConfig, UdpHardware};
+use crate::hw::{
+    Driver, DriverError, DriverSpec, Hardware, JointCommand, Measurement, SafetyEvent,
+};
+use crate::scenario::Scenario;
+use crate::sim::runner::JointSample;
+use serde_json::{json, Value};
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+/// One logged period of one joint.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DriveSample {
+    /// The measurement read this period.
+    pub measured: crate::hw::JointMeasurement,
+    /// The controller's command (before the safety layer).
+    pub command: JointCommand,
+    /// What the hardware was sent (after limits and the safe state).
+    pub written: JointCommand,
+    /// The controller's estimates and target.
+    pub control: JointControlState,
+    /// The simulated truth, if the hardware has one.
+    pub truth: Option<JointSample>,
+}
+
+/// Everything one drive run logged.
+#[derive(Debug, Clone, Default)]
+pub struct DriveLog {
+    /// Joint names.
+    pub joint_names: Vec<String>,
+    /// Drive time of each period's measurement, s.
+    pub times_s: Vec<f64>,
+    /// Whether each period's measurement was fresh.
+    pub fresh: Vec<bool>,
+    /// `samples[k][j]`: period k, joint j.
+    pub samples: Vec<Vec<DriveSample>>,
+    /// Periods run.
+    pub periods: usize,
+    /// Safety events in order.
+    pub events: Vec<SafetyEvent>,
+    /// The driver's report (counters, replay errors, safety summary).
+    pub report: Value,
+    /// Whether the loop ended early on Ctrl-C.
+    pub interrupted: bool,
+}
+
+/// Why a drive run stopped with an error.
+#[derive(Debug, thiserror::Error)]
+pub enum DriveError {
+    /// The driver failed; the driver was deactivated (motors shorted) before returning.
+    #[error("{0}")]
+    Driver(#[from] DriverError),
+}
+
+/// The controller specs of a scenario, one per joint.
+pub fn controller_specs(scn: &Scenario) -> Vec<ControllerSpec> {
+    scn.joints.iter().map(|j| j.controller.clone()).collect()
+}
+
+/// Runs `law` against `driver` for `periods` control periods (fewer if the hardware is
+/// bounded, e.g. a log, or on Ctrl-C): configure → activate → loop → deactivate.
+///
+/// On an error mid-run the session guard deactivates the driver (safe state, release)
+/// before the error is returned; the log up to the error is lost with it, as a failed run
+/// must not look complete.
+pub fn run(
+    driver: &mut Driver,
+    law: &mut JointControllers,
+    periods: usize,
+) -> Result<DriveLog, DriveError> {
+    driver.configure()?;
+    let names = driver.hardware().joint_names();
+    let periods = driver
+        .hardware()
+        .periods_available()
+        .map_or(periods, |p| p.min(periods));
+    let mut log = DriveLog {
+        joint_names: names.clone(),
+        ..Default::default()
+    };
+    log.times_s.reserve(periods);
+    log.samples.reserve(periods);
+    let mut session = driver.activate()?;
+    for _ in 0..periods {
+        let m: Measurement = session.read()?;
+        let commands = law.update(&m);
+        let truth = session.hardware().truth();
+        session.write(&commands)?;
+        let written = session
+            .hardware()
+            .last_written()
+            .unwrap_or_else(|| commands.clone());
+        log.times_s.push(m.t_s);
+        log.fresh.push(m.fresh);
+        log.samples.push(
+            (0..names.len())
+                .map(|j| DriveSample {
+                    measured: m.joints[j],
+                    command: commands[j],
+                    written: written[j],
+                    control: law.state(j),
+                    truth: truth.as_ref().map(|t| t[j]),
+                })
+                .collect(),
+        );
+        log.periods += 1;
+        if session.hardware().stop_requested() {
+            log.interrupted = true;
+            break;
+        }
+    }
+    log.events = session.hardware().safety_events();
+    session.deactivate()?;
+    log.report = driver.hardware().report();
+    Ok(log)
+}
+
+/// How `svasim drive` builds its driver.
+#[derive(Debug, Clone)]
+pub struct DriveOptions {
+    /// Which hardware.
+    pub spec: DriverSpec,
+    /// Udp: local address to bind (default 127.0.0.1, any port).
+    pub bind: Option<std::net::SocketAddr>,
+    /// Replay: the torque-gage calibration table (default `<LOG>.calibration.csv` if present).
+    pub calibration: Option<std::path::PathBuf>,
+    /// Ctrl-C flag for the safety layer.
+    pub interrupt: Option<Arc<AtomicBool>>,
+}
+
+/// The safety layer's settings from a scenario.
+pub fn safety_config(scn: &Scenario) -> SafetyConfig {
+    SafetyConfig {
+        joints: scn.joints.iter().map(|j| j.limits).collect(),
+        watchdog_missed_periods: scn.drive.watchdog_missed_periods,
+        estimator_bandwidth_hz: scn.drive.estimator_bandwidth_hz,
+    }
+}
+
+/// The sim driver's sensors from a scenario.
+pub fn sim_sensors(scn: &Scenario) -> SimSensors {
+    SimSensors {
+        encoder_counts_per_rev: scn.drive.encoder_counts_per_rev,
+        gage_noise_nm: scn.drive.gage_noise_nm,
+        noise_seed: scn.drive.noise_seed,
+    }
+}
+
+/// The hardware `opts` names for `scn`, without the safety layer.
+pub fn build_hardware(
+    scn: &Scenario,
+    opts: &DriveOptions,
+) -> Result<Box<dyn Hardware>, DriverError> {
+    let names: Vec<String> = scn.joints.iter().map(|j| j.name.clone()).collect();
+    Ok(match &opts.spec {
+        DriverSpec::Sim => Box::new(SimHardware::new(scn.clone(), sim_sensors(scn))),
+        DriverSpec::Mock => Box::new(
+            MockHardware::new(
+                names,
+                scn.dt_s,
+                scn.drive.mock_rad_s_per_v,
+                MockFaults::default(),
+            )
+            .0,
+        ),
+        DriverSpec::Replay(log) => Box::new(ReplayHardware::open(
+            scn.clone(),
+            log,
+            opts.calibration.as_deref(),
+        )?),
+        DriverSpec::Udp(peer) => Box::new(UdpHardware::new(UdpConfig {
+            peer: *peer,
+            bind: opts.bind.unwrap_or_else(|| ([127, 0, 0, 1], 0).into()),
+            period_s: scn.dt_s,
+            stale_after_periods: scn.drive.stale_after_periods,
+            joint_names: names,
+        })),
+    })
+}
+
+/// `svasim drive` runs each joint's `[joints.NAME.controller]` against the robot alone;
+/// a scenario with `[patient]`, `[[cuffs]]` or a robot `[controller]` would lose them (the
+/// joints open loop at 0 V, no patient, no verdict), so it is refused, naming what would be
+/// dropped.
+pub fn refuse_dropped_sections(scn: &Scenario) -> Result<(), DriverError> {
+    let mut dropped = Vec::new();
+    if let Some(p) = &scn.patient {
+        dropped.push("[patient]");
+        if !p.cuffs.is_empty() {
+            dropped.push("[[cuffs]]");
+        }
+    }
+    if scn.controller.is_some() {
+        dropped.push("[controller]");
+    }
+    if dropped.is_empty() {
+        return Ok(());
+    }
+    Err(DriverError::Scenario(format!(
+        "{}: {}: svasim drive does not run the patient, the cuffs or the robot [controller] (only each joint's [joints.NAME.controller]), so it would drive the arm without them and give no verdict; use svasim run",
+        scn.source.display(),
+        dropped.join(", ")
+    )))
+}
+
+/// The driver `opts` names for `scn`, wrapped in the scenario's safety layer; refuses a
+/// scenario whose patient, cuffs or robot controller it would drop
+/// ([`refuse_dropped_sections`]).
+pub fn build_driver(scn: &Scenario, opts: &DriveOptions) -> Result<Driver, DriverError> {
+    refuse_dropped_sections(scn)?;
+    let hw = build_hardware(scn, opts)?;
+    Ok(Driver::new(Box::new(SafetyLayer::new(
+        hw,
+        safety_config(scn),
+        opts.interrupt.clone(),
+    ))))
+}
+
+/// Rise time, overshoot and steady error of a step response.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct StepMetrics {
+    /// Step size (final minus initial target), in the signal's unit.
+    pub step: f64,
+    /// 10 % → 90 % rise time, s (NaN if it never gets there).
+    pub rise_time_s: f64,
+    /// Peak beyond the final target, % of the step (0 if none).
+    pub overshoot_percent: f64,
+    /// Mean error over the last 10 % of the run, in the signal's unit.
+    pub steady_error: f64,
+}
+
+/// The step metrics of `y` (sampled at `t`) for a step from `y0` to `y1` at `t_step`.
+pub fn step_metrics(t: &[f64], y: &[f64], t_step: f64, y0: f64, y1: f64) -> StepMetrics {
+    let step = y1 - y0;
+    let frac = |v: f64| (v - y0) / step;
+    let after: Vec<(f64, f64)> = t
+        .iter()
+        .zip(y)
+        .filter(|(&tt, _)| tt >= t_step)
+        .map(|(&tt, &v)| (tt, v))
+        .collect();
+    let cross = |level: f64| after.iter().find(|(_, v)| frac(*v) >= level).map(|p| p.0);
+    let rise_time_s = match (cross(0.1), cross(0.9)) {
+        (Some(a), Some(b)) => b - a,
+        _ => f64::NAN,
+    };
+    let peak = after.iter().map(|(_, v)| frac(*v)).fold(f64::MIN, f64::max);
+    let tail = &after[after.len() - (after.len() / 10).max(1)..];
+    let steady_error = tail.iter().map(|(_, v)| v - y1).sum::<f64>() / tail.len() as f64;
+    StepMetrics {
+        step,
+        rise_time_s,
+        overshoot_percent: (100.0 * (peak - 1.0)).max(0.0),
+        steady_error,
+    }
+}
+
+/// The largest |τ̂ − τ| over the samples from `t_from` on, and the RMS over the same span,
+/// for joint `j` of a log with simulated truth (N·m); `None` without truth.
+pub fn estimate_error(log: &DriveLog, j: usize, t_from: f64) -> Option<(f64, f64)> {
+    let mut max = 0.0f64;
+    let mut sq = 0.0;
+    let mut n = 0usize;
+    for (t, s) in log.times_s.iter().zip(&log.samples) {
+        if *t < t_from {
+            continue;
+        }
+        let e = s[j].control.tau_nm - s[j].truth?.tau_nm;
+        max = max.max(e.abs());
+        sq += e * e;
+        n += 1;
+    }
+    (n > 0).then(|| (max, (sq / n as f64).sqrt()))
+}
+
+/// The drive summary: settings, per joint the controller and (for a torque step) its
+/// step metrics and estimate error, the driver's report and the safety events.
+pub fn summary_json(scn: &Scenario, opts: &DriveOptions, log: &DriveLog, wall_s: f64) -> Value {
+    let mut joints = serde_json::Map::new();
+    for (j, js) in scn.joints.iter().enumerate() {
+        let mut entry = json!({"controller": js.controller.kind_name()});
+        if let ControllerSpec::Torque { target_nm, .. } = &js.controller {
+            if let crate::signal::profile::ProfileFile::Step {
+                before: before_v,
+                after: after_v,
+                at_s,
+            } = target_nm.file()
+            {
+                let tau: Vec<f64> = log
+                    .samples
+                    .iter()
+                    .map(|s| s[j].truth.map_or(s[j].control.tau_nm, |t| t.tau_nm))
+                    .collect();
+                let t0 = log.times_s.first().copied().unwrap_or(0.0);
+                let t: Vec<f64> = log.times_s.iter().map(|t| t - t0).collect();
+                if !t.is_empty() {
+                    let m = step_metrics(&t, &tau, *at_s, *before_v, *after_v);
+                    entry["torque_step"] = json!(m);
+                    entry["torque_step"]["measured_by"] =
+                        json!(if log.samples[0][j].truth.is_some() {
+                            "simulated truth"
+                        } else {
+                            "the controller's estimate"
+                        });
+                }
+            }
+        }
+        if let Some((max, rms)) = estimate_error(log, j, 0.0) {
+            entry["estimate_error_nm"] = json!({"max": max, "rms": rms});
+        }
+        joints.insert(js.name.clone(), entry);
+    }
+    json!({
+        "scenario": scn.source.display().to_string(),
+        "name": scn.name,
+        "driver": opts.spec.tag(),
+        "dt_s": scn.dt_s,
+        "periods": log.periods,
+        "interrupted": log.interrupted,
+        "wall_time_s": wall_s,
+        "joints": joints,
+        "report": log.report,
+        "safety_events": log.events,
+        "complete": true,
+    })
+}
+
+/// A few lines for the terminal from a drive summary.
+pub fn summary_text(summary: &Value) -> String {
+    let mut s = format!(
+        "{}: {} periods on driver '{}' in {:.3} s wall{}\n",
+        summary["name"].as_str().unwrap_or("?"),
+        summary["periods"],
+        summary["driver"].as_str().unwrap_or("?"),
+        summary["wall_time_s"].as_f64().unwrap_or(0.0),
+        if summary["interrupted"] == true {
+            " (interrupted)"
+        } else {
+            ""
+        }
+    );
+    if let Some(joints) = summary["joints"].as_object() {
+        for (name, j) in joints {
+            s.push_str(&format!(
+                "  {name:<16} {}",
+                j["controller"].as_str().unwrap_or("?")
+            ));
+            if let Some(m) = j.get("torque_step") {
+                s.push_str(&format!(
+                    "  torque step {:.4e} N·m: rise {:.4} s, overshoot {:.2} %, steady error {:.3e} N·m",
+                    m["step"].as_f64().unwrap_or(f64::NAN),
+                    m["rise_time_s"].as_f64().unwrap_or(f64::NAN),
+                    m["overshoot_percent"].as_f64().unwrap_or(f64::NAN),
+                    m["steady_error"].as_f64().unwrap_or(f64::NAN)
+                ));
+            }
+            if let Some(e) = j.get("estimate_error_nm") {
+                s.push_str(&format!(
+                    "  |τ̂ − τ| max {:.3e} rms {:.3e} N·m",
+                    e["max"].as_f64().unwrap_or(f64::NAN),
+                    e["rms"].as_f64().unwrap_or(f64::NAN)
+                ));
+            }
+            s.push('\n');
+        }
+    }
+    let drv = &summary["report"]["driver"];
+    match drv["kind"].as_str() {
+        Some("udp") => s.push_str(&format!(
+            "  udp: {} accepted at {:.1} Hz; dropped {} malformed, {} duplicate, {} out of order, {} stale, {} foreign; {} missed reads\n",
+            drv["accepted"], drv["fresh_sample_rate_hz"].as_f64().unwrap_or(0.0), drv["malformed_total"],
+            drv["duplicate"], drv["out_of_order"], drv["stale"], drv["foreign"], drv["missed_reads"]
+        )),
+        Some("replay") => {
+            if let Some(joints) = drv["sim_minus_log"].as_object() {
+                for (name, j) in joints {
+                    s.push_str(&format!(
+                        "  replay {name}: sim − log θ1 max {:.3e} rad, θ2 max {:.3e} rad, τ − gage max {:.3e} N·m; controller − logged Vin max {:.3e} V\n",
+                        j["theta1_rad"]["max_abs"].as_f64().unwrap_or(f64::NAN),
+                        j["theta2_rad"]["max_abs"].as_f64().unwrap_or(f64::NAN),
+                        j["tau_vs_gage_nm"]["max_abs"].as_f64().unwrap_or(f64::NAN),
+                        j["controller_minus_logged_vin_v"]["max_abs"].as_f64().unwrap_or(f64::NAN),
+                    ));
+                }
+            }
+        }
+        _ => {}
+    }
+    if let Some(events) = summary["safety_events"].as_array() {
+        for e in events {
+            s.push_str(&format!(
+                "  safety: period {} t = {:.4} s {}{}: {}{}\n",
+                e["period"],
+                e["t_s"].as_f64().unwrap_or(f64::NAN),
+                e["kind"].as_str().unwrap_or("?"),
+                e["joint"]
+                    .as_str()
+                    .map(|j| format!(" [{j}]"))
+                    .unwrap_or_default(),
+                e["reason"].as_str().unwrap_or(""),
+                if e["safe_state"] == true {
+                    " → safe state (0 V)"
+                } else {
+                    ""
+                }
+            ));
+        }
+    }
+    s
+}
