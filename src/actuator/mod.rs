@@ -45,6 +45,14 @@ pub enum CouplingScheme {
 }
 
 impl CouplingScheme {
+    /// The scenario spelling (`[integration] coupling`).
+    pub fn name(self) -> &'static str {
+        match self {
+            CouplingScheme::Trapezoidal => "trapezoidal",
+            CouplingScheme::BackwardEuler => "backward_euler",
+        }
+    }
+
     /// The θ of the θ-method.
     pub fn theta(self) -> f64 {
         match self {

@@ -7,7 +7,6 @@ use crate::analysis::metrics::SafetyReport;
 use crate::analysis::outcome::RunOutcome;
 use crate::scenario::Scenario;
 use crate::sim::runner::{Frame, Logging, RunError, RunLog, Sink, SinkError};
-use serde_json::{json, Value};
 
 /// Why a comparison cannot run.
 #[derive(Debug, thiserror::Error)]
@@ -254,53 +253,6 @@ pub fn run_with_progress(
         .collect();
     // The first error in `kinds` order, as a sequential run would report it.
     results.into_iter().collect()
-}
-
-/// `<name>.compare.json`: every metric keyed by actuator name, then joint; per actuator
-/// its `outcome` (`complete`, `divergence`, `verdict`, `task`, and whether its numbers
-/// `count`: complete and task achieved); with a patient, `safety` keyed by actuator name
-/// (cuffs, patient joints and, for a reach, transparency).
-pub fn json(scn: &Scenario, variants: &[Variant]) -> Value {
-    let mut safety = serde_json::Map::new();
-    let mut outcomes = serde_json::Map::new();
-    for v in variants {
-        if let Some(r) = &v.outcome.safety {
-            let mut m = crate::analysis::metrics::patient_json(scn, r, v.outcome.transparency);
-            m.remove("verdict");
-            safety.insert(v.kind.name().into(), Value::Object(m));
-        }
-        outcomes.insert(
-            v.kind.name().into(),
-            json!({
-                "complete": v.outcome.complete(),
-                "divergence": v.outcome.divergence.as_ref().map(|d| d.json()),
-                "verdict": v.outcome.verdict_json(),
-                "task": v.outcome.task.json(),
-                "counts": v.counts(),
-            }),
-        );
-    }
-    let mut by_kind = serde_json::Map::new();
-    for v in variants {
-        let mut joints = serde_json::Map::new();
-        for (j, js) in scn.joints.iter().enumerate() {
-            let mut m = serde_json::Map::new();
-            for (k, val) in v.metrics[j].fields() {
-                m.insert(k.into(), json!(val));
-            }
-            joints.insert(js.name.clone(), Value::Object(m));
-        }
-        by_kind.insert(v.kind.name().into(), Value::Object(joints));
-    }
-    json!({
-        "scenario": scn.name,
-        "scenario_file": scn.source.display().to_string(),
-        "actuators": variants.iter().map(|v| v.kind.name()).collect::<Vec<_>>(),
-        "outcomes": Value::Object(outcomes),
-        "metrics": Value::Object(by_kind),
-        "safety": if scn.patient.is_some() { Value::Object(safety) } else { Value::Null },
-        "complete": variants.iter().all(|v| v.outcome.complete()),
-    })
 }
 
 /// The side-by-side table: per joint the actuator metrics, then per variant its task

@@ -27,7 +27,6 @@
 use crate::format::plot::{Curve, Figure, Panel, Style};
 use crate::format::riglog::{Calibration, RigJoint, RigLog};
 use serde::Serialize;
-use serde_json::{json, Value};
 
 /// Settings of the procedure.
 #[derive(Debug, Clone, PartialEq)]
@@ -63,7 +62,8 @@ pub struct IdentifyError {
 }
 
 /// One voltage step (a row of Table 2).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct StepFit {
     /// The commanded voltage, V.
     pub vin_v: f64,
@@ -499,32 +499,6 @@ impl Identification {
             self.power_law.rmse_nm
         ));
         s
-    }
-
-    /// The result as JSON (SI units).
-    pub fn json(&self) -> Value {
-        let model = |m: &ModelFit| {
-            let mut o = serde_json::Map::new();
-            for (k, v) in &m.params {
-                o.insert(k.to_string(), json!(v));
-            }
-            o.insert("r2".into(), json!(m.r2));
-            o.insert("rmse_nm".into(), json!(m.rmse_nm));
-            Value::Object(o)
-        };
-        json!({
-            "log": self.log,
-            "joint": self.joint,
-            "sample_period_s": self.sample_period_s,
-            "speed_from": if self.slip_of_both_encoders { "theta1 - theta2" } else { "theta1" },
-            "steady_samples": self.samples.len(),
-            "steps": self.steps,
-            "table3_line_through_steps": model(&self.table3),
-            "line_through_samples": model(&self.linear),
-            "coulomb_viscous": model(&self.coulomb_viscous),
-            "power_law": model(&self.power_law),
-            "complete": true,
-        })
     }
 
     /// Torque against speed: the steady samples, the step means and the three fits.

@@ -25,7 +25,6 @@
 pub use crate::scenario::limits::{CuffLimits, SafetyLimits};
 use crate::scenario::Scenario;
 use crate::sim::runner::{CuffSample, PatientSample, RunLog};
-use serde_json::{json, Value};
 
 /// Metrics of one cuff.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -297,59 +296,6 @@ impl<'a> SafetyMonitor<'a> {
     }
 }
 
-fn violation_json(v: &Violation) -> Value {
-    json!({"t_s": v.t_s, "what": v.what, "value": v.value, "limit": v.limit})
-}
-
-/// The top-level `verdict` object of a run with a patient.
-pub fn verdict_json(r: &SafetyReport) -> Value {
-    json!({
-        "result": if r.pass() { "PASS" } else { "FAIL" },
-        "first_violation": r.first().map(violation_json),
-        "violations": r.all().into_iter().map(violation_json).collect::<Vec<_>>(),
-        "diverged": r.divergence.is_some(),
-    })
-}
-
-/// Per cuff and per patient joint metrics, keyed by name.
-pub fn metrics_json(scn: &Scenario, r: &SafetyReport) -> (Value, Value) {
-    let mut cuffs = serde_json::Map::new();
-    let mut joints = serde_json::Map::new();
-    if let Some(setup) = &scn.patient {
-        for (c, cm) in setup.cuffs.iter().enumerate() {
-            let m = &r.cuffs[c];
-            let l = scn.safety.cuffs.get(c);
-            cuffs.insert(
-                cm.name.clone(),
-                json!({
-                    "region": cm.region.name(),
-                    "peak_force_n": m.peak_force_n,
-                    "rms_force_n": m.rms_force_n,
-                    "peak_pressure_n_per_cm2": m.peak_pressure_n_per_cm2,
-                    "transferred_energy_j": m.transferred_energy_j,
-                    "peak_contact_energy_j": m.peak_contact_energy_j,
-                    "peak_torque_nm": m.peak_torque_nm,
-                    "force_limit_n": l.map(|l| l.force_limit_n),
-                    "pressure_limit_n_per_cm2": l.map(|l| l.pressure_limit_n_per_cm2),
-                    "contact_energy_limit_j": l.map(|l| l.contact_energy_limit_j),
-                }),
-            );
-        }
-        for (i, pj) in setup.model.joints.iter().enumerate() {
-            let m = &r.joints[i];
-            joints.insert(
-                pj.name.clone(),
-                json!({
-                    "peak_interaction_torque_nm": m.peak_interaction_torque_nm,
-                    "peak_speed_rad_s": m.peak_speed_rad_s,
-                    "max_rom_excursion_rad": m.max_rom_excursion_rad,
-                }),
-            );
-        }
-    }
-    (Value::Object(cuffs), Value::Object(joints))
-}
-
 /// The printed safety table.
 pub fn table(scn: &Scenario, r: &SafetyReport) -> String {
     let Some(setup) = &scn.patient else {
@@ -481,26 +427,4 @@ pub fn has_reach(scn: &Scenario) -> bool {
             .iter()
             .any(|b| matches!(b, crate::patient::Behaviour::Reach(_)))
     })
-}
-
-/// The patient part of a summary: `verdict`, `cuffs`, `patient_joints` and, given the hand
-/// path deviation from an unassisted reference run ((max, RMS), m, see
-/// [`path_deviation`]), `transparency` (`hand_path_deviation_max_m`, `_rms_m`).
-pub fn patient_json(
-    scn: &Scenario,
-    report: &SafetyReport,
-    transparency: Option<(f64, f64)>,
-) -> serde_json::Map<String, Value> {
-    let mut m = serde_json::Map::new();
-    m.insert("verdict".into(), verdict_json(report));
-    let (cuffs, joints) = metrics_json(scn, report);
-    m.insert("cuffs".into(), cuffs);
-    m.insert("patient_joints".into(), joints);
-    if let Some((max, rms)) = transparency {
-        m.insert(
-            "transparency".into(),
-            json!({"hand_path_deviation_max_m": max, "hand_path_deviation_rms_m": rms}),
-        );
-    }
-    m
 }

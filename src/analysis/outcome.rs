@@ -13,7 +13,6 @@ use crate::scenario::Scenario;
 use crate::sim::runner::{self, Frame, JointSample, Logging, RunError, RunLog, Sink, SinkError};
 use crate::sim::stepping::AccuracyReport;
 use crate::sim::task::{TaskMonitor, TaskReport};
-use serde_json::{json, Value};
 
 /// Where and why a run diverged.
 #[derive(Debug, Clone, PartialEq)]
@@ -27,11 +26,6 @@ pub struct Divergence {
 }
 
 impl Divergence {
-    /// `{t_s, what, value}`, as every output reports it.
-    pub fn json(&self) -> Value {
-        json!({"t_s": self.t_s, "what": self.what, "value": self.value})
-    }
-
     /// As a safety violation (limit: the bound the state crossed, NaN for non-finite).
     pub fn violation(&self) -> Violation {
         Violation {
@@ -114,29 +108,6 @@ impl RunOutcome {
             .as_ref()
             .map(Divergence::violation)
             .or_else(|| self.safety.as_ref().and_then(|r| r.first().cloned()))
-    }
-
-    /// The summary's `verdict` object: `result`, `first_violation` (`t_s`, `what`, `value`,
-    /// `limit`), every `violations` entry in time order, and `diverged`.
-    pub fn verdict_json(&self) -> Value {
-        let violation = |v: &Violation| {
-            json!({"t_s": v.t_s, "what": v.what, "value": v.value,
-                   "limit": if v.limit.is_finite() { json!(v.limit) } else { Value::Null }})
-        };
-        let div = self.divergence.as_ref().map(Divergence::violation);
-        let earlier: Vec<&Violation> = self
-            .safety
-            .as_ref()
-            .map(|r| r.violations.iter().collect())
-            .unwrap_or_default();
-        json!({
-            "result": self.verdict().as_str(),
-            "first_violation": self.first_violation().as_ref().map(violation),
-            "violations": earlier.iter().copied().chain(div.as_ref()).map(violation).collect::<Vec<_>>(),
-            "diverged": self.divergence.is_some(),
-            "checked": self.checked,
-            "states_checked": self.states_checked,
-        })
     }
 
     /// One console line: the verdict and its first violation.

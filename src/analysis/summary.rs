@@ -6,7 +6,6 @@ use crate::actuator::sva::BenchLoad;
 use crate::actuator::ActuatorModel;
 use crate::scenario::Scenario;
 use crate::sim::runner::{JointSample, RunLog};
-use serde_json::{json, Value};
 
 /// Steady values of one SVA joint.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -197,126 +196,6 @@ pub fn steady_table(cmp: &[SteadyComparison]) -> String {
     s
 }
 
-fn steady_json(s: &Steady) -> Value {
-    json!({
-        "omega1_rad_s": s.omega1_rad_s,
-        "omega2_rad_s": s.omega2_rad_s,
-        "tau_nm": s.tau_nm,
-        "omega2_over_omega1": s.ratio(),
-    })
-}
-
-/// The JSON form of the comparisons (used by `run` and `sweep`).
-pub fn comparison_json(c: &SteadyComparison) -> Value {
-    let mut v = json!({
-        "b1_nms_per_rad": c.b1_nms_per_rad,
-        "b2_nms_per_rad": c.b2_nms_per_rad,
-        "final_vin_v": c.vin_v,
-        "settled": c.settled,
-        "simulated": steady_json(&c.simulated),
-        "analytic_eqs_14_17": c.analytic.as_ref().map(steady_json),
-        "backdrive_impedance_nms_per_rad": c.backdrive_impedance_nms_per_rad,
-        "z_eq21_dc_nms_per_rad": c.z_eq21_dc_nms_per_rad,
-    });
-    if let Some(a) = &c.analytic {
-        v["rel_error"] = json!({
-            "omega1": rel_error(c.simulated.omega1_rad_s, a.omega1_rad_s),
-            "omega2": rel_error(c.simulated.omega2_rad_s, a.omega2_rad_s),
-            "tau": rel_error(c.simulated.tau_nm, a.tau_nm),
-            "omega2_over_omega1": rel_error(c.simulated.ratio(), a.ratio()),
-        });
-    }
-    v
-}
-
-/// `<name>.summary.json` of a run that ended with `outcome` after logging `samples` rows.
-///
-/// Every run has `complete` (false for a diverged run, whose files end at the divergence),
-/// `divergence` (where and why, or null), `verdict` (see
-/// [`crate::analysis::outcome::RunOutcome::verdict_json`]), `task` (see [`crate::sim::task`]) and, per
-/// joint, `final`: the state at the end of the simulation (`final_t_s`). With a patient:
-/// `cuffs`, `patient_joints` and, for a reach, `transparency`. For a bench scenario
-/// ([`Scenario::is_bench`]) each SVA joint has its `steady_state` beside eqs. 14–17.
-pub fn summary_json(
-    scn: &Scenario,
-    outcome: &crate::analysis::outcome::RunOutcome,
-    samples: usize,
-    cmp: &[SteadyComparison],
-    wall_time_s: f64,
-) -> Value {
-    let mut joints = serde_json::Map::new();
-    for (j, js) in scn.joints.iter().enumerate() {
-        let last = outcome.final_joints.get(j).copied().unwrap_or_default();
-        let mut v = json!({
-            "actuator": js.actuator.kind_name(),
-            "damping_nms_per_rad": js.damping_nms_per_rad,
-            "final": {
-                "vin_v": last.vin_v,
-                "vin_cmd_v": last.vin_cmd_v,
-                "omega1_rad_s": last.omega1_rad_s,
-                "omega2_rad_s": last.omega2_rad_s,
-                "tau_nm": last.tau_nm,
-                "theta1_rad": last.theta1_rad,
-                "theta2_rad": last.theta2_rad,
-                "current_a": last.current_a,
-            },
-        });
-        if let Some(c) = cmp.iter().find(|c| c.joint == js.name) {
-            v["steady_state"] = comparison_json(c);
-        }
-        joints.insert(js.name.clone(), v);
-    }
-    let mut out = json!({
-        "scenario": scn.name,
-        "scenario_file": scn.source.display().to_string(),
-        "robot_file": scn.robot.source.display().to_string(),
-        "duration_s": scn.duration_s,
-        "dt_s": scn.dt_s,
-        "substeps": scn.substeps,
-        "coupling": format!("{:?}", scn.base_coupling()),
-        "stepping": stepping_json(scn, outcome.accuracy.as_ref()),
-        "steps": scn.n_steps(),
-        "samples": samples,
-        "wall_time_s": wall_time_s,
-        "complete": outcome.complete(),
-        "divergence": outcome.divergence.as_ref().map(|d| d.json()),
-        "final_t_s": outcome.t_end_s,
-        "verdict": outcome.verdict_json(),
-        "task": outcome.task.json(),
-        "joints": Value::Object(joints),
-    });
-    if let (Some(report), Value::Object(o)) = (&outcome.safety, &mut out) {
-        let mut m = crate::analysis::metrics::patient_json(scn, report, outcome.transparency);
-        m.remove("verdict");
-        o.extend(m);
-    }
-    if let Some(p) = &scn.patient {
-        out["registration"] = registration_json(p);
-    }
-    out
-}
-
-/// The patient's placement and each cuff's misalignment at t = 0: `place_patient` and per
-/// cuff `distance_m` (robot point to the patient segment), `point_distance_m` (to the
-/// stated patient point) and `tolerance_m`.
-pub fn registration_json(p: &crate::scenario::patient::PatientSetup) -> Value {
-    let mut cuffs = serde_json::Map::new();
-    for r in &p.registration {
-        cuffs.insert(
-            r.name.clone(),
-            json!({
-                "distance_m": r.distance_m,
-                "point_distance_m": r.point_distance_m,
-                "tolerance_m": r.tolerance_m,
-            }),
-        );
-    }
-    json!({
-        "place_patient": p.place_patient.name(),
-        "cuffs": cuffs,
-    })
-}
-
 /// One console line: each cuff's misalignment at t = 0 after placement.
 pub fn registration_line(p: &crate::scenario::patient::PatientSetup) -> String {
     let cuffs: Vec<String> = p
@@ -332,36 +211,6 @@ pub fn registration_line(p: &crate::scenario::patient::PatientSetup) -> String {
         },
         cuffs.join(", ")
     )
-}
-
-/// The stepping method and what the run estimated of its own error.
-pub fn stepping_json(
-    scn: &Scenario,
-    accuracy: Option<&crate::sim::stepping::AccuracyReport>,
-) -> Value {
-    let st = &scn.stepping;
-    let mut v = json!({
-        "method": st.method.name(),
-        "order": st.method.order(),
-        "warn_error_rad": st.warn_error_rad,
-    });
-    if let crate::sim::stepping::Method::Adaptive { tolerance_rad, .. } = st.method {
-        v["tolerance_rad"] = tolerance_rad.into();
-    }
-    if let Some(a) = accuracy {
-        v["error_estimate"] = json!({
-            "accumulated_rad": a.accumulated_rad(),
-            "local_max_rad": a.local_max_rad,
-            "estimated_steps": a.estimated_steps,
-            "steps": a.steps,
-            "base_substeps": a.base_substeps,
-            "splits": a.splits,
-            "unresolved_steps": a.unresolved,
-            "stop_contacts": a.stop_contacts,
-            "warning": a.warns(st.warn_error_rad),
-        });
-    }
-    v
 }
 
 /// One line on the run's accuracy, and a warning when the estimate is past the scenario's

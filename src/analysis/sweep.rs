@@ -6,7 +6,6 @@ use crate::analysis::outcome::RunOutcome;
 use crate::analysis::summary::{self, SteadyComparison};
 use crate::scenario::{self, Scenario, ScenarioError};
 use crate::sim::runner::{Logging, RunError};
-use serde_json::{json, Value};
 use std::path::Path;
 
 /// A sweep that could not be built or run.
@@ -313,72 +312,6 @@ impl SweepResult {
             s.push('\n');
         }
         s
-    }
-
-    /// The JSON form: every point with its settings and steady states, plus the thesis
-    /// comparison when the reference is declared.
-    pub fn json(&self) -> Value {
-        let points: Vec<Value> = self
-            .points
-            .iter()
-            .map(|p| {
-                let mut settings = serde_json::Map::new();
-                for (k, v) in &p.settings {
-                    settings.insert(k.clone(), json!(v));
-                }
-                let mut joints = serde_json::Map::new();
-                for c in &p.steady {
-                    joints.insert(c.joint.clone(), summary::comparison_json(c));
-                }
-                let o = &p.outcome;
-                let mut v = json!({
-                    "settings": settings,
-                    "joints": joints,
-                    "complete": o.complete(),
-                    "divergence": o.divergence.as_ref().map(|d| d.json()),
-                    "verdict": o.verdict_json(),
-                    "task": o.task.json(),
-                });
-                if let Some(r) = &o.safety {
-                    let mut cuffs = serde_json::Map::new();
-                    for (c, name) in p.cuff_names.iter().enumerate() {
-                        let m = &r.cuffs[c];
-                        cuffs.insert(
-                            name.clone(),
-                            json!({
-                                "peak_force_n": m.peak_force_n,
-                                "rms_force_n": m.rms_force_n,
-                                "peak_pressure_n_per_cm2": m.peak_pressure_n_per_cm2,
-                                "peak_contact_energy_j": m.peak_contact_energy_j,
-                                "transferred_energy_j": m.transferred_energy_j,
-                            }),
-                        );
-                    }
-                    v["cuffs"] = Value::Object(cuffs);
-                }
-                v
-            })
-            .collect();
-        // `complete`: every point was run to its end (a point that diverged has its own
-        // `complete: false` and a FAIL verdict).
-        let mut v = json!({
-            "sweep": self.name,
-            "keys": self.keys,
-            "points": points,
-            "complete": self.points.iter().all(|p| p.outcome.complete()),
-        });
-        if let Some(t) = self.thesis_tables() {
-            v["thesis_comparison"] = json!({
-                "rows": ["B1H", "B1M", "B1L"],
-                "columns": ["B2H", "B2M", "B2L"],
-                "simulated_ratio": t.simulated,
-                "table5_expected": thesis::TABLE5_EXPECTED_RATIO,
-                "table4_measured": thesis::TABLE4_MEASURED_RATIO,
-                "measured_over_simulated": t.measured_over_simulated(),
-                "table6_measured_over_expected": thesis::TABLE6_MEASURED_OVER_EXPECTED,
-            });
-        }
-        v
     }
 
     /// The simulated ω2/ω1 arranged like the thesis's Tables 4–6 (rows B1H, B1M, B1L;

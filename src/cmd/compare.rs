@@ -6,6 +6,7 @@ use crate::actuator::ActuatorKind;
 use crate::analysis::compare;
 use crate::format::record::{self, SeriesLog};
 use crate::report;
+use crate::report::schema::CompareReport;
 use crate::scenario;
 use anyhow::Result;
 use std::path::PathBuf;
@@ -65,7 +66,7 @@ pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
     let rrd = out.join(format!("{}.rrd", scn.name));
     record::write_rrd(&rrd, "svasim", &columns)?;
     let json_path = out.join(format!("{}.compare.json", scn.name));
-    record::write_json(&json_path, &compare::json(&scn, &variants))?;
+    record::write_json(&json_path, &CompareReport::new(&scn, &variants))?;
     print!("{}", compare::table(&scn, &variants));
     for v in &variants {
         println!(

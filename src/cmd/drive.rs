@@ -4,6 +4,7 @@ use super::common::{self, prepare_out_dir};
 use crate::control::JointControllers;
 use crate::hw::session::{self, DriveOptions};
 use crate::hw::{safety, DriverSpec};
+use crate::report::schema::DriveSummary;
 use crate::report::{self, RunFiles};
 use crate::scenario;
 use anyhow::{Context, Result};
@@ -59,11 +60,11 @@ pub fn exec(args: &Args) -> Result<ExitCode> {
     let log = session::run(&mut drv, &mut law, scn.n_steps())
         .with_context(|| format!("{}: drive with {}", path.display(), args.driver_text()))?;
     let wall = started.elapsed().as_secs_f64();
-    let json = session::summary_json(&scn, &opts, &log, wall);
+    let summary = DriveSummary::new(&scn, &opts, &log, wall);
     let name = format!("{}.drive-{}", scn.name, opts.spec.tag());
     let files = RunFiles::new(out, &name, scn.output.rrd, scn.output.csv);
-    report::write_drive(&files, "svasim", &log, &json)?;
-    print!("{}", session::summary_text(&json));
+    report::write_drive(&files, "svasim", &log, &summary)?;
+    print!("{}", summary.text());
     common::print_written(&files);
     Ok(ExitCode::SUCCESS)
 }

@@ -4,6 +4,7 @@ use super::common::prepare_out_dir;
 use crate::analysis::identify::{self, IdentifyOptions};
 use crate::format::record;
 use crate::format::riglog::{Calibration, RigLog};
+use crate::report::schema::IdentifyReport;
 use anyhow::Result;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -56,9 +57,8 @@ pub fn exec(args: &Args) -> Result<ExitCode> {
     let png = out.join(format!("{stem}.identify.png"));
     let json = out.join(format!("{stem}.identify.json"));
     id.figure().write_png(&png)?;
-    let mut value = id.json();
-    value["calibration"] = serde_json::json!(cal_path.map(|p| p.display().to_string()));
-    record::write_json(&json, &value)?;
+    let report = IdentifyReport::new(&id, cal_path.map(|p| p.display().to_string()));
+    record::write_json(&json, &report)?;
     print!("{}", id.table());
     println!("wrote {}\nwrote {}", png.display(), json.display());
     Ok(ExitCode::SUCCESS)

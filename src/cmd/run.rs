@@ -6,6 +6,7 @@ use crate::analysis::outcome::{self, RunOutcome};
 use crate::analysis::{metrics, summary};
 use crate::format::record::{self, Viewer};
 use crate::model::DrawnVisual;
+use crate::report::schema::{EventJson, Logged, RunSummary};
 use crate::report::{verdict_events, write_summary, RunFiles, RunWriter, Written};
 use crate::scenario::{self, Scenario};
 use crate::sim::runner::Logging;
@@ -103,15 +104,22 @@ pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
     } else {
         Vec::new()
     };
-    let mut json = summary::summary_json(&scn, &outcome, written.samples, &cmp, wall);
-    json["log_every_n_steps"] = every.into();
-    json["events_total"] = written.events_total.into();
-    json["events"] = written
-        .events
-        .iter()
-        .map(|e| serde_json::json!({"t_s": e.t_s, "level": e.level.as_str(), "text": e.text}))
-        .collect();
-    write_summary(&files, &json)?;
+    let logged = Logged {
+        samples: written.samples,
+        every,
+        events_total: written.events_total,
+        events: written
+            .events
+            .iter()
+            .map(|e| EventJson {
+                t_s: e.t_s,
+                level: e.level.as_str().into(),
+                text: e.text.clone(),
+            })
+            .collect(),
+    };
+    let summary = RunSummary::new(&scn, &outcome, logged, &cmp, wall);
+    write_summary(&files, &summary)?;
     if let Some(w) = &written.viewer_warning {
         eprintln!("warning: {w}");
     }

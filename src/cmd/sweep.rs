@@ -4,6 +4,7 @@ use super::common::{self, prepare_out_dir};
 use super::progress::Progress;
 use crate::analysis::sweep;
 use crate::format::record;
+use crate::report::schema::SweepReport;
 use anyhow::Result;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -31,7 +32,7 @@ pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
     let csv = out.join(format!("{}.sweep.csv", result.name));
     let json = out.join(format!("{}.sweep.json", result.name));
     record::write_text(&csv, &result.csv())?;
-    record::write_json(&json, &result.json())?;
+    record::write_json(&json, &SweepReport::new(&result))?;
     println!("wrote {}\nwrote {}", csv.display(), json.display());
     let outcomes: Vec<_> = result.points.iter().map(|p| p.outcome.clone()).collect();
     Ok(common::exit_for(&base, &outcomes))

@@ -8,8 +8,8 @@
 //! write at a given period, or a drive that stops producing fresh samples. Every lifecycle
 //! call and command is recorded in a [`MockTrace`] shared with the test.
 
+use super::report::{DriverReport, HardwareReport, MockReport};
 use super::{DriverError, Hardware, JointCommand, JointMeasurement, Measurement};
-use serde_json::{json, Value};
 use std::sync::{Arc, Mutex};
 
 /// Faults to inject, by control period (0-based count of reads).
@@ -152,7 +152,13 @@ impl Hardware for MockHardware {
         Ok(())
     }
 
-    fn report(&self) -> Value {
-        json!({"kind": "mock", "reads": self.reads, "rad_s_per_unit": self.rad_s_per_unit})
+    fn report(&self) -> HardwareReport {
+        HardwareReport {
+            driver: Some(DriverReport::Mock(MockReport {
+                reads: self.reads,
+                rad_s_per_unit: self.rad_s_per_unit,
+            })),
+            safety: None,
+        }
     }
 }

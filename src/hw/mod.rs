@@ -24,6 +24,7 @@ pub mod fake_drive;
 pub mod mock;
 pub mod protocol;
 pub mod replay;
+pub mod report;
 pub mod safety;
 pub mod session;
 pub mod simulated;
@@ -43,7 +44,6 @@ pub fn favour_this_thread() -> bool {
 
 pub use crate::control::io::{JointCommand, JointMeasurement, Measurement};
 use crate::sim::runner::JointSample;
-use serde_json::Value;
 
 /// Where a driver is in its lifecycle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -155,8 +155,8 @@ pub trait Hardware {
         None
     }
     /// Driver-specific statistics for the run summary (packet counters, replay errors, …).
-    fn report(&self) -> Value {
-        Value::Null
+    fn report(&self) -> report::HardwareReport {
+        report::HardwareReport::default()
     }
     /// The commands the last `write` actually sent on, if a wrapper changed them.
     fn last_written(&self) -> Option<Vec<JointCommand>> {

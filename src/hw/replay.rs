@@ -12,11 +12,13 @@
 //! Angles are compared as increments from the first row, since an encoder's zero is
 //! arbitrary.
 
+use super::report::{
+    DriverReport, ErrorStatsJson, HardwareReport, ReplayJointReport, ReplayReport,
+};
 use super::{DriverError, Hardware, JointCommand, JointMeasurement, Measurement};
 use crate::format::riglog::{Calibration, RigLog};
 use crate::scenario::Scenario;
 use crate::sim::runner::{JointSample, Period, PeriodCommand, Sim, SimState};
-use serde_json::{json, Value};
 use std::path::Path;
 
 /// Largest and RMS absolute difference of one quantity.
@@ -51,8 +53,12 @@ impl ErrorStats {
         }
     }
 
-    fn json(&self) -> Value {
-        json!({"max_abs": self.max_abs, "rms": self.rms(), "samples": self.n})
+    fn json(&self) -> ErrorStatsJson {
+        ErrorStatsJson {
+            max_abs: self.max_abs,
+            rms: self.rms(),
+            samples: self.n,
+        }
     }
 }
 
@@ -275,29 +281,34 @@ impl Hardware for ReplayHardware {
         self.sim_samples()
     }
 
-    fn report(&self) -> Value {
-        let mut joints = serde_json::Map::new();
-        for (js, rj) in self.scn.joints.iter().zip(&self.joints) {
-            joints.insert(
-                js.name.clone(),
-                json!({
-                    "theta1_rad": rj.theta1.json(),
-                    "theta2_rad": rj.theta2.json(),
-                    "tau_vs_gage_nm": rj.tau.json(),
-                    "controller_minus_logged_vin_v": rj.command.json(),
-                }),
-            );
-        }
+    fn report(&self) -> HardwareReport {
+        let sim_minus_log = self
+            .scn
+            .joints
+            .iter()
+            .zip(&self.joints)
+            .map(|(js, rj)| {
+                let r = ReplayJointReport {
+                    theta1_rad: rj.theta1.json(),
+                    theta2_rad: rj.theta2.json(),
+                    tau_vs_gage_nm: rj.tau.json(),
+                    controller_minus_logged_vin_v: rj.command.json(),
+                };
+                (js.name.clone(), r)
+            })
+            .collect();
         let dt: Vec<f64> = self.log.times_s.windows(2).map(|w| w[1] - w[0]).collect();
-        json!({
-            "kind": "replay",
-            "log": self.log.path.display().to_string(),
-            "calibration": self.calibration,
-            "rows": self.log.times_s.len(),
-            "rows_replayed": self.row + 1,
-            "mean_period_s": dt.iter().sum::<f64>() / dt.len() as f64,
-            "ignored_columns": self.log.ignored_columns,
-            "sim_minus_log": joints,
-        })
+        HardwareReport {
+            driver: Some(DriverReport::Replay(ReplayReport {
+                log: self.log.path.display().to_string(),
+                calibration: self.calibration.clone(),
+                rows: self.log.times_s.len(),
+                rows_replayed: self.row + 1,
+                mean_period_s: dt.iter().sum::<f64>() / dt.len() as f64,
+                ignored_columns: self.log.ignored_columns.clone(),
+                sim_minus_log,
+            })),
+            safety: None,
+        }
     }
 }

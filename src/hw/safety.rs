@@ -16,11 +16,11 @@
 //! time a joint enters clamping. The check happens in `read`, so the trip takes effect in
 //! the `write` of the same control period.
 
+use super::report::{HardwareReport, SafetyEventJson, SafetySummary};
 use super::{DriverError, Hardware, JointCommand, Measurement, SafetyEvent};
 pub use crate::scenario::limits::JointLimits;
 use crate::signal::estimator::DamperTorqueEstimator;
 use crate::sim::runner::JointSample;
-use serde_json::{json, Value};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
@@ -170,14 +170,14 @@ impl SafetyLayer {
     }
 
     /// Summary of the layer for the run report.
-    pub fn summary(&self) -> Value {
-        json!({
-            "tripped": self.tripped,
-            "safe_state_period": self.safe_since.map(|s| s.0),
-            "last_fresh_period_before_safe_state": self.safe_since.and_then(|s| s.1),
-            "watchdog_missed_periods": self.config.watchdog_missed_periods,
-            "events": self.events,
-        })
+    pub fn summary(&self) -> SafetySummary {
+        SafetySummary {
+            tripped: self.tripped,
+            safe_state_period: self.safe_since.map(|s| s.0),
+            last_fresh_period_before_safe_state: self.safe_since.and_then(|s| s.1),
+            watchdog_missed_periods: self.config.watchdog_missed_periods,
+            events: self.events.iter().map(SafetyEventJson::from).collect(),
+        }
     }
 }
 
@@ -305,8 +305,11 @@ impl Hardware for SafetyLayer {
         self.inner.truth()
     }
 
-    fn report(&self) -> Value {
-        json!({"driver": self.inner.report(), "safety": self.summary()})
+    fn report(&self) -> HardwareReport {
+        HardwareReport {
+            driver: self.inner.report().driver,
+            safety: Some(self.summary()),
+        }
     }
 
     fn last_written(&self) -> Option<Vec<JointCommand>> {

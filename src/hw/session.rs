@@ -18,7 +18,6 @@ use crate::hw::{
 };
 use crate::scenario::Scenario;
 use crate::sim::runner::JointSample;
-use serde_json::{json, Value};
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
@@ -53,7 +52,7 @@ pub struct DriveLog {
     /// Safety events in order.
     pub events: Vec<SafetyEvent>,
     /// The driver's report (counters, replay errors, safety summary).
-    pub report: Value,
+    pub report: crate::hw::report::HardwareReport,
     /// Whether the loop ended early on Ctrl-C.
     pub interrupted: bool,
 }
@@ -231,7 +230,7 @@ pub fn build_driver(scn: &Scenario, opts: &DriveOptions) -> Result<Driver, Drive
 }
 
 /// Rise time, overshoot and steady error of a step response.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StepMetrics {
     /// Step size (final minus initial target), in the signal's unit.
     pub step: f64,
@@ -285,140 +284,4 @@ pub fn estimate_error(log: &DriveLog, j: usize, t_from: f64) -> Option<(f64, f64
         n += 1;
     }
     (n > 0).then(|| (max, (sq / n as f64).sqrt()))
-}
-
-/// The drive summary: settings, per joint the controller and (for a torque step) its
-/// step metrics and estimate error, the driver's report and the safety events.
-pub fn summary_json(scn: &Scenario, opts: &DriveOptions, log: &DriveLog, wall_s: f64) -> Value {
-    let mut joints = serde_json::Map::new();
-    for (j, js) in scn.joints.iter().enumerate() {
-        let mut entry = json!({"controller": js.controller.kind_name()});
-        if let ControllerSpec::Torque { target_nm, .. } = &js.controller {
-            if let crate::signal::profile::ProfileFile::Step {
-                before: before_v,
-                after: after_v,
-                at_s,
-            } = target_nm.file()
-            {
-                let tau: Vec<f64> = log
-                    .samples
-                    .iter()
-                    .map(|s| s[j].truth.map_or(s[j].control.tau_nm, |t| t.tau_nm))
-                    .collect();
-                let t0 = log.times_s.first().copied().unwrap_or(0.0);
-                let t: Vec<f64> = log.times_s.iter().map(|t| t - t0).collect();
-                if !t.is_empty() {
-                    let m = step_metrics(&t, &tau, *at_s, *before_v, *after_v);
-                    entry["torque_step"] = json!(m);
-                    entry["torque_step"]["measured_by"] =
-                        json!(if log.samples[0][j].truth.is_some() {
-                            "simulated truth"
-                        } else {
-                            "the controller's estimate"
-                        });
-                }
-            }
-        }
-        if let Some((max, rms)) = estimate_error(log, j, 0.0) {
-            entry["estimate_error_nm"] = json!({"max": max, "rms": rms});
-        }
-        joints.insert(js.name.clone(), entry);
-    }
-    json!({
-        "scenario": scn.source.display().to_string(),
-        "name": scn.name,
-        "driver": opts.spec.tag(),
-        "dt_s": scn.dt_s,
-        "periods": log.periods,
-        "interrupted": log.interrupted,
-        "wall_time_s": wall_s,
-        "joints": joints,
-        "report": log.report,
-        "safety_events": log.events,
-        "complete": true,
-    })
-}
-
-/// A few lines for the terminal from a drive summary.
-pub fn summary_text(summary: &Value) -> String {
-    let mut s = format!(
-        "{}: {} periods on driver '{}' in {:.3} s wall{}\n",
-        summary["name"].as_str().unwrap_or("?"),
-        summary["periods"],
-        summary["driver"].as_str().unwrap_or("?"),
-        summary["wall_time_s"].as_f64().unwrap_or(0.0),
-        if summary["interrupted"] == true {
-            " (interrupted)"
-        } else {
-            ""
-        }
-    );
-    if let Some(joints) = summary["joints"].as_object() {
-        for (name, j) in joints {
-            s.push_str(&format!(
-                "  {name:<16} {}",
-                j["controller"].as_str().unwrap_or("?")
-            ));
-            if let Some(m) = j.get("torque_step") {
-                s.push_str(&format!(
-                    "  torque step {:.4e} N·m: rise {:.4} s, overshoot {:.2} %, steady error {:.3e} N·m",
-                    m["step"].as_f64().unwrap_or(f64::NAN),
-                    m["rise_time_s"].as_f64().unwrap_or(f64::NAN),
-                    m["overshoot_percent"].as_f64().unwrap_or(f64::NAN),
-                    m["steady_error"].as_f64().unwrap_or(f64::NAN)
-                ));
-            }
-            if let Some(e) = j.get("estimate_error_nm") {
-                s.push_str(&format!(
-                    "  |τ̂ − τ| max {:.3e} rms {:.3e} N·m",
-                    e["max"].as_f64().unwrap_or(f64::NAN),
-                    e["rms"].as_f64().unwrap_or(f64::NAN)
-                ));
-            }
-            s.push('\n');
-        }
-    }
-    let drv = &summary["report"]["driver"];
-    match drv["kind"].as_str() {
-        Some("udp") => s.push_str(&format!(
-            "  udp: {} accepted at {:.1} Hz; dropped {} malformed, {} duplicate, {} out of order, {} stale, {} foreign; {} missed reads\n",
-            drv["accepted"], drv["fresh_sample_rate_hz"].as_f64().unwrap_or(0.0), drv["malformed_total"],
-            drv["duplicate"], drv["out_of_order"], drv["stale"], drv["foreign"], drv["missed_reads"]
-        )),
-        Some("replay") => {
-            if let Some(joints) = drv["sim_minus_log"].as_object() {
-                for (name, j) in joints {
-                    s.push_str(&format!(
-                        "  replay {name}: sim − log θ1 max {:.3e} rad, θ2 max {:.3e} rad, τ − gage max {:.3e} N·m; controller − logged Vin max {:.3e} V\n",
-                        j["theta1_rad"]["max_abs"].as_f64().unwrap_or(f64::NAN),
-                        j["theta2_rad"]["max_abs"].as_f64().unwrap_or(f64::NAN),
-                        j["tau_vs_gage_nm"]["max_abs"].as_f64().unwrap_or(f64::NAN),
-                        j["controller_minus_logged_vin_v"]["max_abs"].as_f64().unwrap_or(f64::NAN),
-                    ));
-                }
-            }
-        }
-        _ => {}
-    }
-    if let Some(events) = summary["safety_events"].as_array() {
-        for e in events {
-            s.push_str(&format!(
-                "  safety: period {} t = {:.4} s {}{}: {}{}\n",
-                e["period"],
-                e["t_s"].as_f64().unwrap_or(f64::NAN),
-                e["kind"].as_str().unwrap_or("?"),
-                e["joint"]
-                    .as_str()
-                    .map(|j| format!(" [{j}]"))
-                    .unwrap_or_default(),
-                e["reason"].as_str().unwrap_or(""),
-                if e["safe_state"] == true {
-                    " → safe state (0 V)"
-                } else {
-                    ""
-                }
-            ));
-        }
-    }
-    s
 }

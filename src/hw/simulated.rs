@@ -12,12 +12,12 @@
 //!
 //! `write` advances the simulation by one period, so a loop runs as fast as the machine can.
 
+use super::report::{DriverReport, HardwareReport, SimReport};
 use super::{DriverError, Hardware, JointCommand, JointMeasurement, Measurement};
 use crate::actuator::ActuatorModel;
 use crate::scenario::Scenario;
 use crate::sim::runner::{JointSample, Period, PeriodCommand, Sim, SimState};
 use crate::util::prng::SplitMix64;
-use serde_json::{json, Value};
 use std::f64::consts::TAU;
 
 /// Sensor options of the simulated hardware.
@@ -155,14 +155,16 @@ impl Hardware for SimHardware {
         self.truth_now().ok()
     }
 
-    fn report(&self) -> Value {
-        json!({
-            "kind": "sim",
-            "periods": self.steps,
-            "encoder_counts_per_rev": self.sensors.encoder_counts_per_rev,
-            "gage_noise_nm": self.sensors.gage_noise_nm,
-            "noise_seed": self.sensors.noise_seed,
-        })
+    fn report(&self) -> HardwareReport {
+        HardwareReport {
+            driver: Some(DriverReport::Sim(SimReport {
+                periods: self.steps,
+                encoder_counts_per_rev: self.sensors.encoder_counts_per_rev,
+                gage_noise_nm: self.sensors.gage_noise_nm,
+                noise_seed: self.sensors.noise_seed,
+            })),
+            safety: None,
+        }
     }
 }
 

@@ -19,8 +19,8 @@
 //! drive on a real network is an explicit choice (`svasim drive --bind`).
 
 use super::protocol::{self, Header, Kind, Mode, Packet, FLAG_ENABLE};
+use super::report::{DriverReport, HardwareReport, UdpReport};
 use super::{DriverError, Hardware, JointCommand, JointMeasurement, Measurement};
-use serde_json::{json, Value};
 use std::collections::BTreeMap;
 use std::net::{SocketAddr, UdpSocket};
 use std::time::{Duration, Instant};
@@ -381,7 +381,7 @@ impl Hardware for UdpHardware {
         Ok(())
     }
 
-    fn report(&self) -> Value {
+    fn report(&self) -> HardwareReport {
         let c = &self.counters;
         let rate = match (self.first_fresh, self.last_fresh_wall) {
             (Some(a), Some(b)) if b > a && c.accepted > 1 => {
@@ -389,23 +389,29 @@ impl Hardware for UdpHardware {
             }
             _ => 0.0,
         };
-        json!({
-            "kind": "udp",
-            "peer": self.config.peer.to_string(),
-            "local": self.local_addr().map(|a| a.to_string()),
-            "received": c.received,
-            "accepted": c.accepted,
-            "foreign": c.foreign,
-            "malformed": c.malformed,
-            "malformed_total": c.malformed_total(),
-            "duplicate": c.duplicate,
-            "out_of_order": c.out_of_order,
-            "stale": c.stale,
-            "unexpected": c.unexpected,
-            "missed_reads": c.missed_reads,
-            "commands_sent": c.commands_sent,
-            "fresh_sample_rate_hz": rate,
-            "raised_priority": self.favoured,
-        })
+        HardwareReport {
+            driver: Some(DriverReport::Udp(UdpReport {
+                peer: self.config.peer.to_string(),
+                local: self.local_addr().map(|a| a.to_string()),
+                received: c.received,
+                accepted: c.accepted,
+                foreign: c.foreign,
+                malformed: c
+                    .malformed
+                    .iter()
+                    .map(|(k, v)| (k.to_string(), *v))
+                    .collect(),
+                malformed_total: c.malformed_total(),
+                duplicate: c.duplicate,
+                out_of_order: c.out_of_order,
+                stale: c.stale,
+                unexpected: c.unexpected,
+                missed_reads: c.missed_reads,
+                commands_sent: c.commands_sent,
+                fresh_sample_rate_hz: rate,
+                raised_priority: self.favoured,
+            })),
+            safety: None,
+        }
     }
 }

@@ -2,6 +2,8 @@
 //! events and the viewer layout), the CSV and the summary. The edge between the pure
 //! simulation and the file system: [`RunWriter`] is the runner's [`Sink`] for `svasim run`.
 
+pub mod schema;
+
 use crate::analysis::metrics::SafetyReport;
 use crate::analysis::outcome::RunOutcome;
 use crate::format::record::{
@@ -899,7 +901,7 @@ impl Sink for RunWriter {
 
 /// Writes the summary JSON atomically (last, so a summary on disk means the other files of
 /// the run are complete).
-pub fn write_summary(files: &RunFiles, summary: &serde_json::Value) -> Result<(), RecordError> {
+pub fn write_summary(files: &RunFiles, summary: &schema::RunSummary) -> Result<(), RecordError> {
     record::write_json(&files.summary, summary)
 }
 
@@ -925,7 +927,7 @@ pub fn write_drive(
     files: &RunFiles,
     app_id: &str,
     log: &DriveLog,
-    summary: &serde_json::Value,
+    summary: &impl serde::Serialize,
 ) -> Result<(), RecordError> {
     write_columns(files, app_id, &drive_series_log(log), summary)
 }
@@ -934,7 +936,7 @@ fn write_columns(
     files: &RunFiles,
     app_id: &str,
     columns: &SeriesLog,
-    summary: &serde_json::Value,
+    summary: &impl serde::Serialize,
 ) -> Result<(), RecordError> {
     if let Some(p) = &files.rrd {
         record::write_rrd(p, app_id, columns)?;

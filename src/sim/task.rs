@@ -54,24 +54,6 @@ pub struct TaskReport {
 }
 
 impl TaskReport {
-    /// The summary's `task` block.
-    pub fn json(&self) -> serde_json::Value {
-        let mut joints = serde_json::Map::new();
-        for ((name, jt), sat) in self.joints.iter().zip(&self.saturated_fraction) {
-            let mut v = serde_json::to_value(jt).expect("plain numbers serialise");
-            v["saturated_fraction"] = (*sat).into();
-            joints.insert(name.clone(), v);
-        }
-        serde_json::json!({
-            "achieved": self.achieved,
-            "shortfalls": self.shortfalls,
-            "window_s": self.window_s,
-            "tracking_error_limit_rad": self.tracking_error_limit_rad,
-            "saturation_limit_fraction": self.saturation_limit_fraction,
-            "joints": joints,
-        })
-    }
-
     /// One console line per joint and the outcome.
     pub fn table(&self) -> String {
         let mut s = format!(

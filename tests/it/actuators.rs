@@ -262,10 +262,8 @@ fn compare_shows_the_sva_bounded_by_its_damper_and_below_the_stiff_actuator() {
     ]);
     assert!(ok, "{stderr}");
     assert!(stdout.contains("peak_env_torque_nm"));
-    let json: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(out.join("thesis_compare_backdrive.compare.json")).unwrap(),
-    )
-    .unwrap();
+    let json: serde_json::Value =
+        crate::common::read_json(&out.join("thesis_compare_backdrive.compare.json"));
     let m = |kind: &str, key: &str| json["metrics"][kind]["output_shaft"][key].as_f64().unwrap();
     // Independently of the metrics code: recompute the SVA's bound from its CSV.
     let csv = std::fs::read_to_string(out.join("thesis_compare_backdrive.sva.csv")).unwrap();

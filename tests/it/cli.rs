@@ -76,11 +76,7 @@ fn every_shipped_scenario_checks_and_runs() {
             format!("{stem}.drive-sim.summary.json")
         };
         assert!(!ok || stdout.contains("wrote"), "{s}: {stdout}");
-        let summary: serde_json::Value = serde_json::from_str(
-            &std::fs::read_to_string(out.join(&summary_file))
-                .unwrap_or_else(|e| panic!("{s}: {summary_file}: {e}")),
-        )
-        .unwrap();
+        let summary: serde_json::Value = crate::common::read_json(&out.join(&summary_file));
         assert_eq!(summary["complete"], true, "{s}");
     }
 }

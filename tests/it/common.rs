@@ -86,8 +86,51 @@ pub fn scenario_copy(dir: &Path, shipped: &str, edits: &[(&str, &str)]) -> PathB
     write(dir, &name, &text)
 }
 
-/// Parses a JSON file written by a run.
+/// Reads a JSON file svasim wrote as its schema type, and checks that the type holds all of
+/// it: the file deserializes (`deny_unknown_fields` refuses a field the type does not know)
+/// and the type serializes back to the same JSON value.
+pub fn read_typed<T>(path: &Path) -> T
+where
+    T: serde::de::DeserializeOwned + serde::Serialize,
+{
+    let text = std::fs::read_to_string(path).unwrap();
+    let typed: T = serde_json::from_str(&text).unwrap_or_else(|e| {
+        panic!(
+            "{}: not a {}: {e}",
+            path.display(),
+            std::any::type_name::<T>()
+        )
+    });
+    let value: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(
+        serde_json::to_value(&typed).unwrap(),
+        value,
+        "{}: the schema type does not round-trip",
+        path.display()
+    );
+    typed
+}
+
+/// Parses a JSON file written by svasim, after checking it against its schema type (by its
+/// name: `.summary.json`, `.drive-*.summary.json`, `.compare.json`, `.sweep.json`,
+/// `.identify.json`) with [`read_typed`].
 pub fn read_json(path: &Path) -> serde_json::Value {
+    use svasim::report::schema::*;
+    let name = path.file_name().unwrap().to_string_lossy().into_owned();
+    if name.contains(".drive-") && name.ends_with(".summary.json") {
+        read_typed::<DriveSummary>(path);
+    } else if name.ends_with(".summary.json") {
+        let s: RunSummary = read_typed(path);
+        assert_eq!(s.schema_version, SCHEMA_VERSION);
+    } else if name.ends_with(".compare.json") {
+        read_typed::<CompareReport>(path);
+    } else if name.ends_with(".sweep.json") {
+        read_typed::<SweepReport>(path);
+    } else if name.ends_with(".identify.json") {
+        read_typed::<IdentifyReport>(path);
+    } else {
+        panic!("{name}: no schema type for this file");
+    }
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 

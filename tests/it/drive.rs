@@ -427,10 +427,8 @@ fn drive_cli_writes_the_recording_and_refuses_bad_drivers_in_one_line() {
         );
     }
     assert_eq!(csv.lines().count(), 1 + 1000);
-    let summary: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(out.join("bench_torque_step.drive-sim.summary.json")).unwrap(),
-    )
-    .unwrap();
+    let summary: serde_json::Value =
+        crate::common::read_json(&out.join("bench_torque_step.drive-sim.summary.json"));
     assert_eq!(summary["complete"], true);
     assert!(
         summary["joints"]["output_shaft"]["torque_step"]["rise_time_s"]

@@ -53,10 +53,7 @@ fn identify_cli(log: &Path, out: &Path) -> serde_json::Value {
     assert!(stdout.contains("cf. thesis Table 3"), "{stdout}");
     let stem = log.file_stem().unwrap().to_string_lossy();
     assert!(out.join(format!("{stem}.identify.png")).exists());
-    serde_json::from_str(
-        &std::fs::read_to_string(out.join(format!("{stem}.identify.json"))).unwrap(),
-    )
-    .unwrap()
+    crate::common::read_json(&out.join(format!("{stem}.identify.json")))
 }
 
 #[test]

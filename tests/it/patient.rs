@@ -317,10 +317,8 @@ fn every_patient_scenario_runs_and_gives_a_verdict_in_the_summary_and_compare_js
             "{name}: {stderr}"
         );
         assert!(stdout.contains("verdict: "), "{name}: {stdout}");
-        let json: serde_json::Value = serde_json::from_str(
-            &std::fs::read_to_string(out.join(format!("{name}.summary.json"))).unwrap(),
-        )
-        .unwrap();
+        let json: serde_json::Value =
+            crate::common::read_json(&out.join(format!("{name}.summary.json")));
         let r = json["verdict"]["result"].as_str().unwrap();
         assert!(r == "PASS" || r == "FAIL");
         for cuff in ["upper_arm", "forearm"] {
@@ -348,10 +346,7 @@ fn every_patient_scenario_runs_and_gives_a_verdict_in_the_summary_and_compare_js
         o,
     ]);
     assert!(ok, "{stderr}");
-    let json: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(out.join("spasm_elbow.compare.json")).unwrap(),
-    )
-    .unwrap();
+    let json: serde_json::Value = crate::common::read_json(&out.join("spasm_elbow.compare.json"));
     for k in ["sva", "stiff", "sea"] {
         assert!(json["outcomes"][k]["verdict"]["result"].is_string());
         assert!(json["safety"][k]["cuffs"]["forearm"]["peak_force_n"]
@@ -415,11 +410,10 @@ fn a_low_force_limit_fails_with_the_first_violation_time_value_and_limit() {
     assert_eq!(first.t_s, log.times_s[k]);
     assert_eq!(first.limit, 10.0);
     assert_eq!(first.value, log.cuffs[k][1].force_magnitude_n());
-    let json = metrics::verdict_json(&report);
-    assert_eq!(json["result"], "FAIL");
+    assert!(!report.pass());
     assert_eq!(
-        json["first_violation"]["what"],
-        "cuff forearm: force (transient)"
+        report.first().map(|v| v.what.as_str()),
+        Some("cuff forearm: force (transient)")
     );
 }
 

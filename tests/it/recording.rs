@@ -476,24 +476,26 @@ fn a_streamed_patient_run_logs_the_verdict_of_the_in_memory_evaluation_at_its_ti
     let scn = scenario::load(&path).unwrap();
     let expected = metrics::evaluate(&scn, &runner::run(&scn, Logging::Every(1)).unwrap());
     assert!(!expected.pass());
-    let json = crate::common::read_json(&out.join("spasm_elbow.summary.json"));
-    let want = metrics::verdict_json(&expected);
-    assert_eq!(json["verdict"]["result"], want["result"]);
-    assert_eq!(json["verdict"]["diverged"], want["diverged"]);
-    let (got, want) = (
-        json["verdict"]["violations"].as_array().unwrap(),
-        want["violations"].as_array().unwrap(),
+    let summary: svasim::report::schema::RunSummary =
+        crate::common::read_typed(&out.join("spasm_elbow.summary.json"));
+    let got = &summary.verdict;
+    let want = expected.all();
+    assert_eq!(got.result, "FAIL");
+    assert!(!got.diverged);
+    assert_eq!(got.violations.len(), want.len());
+    assert_eq!(
+        got.first_violation.as_ref().map(|v| v.what.as_str()),
+        Some(want[0].what.as_str())
     );
-    assert_eq!(got.len(), want.len());
-    assert_eq!(json["verdict"]["first_violation"]["what"], want[0]["what"]);
-    for (g, w) in got.iter().zip(want) {
-        assert_eq!(
-            (&g["what"], &g["t_s"], &g["limit"]),
-            (&w["what"], &w["t_s"], &w["limit"])
-        );
+    for (g, w) in got.violations.iter().zip(&want) {
+        assert_eq!((&g.what, g.t_s, g.limit), (&w.what, w.t_s, Some(w.limit)));
         // JSON's decimal form parses back to within an ulp.
-        let (a, b) = (g["value"].as_f64().unwrap(), w["value"].as_f64().unwrap());
-        assert!((a - b).abs() <= 1e-15 * b.abs(), "{a} vs {b}");
+        assert!(
+            (g.value - w.value).abs() <= 1e-15 * w.value.abs(),
+            "{} vs {}",
+            g.value,
+            w.value
+        );
     }
     assert!(stdout.contains("verdict: FAIL"), "{stdout}");
     let rec = record::read_rrd(&out.join("spasm_elbow.rrd")).unwrap();

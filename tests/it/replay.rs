@@ -53,12 +53,9 @@ fn replay_of_a_simulated_log_reproduces_it_within_the_integration_error() {
     // Replayed with the same settings: the same numbers, to round-off (the replay takes its
     // substep times from the log's, the simulator from the step count).
     let same = drive_with(&rig, DriverSpec::Replay(csv.clone()), usize::MAX).unwrap();
-    let r = &same.report["driver"]["sim_minus_log"]["output_shaft"];
-    assert!(r["theta1_rad"]["max_abs"].as_f64().unwrap() < 1e-12, "{r}");
-    assert!(
-        r["tau_vs_gage_nm"]["max_abs"].as_f64().unwrap() < 1e-15,
-        "{r}"
-    );
+    let r = replay_joint(&same, "output_shaft");
+    assert!(r.theta1_rad.max_abs < 1e-12, "{r:?}");
+    assert!(r.tau_vs_gage_nm.max_abs < 1e-15, "{r:?}");
     assert_eq!(
         same.periods,
         rig.n_steps() - 1,
@@ -69,9 +66,9 @@ fn replay_of_a_simulated_log_reproduces_it_within_the_integration_error() {
     // independently with the exact solution of eq. 8 under the logged (held) voltages.
     let coarse = stair(1);
     let replay = drive_with(&coarse, DriverSpec::Replay(csv), usize::MAX).unwrap();
-    let r = &replay.report["driver"]["sim_minus_log"]["output_shaft"];
-    let tau_err = r["tau_vs_gage_nm"]["max_abs"].as_f64().unwrap();
-    let th2_err = r["theta2_rad"]["max_abs"].as_f64().unwrap();
+    let r = replay_joint(&replay, "output_shaft");
+    let tau_err = r.tau_vs_gage_nm.max_abs;
+    let th2_err = r.theta2_rad.max_abs;
     let js = &coarse.joints[0];
     let ActuatorModel::Sva(p) = js.actuator else {
         panic!("an SVA")
@@ -144,12 +141,9 @@ fn the_same_controller_runs_unchanged_on_sim_mock_replay_and_udp() {
     // replay of the sim log: fed the same measurements, the controller must give the
     // very commands it gave on the simulator.
     let replay = drive_with(&scn, DriverSpec::Replay(csv), usize::MAX).unwrap();
-    let r = &replay.report["driver"]["sim_minus_log"]["output_shaft"];
-    assert_eq!(r["controller_minus_logged_vin_v"]["max_abs"], 0.0, "{r}");
-    assert_eq!(
-        r["controller_minus_logged_vin_v"]["samples"],
-        scn.n_steps() - 1
-    );
+    let r = replay_joint(&replay, "output_shaft");
+    assert_eq!(r.controller_minus_logged_vin_v.max_abs, 0.0, "{r:?}");
+    assert_eq!(r.controller_minus_logged_vin_v.samples, scn.n_steps() - 1);
     // udp to the fake drive simulating the same bench (real time, 0.2 s). The drive is
     // spawned only once the real-time lock is held: its clock starts at spawn, and a
     // drive left running while another real-time test holds the cores would have spent
@@ -222,4 +216,15 @@ fn the_same_controller_runs_unchanged_on_sim_mock_replay_and_udp() {
     let tau_at = |log: &svasim::hw::session::DriveLog, k: usize| log.samples[k][0].control.tau_nm;
     assert!((tau_at(&sim, 199) - tau_at(&replay, 199)).abs() < 1e-15);
     assert!((tau_at(&sim, 199) - tau_at(&udp, 199)).abs() < 0.1 * 0.005);
+}
+
+/// The replay report of joint `name` in a drive log.
+fn replay_joint(
+    log: &svasim::hw::session::DriveLog,
+    name: &str,
+) -> svasim::hw::report::ReplayJointReport {
+    match &log.report.driver {
+        Some(svasim::hw::report::DriverReport::Replay(r)) => r.sim_minus_log[name].clone(),
+        other => panic!("not a replay report: {other:?}"),
+    }
 }

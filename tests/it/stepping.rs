@@ -147,10 +147,8 @@ fn a_run_reports_its_error_estimate_and_warns_on_standard_error_when_the_step_is
             warns,
             "{stderr}"
         );
-        let json: serde_json::Value = serde_json::from_str(
-            &std::fs::read_to_string(out.join("chain7_release.summary.json")).unwrap(),
-        )
-        .unwrap();
+        let json: serde_json::Value =
+            crate::common::read_json(&out.join("chain7_release.summary.json"));
         let est = &json["stepping"]["error_estimate"];
         assert_eq!(est["warning"], warns, "{est}");
         assert!(est["accumulated_rad"].as_f64().unwrap() > 0.0, "{est}");

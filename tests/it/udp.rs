@@ -66,14 +66,14 @@ fn the_torque_loop_runs_in_real_time_against_the_fake_drive() {
         let started = std::time::Instant::now();
         let (log, report) = run_udp(&scn, FakeFaults::default(), 250);
         let wall = started.elapsed().as_secs_f64();
-        let r = &log.report["driver"];
+        let r = udp_report(&log);
         check!(log.periods == 250, "{} periods", log.periods);
         check!(log.events.is_empty(), "{:?}", log.events);
-        check!(r["malformed_total"] == 0 && r["foreign"] == 0, "{r}");
+        check!(r.malformed_total == 0 && r.foreign == 0, "{r:?}");
         // Nearly every period had its fresh sample.
-        let accepted = r["accepted"].as_u64().unwrap_or(0);
-        check!(accepted >= 240, "{r}");
-        let rate = r["fresh_sample_rate_hz"].as_f64().unwrap_or(0.0);
+        let accepted = r.accepted;
+        check!(accepted >= 240, "{r:?}");
+        let rate = r.fresh_sample_rate_hz;
         check!((rate - 1000.0).abs() < 50.0, "{rate} Hz");
         // The controller tracked the 5 mN·m step that starts at 0.1 s (as the drive's
         // gage measured it).
@@ -128,13 +128,11 @@ fn a_silent_drive_gets_the_safe_state_within_two_control_periods() {
             },
             160,
         );
-        let safety = &log.report["safety"];
-        let safe = safety["safe_state_period"]
-            .as_u64()
+        let safety = log.report.safety.as_ref().ok_or("no safety summary")?;
+        let safe = safety
+            .safe_state_period
             .ok_or("the safe state was never commanded")?;
-        let last_fresh = safety["last_fresh_period_before_safe_state"]
-            .as_u64()
-            .unwrap_or(0);
+        let last_fresh = safety.last_fresh_period_before_safe_state.unwrap_or(0);
         check!(
             log.events.len() == 1 && log.events[0].kind == "watchdog",
             "events {:?}",
@@ -196,21 +194,21 @@ fn malformed_stale_replayed_and_foreign_packets_are_dropped_and_counted() {
     };
     with_retries("packet checks", || {
         let (log, report) = run_udp(&scn, faults.clone(), 130);
-        let r = &log.report["driver"];
+        let r = udp_report(&log);
         let expect = [
-            (&r["malformed"]["crc"], 3),
-            (&r["malformed"]["version"], 1),
-            (&r["malformed"]["length"], 2),
-            (&r["duplicate"], 3),
-            (&r["out_of_order"], 2),
-            (&r["stale"], 2),
-            (&r["foreign"], 4),
+            (r.malformed.get("crc").copied().unwrap_or(0), 3),
+            (r.malformed.get("version").copied().unwrap_or(0), 1),
+            (r.malformed.get("length").copied().unwrap_or(0), 2),
+            (r.duplicate, 3),
+            (r.out_of_order, 2),
+            (r.stale, 2),
+            (r.foreign, 4),
         ];
         for (got, want) in expect {
-            check!(got.as_u64() == Some(want), "expected {want}, counters {r}");
+            check!(got == want, "expected {want}, counters {r:?}");
         }
         // Everything else was accepted, and nothing went backwards in time.
-        let accepted = r["accepted"].as_u64().unwrap_or(0);
+        let accepted = r.accepted;
         check!(
             accepted >= 120 && accepted <= report.states_sent,
             "{accepted} of {}",
@@ -232,6 +230,14 @@ fn malformed_stale_replayed_and_foreign_packets_are_dropped_and_counted() {
             "{:?}",
             log.events
         );
-        Ok(format!("counters {r}"))
+        Ok(format!("counters {r:?}"))
     });
+}
+
+/// The UDP driver's counters in a drive log.
+fn udp_report(log: &svasim::hw::session::DriveLog) -> svasim::hw::report::UdpReport {
+    match &log.report.driver {
+        Some(svasim::hw::report::DriverReport::Udp(r)) => r.clone(),
+        other => panic!("not a udp report: {other:?}"),
+    }
 }

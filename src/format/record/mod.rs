@@ -174,7 +174,7 @@ pub enum RecordError {
 }
 
 /// Writes `value` as pretty-printed JSON (with a trailing newline), atomically.
-pub fn write_json(path: &Path, value: &serde_json::Value) -> Result<(), RecordError> {
+pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(), RecordError> {
     write_atomically(path, |tmp| {
         write_new_file(path, tmp, |w| {
             serde_json::to_writer_pretty(&mut *w, value).map_err(|source| RecordError::Json {
