@@ -18,6 +18,8 @@ use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use rapier3d_f64::glamx::{DMat3, DQuat, DVec3};
 use rapier3d_f64::prelude::*;
 
+pub mod articulated;
+
 /// Errors building the multibody.
 #[derive(Debug, thiserror::Error)]
 pub enum PhysicsError {

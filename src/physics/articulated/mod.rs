@@ -1,0 +1,377 @@
+//! An O(n) articulated-body engine for svasim's arms: Featherstone's algorithms on an
+//! immutable [`ArticulatedModel`] and a mutable, preallocated [`ArticulatedData`] (the
+//! split of MuJoCo's `mjModel`/`mjData` and Pinocchio's `Model`/`Data`).
+//!
+//! - [`ArticulatedModel::forward`]: forward dynamics by the articulated-body algorithm
+//!   (ABA, Featherstone, *Rigid Body Dynamics Algorithms*, 2008, ch. 7), with joint
+//!   damping, per-DoF armature and external link wrenches;
+//! - [`ArticulatedModel::forward_implicit`]: the same with the run loop's affine loads
+//!   `f = force − damping·q̇⁺` solved implicitly (the `h·D` term folded into the armature);
+//! - [`ArticulatedModel::inverse`]: inverse dynamics by the recursive Newton–Euler
+//!   algorithm (RNEA, ch. 5);
+//! - [`ArticulatedModel::mass_matrix`]: the joint-space inertia by the composite-rigid-body
+//!   algorithm (CRBA, ch. 6);
+//! - [`ArticulatedModel::link_poses`], [`ArticulatedModel::energy`];
+//! - [`ArticulatedModel::rk4_step`] and [`ArticulatedModel::rk4_step_with_error`]: classical
+//!   RK4 on (q, q̇) for the arm alone.
+//!
+//! Every per-step function works in the buffers of [`ArticulatedData`], sized once by
+//! [`ArticulatedData::new`]: none allocates (checked by `tests/alloc_articulated.rs`).
+//!
+//! Conventions are the URDF's, as in [`crate::reference`] and [`ArmModel::link_poses`]: the
+//! root link is fixed at the world origin; a moving joint's child frame is
+//! `origin · Rot(axis, q)` (revolute, continuous) or `origin · Trans(axis·q)` (prismatic) in
+//! its parent link's frame; gravity is a world vector. Fixed joints are merged into their
+//! moving parent body (see [`MassProperties::merge`]); every URDF link keeps its pose.
+//! Units are SI: rad and m, N·m and N, kg·m².
+//!
+//! See `docs/models/articulated.md` for the derivations and the measured figures.
+
+mod aba;
+mod build;
+mod crba;
+mod integrate;
+mod kinematics;
+mod rnea;
+pub mod spatial;
+
+pub use integrate::StepError;
+
+use crate::model::{JointId, LinkId};
+use nalgebra::{Isometry3, Matrix3, Vector3};
+use spatial::{Force, Inertia, Motion, Transform};
+
+/// Why an [`ArmModel`](crate::model::ArmModel) (or the parameters given with it) cannot be
+/// turned into an [`ArticulatedModel`]. Each variant displays as one line naming the robot.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ArticulatedError {
+    /// A per-DoF parameter list has the wrong length.
+    #[error("{robot}: {what}: {got} values for {expected} moving joints")]
+    Length {
+        /// Robot file.
+        robot: String,
+        /// Which list (`damping`, `armature`).
+        what: &'static str,
+        /// The number of moving joints.
+        expected: usize,
+        /// The number of values given.
+        got: usize,
+    },
+    /// A parameter is not finite, or negative where it must not be.
+    #[error("{robot}: {what}: {reason}")]
+    Parameter {
+        /// Robot file.
+        robot: String,
+        /// Which parameter.
+        what: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// The joints and links do not form a tree rooted at the model's root in topological
+    /// order, or a joint or inertial is not usable (an [`ArmModel`](crate::model::ArmModel)
+    /// built by hand rather than by the URDF loader).
+    #[error("{robot}: {element}: {reason}")]
+    Structure {
+        /// Robot file.
+        robot: String,
+        /// The offending element, e.g. `joint 'elbow'`.
+        element: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// A moving joint moves no inertia (its articulated inertia about the joint is zero at
+    /// q = 0), so the joint-space mass matrix is singular.
+    #[error("{robot}: joint '{joint}': moves no inertia (articulated inertia {d:e} about its axis at q = 0); the mass matrix is singular")]
+    Singular {
+        /// Robot file.
+        robot: String,
+        /// Joint name.
+        joint: String,
+        /// The articulated inertia found, kg·m² or kg.
+        d: f64,
+    },
+}
+
+/// Mass properties of a rigid body in one frame: mass, centre of mass and the full 3×3
+/// rotational inertia about the centre of mass (never diagonalised).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MassProperties {
+    /// Mass, kg.
+    pub mass_kg: f64,
+    /// Centre of mass in the frame, m.
+    pub com_m: Vector3<f64>,
+    /// Inertia tensor about the centre of mass, in the frame's axes, kg·m².
+    pub inertia_com_kgm2: Matrix3<f64>,
+}
+
+impl MassProperties {
+    /// No mass.
+    pub fn zero() -> Self {
+        MassProperties {
+            mass_kg: 0.0,
+            com_m: Vector3::zeros(),
+            inertia_com_kgm2: Matrix3::zeros(),
+        }
+    }
+
+    /// The same body described in a parent frame in which this frame sits at `pose`
+    /// (`p_parent = pose · p_this`): the centre of mass is moved, the tensor rotated
+    /// (`R·I·Rᵀ`); the mass is unchanged.
+    pub fn transformed(&self, pose: &Isometry3<f64>) -> Self {
+        let r = pose.rotation.to_rotation_matrix().into_inner();
+        MassProperties {
+            mass_kg: self.mass_kg,
+            com_m: pose.transform_point(&self.com_m.into()).coords,
+            inertia_com_kgm2: r * self.inertia_com_kgm2 * r.transpose(),
+        }
+    }
+
+    /// Two bodies rigidly joined, both described in the same frame, as one body: masses
+    /// add, the centre of mass is the mass-weighted mean, and each tensor is moved to the
+    /// new centre of mass by the parallel-axis theorem (`I + m·(|d|²·1 − d·dᵀ)`, d the
+    /// offset of its own centre of mass from the new one). Exact, not an approximation.
+    pub fn merge(&self, other: &MassProperties) -> Self {
+        // A massless side adds nothing; returning the other side as is keeps it bit-exact.
+        if other.mass_kg == 0.0 {
+            return *self;
+        }
+        if self.mass_kg == 0.0 {
+            return *other;
+        }
+        let m = self.mass_kg + other.mass_kg;
+        let com = (self.com_m * self.mass_kg + other.com_m * other.mass_kg) / m;
+        let shifted = |p: &MassProperties| {
+            let d = p.com_m - com;
+            p.inertia_com_kgm2
+                + (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * p.mass_kg
+        };
+        MassProperties {
+            mass_kg: m,
+            com_m: com,
+            inertia_com_kgm2: shifted(self) + shifted(other),
+        }
+    }
+}
+
+/// The kind of motion of a moving joint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DofKind {
+    /// Rotation about the axis (URDF revolute or continuous), q in rad.
+    Revolute,
+    /// Translation along the axis (URDF prismatic), q in m.
+    Prismatic,
+}
+
+/// One moving body: a moving joint's child link with every link fixed to it lumped in.
+#[derive(Debug, Clone)]
+struct Body {
+    /// Parent body (`None`: the root, fixed to the world).
+    parent: Option<usize>,
+    /// Pose of the joint frame (the body frame at q = 0) in the parent body's frame: the
+    /// URDF origin with the offsets of any fixed links in between folded in.
+    tree: Isometry3<f64>,
+    /// Unit joint axis in the joint (= body) frame.
+    axis: Vector3<f64>,
+    kind: DofKind,
+    /// Motion subspace S in body coordinates (constant: the axis does not move in its own
+    /// child frame).
+    s: Motion,
+    /// Spatial inertia about the body origin, from `mass`.
+    inertia: Inertia,
+    /// The lumped mass properties in the body frame.
+    mass: MassProperties,
+    /// The URDF joint and its child link.
+    joint: JointId,
+    link: LinkId,
+}
+
+/// Where a URDF link sits: on which body, at which fixed pose in that body's frame.
+#[derive(Debug, Clone, Copy)]
+struct LinkPlacement {
+    /// `None`: welded to the root, i.e. to the world.
+    body: Option<usize>,
+    offset: Isometry3<f64>,
+}
+
+/// The immutable articulated model of one arm (a tree whose root is fixed to the world):
+/// one body per moving joint, in topological order, so body i carries DoF i (the order of
+/// [`ArmModel::moving_joints`](crate::model::ArmModel::moving_joints)).
+#[derive(Debug, Clone)]
+pub struct ArticulatedModel {
+    bodies: Vec<Body>,
+    links: Vec<LinkPlacement>,
+    gravity: Vector3<f64>,
+    /// Viscous joint damping per DoF, N·m·s/rad or N·s/m.
+    damping: Vec<f64>,
+    /// Armature (reflected rotor inertia) per DoF, kg·m² or kg.
+    armature: Vec<f64>,
+    /// The robot file, for error messages.
+    robot: String,
+}
+
+/// A world-frame wrench on one link, as [`crate::physics::LinkWrench`] states it: the force
+/// acts at `point_m` (world), the torque is a free couple.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExternalWrench {
+    /// The link (a `LinkId` index of the model); a link welded to the root takes nothing.
+    pub link: usize,
+    /// Application point in the world, m.
+    pub point_m: [f64; 3],
+    /// Force, N (world frame).
+    pub force_n: [f64; 3],
+    /// Couple, N·m (world frame).
+    pub torque_nm: [f64; 3],
+}
+
+impl From<&crate::physics::LinkWrench> for ExternalWrench {
+    /// The wrench of a [`crate::physics::LinkWrench`] (its arm is the caller's business).
+    fn from(w: &crate::physics::LinkWrench) -> Self {
+        ExternalWrench {
+            link: w.link,
+            point_m: w.point_m,
+            force_n: w.force_n,
+            torque_nm: w.torque_nm,
+        }
+    }
+}
+
+/// The mutable working memory of the algorithms for one [`ArticulatedModel`]: every
+/// per-body and per-DoF buffer, allocated once by [`ArticulatedData::new`]. Its contents
+/// between calls are scratch, except what the accessors document.
+#[derive(Debug, Clone)]
+pub struct ArticulatedData {
+    /// Pose of each body in its parent body's frame.
+    local: Vec<Isometry3<f64>>,
+    /// `ⁱX_λ(i)`: parent-body to body coordinates.
+    x: Vec<Transform>,
+    /// World pose of each body.
+    world: Vec<Isometry3<f64>>,
+    /// Body velocities, body coordinates.
+    v: Vec<Motion>,
+    /// Velocity-product accelerations `v × S·q̇`.
+    c: Vec<Motion>,
+    /// Body accelerations (gravity included as a base acceleration −g).
+    a: Vec<Motion>,
+    /// Articulated (ABA) or composite (CRBA) inertias.
+    ia: Vec<Inertia>,
+    /// Articulated bias forces (ABA), body forces (RNEA).
+    pa: Vec<Force>,
+    /// `U = Iᴬ·S`.
+    u: Vec<Force>,
+    /// `D = Sᵀ·Iᴬ·S + armature`.
+    d: Vec<f64>,
+    /// `u = τ − Sᵀ·pᴬ`.
+    uu: Vec<f64>,
+    /// External wrenches in body coordinates.
+    fext: Vec<Force>,
+    /// Effective joint-space diagonal (armature, + h·damping when implicit).
+    diag: Vec<f64>,
+    /// Effective generalised force.
+    tau: Vec<f64>,
+    /// World pose of every URDF link (by `LinkId` index).
+    link_poses: Vec<Isometry3<f64>>,
+    /// RK4 stages: accelerations k1..k5 and the stage state.
+    rk_a: [Vec<f64>; 5],
+    rk_q: Vec<f64>,
+    rk_v: Vec<f64>,
+}
+
+impl ArticulatedData {
+    /// Working memory sized for `model`: the only allocation of the engine after the model.
+    pub fn new(model: &ArticulatedModel) -> Self {
+        let n = model.bodies.len();
+        let zeros = || vec![0.0; n];
+        ArticulatedData {
+            local: vec![Isometry3::identity(); n],
+            x: vec![Transform::identity(); n],
+            world: vec![Isometry3::identity(); n],
+            v: vec![Motion::zero(); n],
+            c: vec![Motion::zero(); n],
+            a: vec![Motion::zero(); n],
+            ia: vec![Inertia::zero(); n],
+            pa: vec![Force::zero(); n],
+            u: vec![Force::zero(); n],
+            d: zeros(),
+            uu: zeros(),
+            fext: vec![Force::zero(); n],
+            diag: zeros(),
+            tau: zeros(),
+            link_poses: vec![Isometry3::identity(); model.links.len()],
+            rk_a: [zeros(), zeros(), zeros(), zeros(), zeros()],
+            rk_q: zeros(),
+            rk_v: zeros(),
+        }
+    }
+
+    /// The world pose of every URDF link (by `LinkId` index) as of the last
+    /// [`ArticulatedModel::link_poses`] call.
+    pub fn link_poses(&self) -> &[Isometry3<f64>] {
+        &self.link_poses
+    }
+
+    /// The articulated inertia `D_i = Sᵢᵀ·Iᴬᵢ·Sᵢ + armatureᵢ (+ h·dᵢ)` of each DoF from the
+    /// last forward call, kg·m² or kg: the pivots of the mass matrix's factorisation.
+    pub fn pivots(&self) -> &[f64] {
+        &self.d
+    }
+}
+
+impl ArticulatedModel {
+    /// Number of degrees of freedom (= moving bodies).
+    pub fn ndofs(&self) -> usize {
+        self.bodies.len()
+    }
+
+    /// Number of URDF links (fixed ones included).
+    pub fn nlinks(&self) -> usize {
+        self.links.len()
+    }
+
+    /// The URDF joint of DoF `i`.
+    pub fn dof_joint(&self, i: usize) -> JointId {
+        self.bodies[i].joint
+    }
+
+    /// The URDF link that is the frame of DoF `i`'s body (the moving joint's child).
+    pub fn dof_link(&self, i: usize) -> LinkId {
+        self.bodies[i].link
+    }
+
+    /// The kind of DoF `i`.
+    pub fn dof_kind(&self, i: usize) -> DofKind {
+        self.bodies[i].kind
+    }
+
+    /// The parent body of body `i` (`None`: the root).
+    pub fn parent(&self, i: usize) -> Option<usize> {
+        self.bodies[i].parent
+    }
+
+    /// The lumped mass properties of body `i` (its link and every link fixed to it), in
+    /// the body frame.
+    pub fn body_mass(&self, i: usize) -> &MassProperties {
+        &self.bodies[i].mass
+    }
+
+    /// The body a URDF link is welded to (`None`: the root) and its pose in that body's
+    /// frame.
+    pub fn link_placement(&self, link: LinkId) -> (Option<usize>, Isometry3<f64>) {
+        let p = &self.links[link.0];
+        (p.body, p.offset)
+    }
+
+    /// Gravity, m/s² (world frame).
+    pub fn gravity_m_s2(&self) -> [f64; 3] {
+        self.gravity.into()
+    }
+
+    /// Viscous joint damping per DoF, N·m·s/rad or N·s/m.
+    pub fn damping(&self) -> &[f64] {
+        &self.damping
+    }
+
+    /// Armature per DoF, kg·m² or kg.
+    pub fn armature(&self) -> &[f64] {
+        &self.armature
+    }
+}
