@@ -2,6 +2,7 @@
 
 mod actuators;
 mod architecture;
+mod articulated;
 mod bench_rig;
 mod cli;
 mod common;

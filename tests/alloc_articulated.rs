@@ -1,0 +1,150 @@
+//! The articulated-body engine allocates nothing per step: a counting global allocator
+//! (its own test binary, so no other test's allocations are seen) around every per-step
+//! function, after the model and its data are built.
+//!
+//! The count is per thread (a const-initialised thread-local `Cell`, which itself never
+//! allocates), so the test harness's other threads cannot disturb it.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use nalgebra::DMatrix;
+use svasim::physics::articulated::{ArticulatedData, ArticulatedModel, ExternalWrench};
+use svasim::physics::DofLoad;
+
+struct Counting;
+
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn bump() {
+    // `try_with`: during thread teardown the slot may be gone; those allocations are not
+    // the engine's.
+    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+// SAFETY: every call is forwarded unchanged to the system allocator; the counter only
+// observes.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        bump();
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        bump();
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        bump();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(|c| c.get())
+}
+
+/// Allocations made by `f` on this thread.
+fn count(f: impl FnOnce()) -> usize {
+    let before = allocations();
+    f();
+    allocations() - before
+}
+
+#[test]
+fn the_counter_sees_an_allocation() {
+    // Not vacuous: a Vec counts.
+    let n = count(|| {
+        let v: Vec<u64> = std::hint::black_box(vec![1, 2, 3]);
+        drop(v);
+    });
+    assert_eq!(n, 1);
+}
+
+#[test]
+fn no_per_step_function_allocates() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/arm4.urdf");
+    let model = svasim::model::load_urdf(&path).unwrap();
+    let n = model.moving_joints().count();
+    let m = ArticulatedModel::new(&model, [0.0, 0.0, -9.81], &vec![0.05; n])
+        .unwrap()
+        .with_armature(&vec![1e-3; n])
+        .unwrap();
+    let mut d = ArticulatedData::new(&m);
+    let q: Vec<f64> = (0..n).map(|i| 0.3 + 0.1 * i as f64).collect();
+    let mut qd: Vec<f64> = (0..n).map(|i| 0.5 - 0.2 * i as f64).collect();
+    let tau = vec![0.1; n];
+    let loads = vec![
+        DofLoad {
+            force: 0.2,
+            damping: 3.0
+        };
+        n
+    ];
+    let w = [ExternalWrench {
+        link: model.links.len() - 1,
+        point_m: [0.1, 0.2, 0.3],
+        force_n: [1.0, 0.0, -2.0],
+        torque_nm: [0.0, 0.1, 0.0],
+    }];
+    let mut out = vec![0.0; n];
+    let mut mm = DMatrix::zeros(n, n);
+    let mut qs = q.clone();
+    assert_eq!(
+        count(|| m.forward(&mut d, &q, &qd, &tau, &w, &mut out)),
+        0,
+        "forward"
+    );
+    assert!(out.iter().all(|x| x.is_finite()) && out.iter().any(|x| *x != 0.0));
+    assert_eq!(
+        count(|| m.forward_implicit(&mut d, 1e-3, &q, &qd, &loads, &w, &mut out)),
+        0,
+        "forward_implicit"
+    );
+    let qdd = out.clone();
+    assert_eq!(
+        count(|| m.inverse(&mut d, &q, &qd, &qdd, &w, &mut out)),
+        0,
+        "inverse"
+    );
+    assert_eq!(
+        count(|| m.mass_matrix(&mut d, &q, &mut mm)),
+        0,
+        "mass_matrix"
+    );
+    assert!(mm[(0, 0)] > 0.0);
+    assert_eq!(
+        count(|| {
+            std::hint::black_box(m.link_poses(&mut d, &q));
+        }),
+        0,
+        "link_poses"
+    );
+    assert_eq!(
+        count(|| {
+            std::hint::black_box(m.energy(&mut d, &q, &qd));
+        }),
+        0,
+        "energy"
+    );
+    assert_eq!(
+        count(|| m.rk4_step(&mut d, &mut qs, &mut qd, &tau, 1e-3)),
+        0,
+        "rk4_step"
+    );
+    assert_ne!(qs, q, "the step moved the arm");
+    assert_eq!(
+        count(|| {
+            std::hint::black_box(m.rk4_step_with_error(&mut d, &mut qs, &mut qd, &tau, 1e-3));
+        }),
+        0,
+        "rk4_step_with_error"
+    );
+}
