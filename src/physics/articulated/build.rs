@@ -1,7 +1,7 @@
 //! Building an [`ArticulatedModel`] from an [`ArmModel`]: the tree of moving bodies, the
 //! placement of every URDF link on it, and the exact lumping of fixed links.
 
-use super::spatial::{Inertia, Motion};
+use super::spatial::{Inertia, Motion, Transform};
 use super::{
     ArticulatedData, ArticulatedError, ArticulatedModel, Body, DofKind, LinkPlacement,
     MassProperties,
@@ -190,7 +190,7 @@ fn place_links(
         });
         bodies.push(Body {
             parent: parent.body,
-            tree,
+            tree: Transform::from_pose(&tree),
             axis,
             kind,
             s,

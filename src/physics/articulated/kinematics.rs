@@ -1,35 +1,70 @@
 //! The forward passes every algorithm shares: body poses, velocities, and the external
 //! wrenches brought into body coordinates; plus the link poses and the energy.
 
-use super::spatial::{Force, Motion, Transform};
+use super::spatial::{skew, Force, Motion, Transform};
 use super::{ArticulatedData, ArticulatedModel, DofKind, ExternalWrench};
-use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+
+/// `Rot(a, q)ᵀ` from sin q and cos q by Rodrigues' formula: the coordinate rotation from a
+/// joint frame to its child frame (the transpose of the child's active rotation
+/// `cos·1 + sin·[a]× + (1 − cos)·a·aᵀ`).
+fn joint_rotation_t(a: &Vector3<f64>, sin: f64, cos: f64) -> Matrix3<f64> {
+    Matrix3::identity() * cos - skew(a) * sin + a * a.transpose() * (1.0 - cos)
+}
 
 impl ArticulatedModel {
-    /// Poses at `q`: each body in its parent (`local`, and as the Plücker transform `x`)
-    /// and in the world. The joint motion is URDF's, `tree · Rot(axis, q)` or
-    /// `tree · Trans(axis·q)`, the same expression as [`crate::model::ArmModel::link_poses`].
+    /// Each body's transform from its parent at `q`, `ⁱX_λ = X_J(q)·ᴶX_λ`: the joint motion
+    /// is URDF's, `tree · Rot(axis, q)` or `tree · Trans(axis·q)`, the same motion as
+    /// [`crate::model::ArmModel::link_poses`], written as rotation matrices (one sin_cos
+    /// per joint, no quaternions) because every algorithm starts here.
     pub(super) fn positions(&self, data: &mut ArticulatedData, q: &[f64]) {
         assert_eq!(q.len(), self.bodies.len(), "one q per DoF");
         for (i, b) in self.bodies.iter().enumerate() {
-            let motion = match b.kind {
-                DofKind::Revolute => Isometry3::from_parts(
-                    Translation3::identity(),
-                    UnitQuaternion::from_axis_angle(&Unit::new_unchecked(b.axis), q[i]),
-                ),
-                DofKind::Prismatic => Isometry3::from_parts(
-                    Translation3::from(b.axis * q[i]),
-                    UnitQuaternion::identity(),
-                ),
-            };
-            let local = b.tree * motion;
-            data.local[i] = local;
-            data.x[i] = Transform::from_pose(&local);
-            data.world[i] = match b.parent {
-                Some(p) => data.world[p] * local,
-                None => local,
+            data.x[i] = match b.kind {
+                DofKind::Revolute => {
+                    let (s, c) = q[i].sin_cos();
+                    Transform {
+                        e: joint_rotation_t(&b.axis, s, c) * b.tree.e,
+                        r: b.tree.r,
+                    }
+                }
+                // The slide is along the axis in the joint frame: b.tree.eᵀ·axis·q in the
+                // parent's coordinates.
+                DofKind::Prismatic => Transform {
+                    e: b.tree.e,
+                    r: b.tree.r + b.tree.e.tr_mul(&(b.axis * q[i])),
+                },
             };
         }
+    }
+
+    /// `ⁱX_0` of every body from the `ⁱX_λ` of [`Self::positions`]: for the wrenches, the
+    /// link poses and the potential energy, which need the world.
+    pub(super) fn world_frames(&self, data: &mut ArticulatedData) {
+        for (i, b) in self.bodies.iter().enumerate() {
+            let x = data.x[i];
+            data.world[i] = match b.parent {
+                Some(p) => {
+                    let w = data.world[p];
+                    Transform {
+                        e: x.e * w.e,
+                        r: w.r + w.e.tr_mul(&x.r),
+                    }
+                }
+                None => x,
+            };
+        }
+    }
+
+    /// The world pose of body `b` as an isometry (`p_world = R·p_body + t`).
+    fn body_pose(data: &ArticulatedData, b: usize) -> Isometry3<f64> {
+        let w = &data.world[b];
+        Isometry3::from_parts(
+            Translation3::from(w.r),
+            UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
+                w.e.transpose(),
+            )),
+        )
     }
 
     /// Body velocities `vᵢ = ⁱX_λ·v_λ + Sᵢ·q̇ᵢ` and velocity-product accelerations
@@ -57,27 +92,27 @@ impl ArticulatedModel {
         }
     }
 
-    /// Sums the external wrenches per body, in body coordinates. Needs
-    /// [`Self::positions`] first.
+    /// Sums the external wrenches per body, in body coordinates (and, if there are any,
+    /// fills the world frames). Needs [`Self::positions`] first.
     ///
     /// # Panics
     /// If a wrench names a link the model does not have.
     pub(super) fn external(&self, data: &mut ArticulatedData, wrenches: &[ExternalWrench]) {
         data.fext.fill(Force::zero());
+        if wrenches.is_empty() {
+            return;
+        }
+        self.world_frames(data);
         for w in wrenches {
             let Some(b) = self.links[w.link].body else {
                 continue;
             };
-            let pose = &data.world[b];
+            let x = &data.world[b];
             let f = Vector3::from(w.force_n);
             // Moment about the body origin, taken in the world before rotating: the lever
-            // p − t is short where a moment about the world origin would be long.
-            let n = Vector3::from(w.torque_nm)
-                + (Vector3::from(w.point_m) - pose.translation.vector).cross(&f);
-            data.fext[b] += Force::new(
-                pose.rotation.inverse_transform_vector(&n),
-                pose.rotation.inverse_transform_vector(&f),
-            );
+            // p − r is short where a moment about the world origin would be long.
+            let n = Vector3::from(w.torque_nm) + (Vector3::from(w.point_m) - x.r).cross(&f);
+            data.fext[b] += Force::new(x.e * n, x.e * f);
         }
     }
 
@@ -85,9 +120,10 @@ impl ArticulatedModel {
     /// included; also kept in [`ArticulatedData::link_poses`].
     pub fn link_poses<'d>(&self, data: &'d mut ArticulatedData, q: &[f64]) -> &'d [Isometry3<f64>] {
         self.positions(data, q);
-        for (pose, p) in data.link_poses.iter_mut().zip(&self.links) {
-            *pose = match p.body {
-                Some(b) => data.world[b] * p.offset,
+        self.world_frames(data);
+        for (l, p) in self.links.iter().enumerate() {
+            data.link_poses[l] = match p.body {
+                Some(b) => Self::body_pose(data, b) * p.offset,
                 None => p.offset,
             };
         }
@@ -118,16 +154,14 @@ impl ArticulatedModel {
     /// welded to the root add a constant and are left out).
     pub fn potential_energy(&self, data: &mut ArticulatedData, q: &[f64]) -> f64 {
         self.positions(data, q);
+        self.world_frames(data);
+        let com_height =
+            |b: &super::Body, w: &Transform| self.gravity.dot(&(w.r + w.e.tr_mul(&b.mass.com_m)));
         -self
             .bodies
             .iter()
             .zip(&data.world)
-            .map(|(b, w)| {
-                b.mass.mass_kg
-                    * self
-                        .gravity
-                        .dot(&w.transform_point(&b.mass.com_m.into()).coords)
-            })
+            .map(|(b, w)| b.mass.mass_kg * com_height(b, w))
             .sum::<f64>()
     }
 

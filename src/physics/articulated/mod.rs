@@ -167,9 +167,10 @@ pub enum DofKind {
 struct Body {
     /// Parent body (`None`: the root, fixed to the world).
     parent: Option<usize>,
-    /// Pose of the joint frame (the body frame at q = 0) in the parent body's frame: the
-    /// URDF origin with the offsets of any fixed links in between folded in.
-    tree: Isometry3<f64>,
+    /// The joint frame (the body frame at q = 0) in the parent body's frame, as the
+    /// Plücker transform `ᴶX_λ`: the URDF origin with the offsets of any fixed links in
+    /// between folded in.
+    tree: Transform,
     /// Unit joint axis in the joint (= body) frame.
     axis: Vector3<f64>,
     kind: DofKind,
@@ -240,12 +241,11 @@ impl From<&crate::physics::LinkWrench> for ExternalWrench {
 /// between calls are scratch, except what the accessors document.
 #[derive(Debug, Clone)]
 pub struct ArticulatedData {
-    /// Pose of each body in its parent body's frame.
-    local: Vec<Isometry3<f64>>,
     /// `ⁱX_λ(i)`: parent-body to body coordinates.
     x: Vec<Transform>,
-    /// World pose of each body.
-    world: Vec<Isometry3<f64>>,
+    /// `ⁱX_0`: world to body coordinates (its `r` is the body origin in the world), only
+    /// where a pose in the world is needed.
+    world: Vec<Transform>,
     /// Body velocities, body coordinates.
     v: Vec<Motion>,
     /// Velocity-product accelerations `v × S·q̇`.
@@ -282,9 +282,8 @@ impl ArticulatedData {
         let n = model.bodies.len();
         let zeros = || vec![0.0; n];
         ArticulatedData {
-            local: vec![Isometry3::identity(); n],
             x: vec![Transform::identity(); n],
-            world: vec![Isometry3::identity(); n],
+            world: vec![Transform::identity(); n],
             v: vec![Motion::zero(); n],
             c: vec![Motion::zero(); n],
             a: vec![Motion::zero(); n],
