@@ -15,7 +15,7 @@
 
 use crate::model::{ArmModel, JointId, JointKind};
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
-use rapier3d_f64::glamx::{DMat3, DQuat, DVec3};
+use rapier3d_f64::glamx::{DQuat, DVec3};
 use rapier3d_f64::prelude::*;
 
 pub mod articulated;
@@ -153,6 +153,42 @@ fn x_to_axis(axis: &Vector3<f64>) -> UnitQuaternion<f64> {
     })
 }
 
+/// rapier's mass properties of a link, diagonalised here rather than by rapier.
+///
+/// rapier3d-f64 0.36's `MassProperties::with_inertia_matrix` (glamx's closed-form 3×3
+/// eigensolver) returns the x axis as the first eigenvector whenever the squared cross
+/// products of the columns of `I − λ₁·1` fall below an absolute 1e-20, i.e. whenever the
+/// products of the principal-moment gaps fall below 1e-10 (kg·m²)²: gaps under ~1e-5 kg·m²,
+/// every small link. The 15 g, diag(2.4e-6, 2.4e-6, 7.5e-7) kg·m² finger of issue 12 then
+/// gets its smallest moment about the wrong axis. nalgebra's `SymmetricEigen` (iterative,
+/// with a relative tolerance) is applied to the tensor divided by its trace, so the result
+/// does not depend on the tensor's scale; rapier gets the principal moments and the
+/// principal frame as they are.
+fn principal_mass_properties(inertial: &crate::model::Inertial) -> MassProperties {
+    let i = &inertial.inertia_kgm2;
+    let trace = i.trace();
+    if trace <= 0.0 {
+        // A point mass: no rotational inertia to orient.
+        return MassProperties::new(v3(&inertial.com_m), inertial.mass_kg, DVec3::ZERO);
+    }
+    let eig = nalgebra::SymmetricEigen::new((i + i.transpose()) * (0.5 / trace));
+    let mut frame = eig.eigenvectors;
+    let mut moments = eig.eigenvalues * trace;
+    // A rotation needs a right-handed frame: flipping one axis keeps it an eigenbasis.
+    if frame.determinant() < 0.0 {
+        frame.column_mut(2).neg_mut();
+    }
+    let rotation = UnitQuaternion::from_matrix(&frame);
+    // Round-off can leave a tiny negative moment on a valid (triangle-inequality) tensor.
+    moments.apply(|m| *m = m.max(0.0));
+    MassProperties::with_principal_inertia_frame(
+        v3(&inertial.com_m),
+        inertial.mass_kg,
+        DVec3::new(moments[0], moments[1], moments[2]),
+        quat(&rotation),
+    )
+}
+
 /// Inserts the bodies and joints of `model` into `world` (root fixed at the world origin).
 fn insert_arm(world: &mut PhysicsWorld, model: &ArmModel) -> Result<ArmBody, PhysicsError> {
     // World poses at q = 0, so bodies start where forward kinematics will put them.
@@ -174,17 +210,7 @@ fn insert_arm(world: &mut PhysicsWorld, model: &ArmModel) -> Result<ArmBody, Phy
             .pose(pose(&child_world))
             .can_sleep(false);
         if let Some(inertial) = &model.link(joint.child).inertial {
-            let i = &inertial.inertia_kgm2;
-            let inertia = DMat3::from_cols(
-                DVec3::new(i[(0, 0)], i[(1, 0)], i[(2, 0)]),
-                DVec3::new(i[(0, 1)], i[(1, 1)], i[(2, 1)]),
-                DVec3::new(i[(0, 2)], i[(1, 2)], i[(2, 2)]),
-            );
-            builder = builder.additional_mass_properties(MassProperties::with_inertia_matrix(
-                v3(&inertial.com_m),
-                inertial.mass_kg,
-                inertia,
-            ));
+            builder = builder.additional_mass_properties(principal_mass_properties(inertial));
         }
         let child = world.insert_body(builder);
         link_bodies[joint.child.0] = Some(child);

@@ -775,3 +775,59 @@ fn the_point_of_a_wrench_moves_its_moment_like_a_lever() {
     m.forward(&mut d, &q, &[0.0; 3], &[0.0; 3], &[], &mut free);
     assert!(rel_err(&a, &free) > 1e-3);
 }
+
+/// The finger arm on svasim's rapier engine against the reference, at the default
+/// stepping (extrapolated, order 4) and at rapier's own Euler step, both at 1 ms over 2 s.
+fn rapier_finger_arm_errors() -> (f64, f64, f64) {
+    let dir = crate::common::scratch("finger-arm");
+    let urdf = crate::common::write(&dir, "finger_arm.urdf", &finger_arm_urdf());
+    let c = finger_arm_case();
+    let joints: String = ["yaw", "shoulder", "elbow"]
+        .iter()
+        .enumerate()
+        .map(|(i, j)| {
+            format!(
+                "[joints.{j}]\nq0_rad = {}\nqd0_rad_s = {}\ndamping_nms_per_rad = {}\n",
+                c.q0[i], c.qd0[i], c.damping[i]
+            )
+        })
+        .collect();
+    let scn = crate::common::write(
+        &dir,
+        "finger_arm.toml",
+        &format!(
+            "robot = \"{}\"\nduration_s = 2.0\n[integration]\ndt_s = 0.001\n{joints}",
+            urdf.display()
+        ),
+    );
+    let scn = svasim::scenario::load(&scn).unwrap();
+    let methods = [
+        svasim::workprec::parse_method("extrapolated-4").unwrap(),
+        svasim::workprec::parse_method("euler").unwrap(),
+    ];
+    let report = svasim::workprec::measure(&scn, &methods, &[1e-3], 1e-5, 1).unwrap();
+    (
+        report.rows[0].max_error_rad,
+        report.rows[1].max_error_rad,
+        report.reference_self_error_rad,
+    )
+}
+
+/// Issue 12, item 3: rapier's eigensolver put a small link's principal moments on the
+/// wrong axes (an absolute 1e-20 threshold on squared cross products), so the 15 g finger
+/// moved the arm like a different body. With svasim diagonalising the tensor itself, the
+/// rapier engine follows the reference as it does on the shipped arms.
+#[test]
+fn rapier_moves_the_small_finger_with_its_inertia_about_the_right_axes() {
+    let (extrapolated, euler, self_error) = rapier_finger_arm_errors();
+    println!(
+        "finger arm on rapier at 1 ms over 2 s: max |q − q_ref| {extrapolated:.3e} rad (extrapolated-4), {euler:.3e} rad (euler); reference self-error {self_error:.1e} rad"
+    );
+    // Before the fix: 4.3e-4 rad at extrapolated-4 (the finger's inertia on the wrong
+    // axes); after it 3.8e-9 rad, the method's own accuracy. Euler (first order, 5.6e-2 rad
+    // at 1 ms) is too coarse to tell the two apart and is only printed.
+    assert!(
+        extrapolated < 1e-7,
+        "extrapolated-4: {extrapolated:.3e} rad"
+    );
+}
