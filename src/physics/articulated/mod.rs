@@ -18,8 +18,9 @@
 //! Every per-step function works in the buffers of [`ArticulatedData`], sized once by
 //! [`ArticulatedData::new`]: none allocates (checked by `tests/alloc_articulated.rs`).
 //!
-//! Conventions are the URDF's, as in [`crate::reference`] and [`ArmModel::link_poses`]: the
-//! root link is fixed at the world origin; a moving joint's child frame is
+//! Conventions are the URDF's, as in [`crate::reference`] and
+//! [`ArmModel::link_poses`](crate::model::ArmModel::link_poses): the root link is fixed at
+//! the world origin; a moving joint's child frame is
 //! `origin · Rot(axis, q)` (revolute, continuous) or `origin · Trans(axis·q)` (prismatic) in
 //! its parent link's frame; gravity is a world vector. Fixed joints are merged into their
 //! moving parent body (see [`MassProperties::merge`]); every URDF link keeps its pose.
