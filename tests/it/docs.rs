@@ -317,3 +317,54 @@ fn docs_nothing_cites_shared() {
         hits.join("\n")
     );
 }
+
+/// The field names the JSON schema types serialize (`pub name:` lines of their structs, a
+/// `#[serde(rename = "…")]` applied, flattened maps left out).
+fn schema_fields(source: &str) -> BTreeSet<String> {
+    let mut out = BTreeSet::new();
+    let mut rename: Option<String> = None;
+    let mut flatten = false;
+    for line in source.lines().map(str::trim) {
+        if let Some(r) = line.strip_prefix("#[serde(rename = \"") {
+            rename = r.split('"').next().map(String::from);
+        }
+        flatten |= line.starts_with("#[serde(flatten");
+        if let Some(rest) = line.strip_prefix("pub ") {
+            if let Some((name, _)) = rest.split_once(':') {
+                if name.chars().all(|c| c.is_alphanumeric() || c == '_') && !flatten {
+                    out.insert(rename.take().unwrap_or_else(|| name.to_string()));
+                }
+            }
+            rename = None;
+            flatten = false;
+        }
+    }
+    out
+}
+
+#[test]
+fn docs_schema_page_names_every_json_field() {
+    let page = std::fs::read_to_string(at("docs/schema.md")).unwrap();
+    let mut missing = Vec::new();
+    for src in ["src/report/schema.rs", "src/hw/report.rs"] {
+        let text = std::fs::read_to_string(at(src)).unwrap();
+        // `Logged` is the run writer's tally, not a file's type.
+        let text = text.split("pub struct Logged").next().unwrap().to_string()
+            + text.split("impl RunSummary").nth(1).unwrap_or("");
+        let fields = schema_fields(&text);
+        assert!(fields.len() > 20, "{src}: read {} fields", fields.len());
+        for f in fields {
+            // `name`, or a path starting with it: `name.<joint>`, `name[]`.
+            let named = ['`', '.', '[']
+                .iter()
+                .any(|end| page.contains(&format!("`{f}{end}")));
+            if !named {
+                missing.push(format!("{src}: {f}"));
+            }
+        }
+    }
+    assert!(
+        missing.is_empty(),
+        "fields not in docs/schema.md: {missing:?}"
+    );
+}
