@@ -1265,3 +1265,59 @@ fn torque_step(
         .into(),
     })
 }
+
+/// One point of an impedance curve: measured and closed-form |Z| and phase.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImpedancePointJson {
+    /// |Z| measured in simulation, N·m·s/rad.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub mag_measured_nms_per_rad: f64,
+    /// Its phase, degrees.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub phase_measured_deg: f64,
+    /// |Z| of the closed form (shorted, lossless, frictionless), N·m·s/rad.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub mag_analytic_nms_per_rad: f64,
+    /// Its phase, degrees.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub phase_analytic_deg: f64,
+}
+
+impl ImpedancePointJson {
+    /// A point from the measured and closed-form complex impedances.
+    pub fn new(measured: nalgebra::Complex<f64>, analytic: nalgebra::Complex<f64>) -> Self {
+        ImpedancePointJson {
+            mag_measured_nms_per_rad: measured.norm(),
+            phase_measured_deg: measured.arg().to_degrees(),
+            mag_analytic_nms_per_rad: analytic.norm(),
+            phase_analytic_deg: analytic.arg().to_degrees(),
+        }
+    }
+}
+
+/// `<name>.impedance.json` (or `.impedance_speed.json`): what `svasim impedance` measured.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImpedanceReport {
+    /// [`SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// The scenario's name.
+    pub scenario: String,
+    /// Its file.
+    pub scenario_file: String,
+    /// The joint back-driven.
+    pub joint: String,
+    /// `frequency` (sinusoids) or `speed` (constant speeds).
+    pub mode: String,
+    /// Whether the motor was shorted (else the scenario's command ran).
+    pub shorted: bool,
+    /// Back-driving speed amplitude, rad/s (frequency mode).
+    pub amplitude_rad_s: f64,
+    /// The frequencies, Hz, or the speeds, rad/s.
+    pub points: Vec<f64>,
+    /// Per actuator kind, one entry per point.
+    pub curves: ByName<Vec<ImpedancePointJson>>,
+    /// Always true: a measurement is written whole or not at all.
+    pub complete: bool,
+}
