@@ -23,7 +23,10 @@ use std::io::{self, Write as _};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
-pub use self::csv::{write_csv, CsvStream};
+pub use self::csv::{
+    read_csv, write_csv, write_table, Cell, CsvFloat, CsvReadError, CsvRecord, CsvStream, CsvTable,
+    CsvWriter,
+};
 pub use self::read::{
     read_rrd, read_rrd_scalars, read_rrd_scalars_indexed, ArrowRow, RrdContents, StaticShape,
     TextEntry, TransformRow,
