@@ -2,9 +2,15 @@
 //! command voltage, two encoder angles and a torque gage, sampled at a fixed rate (2 kHz
 //! in the thesis, section 3.2). Read by the `replay` driver and by `svasim identify`.
 //!
+//! Both the log and the calibration table are read by svasim's one CSV reader
+//! ([`record::read_csv`]): lines whose first non-blank character is `#` are comments, blank
+//! lines are skipped, cells may be quoted (RFC 4180, as svasim writes a column name that
+//! needs it) and surrounding whitespace is dropped. Every error names the file, the line
+//! (and column) and the reason.
+//!
 //! # Columns
-//! Lines starting with `#` are comments. The first other line is the header; `t_s` is the
-//! first column, then per joint `<joint>.<quantity>`:
+//! The first record is the header; `t_s` is the first column, then per joint
+//! `<joint>.<quantity>`:
 //!
 //! | column | unit | required | meaning |
 //! |---|---|---|---|
@@ -27,6 +33,8 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+
+use super::record::{self, CsvRecord};
 
 /// A rig-log or calibration error: file, where, why (one line).
 #[derive(Debug, thiserror::Error)]
@@ -80,13 +88,23 @@ pub struct RigLog {
     pub ignored_columns: Vec<String>,
 }
 
-/// The lines of a CSV text that carry data or a header, with their 1-based numbers:
-/// blank lines and `#` comments are skipped.
-fn data_lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
-    text.lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim_start().starts_with('#') && !l.trim().is_empty())
-        .map(|(i, l)| (i + 1, l))
+/// Reads `path` with the one CSV reader ([`record::read_csv`]): comments and blank lines
+/// skipped, cells unquoted and trimmed, each record with its line.
+fn records(path: &Path) -> Result<Vec<CsvRecord>, RigLogError> {
+    record::read_csv(path).map_err(|e| {
+        let place = e.line.map_or("(file)".to_string(), |n| format!("line {n}"));
+        error(path, place, e.reason)
+    })
+}
+
+/// A cell as a number: `NaN`, `inf` and `-inf` included (Rust's `f64` syntax).
+fn number(cell: &str) -> Option<f64> {
+    cell.parse().ok()
+}
+
+/// The cells of a record for an error message, as the file would show them.
+fn shown(r: &CsvRecord) -> String {
+    r.iter().collect::<Vec<_>>().join(",")
 }
 
 /// The quantities a rig log may carry per joint, and whether each is required.
@@ -102,38 +120,41 @@ const QUANTITIES: [(&str, bool); 6] = [
 impl RigLog {
     /// Reads a rig log.
     pub fn read(path: &Path) -> Result<RigLog, RigLogError> {
-        let text =
-            std::fs::read_to_string(path).map_err(|e| error(path, "(file)", e.to_string()))?;
-        let mut lines = data_lines(&text);
-        let (_, header) = lines
+        let mut rows = records(path)?.into_iter();
+        let header = rows
             .next()
             .ok_or_else(|| error(path, "(file)", "no header line: the log is empty"))?;
-        let names: Vec<String> = header.split(',').map(|c| c.trim().to_string()).collect();
+        let names: Vec<String> = header.iter().map(str::to_string).collect();
         if names.first().map(String::as_str) != Some("t_s") {
             return Err(error(
                 path,
-                "line 1",
+                format!("line {}", header.line()),
                 format!("the first column must be t_s, got '{}'", names[0]),
             ));
         }
         let mut columns: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
         let mut line_numbers = Vec::new();
-        for (i, line) in lines {
+        for row in rows {
+            let i = row.line();
             line_numbers.push(i);
-            let fields: Vec<&str> = line.split(',').collect();
-            if fields.len() != names.len() {
+            if row.len() != names.len() {
                 return Err(error(
                     path,
                     format!("line {i}"),
-                    format!("{} fields, the header has {}", fields.len(), names.len()),
+                    format!("{} fields, the header has {}", row.len(), names.len()),
                 ));
             }
-            for (c, f) in fields.iter().enumerate() {
-                let v: f64 = f.trim().parse().map_err(|_| {
+            for (c, f) in row.iter().enumerate() {
+                let v = number(f).ok_or_else(|| {
                     error(
                         path,
                         format!("line {i}, column '{}'", names[c]),
-                        format!("'{}' is not a number", f.trim()),
+                        if f.is_empty() {
+                            "an empty cell is not a number (write NaN for \"not measured\")"
+                                .to_string()
+                        } else {
+                            format!("'{f}' is not a number")
+                        },
                     )
                 })?;
                 columns[c].push(v);
@@ -285,35 +306,31 @@ pub struct Calibration {
 impl Calibration {
     /// Reads a calibration table (header `gage_v,torque_nm`).
     pub fn read(path: &Path) -> Result<Calibration, RigLogError> {
-        let text =
-            std::fs::read_to_string(path).map_err(|e| error(path, "(file)", e.to_string()))?;
-        let mut lines = data_lines(&text);
-        match lines.next() {
-            Some((_, h)) if h.replace(' ', "") == "gage_v,torque_nm" => {}
-            Some((i, h)) => {
+        let mut rows = records(path)?.into_iter();
+        match rows.next() {
+            Some(h) if h.iter().eq(["gage_v", "torque_nm"]) => {}
+            Some(h) => {
                 return Err(error(
                     path,
-                    format!("line {i}"),
-                    format!("the header must be 'gage_v,torque_nm', got '{h}'"),
+                    format!("line {}", h.line()),
+                    format!("the header must be 'gage_v,torque_nm', got '{}'", shown(&h)),
                 ))
             }
             None => return Err(error(path, "(file)", "empty calibration table")),
         }
         let mut points = Vec::new();
-        for (i, l) in lines {
-            let f: Vec<&str> = l.split(',').map(str::trim).collect();
-            let parse = |s: &str| s.parse::<f64>().ok().filter(|v| v.is_finite());
-            match (
-                f.len(),
-                f.first().and_then(|s| parse(s)),
-                f.get(1).and_then(|s| parse(s)),
-            ) {
+        for r in rows {
+            let finite = |c: Option<&str>| c.and_then(number).filter(|v| v.is_finite());
+            match (r.len(), finite(r.get(0)), finite(r.get(1))) {
                 (2, Some(v), Some(t)) => points.push((v, t)),
                 _ => {
                     return Err(error(
                         path,
-                        format!("line {i}"),
-                        format!("expected two finite numbers gage_v,torque_nm, got '{l}'"),
+                        format!("line {}", r.line()),
+                        format!(
+                            "expected two finite numbers gage_v,torque_nm, got '{}'",
+                            shown(&r)
+                        ),
                     ))
                 }
             }

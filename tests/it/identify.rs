@@ -339,3 +339,92 @@ fn identify_errors_are_one_line_and_name_the_file() {
         assert!(!out.exists() || std::fs::read_dir(&out).unwrap().next().is_none());
     }
 }
+
+/// The rig log shipped in `tests/data/riglogs` (written as a data-acquisition program writes
+/// one: comment lines, a blank line, spaces after the commas, CRLF line ends; see
+/// `make_bench_stair.py`) and its calibration sheet beside it are read and identified: each
+/// step's B is the thesis's Table 2 value for B1H the log was made from.
+#[test]
+fn identify_reads_the_shipped_rig_log_and_its_calibration_sheet() {
+    let dir = scratch("identify-shipped");
+    let log = crate::common::at("tests/data/riglogs/bench_stair.csv");
+    let json = identify_cli(&log, &dir);
+    let steps = json["steps"].as_array().unwrap();
+    assert_eq!(steps.len(), 3);
+    for (st, b) in steps.iter().zip([7.90e-3, 5.38e-3, 4.45e-3]) {
+        let got = st["b_nms_per_rad"].as_f64().unwrap();
+        assert!((got / b - 1.0).abs() < 0.01, "{got} vs Table 2 {b}");
+    }
+    // Read directly: 2000 samples at 2 kHz, the comment lines between the steps skipped.
+    let rig = RigLog::read(&log).unwrap();
+    assert_eq!(rig.times_s.len(), 2000);
+    assert_eq!(rig.times_s[1999], 0.9995);
+    assert_eq!(rig.joints[0].name, "output_shaft");
+    assert_eq!(rig.joints[0].vin_v[500], 4.0);
+    let cal = Calibration::read(&RigLog::sidecar_calibration(&log).unwrap()).unwrap();
+    assert_eq!(cal.points.len(), 11);
+    assert_eq!(cal.points[1], (0.5, 0.01025));
+}
+
+/// Reader errors through the rig-log reader still name the file, the line of the file
+/// (comment and blank lines counted) and the reason, on one line.
+#[test]
+fn rig_log_errors_name_the_file_the_line_and_the_reason() {
+    let dir = scratch("riglog-errors");
+    let header = "# a rig\n\n\"t_s\",\"a,b.vin_v\",a.theta1_rad\n";
+    let cases = [
+        (
+            "bad_number.csv",
+            format!("{header}0,1,0\n# note\n0.1,1,zero\n"),
+            "line 6, column 'a.theta1_rad': 'zero' is not a number",
+        ),
+        (
+            "empty_cell.csv",
+            format!("{header}0,1,0\n0.1,,0\n"),
+            "line 5, column 'a,b.vin_v': an empty cell is not a number",
+        ),
+        (
+            "short_row.csv",
+            format!("{header}0,1,0\n\n0.1,1\n"),
+            "line 6: 2 fields, the header has 3",
+        ),
+        (
+            "first_column.csv",
+            "# a rig\ntime,a.vin_v,a.theta1_rad\n0,1,0\n".to_string(),
+            "line 2: the first column must be t_s, got 'time'",
+        ),
+        (
+            "not_utf8.csv",
+            format!("{header}0,1,0\n0.1,1,\u{e9}\n"),
+            "line 5: cell 3 is not valid UTF-8 text",
+        ),
+        (
+            "empty.csv",
+            "# nothing\n\n".to_string(),
+            "(file): no header line",
+        ),
+    ];
+    for (name, text, needle) in cases {
+        let p = dir.join(name);
+        // Written as Latin-1, so that the é of the UTF-8 case is one byte, not UTF-8.
+        let latin1: Vec<u8> = text.chars().map(|c| u8::try_from(c).unwrap()).collect();
+        std::fs::write(&p, latin1).unwrap();
+        let msg = RigLog::read(&p).unwrap_err().to_string();
+        assert!(!msg.contains('\n'), "{msg}");
+        assert!(msg.starts_with(&p.display().to_string()), "{msg}");
+        assert!(msg.contains(needle), "{name}: {msg}");
+    }
+    let cal = dir.join("cal.csv");
+    std::fs::write(&cal, "# sheet\ngage_v , torque_nm\n0,0\n\n1,x\n").unwrap();
+    let msg = Calibration::read(&cal).unwrap_err().to_string();
+    assert!(
+        msg.ends_with("line 5: expected two finite numbers gage_v,torque_nm, got '1,x'"),
+        "{msg}"
+    );
+    std::fs::write(&cal, "gage_v;torque_nm\n0;0\n").unwrap();
+    let msg = Calibration::read(&cal).unwrap_err().to_string();
+    assert!(
+        msg.ends_with("line 1: the header must be 'gage_v,torque_nm', got 'gage_v;torque_nm'"),
+        "{msg}"
+    );
+}

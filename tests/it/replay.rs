@@ -223,3 +223,113 @@ fn the_same_controller_runs_unchanged_on_sim_mock_replay_and_udp() {
     assert!((tau_at(&sim, 199) - tau_at(&replay, 199)).abs() < 1e-15);
     assert!((tau_at(&sim, 199) - tau_at(&udp, 199)).abs() < 0.1 * 0.005);
 }
+
+/// A run whose joint name needs quoting in CSV (quotes and a comma): `svasim run` and
+/// `svasim drive` write the header quoted, the `csv` crate reads the names back, the rig-log
+/// reader finds the joint and reads the numbers bit for bit, and `drive --driver replay:`
+/// replays the drive log of the same arm.
+#[test]
+fn a_csv_with_quoted_column_names_is_read_back_by_the_rig_log_reader_and_replayed() {
+    use crate::common::{at, read_json, svasim, write};
+    use svasim::format::riglog::RigLog;
+    let dir = scratch("replay-quoted");
+    let joint = "output \"shaft\", 1";
+    let urdf = std::fs::read_to_string(at("robots/sva_bench.urdf"))
+        .unwrap()
+        .replace(
+            "name=\"output_shaft\"",
+            "name=\"output &quot;shaft&quot;, 1\"",
+        );
+    let urdf = write(&dir, "bench.urdf", &urdf);
+    let robot = toml::Value::String(urdf.display().to_string());
+    let scn = std::fs::read_to_string(at("scenarios/thesis_step.toml"))
+        .unwrap()
+        .replace(
+            "robot = \"../robots/sva_bench.urdf\"",
+            &format!("robot = {robot}"),
+        )
+        .replace(
+            "[joints.output_shaft",
+            "[joints.\"output \\\"shaft\\\", 1\"",
+        )
+        .replace("duration_s = 1.0", "duration_s = 0.2")
+        // (A rerun entity path cannot hold this name unescaped: CSV only.)
+        .replace("rrd = true", "rrd = false");
+    let scn = write(&dir, "quoted.toml", &scn);
+    let out = dir.join("out");
+    let (s, o) = (scn.to_str().unwrap(), out.to_str().unwrap());
+    let (ok, _, stderr) = svasim(&["run", s, "--out", o]);
+    assert!(ok, "{stderr}");
+    let run_csv = out.join("thesis_step.csv");
+    let text = std::fs::read_to_string(&run_csv).unwrap();
+    assert!(
+        text.starts_with(
+            "t_s,\"output \"\"shaft\"\", 1.vin_v\",\"output \"\"shaft\"\", 1.omega1_rad_s\","
+        ),
+        "{}",
+        text.lines().next().unwrap()
+    );
+    // The `csv` crate, independently: the names as the scenario spells them, and the numbers.
+    let mut r = csv::Reader::from_path(&run_csv).unwrap();
+    let names: Vec<String> = r.headers().unwrap().iter().map(str::to_owned).collect();
+    assert_eq!(names[1], format!("{joint}.vin_v"));
+    assert_eq!(names[5], format!("{joint}.theta1_rad"));
+    let theta1: Vec<f64> = r
+        .records()
+        .map(|rec| rec.unwrap()[5].parse().unwrap())
+        .collect();
+    let rig = RigLog::read(&run_csv).unwrap();
+    assert_eq!(rig.joints.len(), 1);
+    assert_eq!(rig.joints[0].name, joint);
+    assert_eq!(rig.times_s.len(), 201);
+    assert_eq!(
+        rig.joints[0]
+            .theta1_rad
+            .iter()
+            .map(|v| v.to_bits())
+            .collect::<Vec<_>>(),
+        theta1.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+    );
+
+    // The drive log of the same arm (gage included) replays on the same scenario.
+    let (ok, _, stderr) = svasim(&["drive", s, "--driver", "sim", "--out", o]);
+    assert!(ok, "{stderr}");
+    let log = out.join("thesis_step.drive-sim.csv");
+    let replay = format!("replay:{}", log.display());
+    let (ok, stdout, stderr) = svasim(&["drive", s, "--driver", &replay, "--out", o]);
+    assert!(ok, "{stdout}\n{stderr}");
+    let summary = read_json(&out.join("thesis_step.drive-replay.summary.json"));
+    let d = &summary["report"]["driver"]["sim_minus_log"][joint];
+    assert!(
+        d["theta1_rad"]["max_abs"].as_f64().unwrap() < 1e-12,
+        "{summary}"
+    );
+}
+
+/// `svasim drive --driver replay:` reads the rig log shipped in `tests/data/riglogs` (comments,
+/// blank line, spaces, CRLF) and its calibration sheet: one period per logged interval.
+#[test]
+fn replay_reads_the_shipped_rig_log() {
+    use crate::common::{read_json, svasim};
+    let dir = scratch("replay-shipped");
+    let o = dir.to_str().unwrap();
+    let (ok, stdout, stderr) = svasim(&[
+        "drive",
+        "scenarios/thesis_damper_characterisation.toml",
+        "--driver",
+        "replay:tests/data/riglogs/bench_stair.csv",
+        "--out",
+        o,
+    ]);
+    assert!(ok, "{stdout}\n{stderr}");
+    let summary = read_json(&dir.join("thesis_damper_characterisation.drive-replay.summary.json"));
+    assert_eq!(summary["periods"], 1999, "{summary}");
+    let driver = &summary["report"]["driver"];
+    assert_eq!(driver["rows"], 2000, "{summary}");
+    assert!(
+        driver["calibration"]
+            .as_str()
+            .is_some_and(|c| c.ends_with("bench_stair.calibration.csv")),
+        "{summary}"
+    );
+}
