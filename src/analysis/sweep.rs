@@ -219,53 +219,45 @@ fn run_point(settings: &[(String, String)], scn: &Scenario) -> Result<SweepPoint
     })
 }
 
-/// A CSV cell: quoted when it holds a comma, a quote or a line break.
-fn csv_cell(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
-}
-
 /// The outcome columns of a point: complete, verdict, first violation, task achieved, then
 /// per cuff its peak force and per actuated joint its tracking error and saturation.
-fn outcome_cells(p: &SweepPoint) -> Vec<(String, String)> {
+fn outcome_cells(p: &SweepPoint) -> Vec<(String, crate::format::record::Cell)> {
+    use crate::format::record::Cell;
     let o = &p.outcome;
     let first = o.first_violation();
     let mut cells = vec![
-        ("complete".to_string(), o.complete().to_string()),
+        ("complete".to_string(), o.complete().into()),
         ("verdict".into(), o.verdict().as_str().into()),
         (
             "first_violation".into(),
-            first.map_or(String::new(), |v| format!("{} at {} s", v.what, v.t_s)),
+            first.map_or(Cell::Empty, |v| format!("{} at {} s", v.what, v.t_s).into()),
         ),
-        ("task_achieved".into(), o.task.achieved.to_string()),
+        ("task_achieved".into(), o.task.achieved.into()),
     ];
     if let Some(r) = &o.safety {
         for (c, name) in p.cuff_names.iter().enumerate() {
             cells.push((
                 format!("cuff.{name}.peak_force_n"),
-                format!("{}", r.cuffs[c].peak_force_n),
+                r.cuffs[c].peak_force_n.into(),
             ));
         }
     }
     for ((name, jt), sat) in o.task.joints.iter().zip(&o.task.saturated_fraction) {
         cells.push((
             format!("{name}.tracking_error_max_rad"),
-            jt.tracking_error_max_rad
-                .map_or(String::new(), |e| format!("{e}")),
+            jt.tracking_error_max_rad.into(),
         ));
-        cells.push((format!("{name}.saturated_fraction"), format!("{sat}")));
+        cells.push((format!("{name}.saturated_fraction"), (*sat).into()));
     }
     cells
 }
 
 impl SweepResult {
-    /// CSV: one row per point; the axis values, then per SVA joint its steady state,
-    /// eq. 17's ratio and the relative error.
-    pub fn csv(&self) -> String {
-        let mut s = String::new();
+    /// The CSV table (written by [`crate::format::record::write_table`]): one row per
+    /// point; the axis values as written in the scenario, then per SVA joint its steady
+    /// state, eq. 17's ratio and the relative error, then the outcome columns.
+    pub fn csv(&self) -> crate::format::record::CsvTable {
+        use crate::format::record::{Cell, CsvTable};
         let mut header: Vec<String> = self.keys.clone();
         if let Some(p) = self.points.iter().find(|p| !p.steady.is_empty()) {
             for c in &p.steady {
@@ -285,34 +277,31 @@ impl SweepResult {
         if let Some(p) = self.points.first() {
             header.extend(outcome_cells(p).into_iter().map(|(k, _)| k));
         }
-        let header: Vec<String> = header.iter().map(|h| csv_cell(h)).collect();
-        s.push_str(&header.join(","));
-        s.push('\n');
+        let mut table = CsvTable::new(header);
         for p in &self.points {
-            let mut row: Vec<String> = p.settings.iter().map(|(_, v)| v.clone()).collect();
+            let mut row: Vec<Cell> = p.settings.iter().map(|(_, v)| v.as_str().into()).collect();
             if self.has_steady() && p.steady.is_empty() {
                 // A bench point that diverged: no steady state.
-                row.extend(std::iter::repeat_n(String::new(), 7 * self.steady_joints()));
+                row.extend(std::iter::repeat_n(Cell::Empty, 7 * self.steady_joints()));
             }
             for c in &p.steady {
                 let eq17 = c.b1_nms_per_rad / (c.b1_nms_per_rad + c.b2_nms_per_rad);
-                row.push(format!("{}", c.simulated.omega1_rad_s));
-                row.push(format!("{}", c.simulated.omega2_rad_s));
-                row.push(format!("{}", c.simulated.tau_nm));
-                row.push(format!("{}", c.simulated.ratio()));
+                row.push(c.simulated.omega1_rad_s.into());
+                row.push(c.simulated.omega2_rad_s.into());
+                row.push(c.simulated.tau_nm.into());
+                row.push(c.simulated.ratio().into());
                 if p.bench_ratio {
-                    row.push(format!("{eq17}"));
-                    row.push(format!("{}", summary::rel_error(c.simulated.ratio(), eq17)));
+                    row.push(eq17.into());
+                    row.push(summary::rel_error(c.simulated.ratio(), eq17).into());
                 } else {
-                    row.extend([String::new(), String::new()]);
+                    row.extend([Cell::Empty, Cell::Empty]);
                 }
-                row.push(format!("{}", c.settled));
+                row.push(c.settled.into());
             }
-            row.extend(outcome_cells(p).into_iter().map(|(_, v)| csv_cell(&v)));
-            s.push_str(&row.join(","));
-            s.push('\n');
+            row.extend(outcome_cells(p).into_iter().map(|(_, v)| v));
+            table.push(row);
         }
-        s
+        table
     }
 
     /// The JSON form: every point with its settings and steady states, plus the thesis

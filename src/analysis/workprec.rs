@@ -425,43 +425,49 @@ impl Report {
         let file = |ext: &str| dir.join(format!("{}.workprec.{ext}", self.scenario));
         let (json_p, csv_p, png_p) = (file("json"), file("csv"), file("png"));
         crate::format::record::write_json(&json_p, &self.json())?;
-        let mut csv = String::from(
-            "method,dt_s,max_error_rad,estimate_rad,wall_s,steps_per_s,substeps_per_step\n",
-        );
-        for r in &self.rows {
-            csv += &format!(
-                "{},{},{},{},{},{},{}\n",
-                r.method,
-                r.dt_s,
-                r.max_error_rad,
-                r.estimate_rad.map_or(String::new(), |e| e.to_string()),
-                r.wall_s,
-                r.steps_per_s,
-                r.substeps_per_step
-            );
-        }
-        crate::format::record::write_text(&csv_p, &csv)?;
+        crate::format::record::write_table(&csv_p, &self.csv())?;
         self.figure().write_png(&png_p)?;
         Ok(vec![json_p, csv_p, png_p])
     }
 
-    /// The reference trajectory as CSV (`t_s,<joint>…`, one row per `grid_s`) for other
-    /// engines (benches/mujoco_compare.py).
-    pub fn reference_csv(scn: &Scenario, grid_s: f64, h: f64) -> String {
+    /// The table of `<name>.workprec.csv`: one row per method and step, `estimate_rad`
+    /// empty where the method has no error estimate.
+    pub fn csv(&self) -> crate::format::record::CsvTable {
+        let mut t = crate::format::record::CsvTable::new([
+            "method",
+            "dt_s",
+            "max_error_rad",
+            "estimate_rad",
+            "wall_s",
+            "steps_per_s",
+            "substeps_per_step",
+        ]);
+        for r in &self.rows {
+            t.push(vec![
+                r.method.as_str().into(),
+                r.dt_s.into(),
+                r.max_error_rad.into(),
+                r.estimate_rad.into(),
+                r.wall_s.into(),
+                r.steps_per_s.into(),
+                r.substeps_per_step.into(),
+            ]);
+        }
+        t
+    }
+
+    /// The reference trajectory as a CSV table (`t_s,<joint>…`, one row per `grid_s`) for
+    /// other engines (benches/mujoco_compare.py).
+    pub fn reference_csv(scn: &Scenario, grid_s: f64, h: f64) -> crate::format::record::CsvTable {
         let r = reference(scn, grid_s, h);
-        let mut s = String::from("t_s");
-        for j in &scn.joints {
-            s += ",";
-            s += &j.name;
-        }
-        s += "\n";
+        let mut t = crate::format::record::CsvTable::new(
+            std::iter::once("t_s").chain(scn.joints.iter().map(|j| j.name.as_str())),
+        );
         for (k, q) in r.iter().enumerate() {
-            s += &format!("{}", k as f64 * grid_s);
-            for v in q {
-                s += &format!(",{v:.17e}");
-            }
-            s += "\n";
+            let mut row = vec![(k as f64 * grid_s).into()];
+            row.extend(q.iter().map(|&v| v.into()));
+            t.push(row);
         }
-        s
+        t
     }
 }

@@ -203,32 +203,31 @@ fn phase_deg(z: Complex<f64>) -> f64 {
     z.arg().to_degrees()
 }
 
-/// The CSV: `f_Hz` (or `speed_rad_s`), then per actuator measured and closed-form
+/// The CSV table: `f_Hz` (or `speed_rad_s`), then per actuator measured and closed-form
 /// magnitude and phase.
-pub fn csv(points: &[f64], curves: &[Curve], speed_mode: bool) -> String {
-    let mut s = String::from(if speed_mode { "speed_rad_s" } else { "f_Hz" });
+pub fn csv(points: &[f64], curves: &[Curve], speed_mode: bool) -> record::CsvTable {
+    let mut header = vec![if speed_mode { "speed_rad_s" } else { "f_Hz" }.to_string()];
     for c in curves {
         let a = c.kind.name();
-        s.push_str(&format!(
-            ",{a}.mag_measured_nms_per_rad,{a}.phase_measured_deg,{a}.mag_analytic_nms_per_rad,{a}.phase_analytic_deg"
-        ));
+        for q in [
+            "mag_measured_nms_per_rad",
+            "phase_measured_deg",
+            "mag_analytic_nms_per_rad",
+            "phase_analytic_deg",
+        ] {
+            header.push(format!("{a}.{q}"));
+        }
     }
-    s.push('\n');
-    for (k, p) in points.iter().enumerate() {
-        s.push_str(&format!("{p:?}"));
+    let mut table = record::CsvTable::new(header);
+    for (k, &p) in points.iter().enumerate() {
+        let mut row = vec![p.into()];
         for c in curves {
             let (m, a) = (c.measured[k], c.analytic[k]);
-            s.push_str(&format!(
-                ",{:?},{:?},{:?},{:?}",
-                m.norm(),
-                phase_deg(m),
-                a.norm(),
-                phase_deg(a)
-            ));
+            row.extend([m.norm(), phase_deg(m), a.norm(), phase_deg(a)].map(Into::into));
         }
-        s.push('\n');
+        table.push(row);
     }
-    s
+    table
 }
 
 /// A recorded quantity of a curve: its name, how to take it from Z, and which Z.
@@ -357,7 +356,7 @@ pub fn exec(req: &Args, progress: super::progress::Progress) -> Result<ExitCode>
         "impedance"
     };
     let csv_path = req.out.join(format!("{}.{stem}.csv", scn.name));
-    record::write_text(&csv_path, &csv(&points, &curves, speed_mode))?;
+    record::write_table(&csv_path, &csv(&points, &curves, speed_mode))?;
     let fig = figure(
         &points,
         &curves,

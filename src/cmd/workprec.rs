@@ -62,8 +62,8 @@ pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
         anyhow::bail!("--reference-step-s must be positive, not {reference_step_s}");
     }
     if let Some(p) = &args.export_reference {
-        let text = workprec::Report::reference_csv(&scn, 1e-3, reference_step_s);
-        record::write_text(p, &text)?;
+        let table = workprec::Report::reference_csv(&scn, 1e-3, reference_step_s);
+        record::write_table(p, &table)?;
         println!(
             "reference trajectory (RNEA + RK4 at {reference_step_s} s, every 1 ms) written to {}",
             p.display()

@@ -415,3 +415,113 @@ fn progress_is_drawn_on_a_terminal_only_and_quiet_silences_it() {
     let run = svasim_on_a_terminal(&["run", "scenarios/thesis_step.toml", "--out", out]).unwrap();
     assert!(run.contains("s simulated"), "{run}");
 }
+
+/// Checks every cell of the CSV at `path` with the `csv` crate's reader: a number is the
+/// shortest decimal that reads back as its double (one significant digit fewer, rounded to
+/// nearest, reads back as another double), not-a-number and the infinities are `NaN`, `inf`
+/// and `-inf`; other cells are text. Returns (header, rows).
+fn check_csv_numbers(path: &std::path::Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let header: Vec<String> = r.headers().unwrap().iter().map(str::to_owned).collect();
+    let rows: Vec<Vec<String>> = r
+        .records()
+        .map(|rec| rec.unwrap().iter().map(str::to_owned).collect())
+        .collect();
+    for cell in rows.iter().flatten() {
+        let Ok(v) = cell.parse::<f64>() else {
+            continue;
+        };
+        if !v.is_finite() {
+            assert!(
+                ["NaN", "inf", "-inf"].contains(&cell.as_str()),
+                "{path:?}: {cell}"
+            );
+            continue;
+        }
+        let mantissa = cell.split(['e', 'E']).next().unwrap();
+        let digits: String = mantissa.chars().filter(char::is_ascii_digit).collect();
+        let significant = digits.trim_start_matches('0').trim_end_matches('0').len();
+        assert!(significant <= 17, "{path:?}: {cell}");
+        if significant >= 2 {
+            let shorter = format!("{:.*e}", significant - 2, v);
+            assert_ne!(
+                shorter.parse::<f64>().unwrap().to_bits(),
+                v.to_bits(),
+                "{path:?}: {cell} has a shorter form {shorter}"
+            );
+        }
+    }
+    (header, rows)
+}
+
+#[test]
+fn every_csv_number_is_the_shortest_text_that_reads_back_as_its_double() {
+    let dir = scratch("csv-numbers");
+    let o = dir.to_str().unwrap();
+    for args in [
+        vec!["run", "scenarios/thesis_step.toml", "--out", o],
+        vec!["sweep", "scenarios/thesis_damper_grid.toml", "--out", o],
+        vec![
+            "impedance",
+            "scenarios/thesis_impedance.toml",
+            "--joint",
+            "output_shaft",
+            "--mode",
+            "speed",
+            "--out",
+            o,
+        ],
+        vec![
+            "workprec",
+            "scenarios/two_link_release.toml",
+            "--reference-step-s",
+            "1e-4",
+            "--export-reference",
+            &format!("{o}/reference.csv"),
+        ],
+    ] {
+        let (ok, _, stderr) = svasim(&args);
+        assert!(ok, "{args:?}: {stderr}");
+    }
+    let (header, rows) = check_csv_numbers(&dir.join("thesis_step.csv"));
+    assert_eq!(header[0], "t_s");
+    assert_eq!(rows.len(), 1001);
+    let (header, rows) = check_csv_numbers(&dir.join("thesis_damper_grid.sweep.csv"));
+    assert_eq!(rows.len(), 9);
+    // Per column: the relative error of eq. 17 is tiny, written in exponent form.
+    let k = header
+        .iter()
+        .position(|h| h == "output_shaft.ratio_rel_error")
+        .unwrap();
+    assert!(rows.iter().all(|r| r[k].contains('e')), "{rows:?}");
+    let (_, rows) = check_csv_numbers(&dir.join("thesis_impedance.impedance_speed.csv"));
+    // The SEA has no closed form under a speed backdrive: NaN.
+    assert!(rows.iter().flatten().any(|c| c == "NaN"));
+    let (header, rows) = check_csv_numbers(&dir.join("reference.csv"));
+    assert_eq!(header, ["t_s", "shoulder", "elbow"]);
+    assert_eq!(rows[0][0], "0.0");
+    assert_eq!(rows[1][0], "0.001");
+}
+
+#[test]
+fn a_sweep_that_sweeps_one_key_twice_is_refused_before_any_run() {
+    let dir = scratch("sweep-twice");
+    let path = uneven_sweep(&dir, &[0.05]);
+    let text = std::fs::read_to_string(&path).unwrap()
+        + "\n[[sweep.axis]]\nkey = \"duration_s\"\nvalues = [0.1]\n";
+    std::fs::write(&path, text).unwrap();
+    let out = dir.join("out");
+    let (ok, stdout, stderr) = svasim(&[
+        "sweep",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!ok, "{stdout}");
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.contains("uneven.toml") && stderr.contains("'duration_s' is swept twice"),
+        "{stderr}"
+    );
+    assert!(!out.exists());
+}
