@@ -5,6 +5,7 @@ use crate::actuator::ActuatorKind;
 use crate::analysis::impedance::{self, ImpedanceError, ImpedanceSetup};
 use crate::format::plot::{Curve as PlotCurve, Figure, Panel, Style};
 use crate::format::record;
+use crate::report::schema::{ImpedancePointJson, ImpedanceReport, SCHEMA_VERSION};
 use crate::scenario::{self, Scenario};
 use anyhow::{bail, Result};
 use nalgebra::Complex;
@@ -203,32 +204,31 @@ fn phase_deg(z: Complex<f64>) -> f64 {
     z.arg().to_degrees()
 }
 
-/// The CSV: `f_Hz` (or `speed_rad_s`), then per actuator measured and closed-form
+/// The CSV table: `f_Hz` (or `speed_rad_s`), then per actuator measured and closed-form
 /// magnitude and phase.
-pub fn csv(points: &[f64], curves: &[Curve], speed_mode: bool) -> String {
-    let mut s = String::from(if speed_mode { "speed_rad_s" } else { "f_Hz" });
+pub fn csv(points: &[f64], curves: &[Curve], speed_mode: bool) -> record::CsvTable {
+    let mut header = vec![if speed_mode { "speed_rad_s" } else { "f_Hz" }.to_string()];
     for c in curves {
         let a = c.kind.name();
-        s.push_str(&format!(
-            ",{a}.mag_measured_nms_per_rad,{a}.phase_measured_deg,{a}.mag_analytic_nms_per_rad,{a}.phase_analytic_deg"
-        ));
+        for q in [
+            "mag_measured_nms_per_rad",
+            "phase_measured_deg",
+            "mag_analytic_nms_per_rad",
+            "phase_analytic_deg",
+        ] {
+            header.push(format!("{a}.{q}"));
+        }
     }
-    s.push('\n');
-    for (k, p) in points.iter().enumerate() {
-        s.push_str(&format!("{p:?}"));
+    let mut table = record::CsvTable::new(header);
+    for (k, &p) in points.iter().enumerate() {
+        let mut row = vec![p.into()];
         for c in curves {
             let (m, a) = (c.measured[k], c.analytic[k]);
-            s.push_str(&format!(
-                ",{:?},{:?},{:?},{:?}",
-                m.norm(),
-                phase_deg(m),
-                a.norm(),
-                phase_deg(a)
-            ));
+            row.extend([m.norm(), phase_deg(m), a.norm(), phase_deg(a)].map(Into::into));
         }
-        s.push('\n');
+        table.push(row);
     }
-    s
+    table
 }
 
 /// A recorded quantity of a curve: its name, how to take it from Z, and which Z.
@@ -357,7 +357,7 @@ pub fn exec(req: &Args, progress: super::progress::Progress) -> Result<ExitCode>
         "impedance"
     };
     let csv_path = req.out.join(format!("{}.{stem}.csv", scn.name));
-    record::write_text(&csv_path, &csv(&points, &curves, speed_mode))?;
+    record::write_table(&csv_path, &csv(&points, &curves, speed_mode))?;
     let fig = figure(
         &points,
         &curves,
@@ -375,15 +375,55 @@ pub fn exec(req: &Args, progress: super::progress::Progress) -> Result<ExitCode>
         &series(&points, &curves, speed_mode),
         "point",
     )?;
+    let json = req.out.join(format!("{}.{stem}.json", scn.name));
+    record::write_json(&json, &report(req, &scn, &setup, &points, &curves))?;
     print!("{}", table(&points, &curves, speed_mode));
     println!(
-        "wrote {}\nwrote {}\nwrote {}\nwrote {}",
+        "wrote {}\nwrote {}\nwrote {}\nwrote {}\nwrote {}",
         csv_path.display(),
         png.display(),
         svg.display(),
-        rrd.display()
+        rrd.display(),
+        json.display()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// The measurement as its JSON schema type.
+fn report(
+    req: &Args,
+    scn: &Scenario,
+    setup: &ImpedanceSetup,
+    points: &[f64],
+    curves: &[Curve],
+) -> ImpedanceReport {
+    ImpedanceReport {
+        schema_version: SCHEMA_VERSION,
+        scenario: scn.name.clone(),
+        scenario_file: scn.source.display().to_string(),
+        joint: req.joint.clone(),
+        mode: match req.mode {
+            Mode::Frequency => "frequency",
+            Mode::Speed => "speed",
+        }
+        .into(),
+        shorted: setup.shorted,
+        amplitude_rad_s: setup.amplitude_rad_s,
+        points: points.to_vec(),
+        curves: curves
+            .iter()
+            .map(|c| {
+                let pts = c
+                    .measured
+                    .iter()
+                    .zip(&c.analytic)
+                    .map(|(&m, &a)| ImpedancePointJson::new(m, a))
+                    .collect();
+                (c.kind.name().to_string(), pts)
+            })
+            .collect(),
+        complete: true,
+    }
 }
 
 /// The printed table: per point and actuator, measured and closed-form |Z| and phase.

@@ -378,6 +378,29 @@ fn impedance_writes_a_real_bode_plot_and_rejects_bad_arguments_before_running() 
     let csv = std::fs::read_to_string(out.join("thesis_impedance.impedance.csv")).unwrap();
     assert!(csv.starts_with("f_Hz,sva.mag_measured_nms_per_rad,sva.phase_measured_deg,sva.mag_analytic_nms_per_rad,sva.phase_analytic_deg,stiff."));
     assert_eq!(csv.lines().count(), 4);
+    // The JSON holds the same measurement, typed; its SVA closed form at 20 Hz is eq. 21
+    // as the CSV has it, and the recording's stiff magnitudes are its.
+    let json: svasim::report::schema::ImpedanceReport =
+        crate::common::read_typed(&out.join("thesis_impedance.impedance.json"));
+    assert_eq!((json.mode.as_str(), json.points.len()), ("frequency", 3));
+    assert!(json.shorted);
+    let last_row: Vec<f64> = csv
+        .lines()
+        .nth(3)
+        .unwrap()
+        .split(',')
+        .map(|c| c.parse().unwrap())
+        .collect();
+    assert_eq!(json.points[2], last_row[0]);
+    // serde_json parses a decimal to within an ulp (its default, not `float_roundtrip`);
+    // the CSV and the recording hold the exact doubles.
+    let ulp = |a: f64, b: f64| (a - b).abs() <= 2.0 * f64::EPSILON * b.abs();
+    let sva = json.curves["sva"][2].mag_analytic_nms_per_rad;
+    assert!(ulp(sva, last_row[3]), "{sva} vs {}", last_row[3]);
+    let stiff = &rec["/impedance/stiff/mag_measured_nms_per_rad"];
+    for (k, p) in json.curves["stiff"].iter().enumerate() {
+        assert!(ulp(p.mag_measured_nms_per_rad, stiff[k].1), "point {k}");
+    }
 
     for (args, needle) in [
         (

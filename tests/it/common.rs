@@ -113,7 +113,7 @@ where
 
 /// Parses a JSON file written by svasim, after checking it against its schema type (by its
 /// name: `.summary.json`, `.drive-*.summary.json`, `.compare.json`, `.sweep.json`,
-/// `.identify.json`) with [`read_typed`].
+/// `.impedance.json`, `.identify.json`) with [`read_typed`].
 pub fn read_json(path: &Path) -> serde_json::Value {
     use svasim::report::schema::*;
     let name = path.file_name().unwrap().to_string_lossy().into_owned();
@@ -126,6 +126,8 @@ pub fn read_json(path: &Path) -> serde_json::Value {
         read_typed::<CompareReport>(path);
     } else if name.ends_with(".sweep.json") {
         read_typed::<SweepReport>(path);
+    } else if name.ends_with(".impedance.json") || name.ends_with(".impedance_speed.json") {
+        read_typed::<ImpedanceReport>(path);
     } else if name.ends_with(".identify.json") {
         read_typed::<IdentifyReport>(path);
     } else {
