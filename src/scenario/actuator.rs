@@ -2,7 +2,8 @@
 //! the drive friction, and the series element of each kind, so that `svasim compare` can
 //! swap the kind and change nothing else.
 
-use super::{damper, err, finite, non_negative, positive, ScenarioError};
+use super::validate::{damper, err, finite, non_negative, positive};
+use super::ScenarioError;
 use crate::actuator::ideal::IdealParams;
 use crate::actuator::motor::{DriveFriction, MotorGearbox};
 use crate::actuator::sea::SeaParams;

@@ -4,7 +4,8 @@
 //! [`crate::analysis::metrics`].
 
 use super::limits::{CuffLimits, SafetyLimits};
-use super::{err, finite, non_negative, positive, ScenarioError};
+use super::validate::{err, finite, non_negative, positive};
+use super::ScenarioError;
 use crate::control::rehab::{ControlLaw, Controller, JointGains};
 use crate::model::ArmModel;
 use crate::patient::anthropometry::{self, Segment, Sex};
