@@ -62,7 +62,7 @@ pub struct PatientSim {
 }
 
 /// The mutable state of one run: the multibody, every actuator and the patient, and the
-/// coupled substep that advances them. [`crate::sim::runner::Sim`] adds the stepping method.
+/// coupled substep that advances them. [`crate::sim::period::Sim`] adds the stepping method.
 pub struct SimState {
     /// The multibody.
     pub physics: Physics,
