@@ -119,157 +119,11 @@ impl ActuatorSpec {
         let empty = ActuatorFile::default();
         let f = file.unwrap_or(&empty);
         let k = |s: &str| format!("{key}.{s}");
-        let kind = match &f.kind {
-            None => ActuatorKind::None,
-            Some(name) => ActuatorKind::from_name(name).ok_or_else(|| {
-                err(
-                    path,
-                    k("type"),
-                    format!("unknown actuator type '{name}' (known: sva, stiff, sea, ideal, none)"),
-                )
-            })?,
-        };
-        let d = thesis::drive();
-        let dr = &f.drive;
-        let kd = |s: &str| k(&format!("drive.{s}"));
-        let drive = MotorGearbox {
-            gear_ratio: positive(
-                path,
-                &kd("gear_ratio"),
-                dr.gear_ratio.unwrap_or(d.gear_ratio),
-            )?,
-            torque_constant_nm_per_a: positive(
-                path,
-                &kd("torque_constant_nm_per_a"),
-                dr.torque_constant_nm_per_a
-                    .unwrap_or(d.torque_constant_nm_per_a),
-            )?,
-            resistance_ohm: positive(
-                path,
-                &kd("resistance_ohm"),
-                dr.resistance_ohm.unwrap_or(d.resistance_ohm),
-            )?,
-            inductance_h: non_negative(
-                path,
-                &kd("inductance_h"),
-                dr.inductance_h.unwrap_or(d.inductance_h),
-            )?,
-            rotor_inertia_kgm2: non_negative(
-                path,
-                &kd("rotor_inertia_kgm2"),
-                dr.rotor_inertia_kgm2.unwrap_or(d.rotor_inertia_kgm2),
-            )?,
-            gearbox_inertia_kgm2: non_negative(
-                path,
-                &kd("gearbox_inertia_kgm2"),
-                dr.gearbox_inertia_kgm2.unwrap_or(d.gearbox_inertia_kgm2),
-            )?,
-            supply_voltage_v: dr
-                .supply_voltage_v
-                .map(|v| positive(path, &kd("supply_voltage_v"), v))
-                .transpose()?,
-            current_limit_a: dr
-                .current_limit_a
-                .map(|v| positive(path, &kd("current_limit_a"), v))
-                .transpose()?,
-            gearbox_efficiency: positive(
-                path,
-                &kd("gearbox_efficiency"),
-                dr.gearbox_efficiency.unwrap_or(1.0),
-            )?,
-        };
-        if drive.gearbox_efficiency > 1.0 {
-            return Err(err(
-                path,
-                kd("gearbox_efficiency"),
-                format!(
-                    "{} is above 1: a gearbox cannot make power",
-                    drive.gearbox_efficiency
-                ),
-            ));
-        }
-        if drive.current_limit_a.is_some() && drive.inductance_h > 0.0 {
-            return Err(err(
-                path,
-                kd("current_limit_a"),
-                "a current limit is modelled only with inductance_h = 0",
-            ));
-        }
-        if drive.jd_kgm2() <= 0.0 {
-            return Err(err(
-                path,
-                kd("rotor_inertia_kgm2"),
-                "rotor and gearbox inertia are both zero: Jd = Jg + g²·Jm must be positive",
-            ));
-        }
-        let kf = |s: &str| k(&format!("friction.{s}"));
-        let coulomb = non_negative(
-            path,
-            &kf("coulomb_nm"),
-            f.friction.coulomb_nm.unwrap_or(0.0),
-        )?;
-        let stat = non_negative(
-            path,
-            &kf("static_nm"),
-            f.friction.static_nm.unwrap_or(coulomb),
-        )?;
-        if stat < coulomb {
-            return Err(err(
-                path,
-                kf("static_nm"),
-                format!("{stat} N·m is below coulomb_nm = {coulomb} N·m: breakaway needs at least the sliding torque"),
-            ));
-        }
-        let friction = DriveFriction {
-            coulomb_nm: coulomb,
-            static_nm: stat,
-            viscous_nms_per_rad: non_negative(
-                path,
-                &kf("viscous_nms_per_rad"),
-                f.friction.viscous_nms_per_rad.unwrap_or(0.0),
-            )?,
-        };
-        let b1 = match &f.sva {
-            None => None,
-            Some(sf) => match (sf.b1_nms_per_rad, &sf.b1_preset) {
-                (Some(_), Some(_)) => {
-                    return Err(err(
-                        path,
-                        k("sva.b1_preset"),
-                        "give b1_nms_per_rad or b1_preset, not both",
-                    ))
-                }
-                (Some(b), None) => Some(positive(path, &k("sva.b1_nms_per_rad"), b)?),
-                (None, Some(p)) => Some(damper(path, &k("sva.b1_preset"), p)?),
-                (None, None) => {
-                    return Err(err(
-                        path,
-                        k("sva"),
-                        "give the damper: b1_nms_per_rad or b1_preset",
-                    ))
-                }
-            },
-        };
-        let spring = match &f.sea {
-            None => None,
-            Some(sf) => {
-                let kk = sf.spring_nm_per_rad.ok_or_else(|| {
-                    err(
-                        path,
-                        k("sea.spring_nm_per_rad"),
-                        "an SEA needs its spring stiffness",
-                    )
-                })?;
-                Some((
-                    positive(path, &k("sea.spring_nm_per_rad"), kk)?,
-                    non_negative(
-                        path,
-                        &k("sea.spring_damping_nms_per_rad"),
-                        sf.spring_damping_nms_per_rad.unwrap_or(0.0),
-                    )?,
-                ))
-            }
-        };
+        let kind = resolve_kind(path, &k, f)?;
+        let drive = resolve_drive(path, &k, &f.drive)?;
+        let friction = resolve_friction(path, &k, &f.friction)?;
+        let b1 = resolve_b1(path, &k, f.sva.as_ref())?;
+        let spring = resolve_spring(path, &k, f.sea.as_ref())?;
         let spec = ActuatorSpec {
             kind,
             drive,
@@ -312,4 +166,187 @@ impl ActuatorSpec {
             }
         })
     }
+}
+
+/// `type`: the kind `run` uses (default none).
+fn resolve_kind(
+    path: &Path,
+    k: &dyn Fn(&str) -> String,
+    f: &ActuatorFile,
+) -> Result<ActuatorKind, ScenarioError> {
+    Ok(match &f.kind {
+        None => ActuatorKind::None,
+        Some(name) => ActuatorKind::from_name(name).ok_or_else(|| {
+            err(
+                path,
+                k("type"),
+                format!("unknown actuator type '{name}' (known: sva, stiff, sea, ideal, none)"),
+            )
+        })?,
+    })
+}
+
+/// `drive`: the motor and gearbox, the thesis rig's where not given.
+fn resolve_drive(
+    path: &Path,
+    k: &dyn Fn(&str) -> String,
+    dr: &MotorGearboxFile,
+) -> Result<MotorGearbox, ScenarioError> {
+    let d = thesis::drive();
+    let kd = |s: &str| k(&format!("drive.{s}"));
+    let drive = MotorGearbox {
+        gear_ratio: positive(
+            path,
+            &kd("gear_ratio"),
+            dr.gear_ratio.unwrap_or(d.gear_ratio),
+        )?,
+        torque_constant_nm_per_a: positive(
+            path,
+            &kd("torque_constant_nm_per_a"),
+            dr.torque_constant_nm_per_a
+                .unwrap_or(d.torque_constant_nm_per_a),
+        )?,
+        resistance_ohm: positive(
+            path,
+            &kd("resistance_ohm"),
+            dr.resistance_ohm.unwrap_or(d.resistance_ohm),
+        )?,
+        inductance_h: non_negative(
+            path,
+            &kd("inductance_h"),
+            dr.inductance_h.unwrap_or(d.inductance_h),
+        )?,
+        rotor_inertia_kgm2: non_negative(
+            path,
+            &kd("rotor_inertia_kgm2"),
+            dr.rotor_inertia_kgm2.unwrap_or(d.rotor_inertia_kgm2),
+        )?,
+        gearbox_inertia_kgm2: non_negative(
+            path,
+            &kd("gearbox_inertia_kgm2"),
+            dr.gearbox_inertia_kgm2.unwrap_or(d.gearbox_inertia_kgm2),
+        )?,
+        supply_voltage_v: dr
+            .supply_voltage_v
+            .map(|v| positive(path, &kd("supply_voltage_v"), v))
+            .transpose()?,
+        current_limit_a: dr
+            .current_limit_a
+            .map(|v| positive(path, &kd("current_limit_a"), v))
+            .transpose()?,
+        gearbox_efficiency: positive(
+            path,
+            &kd("gearbox_efficiency"),
+            dr.gearbox_efficiency.unwrap_or(1.0),
+        )?,
+    };
+    if drive.gearbox_efficiency > 1.0 {
+        return Err(err(
+            path,
+            kd("gearbox_efficiency"),
+            format!(
+                "{} is above 1: a gearbox cannot make power",
+                drive.gearbox_efficiency
+            ),
+        ));
+    }
+    if drive.current_limit_a.is_some() && drive.inductance_h > 0.0 {
+        return Err(err(
+            path,
+            kd("current_limit_a"),
+            "a current limit is modelled only with inductance_h = 0",
+        ));
+    }
+    if drive.jd_kgm2() <= 0.0 {
+        return Err(err(
+            path,
+            kd("rotor_inertia_kgm2"),
+            "rotor and gearbox inertia are both zero: Jd = Jg + g²·Jm must be positive",
+        ));
+    }
+    Ok(drive)
+}
+
+/// `friction`: Coulomb, static and viscous drive friction (default none).
+fn resolve_friction(
+    path: &Path,
+    k: &dyn Fn(&str) -> String,
+    f: &FrictionFile,
+) -> Result<DriveFriction, ScenarioError> {
+    let kf = |s: &str| k(&format!("friction.{s}"));
+    let coulomb = non_negative(path, &kf("coulomb_nm"), f.coulomb_nm.unwrap_or(0.0))?;
+    let stat = non_negative(path, &kf("static_nm"), f.static_nm.unwrap_or(coulomb))?;
+    if stat < coulomb {
+        return Err(err(
+            path,
+            kf("static_nm"),
+            format!("{stat} N·m is below coulomb_nm = {coulomb} N·m: breakaway needs at least the sliding torque"),
+        ));
+    }
+    Ok(DriveFriction {
+        coulomb_nm: coulomb,
+        static_nm: stat,
+        viscous_nms_per_rad: non_negative(
+            path,
+            &kf("viscous_nms_per_rad"),
+            f.viscous_nms_per_rad.unwrap_or(0.0),
+        )?,
+    })
+}
+
+/// `sva`: the damper B1, by value or by preset.
+fn resolve_b1(
+    path: &Path,
+    k: &dyn Fn(&str) -> String,
+    sva: Option<&SvaFile>,
+) -> Result<Option<f64>, ScenarioError> {
+    Ok(match sva {
+        None => None,
+        Some(sf) => match (sf.b1_nms_per_rad, &sf.b1_preset) {
+            (Some(_), Some(_)) => {
+                return Err(err(
+                    path,
+                    k("sva.b1_preset"),
+                    "give b1_nms_per_rad or b1_preset, not both",
+                ))
+            }
+            (Some(b), None) => Some(positive(path, &k("sva.b1_nms_per_rad"), b)?),
+            (None, Some(p)) => Some(damper(path, &k("sva.b1_preset"), p)?),
+            (None, None) => {
+                return Err(err(
+                    path,
+                    k("sva"),
+                    "give the damper: b1_nms_per_rad or b1_preset",
+                ))
+            }
+        },
+    })
+}
+
+/// `sea`: the spring (k, c).
+fn resolve_spring(
+    path: &Path,
+    k: &dyn Fn(&str) -> String,
+    sea: Option<&SeaFile>,
+) -> Result<Option<(f64, f64)>, ScenarioError> {
+    Ok(match sea {
+        None => None,
+        Some(sf) => {
+            let kk = sf.spring_nm_per_rad.ok_or_else(|| {
+                err(
+                    path,
+                    k("sea.spring_nm_per_rad"),
+                    "an SEA needs its spring stiffness",
+                )
+            })?;
+            Some((
+                positive(path, &k("sea.spring_nm_per_rad"), kk)?,
+                non_negative(
+                    path,
+                    &k("sea.spring_damping_nms_per_rad"),
+                    sf.spring_damping_nms_per_rad.unwrap_or(0.0),
+                )?,
+            ))
+        }
+    })
 }
