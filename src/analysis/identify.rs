@@ -350,10 +350,43 @@ pub fn identify(
         None => joint.theta1_rad.clone(),
     };
     let omega = forward_difference(t, &angle, opts.median_window);
-    // The median filter runs on the raw gage signal, as in the thesis; then calibration.
+    let tau = torque_signal(joint, calibration, opts.median_window, &e)?;
+    let (steps, samples) = step_fits(t, &joint.vin_v, &omega, &tau, opts);
+    if steps.is_empty() {
+        return Err(e(
+            &format!("joint '{}'", joint.name),
+            "no voltage step with motion and at least 10 steady samples".into(),
+        ));
+    }
+    let means: Vec<(f64, f64)> = steps
+        .iter()
+        .map(|s| (s.omega_mean_rad_s, s.tau_mean_nm))
+        .collect();
+    Ok(Identification {
+        log: file.clone(),
+        joint: joint.name.clone(),
+        sample_period_s: (t[n - 1] - t[0]) / (n - 1) as f64,
+        slip_of_both_encoders: joint.theta2_rad.is_some(),
+        table3: fit_linear(&means),
+        linear: fit_linear(&samples),
+        coulomb_viscous: fit_coulomb_viscous(&samples),
+        power_law: fit_power_law(&samples),
+        steps,
+        samples,
+    })
+}
+
+/// The joint's torque, N·m: the median filter on the raw gage signal, as in the thesis,
+/// then the calibration (a gage already in N·m needs none).
+fn torque_signal(
+    joint: &RigJoint,
+    calibration: Option<&Calibration>,
+    median_window: usize,
+    e: &dyn Fn(&str, String) -> IdentifyError,
+) -> Result<Vec<f64>, IdentifyError> {
     let tau: Vec<f64> = match (&joint.gage_v, &joint.gage_nm, calibration) {
-        (_, Some(nm), _) => median_following(nm, opts.median_window),
-        (Some(v), None, Some(cal)) => median_following(v, opts.median_window)
+        (_, Some(nm), _) => median_following(nm, median_window),
+        (Some(v), None, Some(cal)) => median_following(v, median_window)
             .into_iter()
             .map(|x| cal.torque_nm(x))
             .collect(),
@@ -376,9 +409,21 @@ pub fn identify(
             "the torque signal is not finite there".into(),
         ));
     }
+    Ok(tau)
+}
 
-    // Voltage steps: maximal runs of equal commanded voltage.
-    let v = &joint.vin_v;
+/// Table 2: per voltage step (a maximal run of equal commanded voltage `v`, 0 V skipped),
+/// the steady samples (after `settle_fraction` of the step, the forward median window kept
+/// inside it) of speed `omega` and torque `tau`, with their means and fits; and every steady
+/// sample of every step.
+fn step_fits(
+    t: &[f64],
+    v: &[f64],
+    omega: &[f64],
+    tau: &[f64],
+    opts: &IdentifyOptions,
+) -> (Vec<StepFit>, Vec<(f64, f64)>) {
+    let n = t.len();
     let vmax = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     let tol = 1e-6 * vmax.max(1e-9);
     let mut runs: Vec<(usize, usize)> = Vec::new();
@@ -422,28 +467,7 @@ pub fn identify(
         });
         samples.extend(pts);
     }
-    if steps.is_empty() {
-        return Err(e(
-            &format!("joint '{}'", joint.name),
-            "no voltage step with motion and at least 10 steady samples".into(),
-        ));
-    }
-    let means: Vec<(f64, f64)> = steps
-        .iter()
-        .map(|s| (s.omega_mean_rad_s, s.tau_mean_nm))
-        .collect();
-    Ok(Identification {
-        log: file.clone(),
-        joint: joint.name.clone(),
-        sample_period_s: (t[n - 1] - t[0]) / (n - 1) as f64,
-        slip_of_both_encoders: joint.theta2_rad.is_some(),
-        table3: fit_linear(&means),
-        linear: fit_linear(&samples),
-        coulomb_viscous: fit_coulomb_viscous(&samples),
-        power_law: fit_power_law(&samples),
-        steps,
-        samples,
-    })
+    (steps, samples)
 }
 
 impl Identification {
