@@ -120,132 +120,13 @@ const QUANTITIES: [(&str, bool); 6] = [
 impl RigLog {
     /// Reads a rig log.
     pub fn read(path: &Path) -> Result<RigLog, RigLogError> {
-        let mut rows = records(path)?.into_iter();
-        let header = rows
-            .next()
-            .ok_or_else(|| error(path, "(file)", "no header line: the log is empty"))?;
-        let names: Vec<String> = header.iter().map(str::to_string).collect();
-        if names.first().map(String::as_str) != Some("t_s") {
-            return Err(error(
-                path,
-                format!("line {}", header.line()),
-                format!("the first column must be t_s, got '{}'", names[0]),
-            ));
-        }
-        let mut columns: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
-        let mut line_numbers = Vec::new();
-        for row in rows {
-            let i = row.line();
-            line_numbers.push(i);
-            if row.len() != names.len() {
-                return Err(error(
-                    path,
-                    format!("line {i}"),
-                    format!("{} fields, the header has {}", row.len(), names.len()),
-                ));
-            }
-            for (c, f) in row.iter().enumerate() {
-                let v = number(f).ok_or_else(|| {
-                    error(
-                        path,
-                        format!("line {i}, column '{}'", names[c]),
-                        if f.is_empty() {
-                            "an empty cell is not a number (write NaN for \"not measured\")"
-                                .to_string()
-                        } else {
-                            format!("'{f}' is not a number")
-                        },
-                    )
-                })?;
-                columns[c].push(v);
-            }
-        }
+        let (names, columns, line_numbers) = read_columns(path)?;
         let times_s = columns[0].clone();
-        if times_s.len() < 2 {
-            return Err(error(path, "(file)", "needs at least two samples"));
-        }
-        for (k, w) in times_s.windows(2).enumerate() {
-            if !(w[0].is_finite() && w[1].is_finite() && w[1] > w[0]) {
-                return Err(error(
-                    path,
-                    format!("line {}, column 't_s'", line_numbers[k + 1]),
-                    format!(
-                        "times must be finite and strictly increasing ({} after {})",
-                        w[1], w[0]
-                    ),
-                ));
-            }
-        }
-        let mut by_joint: BTreeMap<String, BTreeMap<&'static str, usize>> = BTreeMap::new();
-        let mut order: Vec<String> = Vec::new();
-        let mut ignored = Vec::new();
-        for (c, name) in names.iter().enumerate().skip(1) {
-            let hit = name.rsplit_once('.').and_then(|(joint, q)| {
-                QUANTITIES
-                    .iter()
-                    .find(|(n, _)| *n == q)
-                    .map(|(n, _)| (joint, *n))
-            });
-            match hit {
-                Some((joint, q)) => {
-                    if !by_joint.contains_key(joint) {
-                        order.push(joint.to_string());
-                    }
-                    if by_joint
-                        .entry(joint.to_string())
-                        .or_default()
-                        .insert(q, c)
-                        .is_some()
-                    {
-                        return Err(error(
-                            path,
-                            format!("column '{name}'"),
-                            "appears more than once",
-                        ));
-                    }
-                }
-                None => ignored.push(name.clone()),
-            }
-        }
+        check_times(path, &times_s, &line_numbers)?;
+        let (order, by_joint, ignored) = group_columns(path, &names)?;
         let mut joints = Vec::new();
         for jn in order {
-            let cols = &by_joint[&jn];
-            let get = |q: &str, required: bool| -> Result<Option<Vec<f64>>, RigLogError> {
-                let Some(&c) = cols.get(q) else {
-                    return if required {
-                        Err(error(
-                            path,
-                            format!("column '{jn}.{q}'"),
-                            "missing (see the rig-log columns in docs/hardware/drivers.md)",
-                        ))
-                    } else {
-                        Ok(None)
-                    };
-                };
-                let v = &columns[c];
-                if required {
-                    if let Some(k) = v.iter().position(|x| !x.is_finite()) {
-                        return Err(error(
-                            path,
-                            format!("column '{jn}.{q}', sample {k}"),
-                            format!("must be finite, got {}", v[k]),
-                        ));
-                    }
-                } else if v.iter().all(|x| x.is_nan()) {
-                    return Ok(None);
-                }
-                Ok(Some(v.clone()))
-            };
-            let j = RigJoint {
-                name: jn.clone(),
-                vin_v: get("vin_v", QUANTITIES[0].1)?.unwrap_or_default(),
-                theta1_rad: get("theta1_rad", QUANTITIES[1].1)?.unwrap_or_default(),
-                theta2_rad: get("theta2_rad", false)?,
-                gage_v: get("gage_v", false)?,
-                gage_nm: get("gage_nm", false)?,
-                current_a: get("current_a", false)?,
-            };
-            joints.push(j);
+            joints.push(joint(path, &jn, &by_joint[&jn], &columns)?);
         }
         if joints.is_empty() {
             return Err(error(
@@ -294,6 +175,160 @@ impl RigLog {
         let p = log.with_file_name(format!("{stem}.calibration.csv"));
         p.exists().then_some(p)
     }
+}
+
+/// The header and every column of a log as numbers, with each data row's line number.
+type Columns = (Vec<String>, Vec<Vec<f64>>, Vec<usize>);
+
+fn read_columns(path: &Path) -> Result<Columns, RigLogError> {
+    let mut rows = records(path)?.into_iter();
+    let header = rows
+        .next()
+        .ok_or_else(|| error(path, "(file)", "no header line: the log is empty"))?;
+    let names: Vec<String> = header.iter().map(str::to_string).collect();
+    if names.first().map(String::as_str) != Some("t_s") {
+        return Err(error(
+            path,
+            format!("line {}", header.line()),
+            format!("the first column must be t_s, got '{}'", names[0]),
+        ));
+    }
+    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
+    let mut line_numbers = Vec::new();
+    for row in rows {
+        let i = row.line();
+        line_numbers.push(i);
+        if row.len() != names.len() {
+            return Err(error(
+                path,
+                format!("line {i}"),
+                format!("{} fields, the header has {}", row.len(), names.len()),
+            ));
+        }
+        for (c, f) in row.iter().enumerate() {
+            let v = number(f).ok_or_else(|| {
+                error(
+                    path,
+                    format!("line {i}, column '{}'", names[c]),
+                    if f.is_empty() {
+                        "an empty cell is not a number (write NaN for \"not measured\")".to_string()
+                    } else {
+                        format!("'{f}' is not a number")
+                    },
+                )
+            })?;
+            columns[c].push(v);
+        }
+    }
+    Ok((names, columns, line_numbers))
+}
+
+/// At least two samples, at finite and strictly increasing times.
+fn check_times(path: &Path, times_s: &[f64], line_numbers: &[usize]) -> Result<(), RigLogError> {
+    if times_s.len() < 2 {
+        return Err(error(path, "(file)", "needs at least two samples"));
+    }
+    for (k, w) in times_s.windows(2).enumerate() {
+        if !(w[0].is_finite() && w[1].is_finite() && w[1] > w[0]) {
+            return Err(error(
+                path,
+                format!("line {}, column 't_s'", line_numbers[k + 1]),
+                format!(
+                    "times must be finite and strictly increasing ({} after {})",
+                    w[1], w[0]
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Joints in the order their first column appears, each quantity's column index, and the
+/// columns no joint uses.
+type Grouped = (
+    Vec<String>,
+    BTreeMap<String, BTreeMap<&'static str, usize>>,
+    Vec<String>,
+);
+
+fn group_columns(path: &Path, names: &[String]) -> Result<Grouped, RigLogError> {
+    let mut by_joint: BTreeMap<String, BTreeMap<&'static str, usize>> = BTreeMap::new();
+    let mut order: Vec<String> = Vec::new();
+    let mut ignored = Vec::new();
+    for (c, name) in names.iter().enumerate().skip(1) {
+        let hit = name.rsplit_once('.').and_then(|(joint, q)| {
+            QUANTITIES
+                .iter()
+                .find(|(n, _)| *n == q)
+                .map(|(n, _)| (joint, *n))
+        });
+        match hit {
+            Some((joint, q)) => {
+                if !by_joint.contains_key(joint) {
+                    order.push(joint.to_string());
+                }
+                if by_joint
+                    .entry(joint.to_string())
+                    .or_default()
+                    .insert(q, c)
+                    .is_some()
+                {
+                    return Err(error(
+                        path,
+                        format!("column '{name}'"),
+                        "appears more than once",
+                    ));
+                }
+            }
+            None => ignored.push(name.clone()),
+        }
+    }
+    Ok((order, by_joint, ignored))
+}
+
+/// Joint `jn`'s signals from its columns `cols`: the required ones finite, an optional one
+/// that is NaN throughout counted as absent.
+fn joint(
+    path: &Path,
+    jn: &str,
+    cols: &BTreeMap<&'static str, usize>,
+    columns: &[Vec<f64>],
+) -> Result<RigJoint, RigLogError> {
+    let get = |q: &str, required: bool| -> Result<Option<Vec<f64>>, RigLogError> {
+        let Some(&c) = cols.get(q) else {
+            return if required {
+                Err(error(
+                    path,
+                    format!("column '{jn}.{q}'"),
+                    "missing (see the rig-log columns in docs/hardware/drivers.md)",
+                ))
+            } else {
+                Ok(None)
+            };
+        };
+        let v = &columns[c];
+        if required {
+            if let Some(k) = v.iter().position(|x| !x.is_finite()) {
+                return Err(error(
+                    path,
+                    format!("column '{jn}.{q}', sample {k}"),
+                    format!("must be finite, got {}", v[k]),
+                ));
+            }
+        } else if v.iter().all(|x| x.is_nan()) {
+            return Ok(None);
+        }
+        Ok(Some(v.clone()))
+    };
+    Ok(RigJoint {
+        name: jn.to_string(),
+        vin_v: get("vin_v", QUANTITIES[0].1)?.unwrap_or_default(),
+        theta1_rad: get("theta1_rad", QUANTITIES[1].1)?.unwrap_or_default(),
+        theta2_rad: get("theta2_rad", false)?,
+        gage_v: get("gage_v", false)?,
+        gage_nm: get("gage_nm", false)?,
+        current_a: get("current_a", false)?,
+    })
 }
 
 /// A torque-gage calibration: gage voltage → torque, piecewise linear.
