@@ -1,6 +1,7 @@
 //! The viewer layout (blueprint) of a recording: which panels show which entities.
 
-use super::*;
+use super::columns::entity_path;
+use super::{CUFFS, EVENTS, IMPEDANCE, SAFETY, WORLD};
 use crate::format::record::{Layout, View, ViewKind};
 
 /// Titles of the panels of the layout, for tests and the README.

@@ -1,7 +1,7 @@
 //! The column schema: which quantity of a sample is which CSV column and which entity of
 //! the recording, for runs, patients and drive sessions.
 
-use super::*;
+use super::{PatientChannel, CUFFS, JOINT_CHANNELS};
 use crate::format::record::{self, Series, SeriesLog};
 use crate::hw::session::{DriveLog, DriveSample};
 use crate::sim::runner::{CuffSample, PatientSample, RunLog};

@@ -1,7 +1,8 @@
 //! The 3-D scene of the recording: the robot's links with their visuals, the patient's
 //! segments, and their poses.
 
-use super::*;
+use super::columns::link_entity_path;
+use super::{PATIENT_RGBA, WORLD};
 use crate::format::record::{self, Body, Pose, Scene, Shape, ShapeKind};
 use crate::model::{ArmModel, DrawnShape, DrawnVisual, Geometry};
 use nalgebra::Isometry3;

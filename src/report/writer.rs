@@ -1,7 +1,11 @@
 //! The files of a run: [`RunWriter`], the runner's sink that streams the recording and the
 //! CSV, and the writers of summaries and drive sessions.
 
-use super::*;
+use super::blueprint::layout;
+use super::columns::{drive_series_log, entity_path, patient_quantities, PatientQuantity};
+use super::scene::{cuff_arrow_entity_path, patient_bodies, pose, scene};
+use super::schema;
+use super::{CUFF_ARROW_M_PER_N, CUFF_ARROW_RGBA, EVENTS, JOINT_CHANNELS, RECORDING_ONLY_CHANNELS};
 use crate::analysis::metrics::SafetyReport;
 use crate::format::record::{
     self, Arrow, ArrowSpec, CsvStream, Pose, RecordError, RecordingLayout, RrdStream, RrdTarget,
@@ -353,6 +357,7 @@ pub(super) fn write_columns(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sim::runner::JointSample;
 
     #[test]
     fn the_summary_keeps_a_bounded_sample_ending_with_the_last_frame() {
