@@ -108,14 +108,15 @@ impl DriverError {
 }
 
 /// An event of the safety layer: why the drive was put into (or kept out of) trouble.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct SafetyEvent {
     /// Control period (0-based read count) in which it happened.
     pub period: u64,
     /// Drive time of the latest measurement, s.
     pub t_s: f64,
     /// `"watchdog"`, `"limit"`, `"error"`, `"interrupt"`, `"clamp"`.
-    pub kind: &'static str,
+    pub kind: String,
     /// The joint concerned, if one.
     pub joint: Option<String>,
     /// What happened, with the numbers.

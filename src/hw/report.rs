@@ -131,37 +131,6 @@ pub struct UdpReport {
     pub raised_priority: bool,
 }
 
-/// An event of the safety layer, as written.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SafetyEventJson {
-    /// Control period.
-    pub period: u64,
-    /// Drive time, s.
-    pub t_s: f64,
-    /// `watchdog`, `limit`, `error`, `interrupt` or `clamp`.
-    pub kind: String,
-    /// The joint concerned.
-    pub joint: Option<String>,
-    /// What happened.
-    pub reason: String,
-    /// Whether it put the drive into the safe state.
-    pub safe_state: bool,
-}
-
-impl From<&SafetyEvent> for SafetyEventJson {
-    fn from(e: &SafetyEvent) -> Self {
-        SafetyEventJson {
-            period: e.period,
-            t_s: e.t_s,
-            kind: e.kind.into(),
-            joint: e.joint.clone(),
-            reason: e.reason.clone(),
-            safe_state: e.safe_state,
-        }
-    }
-}
-
 /// The safety layer's summary.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -175,5 +144,5 @@ pub struct SafetySummary {
     /// The watchdog's allowance.
     pub watchdog_missed_periods: u32,
     /// Every event.
-    pub events: Vec<SafetyEventJson>,
+    pub events: Vec<SafetyEvent>,
 }

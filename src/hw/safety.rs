@@ -16,7 +16,7 @@
 //! time a joint enters clamping. The check happens in `read`, so the trip takes effect in
 //! the `write` of the same control period.
 
-use super::report::{HardwareReport, SafetyEventJson, SafetySummary};
+use super::report::{HardwareReport, SafetySummary};
 use super::{DriverError, Hardware, JointCommand, Measurement, SafetyEvent};
 pub use crate::scenario::limits::JointLimits;
 use crate::signal::estimator::DamperTorqueEstimator;
@@ -113,7 +113,7 @@ impl SafetyLayer {
         self.events.push(SafetyEvent {
             period: self.period.saturating_sub(1),
             t_s: self.last_t_s,
-            kind,
+            kind: kind.to_string(),
             joint: joint.map(|j| self.names[j].clone()),
             reason,
             safe_state,
@@ -176,7 +176,7 @@ impl SafetyLayer {
             safe_state_period: self.safe_since.map(|s| s.0),
             last_fresh_period_before_safe_state: self.safe_since.and_then(|s| s.1),
             watchdog_missed_periods: self.config.watchdog_missed_periods,
-            events: self.events.iter().map(SafetyEventJson::from).collect(),
+            events: self.events.clone(),
         }
     }
 }

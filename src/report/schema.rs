@@ -15,8 +15,9 @@ use crate::analysis::outcome::{Divergence, RunOutcome};
 use crate::analysis::summary::{rel_error, Steady, SteadyComparison};
 use crate::analysis::sweep::{SweepPoint, SweepResult};
 use crate::control::ControllerSpec;
-use crate::hw::report::{DriverReport, HardwareReport, SafetyEventJson};
+use crate::hw::report::{DriverReport, HardwareReport};
 use crate::hw::session::{estimate_error, step_metrics, DriveLog, DriveOptions, StepMetrics};
+use crate::hw::SafetyEvent;
 use crate::scenario::patient::PatientSetup;
 use crate::scenario::Scenario;
 use crate::sim::stepping::{AccuracyReport, Method};
@@ -1115,7 +1116,7 @@ pub struct DriveSummary {
     /// The hardware's report.
     pub report: HardwareReport,
     /// The safety layer's events in order.
-    pub safety_events: Vec<SafetyEventJson>,
+    pub safety_events: Vec<SafetyEvent>,
     /// Always true: a session is written whole or not at all.
     pub complete: bool,
 }
@@ -1148,7 +1149,7 @@ impl DriveSummary {
             wall_time_s: wall_s,
             joints,
             report: log.report.clone(),
-            safety_events: log.events.iter().map(SafetyEventJson::from).collect(),
+            safety_events: log.events.clone(),
             complete: true,
         }
     }

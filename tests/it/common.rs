@@ -116,24 +116,29 @@ where
 /// `.impedance.json`, `.identify.json`) with [`read_typed`].
 pub fn read_json(path: &Path) -> serde_json::Value {
     use svasim::report::schema::*;
+    // `read_typed` checked that the type serializes back to the file's value, so its
+    // value is the file's.
+    fn value<T: serde::Serialize>(typed: T) -> serde_json::Value {
+        serde_json::to_value(typed).unwrap()
+    }
     let name = path.file_name().unwrap().to_string_lossy().into_owned();
     if name.contains(".drive-") && name.ends_with(".summary.json") {
-        read_typed::<DriveSummary>(path);
+        value(read_typed::<DriveSummary>(path))
     } else if name.ends_with(".summary.json") {
         let s: RunSummary = read_typed(path);
         assert_eq!(s.schema_version, SCHEMA_VERSION);
+        value(s)
     } else if name.ends_with(".compare.json") {
-        read_typed::<CompareReport>(path);
+        value(read_typed::<CompareReport>(path))
     } else if name.ends_with(".sweep.json") {
-        read_typed::<SweepReport>(path);
+        value(read_typed::<SweepReport>(path))
     } else if name.ends_with(".impedance.json") || name.ends_with(".impedance_speed.json") {
-        read_typed::<ImpedanceReport>(path);
+        value(read_typed::<ImpedanceReport>(path))
     } else if name.ends_with(".identify.json") {
-        read_typed::<IdentifyReport>(path);
+        value(read_typed::<IdentifyReport>(path))
     } else {
         panic!("{name}: no schema type for this file");
     }
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
 /// One classical RK4 step of q̈ = accel(q, q̇) (the independent reference integrator of

@@ -164,7 +164,10 @@ fn watchdog_trips_when_measurements_stop_and_latches() {
     assert!(written[40..].iter().all(|&v| v == 0.0));
     assert_eq!(log.events.len(), 1, "{:?}", log.events);
     let e = &log.events[0];
-    assert_eq!((e.kind, e.period, e.safe_state), ("watchdog", 40, true));
+    assert_eq!(
+        (e.kind.as_str(), e.period, e.safe_state),
+        ("watchdog", 40, true)
+    );
     assert!(e.reason.contains("no fresh measurement"), "{}", e.reason);
     assert_eq!(trace.lock().unwrap().commands[40], vec![JointCommand::SAFE]);
 }
@@ -213,7 +216,7 @@ fn limits_trip_on_speed_and_torque_and_clamp_the_voltage() {
     let log = drive_with(&scn, DriverSpec::Sim, 200).unwrap();
     assert_eq!(log.events.len(), 1, "{:?}", log.events);
     assert_eq!(
-        (log.events[0].kind, log.events[0].safe_state),
+        (log.events[0].kind.as_str(), log.events[0].safe_state),
         ("clamp", false)
     );
     assert!(log
@@ -260,7 +263,10 @@ fn safety_layer_wraps_any_hardware_and_ctrl_c_stops_the_loop() {
     let events = s.hardware().safety_events();
     s.deactivate().unwrap();
     assert_eq!(events.len(), 1);
-    assert_eq!((events[0].kind, events[0].period), ("interrupt", 6));
+    assert_eq!(
+        (events[0].kind.as_str(), events[0].period),
+        ("interrupt", 6)
+    );
     let t = trace.lock().unwrap();
     assert_eq!(
         t.commands.len(),
