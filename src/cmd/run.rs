@@ -160,12 +160,13 @@ pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
 /// The one-line account of a finished run.
 fn print_run_line(scn: &Scenario, wall_s: f64, samples: usize) {
     println!(
-        "{}: {} steps of {} s ({} substep(s), {:?} coupling) in {:.3} s wall, {} samples logged",
+        "{}: {} steps of {} s ({} substep(s), {:?} coupling, {} engine) in {:.3} s wall, {} samples logged",
         scn.name,
         scn.n_steps(),
         scn.dt_s,
         scn.substeps,
         scn.base_coupling(),
+        scn.engine.name(),
         wall_s,
         samples
     );

@@ -597,6 +597,8 @@ pub struct RunSummary {
     pub substeps: u32,
     /// The actuator–link coupling of the base substep: `trapezoidal` or `backward_euler`.
     pub coupling: String,
+    /// The multibody engine: `articulated` or `rapier`.
+    pub engine: String,
     /// The stepping method and its error estimate.
     pub stepping: SteppingJson,
     /// Control periods.
@@ -704,6 +706,7 @@ impl RunSummary {
             dt_s: scn.dt_s,
             substeps: scn.substeps,
             coupling: scn.base_coupling().name().into(),
+            engine: scn.engine.name().into(),
             stepping: SteppingJson::new(scn, outcome.accuracy.as_ref()),
             steps: scn.n_steps(),
             samples: logged.samples,

@@ -18,6 +18,9 @@ pub struct IntegrationFile {
     /// Physics substeps per `dt_s` (default 1); the command is sampled at each substep.
     #[serde(default = "default_substeps")]
     pub substeps: u32,
+    /// `"articulated"` (default) or `"rapier"`: the multibody engine (see
+    /// [`crate::physics`]).
+    pub engine: Option<EngineFile>,
     /// `"trapezoidal"` (default) or `"backward_euler"`; `method = "euler"` only (the
     /// extrapolating methods use backward Euler as their base).
     pub coupling: Option<CouplingFile>,
@@ -33,6 +36,16 @@ pub struct IntegrationFile {
     pub estimate_every_n_steps: Option<u32>,
     /// The accumulated error estimate past which the summary warns, rad (default 1e-3).
     pub warn_error_rad: Option<f64>,
+}
+
+/// `[integration] engine` as spelled in a file.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum EngineFile {
+    /// svasim's articulated-body engine.
+    Articulated,
+    /// rapier3d-f64's multibodies.
+    Rapier,
 }
 
 /// `[integration] method` as spelled in a file.
@@ -59,6 +72,7 @@ impl Default for IntegrationFile {
         IntegrationFile {
             dt_s: default_dt(),
             substeps: default_substeps(),
+            engine: None,
             coupling: None,
             method: None,
             order: None,

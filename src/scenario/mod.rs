@@ -120,6 +120,8 @@ pub struct Scenario {
     pub coupling: CouplingScheme,
     /// Stepping method and its error report.
     pub stepping: Stepping,
+    /// The multibody engine (`[integration] engine`).
+    pub engine: crate::physics::EngineKind,
     /// Output settings.
     pub output: OutputFile,
     /// One entry per moving joint, in model order.

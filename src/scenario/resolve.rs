@@ -5,8 +5,8 @@
 //! safety and task limits.
 
 use super::file::{
-    CouplingFile, DriveSettingsFile, IntegrationFile, MethodFile, OutputFile, ScenarioFile,
-    TaskFile,
+    CouplingFile, DriveSettingsFile, EngineFile, IntegrationFile, MethodFile, OutputFile,
+    ScenarioFile, TaskFile,
 };
 use super::integration::{Method, Stepping, MAX_ORDER, MIN_TOLERANCE_RAD};
 use super::joint::resolve_joint;
@@ -15,6 +15,7 @@ use super::{limits, patient, JointSetup, Scenario, ScenarioError};
 use crate::actuator::CouplingScheme;
 use crate::control::rehab::Controller;
 use crate::model::{load_urdf, ArmModel, JointKind};
+use crate::physics::EngineKind;
 use std::path::Path;
 
 /// Resolves a parsed scenario file: loads the robot, applies defaults, checks every value.
@@ -52,6 +53,11 @@ pub fn resolve(path: &Path, file: ScenarioFile) -> Result<Scenario, ScenarioErro
         substeps: file.integration.substeps,
         coupling,
         stepping,
+        engine: match file.integration.engine {
+            None => EngineKind::default(),
+            Some(EngineFile::Articulated) => EngineKind::Articulated,
+            Some(EngineFile::Rapier) => EngineKind::Rapier,
+        },
         output: file.output,
         joints,
         sweep: file.sweep,

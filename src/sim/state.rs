@@ -119,7 +119,7 @@ impl SimState {
     pub fn new(scn: &Scenario) -> Result<Self, RunError> {
         let q0: Vec<f64> = scn.joints.iter().map(|j| j.q0).collect();
         let qd0: Vec<f64> = scn.joints.iter().map(|j| j.qd0).collect();
-        let mut physics = Physics::build(&scn.robot, scn.gravity_m_s2, &q0, &qd0)?;
+        let mut physics = Physics::build(scn.engine, &scn.robot, scn.gravity_m_s2, &q0, &qd0)?;
         let friction: Vec<f64> = scn.joints.iter().map(|j| j.friction_nm).collect();
         physics.set_dry_friction(&friction);
         let armature: Vec<f64> = scn
@@ -127,7 +127,7 @@ impl SimState {
             .iter()
             .map(|j| j.actuator.armature_kgm2())
             .collect();
-        physics.set_armature(&armature);
+        physics.set_armature(&armature)?;
         let actuators = scn
             .joints
             .iter()

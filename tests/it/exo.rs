@@ -5,7 +5,7 @@
 use crate::common::at;
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 use svasim::model::{load_urdf, ArmModel};
-use svasim::physics::{DofLoad, Physics};
+use svasim::physics::{DofLoad, EngineKind, Physics};
 
 const G: [f64; 3] = [0.0, 0.0, -9.81];
 
@@ -85,7 +85,7 @@ fn exo_free_error(dt: f64) -> f64 {
     }
     let q0 = vec![0.2, 0.3, 0.1, 0.5];
     let v0 = vec![0.0, 0.0, 0.0, 0.0];
-    let mut ph = Physics::build(&model, G, &q0, &v0).unwrap();
+    let mut ph = Physics::build(EngineKind::Rapier, &model, G, &q0, &v0).unwrap();
     let (mut q, mut v) = (q0, v0);
     let loads = [DofLoad::default(); 4];
     let mut err: f64 = 0.0;

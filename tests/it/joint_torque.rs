@@ -3,7 +3,7 @@
 
 use crate::common::{scratch, write};
 use svasim::model::load_urdf;
-use svasim::physics::{DofLoad, Physics};
+use svasim::physics::{DofLoad, EngineKind, Physics};
 
 /// One link of mass m, centre of mass l along x from a joint about y.
 fn pendulum_urdf(m: f64, l: f64, iyy: f64) -> String {
@@ -30,7 +30,8 @@ fn a_holding_torque_m_g_l_keeps_a_horizontal_link_still() {
     let (m, l) = (2.0, 0.25);
     let dir = scratch("holding");
     let model = load_urdf(&write(&dir, "p.urdf", &pendulum_urdf(m, l, 0.01))).unwrap();
-    let mut ph = Physics::build(&model, [0.0, 0.0, -G], &[0.0], &[0.0]).unwrap();
+    let mut ph =
+        Physics::build(EngineKind::Rapier, &model, [0.0, 0.0, -G], &[0.0], &[0.0]).unwrap();
     // Gravity at x = l pulls down: its torque about +y is r × F = +m·g·l, so hold with −m·g·l.
     let hold = [DofLoad {
         force: -m * G * l,
@@ -43,7 +44,8 @@ fn a_holding_torque_m_g_l_keeps_a_horizontal_link_still() {
     assert!(ph.qd(0).abs() < 1e-9);
 
     // And without it the link falls the way gravity says (q grows: x rotates towards −z).
-    let mut free = Physics::build(&model, [0.0, 0.0, -G], &[0.0], &[0.0]).unwrap();
+    let mut free =
+        Physics::build(EngineKind::Rapier, &model, [0.0, 0.0, -G], &[0.0], &[0.0]).unwrap();
     for _ in 0..100 {
         free.step(1e-3, &[DofLoad::default()]);
     }
@@ -56,7 +58,8 @@ fn a_torque_driven_joint_gains_the_work_done_on_it() {
     let j_pivot = iyy + m * l * l;
     let dir = scratch("work");
     let model = load_urdf(&write(&dir, "p.urdf", &pendulum_urdf(m, l, iyy))).unwrap();
-    let mut ph = Physics::build(&model, [0.0, 0.0, -G], &[0.3], &[0.0]).unwrap();
+    let mut ph =
+        Physics::build(EngineKind::Rapier, &model, [0.0, 0.0, -G], &[0.3], &[0.0]).unwrap();
     // Mechanical energy from the joint state alone: ½·J·q̇² + m·g·z, with z of the centre
     // of mass = 0.5 − l·sin q for a rotation about +y.
     let energy = |q: f64, qd: f64| 0.5 * j_pivot * qd * qd + m * G * (0.5 - l * q.sin());
@@ -93,7 +96,8 @@ fn an_implicit_damping_load_is_backward_euler_exact() {
     let urdf = pendulum_urdf(1.0, 0.1, 0.002).replace("xyz=\"0 1 0\"", "xyz=\"0 0 1\"");
     let model = load_urdf(&write(&dir, "p.urdf", &urdf)).unwrap();
     let j = 0.002 + 1.0 * 0.1 * 0.1;
-    let mut ph = Physics::build(&model, [0.0, 0.0, -G], &[0.0], &[1.0]).unwrap();
+    let mut ph =
+        Physics::build(EngineKind::Rapier, &model, [0.0, 0.0, -G], &[0.0], &[1.0]).unwrap();
     let (f, d, h) = (0.3, 5.0, 1e-3);
     let v0 = ph.qd(0);
     ph.step(

@@ -2,7 +2,7 @@
 
 use crate::common::{scratch, write};
 use svasim::model::load_urdf;
-use svasim::physics::{DofLoad, Physics};
+use svasim::physics::{DofLoad, EngineKind, Physics};
 
 fn slider_urdf(limit: &str) -> String {
     format!(
@@ -31,7 +31,14 @@ fn a_force_on_a_prismatic_joint_accelerates_it_as_f_over_m() {
     ))
     .unwrap();
     // Gravity is normal to the rail, so only the applied force moves the carriage.
-    let mut ph = Physics::build(&model, [0.0, 0.0, -9.81], &[0.0], &[0.0]).unwrap();
+    let mut ph = Physics::build(
+        EngineKind::Rapier,
+        &model,
+        [0.0, 0.0, -9.81],
+        &[0.0],
+        &[0.0],
+    )
+    .unwrap();
     let (f, m, h) = (3.0, 2.0, 1e-3);
     for _ in 0..1000 {
         ph.step(
@@ -60,7 +67,14 @@ fn position_limits_stop_the_joint() {
         &slider_urdf(r#"<limit lower="-0.1" upper="0.25" effort="100" velocity="10"/>"#),
     ))
     .unwrap();
-    let mut ph = Physics::build(&model, [0.0, 0.0, -9.81], &[0.0], &[0.0]).unwrap();
+    let mut ph = Physics::build(
+        EngineKind::Rapier,
+        &model,
+        [0.0, 0.0, -9.81],
+        &[0.0],
+        &[0.0],
+    )
+    .unwrap();
     let mut peak: f64 = 0.0;
     for _ in 0..2000 {
         ph.step(

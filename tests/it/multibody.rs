@@ -3,7 +3,7 @@
 
 use crate::common::at;
 use svasim::model::load_urdf;
-use svasim::physics::{DofLoad, Physics};
+use svasim::physics::{DofLoad, EngineKind, Physics};
 
 const G: f64 = 9.81;
 
@@ -84,7 +84,8 @@ impl Arm {
 fn release(q0: [f64; 2], dt: f64) -> (f64, f64, f64) {
     let arm = Arm::shipped();
     let model = load_urdf(&at("robots/two_link_arm.urdf")).unwrap();
-    let mut ph = Physics::build(&model, [0.0, 0.0, -G], &q0, &[0.0, 0.0]).unwrap();
+    let mut ph =
+        Physics::build(EngineKind::Rapier, &model, [0.0, 0.0, -G], &q0, &[0.0, 0.0]).unwrap();
     let (mut q, mut v) = (q0, [0.0, 0.0]);
     let e0 = arm.energy(q0, v);
     let mut max_q_err: f64 = 0.0;

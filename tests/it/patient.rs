@@ -8,7 +8,7 @@ use svasim::analysis::metrics;
 use svasim::model::load_urdf;
 use svasim::patient::anthropometry::{segments, Sex};
 use svasim::patient::cuff::CuffState;
-use svasim::physics::{ArmId, DofLoad, Physics};
+use svasim::physics::{ArmId, DofLoad, EngineKind, Physics};
 use svasim::scenario::{self, Scenario};
 use svasim::sim::runner::{self, Logging};
 
@@ -124,7 +124,7 @@ fn planar_free_error(dt: f64) -> f64 {
     };
     let model = load_urdf(&at("robots/rehab_planar2.urdf")).unwrap();
     let (q0, v0) = ([0.6, 1.2], [0.8, 0.6]);
-    let mut ph = Physics::build(&model, [0.0, 0.0, -9.81], &q0, &v0).unwrap();
+    let mut ph = Physics::build(EngineKind::Rapier, &model, [0.0, 0.0, -9.81], &q0, &v0).unwrap();
     let (mut q, mut v) = (q0, v0);
     let mut err: f64 = 0.0;
     let loads = [DofLoad::default(); 2];
@@ -158,7 +158,7 @@ fn a_cuff_reports_k_times_its_stretch_equal_and_opposite_on_the_two_bodies() {
     let setup = scn.patient.as_ref().unwrap();
     // The scenario's posture (45°, 90°), as written in the file.
     let q0 = [scn.joints[0].q0, scn.joints[1].q0];
-    let mut ph = Physics::build(&scn.robot, [0.0; 3], &q0, &[0.0; 2]).unwrap();
+    let mut ph = Physics::build(EngineKind::Rapier, &scn.robot, [0.0; 3], &q0, &[0.0; 2]).unwrap();
     let pq0: Vec<f64> = setup.model.joints.iter().map(|j| j.q0_rad).collect();
     let arm = ph.add_arm(&setup.model.arm, &pq0, &[0.0; 2]).unwrap();
     assert_eq!(arm, ArmId(1));
@@ -558,7 +558,7 @@ fn the_generated_planar_arm_moves_as_its_segments_say() {
     };
     let (q0, v0) = ([0.5, 1.0], [1.0, -1.0]);
     let dt = 1e-4;
-    let mut ph = Physics::build(&m.arm, [0.0, 0.0, -9.81], &q0, &v0).unwrap();
+    let mut ph = Physics::build(EngineKind::Rapier, &m.arm, [0.0, 0.0, -9.81], &q0, &v0).unwrap();
     let (mut q, mut v) = (q0, v0);
     let accel = |q: &[f64], v: &[f64]| arm.accel([q[0], q[1]], [v[0], v[1]]).to_vec();
     let mut err: f64 = 0.0;

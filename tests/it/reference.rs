@@ -4,7 +4,7 @@
 use crate::common::at;
 use svasim::model::load_urdf;
 use svasim::physics::reference::Dynamics;
-use svasim::physics::{DofLoad, Physics};
+use svasim::physics::{DofLoad, EngineKind, Physics};
 
 /// Max |q − q_ref| over 1 s of free swing at step `dt`, against RK4 at 1e-4 s.
 fn free_swing_error(robot: &str, dt: f64) -> f64 {
@@ -19,7 +19,14 @@ fn free_swing_error(robot: &str, dt: f64) -> f64 {
     let h_ref = 1e-4;
     let per = (dt / h_ref).round() as usize;
     let (mut qr, mut vr) = (q0.clone(), vec![0.0; n]);
-    let mut ph = Physics::build(&model, [0.0, 0.0, -9.81], &q0, &vec![0.0; n]).unwrap();
+    let mut ph = Physics::build(
+        EngineKind::Rapier,
+        &model,
+        [0.0, 0.0, -9.81],
+        &q0,
+        &vec![0.0; n],
+    )
+    .unwrap();
     // Joint damping enters rapier the way svasim applies it: implicit, per DoF.
     let loads: Vec<DofLoad> = damping
         .iter()
@@ -89,7 +96,14 @@ fn virtual_link_chain(virtual_mass: Option<f64>) -> svasim::model::ArmModel {
 /// q(t) of a 1 s free swing of `model` in rapier at step `dt`, sampled every step.
 fn rapier_swing(model: &svasim::model::ArmModel, q0: &[f64], dt: f64) -> Vec<Vec<f64>> {
     let n = q0.len();
-    let mut ph = Physics::build(model, [0.0, 0.0, -9.81], q0, &vec![0.0; n]).unwrap();
+    let mut ph = Physics::build(
+        EngineKind::Rapier,
+        model,
+        [0.0, 0.0, -9.81],
+        q0,
+        &vec![0.0; n],
+    )
+    .unwrap();
     let loads = vec![DofLoad::default(); n];
     (0..(1.0 / dt).round() as usize)
         .map(|_| {

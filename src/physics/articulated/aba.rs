@@ -1,7 +1,7 @@
 //! Forward dynamics by the articulated-body algorithm (Featherstone, *Rigid Body Dynamics
 //! Algorithms*, 2008, ch. 7, Table 7.1), explicit and with implicit joint damping.
 
-use super::{ArticulatedData, ArticulatedModel, ExternalWrench};
+use super::{spatial, ArticulatedData, ArticulatedModel, ExternalWrench};
 use crate::physics::DofLoad;
 
 impl ArticulatedModel {
@@ -109,6 +109,41 @@ impl ArticulatedModel {
             let a = self.parent_acceleration(data, i) + data.c[i];
             qdd[i] = (data.uu[i] - a.dot(&data.u[i])) / data.d[i];
             data.a[i] = a + b.s * qdd[i];
+        }
+    }
+
+    /// Solves `(M(q) + diag)·x = rhs` with the factorisation the last [`Self::forward`] or
+    /// [`Self::forward_implicit`] call left in `data` (same q, and for the implicit call the
+    /// same h and loads): the response of the joint accelerations to generalised forces
+    /// `rhs` alone, in O(n) and without forming M. Used for the impulses of end stops and
+    /// dry friction, which must see the same `M + h·D` as the step they correct.
+    ///
+    /// With no velocity, gravity or wrench, the bias forces of pass 2 come from `rhs` alone
+    /// and pass 3 starts from a resting root; the articulated inertias, `U` and the pivots
+    /// `D` of the last call are reused as they are.
+    ///
+    /// # Panics
+    /// If a slice does not have one entry per DoF.
+    pub fn solve_factored(&self, data: &mut ArticulatedData, rhs: &[f64], x: &mut [f64]) {
+        let n = self.bodies.len();
+        assert!(rhs.len() == n && x.len() == n, "one entry per DoF");
+        data.sb.fill(spatial::Force::zero());
+        for (i, b) in self.bodies.iter().enumerate().rev() {
+            let uu = rhs[i] - b.s.dot(&data.sb[i]);
+            data.su[i] = uu;
+            if let Some(p) = b.parent {
+                let pa = data.sb[i] + data.u[i] * (uu / data.d[i]);
+                let f = data.x[i].inv_apply_force(&pa);
+                data.sb[p] += f;
+            }
+        }
+        for (i, b) in self.bodies.iter().enumerate() {
+            let a = match b.parent {
+                Some(p) => data.x[i].apply_motion(&data.sa[p]),
+                None => spatial::Motion::zero(),
+            };
+            x[i] = (data.su[i] - a.dot(&data.u[i])) / data.d[i];
+            data.sa[i] = a + b.s * x[i];
         }
     }
 }

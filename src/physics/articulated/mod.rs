@@ -35,8 +35,10 @@ mod integrate;
 mod kinematics;
 mod rnea;
 pub mod spatial;
+mod world;
 
 pub use integrate::StepError;
+pub use world::ArticulatedWorld;
 
 use crate::model::{JointId, LinkId};
 use nalgebra::{Isometry3, Matrix3, Vector3};
@@ -271,6 +273,11 @@ pub struct ArticulatedData {
     tau: Vec<f64>,
     /// World pose of every URDF link (by `LinkId` index).
     link_poses: Vec<Isometry3<f64>>,
+    /// Scratch of [`ArticulatedModel::solve_factored`]: bias forces, accelerations and
+    /// joint forces of the unit responses.
+    sb: Vec<Force>,
+    sa: Vec<Motion>,
+    su: Vec<f64>,
     /// RK4 stages: accelerations k1..k5 and the stage state.
     rk_a: [Vec<f64>; 5],
     rk_q: Vec<f64>,
@@ -297,6 +304,9 @@ impl ArticulatedData {
             diag: zeros(),
             tau: zeros(),
             link_poses: vec![Isometry3::identity(); model.links.len()],
+            sb: vec![Force::zero(); n],
+            sa: vec![Motion::zero(); n],
+            su: zeros(),
             rk_a: [zeros(), zeros(), zeros(), zeros(), zeros()],
             rk_q: zeros(),
             rk_v: zeros(),
