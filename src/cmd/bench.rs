@@ -5,6 +5,7 @@
 use crate::cmd::common::log_every;
 use crate::format::record::Viewer;
 use crate::model::PackagePath;
+use crate::physics::EngineKind;
 use crate::report::RunFiles;
 use crate::scenario;
 use crate::sim::runner::{self, Logging};
@@ -25,15 +26,35 @@ pub struct Args {
     /// long-run figures).
     #[arg(long, value_name = "S")]
     pub duration_s: Option<f64>,
+    /// Comma-separated multibody engines to time each scenario on.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_parser = super::common::engine_kind,
+        default_value = "articulated,rapier"
+    )]
+    pub engines: Vec<EngineKind>,
+    /// Time recording off only (skip the three recording cases).
+    #[arg(long)]
+    pub off_only: bool,
 }
 
 /// Runs the command: times every case, prints the table.
 pub fn exec(args: &Args, progress: super::progress::Progress) -> Result<std::process::ExitCode> {
     let bar = progress.items("bench", 0, "runs");
+    let recordings: &[Recording] = if args.off_only {
+        &[Recording::Off]
+    } else {
+        &Recording::ALL
+    };
     let report = run(
         &args.scenarios,
-        args.repeat.max(1),
-        args.duration_s,
+        &Plan {
+            repeat: args.repeat.max(1),
+            duration_s: args.duration_s,
+            engines: &args.engines,
+            recordings,
+        },
         &|d, n| bar.done(d, n),
     )?;
     drop(bar);
@@ -55,6 +76,14 @@ pub enum Recording {
 }
 
 impl Recording {
+    /// Every mode, in the table's order (off first: the others are reported against it).
+    pub const ALL: [Recording; 4] = [
+        Recording::Off,
+        Recording::RrdFull,
+        Recording::Rrd100Hz,
+        Recording::RrdCsvFull,
+    ];
+
     /// The label in the table.
     pub fn label(self) -> &'static str {
         match self {
@@ -71,6 +100,10 @@ impl Recording {
 pub struct BenchCase {
     /// Scenario name.
     pub scenario: String,
+    /// The multibody engine.
+    pub engine: EngineKind,
+    /// Simulated time per run, s.
+    pub duration_s: f64,
     /// Moving joints.
     pub joints: usize,
     /// What the case writes.
@@ -111,6 +144,11 @@ impl BenchCase {
         self.steps as f64 / self.median_s
     }
 
+    /// Simulated time per wall time at the median: above 1, faster than real time.
+    pub fn real_time_factor(&self) -> f64 {
+        self.duration_s / self.median_s
+    }
+
     /// Extra run time over recording off, as a fraction.
     pub fn overhead(&self) -> f64 {
         self.median_s / self.off_s - 1.0
@@ -129,17 +167,35 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-/// Times each scenario `repeat` times in each [`Recording`] mode, run for `duration_s`
-/// instead of its own duration if given (files go to a temporary folder that is removed
-/// afterwards).
+/// What a `bench` call times.
+#[derive(Debug, Clone, Copy)]
+pub struct Plan<'a> {
+    /// Repetitions per case (the median is reported).
+    pub repeat: usize,
+    /// Run each scenario for this long instead of its own duration, s.
+    pub duration_s: Option<f64>,
+    /// The engines, each scenario on each.
+    pub engines: &'a [EngineKind],
+    /// The recording modes; [`Recording::Off`] first when the others are to be compared
+    /// with it.
+    pub recordings: &'a [Recording],
+}
+
+/// Times each scenario on each engine of `plan`, `plan.repeat` times in each recording
+/// mode (files go to a temporary folder that is removed afterwards).
 /// Reports `(runs done, total)` to `on_done` after each timed run.
 pub fn run(
     paths: &[PathBuf],
-    repeat: usize,
-    duration_s: Option<f64>,
+    plan: &Plan,
     on_done: crate::util::jobs::OnDone,
 ) -> Result<BenchReport> {
-    let total = paths.len() * 4 * repeat;
+    let Plan {
+        repeat,
+        duration_s,
+        engines,
+        recordings,
+    } = *plan;
+    let total = paths.len() * engines.len() * recordings.len() * repeat;
     if let Some(d) = duration_s {
         if !(d.is_finite() && d > 0.0) {
             anyhow::bail!("--duration-s: must be a positive number of seconds, got {d}");
@@ -147,19 +203,18 @@ pub fn run(
     }
     let dir = std::env::temp_dir().join(format!("svasim-bench-{}", std::process::id()));
     let mut cases = Vec::new();
-    for p in paths {
+    for (p, &engine) in paths
+        .iter()
+        .flat_map(|p| engines.iter().map(move |e| (p, e)))
+    {
         let mut scn = scenario::load(p)?;
+        scn.engine = engine;
         if let Some(d) = duration_s {
             scn.duration_s = d;
         }
         let (drawn, _) = scn.robot.resolve_visuals(&PackagePath::from_env(&[]));
         let mut off_s = f64::NAN;
-        for recording in [
-            Recording::Off,
-            Recording::RrdFull,
-            Recording::Rrd100Hz,
-            Recording::RrdCsvFull,
-        ] {
+        for &recording in recordings {
             let (every, csv) = match recording {
                 Recording::Off => (0, false),
                 Recording::RrdFull => (1, false),
@@ -198,6 +253,8 @@ pub fn run(
             }
             cases.push(BenchCase {
                 scenario: scn.name.clone(),
+                engine,
+                duration_s: scn.duration_s,
                 joints: scn.joints.len(),
                 recording,
                 steps: scn.n_steps(),
@@ -220,14 +277,16 @@ impl BenchReport {
     /// The printed table.
     pub fn table(&self) -> String {
         let mut s = format!(
-            "{:<12} {:>6} {:>13} {:>7} {:>8} {:>10} {:>8} {:>9} {:>7} {:>11}\n",
+            "{:<16} {:<11} {:>6} {:>13} {:>7} {:>8} {:>10} {:>8} {:>9} {:>9} {:>7} {:>11}\n",
             "scenario",
+            "engine",
             "joints",
             "recording",
             "steps",
             "samples",
             "median s",
             "µs/step",
+            "× real",
             "overhead",
             "cpu s",
             "main cpu s"
@@ -235,21 +294,24 @@ impl BenchReport {
         let opt = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.3}"));
         for c in &self.cases {
             s.push_str(&format!(
-                "{:<12} {:>6} {:>13} {:>7} {:>8} {:>10.4} {:>8.2} {:>8.1}% {:>7} {:>11}\n",
+                "{:<16} {:<11} {:>6} {:>13} {:>7} {:>8} {:>10.4} {:>8.2} {:>9.1} {:>8.1}% {:>7} {:>11}\n",
                 c.scenario,
+                c.engine.name(),
                 c.joints,
                 c.recording.label(),
                 c.steps,
                 c.samples,
                 c.median_s,
                 1e6 / c.steps_per_s(),
+                c.real_time_factor(),
                 100.0 * c.overhead(),
                 opt(c.cpu_s),
                 opt(c.main_cpu_s)
             ));
         }
         s.push_str(
-            "overhead: median wall time over recording off. cpu s: mean CPU per run, all \
+            "× real: simulated time over median wall time. overhead: median wall time over \
+             recording off (NaN when off was not timed). cpu s: mean CPU per run, all \
              threads (the recording is encoded and written on threads of its own); main cpu \
              s: the simulating thread alone.\n",
         );

@@ -5,6 +5,7 @@
 use crate::actuator::ActuatorKind;
 use crate::analysis::outcome::RunOutcome;
 use crate::model::{ArmModel, DrawnVisual, PackagePath};
+use crate::physics::EngineKind;
 use crate::report::RunFiles;
 use crate::scenario::Scenario;
 use anyhow::{bail, Context, Result};
@@ -68,6 +69,12 @@ impl MeshArgs {
 pub fn actuator_kind(name: &str) -> Result<ActuatorKind, String> {
     ActuatorKind::from_name(name.trim())
         .ok_or_else(|| format!("unknown actuator '{name}' (known: sva, stiff, sea, ideal, none)"))
+}
+
+/// One engine name of `--engine` / `--engines` (articulated, rapier).
+pub fn engine_kind(name: &str) -> Result<EngineKind, String> {
+    EngineKind::from_name(name.trim())
+        .ok_or_else(|| format!("unknown engine '{name}' (known: articulated, rapier)"))
 }
 
 /// The `--actuators` list checked as a whole: at least one, none twice.

@@ -34,6 +34,10 @@ pub struct Args {
     /// Also stream the run to a running viewer, e.g. rerun+http://127.0.0.1:9876/proxy.
     #[arg(long, value_name = "URL")]
     pub connect: Option<String>,
+    /// Run on this multibody engine (articulated, rapier) instead of the scenario's
+    /// `[integration] engine`.
+    #[arg(long, value_parser = common::engine_kind)]
+    pub engine: Option<crate::physics::EngineKind>,
     /// Mesh search path and strictness.
     #[command(flatten)]
     pub meshes: MeshArgs,
@@ -52,7 +56,10 @@ impl Args {
 
 /// Runs the command.
 pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
-    let scn = scenario::load(&args.scenario)?;
+    let mut scn = scenario::load(&args.scenario)?;
+    if let Some(engine) = args.engine {
+        scn.engine = engine;
+    }
     common::refuse_closed_loop(&scn, "run")?;
     let every = match args.log_hz {
         Some(hz) => log_every(hz, scn.dt_s)?,

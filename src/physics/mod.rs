@@ -117,6 +117,13 @@ impl EngineKind {
             EngineKind::Rapier => "rapier",
         }
     }
+
+    /// The engine of that name (`articulated`, `rapier`).
+    pub fn from_name(name: &str) -> Option<Self> {
+        [EngineKind::Articulated, EngineKind::Rapier]
+            .into_iter()
+            .find(|k| k.name() == name)
+    }
 }
 
 /// What the run loop needs from a multibody engine. Arms are independent trees with their
