@@ -248,7 +248,7 @@ pub fn accuracy_lines(
         use crate::sim::stepping::Method;
         // Advice that applies to the run as configured: never the method it already uses.
         let remedy = match st.method {
-            Method::Euler => "use a smaller integration.dt_s, or method = \"extrapolated\" (order 4) or \"adaptive\"".to_string(),
+            Method::Euler => "use a smaller integration.dt_s, or method = \"extrapolated\" (order 5) or \"adaptive\"".to_string(),
             Method::Extrapolated { order } => format!(
                 "use a smaller integration.dt_s{}, or method = \"adaptive\" with a tolerance_rad",
                 if order < crate::sim::stepping::MAX_ORDER {

@@ -55,7 +55,9 @@ pub struct Stepping {
 impl Default for Stepping {
     fn default() -> Self {
         Stepping {
-            method: Method::Extrapolated { order: 4 },
+            method: Method::Extrapolated {
+                order: DEFAULT_ORDER,
+            },
             estimate_every_n_steps: 10,
             warn_error_rad: 1e-3,
         }
@@ -66,6 +68,12 @@ impl Default for Stepping {
 /// order π (ulp(π) = 4.4e-16) summed over the tableau's weights; a step's estimate cannot
 /// get below its round-off, so a smaller tolerance would split every step to the bottom.
 pub const MIN_TOLERANCE_RAD: f64 = 1e-14;
+
+/// The extrapolated method's default order (tableau rows). Five, not four: on the
+/// articulated engine a base substep is cheap (ABA, O(n)), and order 5 takes the released
+/// 7-link chain (`chain7_release`) at 1 ms from 2.3e-8 rad to 5e-11 rad of the independent
+/// reference over 2 s for 15 base substeps a step instead of 10 (`svasim workprec`).
+pub const DEFAULT_ORDER: u32 = 5;
 
 /// Most tableau rows any method uses.
 pub const MAX_ORDER: u32 = 8;

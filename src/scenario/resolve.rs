@@ -8,7 +8,7 @@ use super::file::{
     CouplingFile, DriveSettingsFile, EngineFile, IntegrationFile, MethodFile, OutputFile,
     ScenarioFile, TaskFile,
 };
-use super::integration::{Method, Stepping, MAX_ORDER, MIN_TOLERANCE_RAD};
+use super::integration::{Method, Stepping, DEFAULT_ORDER, MAX_ORDER, MIN_TOLERANCE_RAD};
 use super::joint::resolve_joint;
 use super::validate::{err, finite, non_negative, positive};
 use super::{limits, patient, JointSetup, Scenario, ScenarioError};
@@ -161,7 +161,9 @@ fn resolve_stepping(
         }
         MethodFile::Extrapolated => {
             only("tolerance_rad", i.tolerance_rad.is_some(), "\"adaptive\"")?;
-            Method::Extrapolated { order: order(4)? }
+            Method::Extrapolated {
+                order: order(DEFAULT_ORDER)?,
+            }
         }
         MethodFile::Adaptive => {
             let tol = positive(

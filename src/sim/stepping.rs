@@ -11,7 +11,7 @@
 //! - [`Method::Euler`]: the base method once per substep. Order 1. Stable wherever the base
 //!   is: the damper and the joint damping are implicit (unconditionally stable), the
 //!   cuffs are explicit (stable to about 2 ms at soft-tissue stiffness).
-//! - [`Method::Extrapolated`] (the default, order 4): polynomial (Aitken–Neville)
+//! - [`Method::Extrapolated`] (the default, order 5; see [`DEFAULT_ORDER`]): polynomial (Aitken–Neville)
 //!   extrapolation of the base method over the harmonic sequence n = 1, 2, …, K substeps of
 //!   the same interval H (Deuflhard 1985, *SIAM Review* 27; Hairer, Nørsett & Wanner,
 //!   *Solving ODEs I*, §II.9). The base method's global error has an expansion
@@ -63,7 +63,9 @@
 //! exceeds `warn_error_rad`.
 
 use crate::physics::STOP_CONTACT_BAND;
-pub use crate::scenario::integration::{Method, Stepping, MAX_ORDER, MIN_TOLERANCE_RAD};
+pub use crate::scenario::integration::{
+    Method, Stepping, DEFAULT_ORDER, MAX_ORDER, MIN_TOLERANCE_RAD,
+};
 use crate::scenario::Scenario;
 use crate::sim::state::{RunError, SimSnapshot, SimState};
 

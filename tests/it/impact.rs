@@ -61,7 +61,7 @@ fn impact(scn: &Scenario) -> Impact {
 #[test]
 fn an_end_stop_impact_gives_the_same_peak_cuff_force_at_dt_and_dt_over_4() {
     let scn = scenario::load(&at("scenarios/endstop_impact.toml")).unwrap();
-    assert_eq!(scn.stepping.method, Method::Extrapolated { order: 4 });
+    assert_eq!(scn.stepping.method, Method::Extrapolated { order: 5 });
     let upper = scn.robot.joints.iter().find(|j| j.name == "elbow").unwrap();
     let upper = upper.limit.unwrap().upper;
     let at_dt = |div: f64, method: Method| {

@@ -9,6 +9,7 @@ mod common;
 mod controllers;
 mod docs;
 mod drive;
+mod engines;
 mod errors;
 mod exo;
 mod identify;

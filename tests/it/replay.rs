@@ -55,7 +55,8 @@ fn replay_of_a_simulated_log_reproduces_it_within_the_integration_error() {
     let same = drive_with(&rig, DriverSpec::Replay(csv.clone()), usize::MAX).unwrap();
     let r = replay_joint(&same, "output_shaft");
     assert!(r.theta1_rad.max_abs < 1e-12, "{r:?}");
-    assert!(r.tau_vs_gage_nm.max_abs < 1e-15, "{r:?}");
+    // A few ulps of the ~1 N·m torque: the tableau's weights sum round-off.
+    assert!(r.tau_vs_gage_nm.max_abs < 1e-14, "{r:?}");
     assert_eq!(
         same.periods,
         rig.n_steps() - 1,

@@ -6,7 +6,7 @@ use crate::common::at;
 use svasim::physics::reference::Dynamics;
 use svasim::scenario::{self, Scenario};
 use svasim::sim::runner::{self, Logging};
-use svasim::sim::stepping::Method;
+use svasim::sim::stepping::{Method, DEFAULT_ORDER};
 
 /// The reference trajectory of `scn`'s free arm (no actuators, no load): joint angles at
 /// every multiple of `scn.dt_s`, by RK4 at `h`.
@@ -28,7 +28,7 @@ fn max_error(scn: &Scenario, reference: &[Vec<f64>]) -> (f64, runner::RunLog) {
 #[test]
 fn the_default_step_follows_the_chaotic_two_link_release_to_1e_3_rad_and_keeps_its_energy() {
     let scn = scenario::load(&at("scenarios/two_link_release.toml")).unwrap();
-    assert_eq!(scn.stepping.method, Method::Extrapolated { order: 4 });
+    assert_eq!(scn.stepping.method, Method::Extrapolated { order: 5 });
     assert_eq!(scn.dt_s, 1e-3);
     // The reference's own error: RK4 at 10 µs vs 20 µs differ by 16× its error.
     let r = reference(&scn, 1e-5);
@@ -216,7 +216,7 @@ fn the_accuracy_warning_states_only_what_holds_and_advises_what_the_method_can_c
         "{w}"
     );
     assert!(!w.contains("method = \"extrapolated\""), "{w}");
-    assert!(w.contains("integration.order (now 4"), "{w}");
+    assert!(w.contains(&format!("integration.order (now {DEFAULT_ORDER}")), "{w}");
     assert!(w.contains("method = \"adaptive\""), "{w}");
 
     // An adaptive run whose pieces did not reach the tolerance while the estimate stays
