@@ -100,7 +100,7 @@ fn rel_err(a: &[f64], b: &[f64]) -> f64 {
 /// A 3-DoF arm (yaw, pitch, pitch) whose last link carries a 15 g "finger" on a fixed
 /// joint, off every joint axis and turned so that its principal axes are not the link's:
 /// inertia diag(2.4e-6, 2.4e-6, 7.5e-7) kg·m², the small link of issue 12.
-fn finger_arm_urdf() -> String {
+pub(crate) fn finger_arm_urdf() -> String {
     let lim =
         r#"<limit lower="-10" upper="10" effort="10" velocity="100"/><dynamics damping="0.02"/>"#;
     format!(

@@ -337,3 +337,73 @@ fn the_step_response_meets_the_foundation_accuracy_at_1_ms_in_every_method() {
         }
     }
 }
+
+/// The stiff bench of [`stiff_coupling_stays_bounded_and_settles`] (Jl = 1e-6 kg·m²,
+/// B1 = 0.05 N·m·s/rad, dt = 2 ms: B1·dt/Jl = 100).
+fn stiff_bench(name: &str) -> Scenario {
+    let dir = crate::common::scratch(name);
+    let urdf = std::fs::read_to_string(at("robots/sva_bench.urdf"))
+        .unwrap()
+        .replace("ixx=\"9.1667e-5\"", "ixx=\"1.0e-6\"")
+        .replace("iyy=\"9.1667e-5\"", "iyy=\"1.0e-6\"")
+        .replace("izz=\"1.0e-4\"", "izz=\"1.0e-6\"");
+    crate::common::write(&dir, "stiff.urdf", &urdf);
+    let toml = std::fs::read_to_string(at("scenarios/thesis_step.toml"))
+        .unwrap()
+        .replace("../robots/sva_bench.urdf", "stiff.urdf")
+        .replace("b1_preset = \"B1H\"", "b1_nms_per_rad = 0.05")
+        .replace("dt_s = 0.001", "dt_s = 0.002");
+    scenario::load(&crate::common::write(&dir, "stiff.toml", &toml)).unwrap()
+}
+
+/// Issue 12's must-show on the default method, on both engines: the bench step at 1 ms
+/// within 1e-6 of steady of the exact solution of eq. 8 (ω1, ω2, τ, at every sample); the
+/// stiff bench at 2 ms bounded and τ within 1 % of the exact solution at every sample
+/// after the first step (MuJoCo's RK4 diverges there, its implicitfast is 73 % off).
+#[test]
+fn the_default_method_is_exact_to_1e_6_on_the_bench_and_right_to_1_percent_when_stiff() {
+    use svasim::physics::EngineKind;
+    let default = svasim::sim::stepping::Stepping::default().method;
+    let stiff = stiff_bench("stiff-default");
+    let p = sva(&stiff);
+    let l = load(&stiff);
+    assert!(p.b1_nms_per_rad * stiff.dt_s / l.jl_kgm2 >= 100.0 - 1e-9);
+    for engine in [EngineKind::Articulated, EngineKind::Rapier] {
+        let mut scn = scenario::load(&at("scenarios/thesis_step.toml")).unwrap();
+        assert_eq!(scn.stepping.method, default);
+        assert_eq!(scn.dt_s, 1e-3);
+        scn.engine = engine;
+        let e = max_rel_errors(&scn);
+        println!(
+            "{}: bench step at 1 ms, max error / steady: ω1 {:.2e}, ω2 {:.2e}, τ {:.2e}",
+            engine.name(),
+            e[0],
+            e[1],
+            e[2]
+        );
+        for (q, err) in ["ω1", "ω2", "τ"].iter().zip(e) {
+            assert!(err <= 1e-6, "{}: {q} {err:.3e}", engine.name());
+        }
+
+        let mut s = stiff.clone();
+        s.engine = engine;
+        assert_eq!(s.stepping.method, default);
+        let log = runner::run(&s, Logging::Every(1)).unwrap();
+        let mut worst: f64 = 0.0;
+        for (k, &t) in log.times_s.iter().enumerate().skip(1) {
+            let x = analytic::exact_response(&p, &l, Vector2::zeros(), 10.0, t);
+            let tau = p.b1_nms_per_rad * (x[0] - x[1]);
+            worst = worst.max((log.samples[k][0].tau_nm - tau).abs() / tau.abs());
+        }
+        let bounded = log
+            .samples
+            .iter()
+            .all(|s| s[0].omega2_rad_s.is_finite() && s[0].omega2_rad_s.abs() < 1e3);
+        println!(
+            "{}: stiff bench (B1·h/Jl = 100) at 2 ms: worst |τ − τ_exact| / τ_exact from the end of the first step on {worst:.2e}",
+            engine.name()
+        );
+        assert!(bounded, "{}", engine.name());
+        assert!(worst <= 0.01, "{}: {worst:.3e}", engine.name());
+    }
+}

@@ -92,17 +92,94 @@ fn every_shipped_scenario_agrees_on_both_engines_within_their_error_estimates() 
         assert_eq!(la.samples.len(), lr.samples.len(), "{}", scn.name);
         assert!(oa.complete() && or.complete(), "{}", scn.name);
         if q > tol || qp > tol {
-            failures.push(format!("{}: |Δq| {q:.2e}, patient {qp:.2e} > {tol:.2e}", scn.name));
+            failures.push(format!(
+                "{}: |Δq| {q:.2e}, patient {qp:.2e} > {tol:.2e}",
+                scn.name
+            ));
         }
         // A cuff force follows from the stretch, i.e. from the same angle differences
         // times the cuff stiffness over the limb lever; 1e-4 of the peak is far above
         // that at these tolerances and far below any safety margin.
         if force > 1e-4 {
-            failures.push(format!("{}: peak cuff force differs by {force:.1e}", scn.name));
+            failures.push(format!(
+                "{}: peak cuff force differs by {force:.1e}",
+                scn.name
+            ));
         }
         if oa.verdict() != or.verdict() {
             failures.push(format!("{}: verdicts differ", scn.name));
         }
     }
     assert!(failures.is_empty(), "{failures:#?}");
+}
+
+/// Max |q − q_ref| over every logged step of `scn` on `engine`, against the independent
+/// reference (`svasim::physics::reference`: recursive Newton–Euler + RK4 at 10 µs, sharing
+/// no code with either engine), and the run's own accumulated estimate.
+fn error_vs_reference(scn: &Scenario, engine: EngineKind, reference: &[Vec<f64>]) -> (f64, f64) {
+    let (log, outcome) = on(scn, engine);
+    assert_eq!(log.samples.len(), reference.len(), "{}", scn.name);
+    let err = log
+        .samples
+        .iter()
+        .zip(reference)
+        .flat_map(|(s, r)| s.iter().zip(r).map(|(j, q)| (j.theta2_rad - q).abs()))
+        .fold(0.0, f64::max);
+    (err, accumulated(&outcome))
+}
+
+/// Issue 12's must-show: the release scenarios at dt = 1 ms on the default method stay
+/// within 1e-8 rad of the reference over 2 s, and so does an arm with a 15 g finger
+/// (inertia diag(2.4e-6, 2.4e-6, 7.5e-7) kg·m², off the joint axes, principal axes turned),
+/// on both engines: the small link's inertia is oriented right in both (rapier's own
+/// eigensolver put it about the wrong axes: 1.6e-4 rad).
+#[test]
+fn the_release_scenarios_and_a_small_link_follow_the_reference_to_1e_8_rad_at_1_ms() {
+    let dir = crate::common::scratch("engines-finger");
+    crate::common::write(
+        &dir,
+        "finger_arm.urdf",
+        &crate::articulated::finger_arm_urdf(),
+    );
+    let finger = crate::common::write(
+        &dir,
+        "finger_arm.toml",
+        r#"name = "finger_arm"
+robot = "finger_arm.urdf"
+duration_s = 2.0
+[joints.yaw]
+q0_rad = 0.3
+qd0_rad_s = 1.5
+[joints.shoulder]
+q0_rad = 0.9
+[joints.elbow]
+q0_rad = -0.6
+"#,
+    );
+    let default = svasim::sim::stepping::Stepping::default().method;
+    for path in [
+        at("scenarios/two_link_release.toml"),
+        at("scenarios/chain7_release.toml"),
+        finger,
+    ] {
+        let scn = scenario::load(&path).unwrap();
+        assert_eq!(scn.engine, EngineKind::Articulated, "the default engine");
+        assert_eq!(scn.stepping.method, default, "the default method");
+        assert_eq!(scn.dt_s, 1e-3);
+        assert_eq!(scn.duration_s, 2.0);
+        let reference = svasim::analysis::workprec::reference(&scn, scn.dt_s, 1e-5);
+        let swing = reference
+            .iter()
+            .flat_map(|r| r.iter().zip(&reference[0]).map(|(q, q0)| (q - q0).abs()))
+            .fold(0.0, f64::max);
+        let (ea, est_a) = error_vs_reference(&scn, EngineKind::Articulated, &reference);
+        let (er, est_r) = error_vs_reference(&scn, EngineKind::Rapier, &reference);
+        println!(
+            "{}: max |q − q_ref| over 2 s at 1 ms: articulated {ea:.2e} rad (estimate {est_a:.1e}), rapier {er:.2e} rad (estimate {est_r:.1e}); swing {swing:.2} rad",
+            scn.name
+        );
+        assert!(swing > 0.3, "{}: the arm must move", scn.name);
+        assert!(ea <= 1e-8, "{}: articulated {ea:.3e} rad", scn.name);
+        assert!(er <= 1e-8, "{}: rapier {er:.3e} rad", scn.name);
+    }
 }

@@ -2,7 +2,7 @@
 
 mod actuators;
 mod architecture;
-mod articulated;
+pub(crate) mod articulated;
 mod bench_rig;
 mod cli;
 mod common;

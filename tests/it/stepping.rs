@@ -216,7 +216,10 @@ fn the_accuracy_warning_states_only_what_holds_and_advises_what_the_method_can_c
         "{w}"
     );
     assert!(!w.contains("method = \"extrapolated\""), "{w}");
-    assert!(w.contains(&format!("integration.order (now {DEFAULT_ORDER}")), "{w}");
+    assert!(
+        w.contains(&format!("integration.order (now {DEFAULT_ORDER}")),
+        "{w}"
+    );
     assert!(w.contains("method = \"adaptive\""), "{w}");
 
     // An adaptive run whose pieces did not reach the tolerance while the estimate stays
