@@ -19,6 +19,12 @@ impl ArticulatedModel {
     /// per joint, no quaternions) because every algorithm starts here.
     pub(super) fn positions(&self, data: &mut ArticulatedData, q: &[f64]) {
         assert_eq!(q.len(), self.bodies.len(), "one q per DoF");
+        if data.x_valid && data.x_q[..] == q[..] {
+            return;
+        }
+        data.x_q.copy_from_slice(q);
+        data.x_valid = true;
+        data.world_valid = false;
         for (i, b) in self.bodies.iter().enumerate() {
             data.x[i] = match b.kind {
                 DofKind::Revolute => {
@@ -41,6 +47,11 @@ impl ArticulatedModel {
     /// `ⁱX_0` of every body from the `ⁱX_λ` of [`Self::positions`]: for the wrenches, the
     /// link poses and the potential energy, which need the world.
     pub(super) fn world_frames(&self, data: &mut ArticulatedData) {
+        if data.world_valid {
+            return;
+        }
+        data.world_valid = true;
+        data.link_valid.fill(false);
         for (i, b) in self.bodies.iter().enumerate() {
             let x = data.x[i];
             data.world[i] = match b.parent {
@@ -116,6 +127,24 @@ impl ArticulatedModel {
         }
     }
 
+    /// The world pose of one URDF link (by `LinkId` index) at `q`: what the cuffs need
+    /// after every substep, without the poses of every other link.
+    pub fn link_pose(&self, data: &mut ArticulatedData, q: &[f64], link: usize) -> Isometry3<f64> {
+        let p = &self.links[link];
+        match p.body {
+            Some(b) => {
+                self.positions(data, q);
+                self.world_frames(data);
+                if !data.link_valid[link] {
+                    data.link_poses[link] = Self::body_pose(data, b) * p.offset;
+                    data.link_valid[link] = true;
+                }
+                data.link_poses[link]
+            }
+            None => p.offset,
+        }
+    }
+
     /// The world pose of every URDF link at `q` (by `LinkId` index), fixed links
     /// included; also kept in [`ArticulatedData::link_poses`].
     pub fn link_poses<'d>(&self, data: &'d mut ArticulatedData, q: &[f64]) -> &'d [Isometry3<f64>] {
@@ -127,6 +156,7 @@ impl ArticulatedModel {
                 None => p.offset,
             };
         }
+        data.link_valid.fill(true);
         &data.link_poses
     }
 

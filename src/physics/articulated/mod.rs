@@ -249,6 +249,16 @@ pub struct ArticulatedData {
     /// `ⁱX_0`: world to body coordinates (its `r` is the body origin in the world), only
     /// where a pose in the world is needed.
     world: Vec<Transform>,
+    /// The q that `x` was computed for (valid when `x_valid`), and whether `world` is
+    /// up to date with `x`: the run loop asks for link poses (the cuffs) at the q the next
+    /// substep's ABA starts from, so the joint transforms (a sin_cos per joint) are
+    /// computed once per substep, not twice.
+    x_q: Vec<f64>,
+    x_valid: bool,
+    world_valid: bool,
+    /// Which entries of `link_poses` are up to date with `world` (the cuffs ask for the
+    /// same two links several times per substep).
+    link_valid: Vec<bool>,
     /// Body velocities, body coordinates.
     v: Vec<Motion>,
     /// Velocity-product accelerations `v × S·q̇`.
@@ -292,6 +302,10 @@ impl ArticulatedData {
         ArticulatedData {
             x: vec![Transform::identity(); n],
             world: vec![Transform::identity(); n],
+            x_q: zeros(),
+            x_valid: false,
+            world_valid: false,
+            link_valid: vec![false; model.links.len()],
             v: vec![Motion::zero(); n],
             c: vec![Motion::zero(); n],
             a: vec![Motion::zero(); n],

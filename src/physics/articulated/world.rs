@@ -39,19 +39,13 @@ struct Row {
     lambda: f64,
 }
 
-/// The link poses of one arm, computed when asked for after the state changed.
-#[derive(Debug)]
-struct Poses {
-    data: ArticulatedData,
-    valid: bool,
-}
-
 /// One arm: its model, working memory and state.
 #[derive(Debug)]
 struct Tree {
     model: ArticulatedModel,
-    data: ArticulatedData,
-    poses: RefCell<Poses>,
+    /// In a `RefCell` because a link pose (`&self`) fills the joint transforms that the
+    /// next substep's ABA then reuses.
+    data: RefCell<ArticulatedData>,
     q: Vec<f64>,
     qd: Vec<f64>,
     qdd: Vec<f64>,
@@ -97,13 +91,8 @@ impl Tree {
                     .map(|l| [l.lower, l.upper])
             })
             .collect();
-        let data = ArticulatedData::new(&model);
         Tree {
-            poses: RefCell::new(Poses {
-                data: data.clone(),
-                valid: false,
-            }),
-            data,
+            data: RefCell::new(ArticulatedData::new(&model)),
             q: q0.to_vec(),
             qd: qd0.to_vec(),
             qdd: vec![0.0; n],
@@ -172,7 +161,8 @@ impl Tree {
             self.unit.fill(0.0);
             self.unit[dof] = 1.0;
             let col = &mut self.w[dof * n..(dof + 1) * n];
-            self.model.solve_factored(&mut self.data, &self.unit, col);
+            self.model
+                .solve_factored(self.data.get_mut(), &self.unit, col);
         }
         for _ in 0..MAX_SWEEPS {
             let mut change: f64 = 0.0;
@@ -216,7 +206,7 @@ impl Tree {
             _ => &self.zero_loads,
         };
         self.model.forward_implicit(
-            &mut self.data,
+            self.data.get_mut(),
             h,
             &self.q,
             &self.qd,
@@ -242,7 +232,6 @@ impl Tree {
                 }
             }
         }
-        self.poses.get_mut().valid = false;
     }
 }
 
@@ -275,7 +264,6 @@ impl Engine for ArticulatedWorld {
         let t = &mut self.arms[arm.0];
         t.q.copy_from_slice(q);
         t.qd.copy_from_slice(qd);
-        t.poses.get_mut().valid = false;
     }
 
     fn arm_q(&self, arm: ArmId, i: usize) -> f64 {
@@ -296,12 +284,7 @@ impl Engine for ArticulatedWorld {
 
     fn arm_link_pose(&self, arm: ArmId, link: usize) -> Isometry3<f64> {
         let t = &self.arms[arm.0];
-        let mut p = t.poses.borrow_mut();
-        if !p.valid {
-            t.model.link_poses(&mut p.data, &t.q);
-            p.valid = true;
-        }
-        p.data.link_poses()[link]
+        t.model.link_pose(&mut t.data.borrow_mut(), &t.q, link)
     }
 
     fn set_dry_friction(&mut self, friction: &[f64]) {
