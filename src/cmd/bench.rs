@@ -42,6 +42,10 @@ pub struct Args {
 /// Runs the command: times every case, prints the table.
 pub fn exec(args: &Args, progress: super::progress::Progress) -> Result<std::process::ExitCode> {
     let bar = progress.items("bench", 0, "runs");
+    if args.engines.is_empty() {
+        anyhow::bail!("--engines: name at least one engine");
+    }
+    super::common::distinct(&args.engines, "--engines", |e| e.name())?;
     let recordings: &[Recording] = if args.off_only {
         &[Recording::Off]
     } else {

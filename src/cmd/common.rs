@@ -77,17 +77,22 @@ pub fn engine_kind(name: &str) -> Result<EngineKind, String> {
         .ok_or_else(|| format!("unknown engine '{name}' (known: articulated, rapier)"))
 }
 
+/// A comma-separated list of `option` checked for repeats.
+pub fn distinct<T: PartialEq>(items: &[T], option: &str, name: impl Fn(&T) -> &str) -> Result<()> {
+    for (i, k) in items.iter().enumerate() {
+        if items[..i].contains(k) {
+            bail!("{option}: '{}' given twice", name(k));
+        }
+    }
+    Ok(())
+}
+
 /// The `--actuators` list checked as a whole: at least one, none twice.
 pub fn distinct_kinds(kinds: &[ActuatorKind]) -> Result<()> {
     if kinds.is_empty() {
         bail!("--actuators: name at least one actuator");
     }
-    for (i, k) in kinds.iter().enumerate() {
-        if kinds[..i].contains(k) {
-            bail!("--actuators: '{}' given twice", k.name());
-        }
-    }
-    Ok(())
+    distinct(kinds, "--actuators", |k| k.name())
 }
 
 /// A positive, finite number of seconds (one element of `--dts`).

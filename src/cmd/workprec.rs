@@ -52,6 +52,11 @@ pub struct Args {
     /// Only write the reference trajectory (CSV, one row per ms) here and stop.
     #[arg(long)]
     pub export_reference: Option<PathBuf>,
+    /// Comma-separated multibody engines (articulated, rapier) to measure, each against the
+    /// same reference; with more than one, each row's method is named `ENGINE/METHOD`.
+    /// Default: the scenario's `[integration] engine`.
+    #[arg(long, value_delimiter = ',', value_parser = common::engine_kind)]
+    pub engines: Vec<crate::physics::EngineKind>,
 }
 
 /// Runs the command.
@@ -71,16 +76,38 @@ pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     }
     let (methods, dts) = (&args.methods, &args.dts);
-    let bar = progress.items("workprec", 2 + methods.len() * dts.len(), "runs");
-    let report = workprec::measure_with_progress(
-        &scn,
-        methods,
-        dts,
-        reference_step_s,
-        args.repeat,
-        &|d, n| bar.done(d, n),
-    )?;
+    let engines = if args.engines.is_empty() {
+        vec![scn.engine]
+    } else {
+        args.engines.clone()
+    };
+    common::distinct(&engines, "--engines", |e| e.name())?;
+    let per_engine = 2 + methods.len() * dts.len();
+    let bar = progress.items("workprec", engines.len() * per_engine, "runs");
+    let mut report: Option<workprec::Report> = None;
+    for (k, &engine) in engines.iter().enumerate() {
+        let mut s = scn.clone();
+        s.engine = engine;
+        let mut r = workprec::measure_with_progress(
+            &s,
+            methods,
+            dts,
+            reference_step_s,
+            args.repeat,
+            &|d, _| bar.done(k * per_engine + d, engines.len() * per_engine),
+        )?;
+        if engines.len() > 1 {
+            for row in &mut r.rows {
+                row.method = format!("{}/{}", engine.name(), row.method);
+            }
+        }
+        match report.as_mut() {
+            None => report = Some(r),
+            Some(all) => all.rows.extend(r.rows),
+        }
+    }
     drop(bar);
+    let report = report.expect("at least one engine");
     print!("{}", report.table());
     for p in report.write(out)? {
         println!("wrote {}", p.display());
