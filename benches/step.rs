@@ -1,10 +1,11 @@
-//! Raw step cost per robot and stepping method, with the shipped actuators and with every
-//! joint passive (`cargo bench --bench step`). One iteration advances a fresh run by
+//! Raw step cost per engine, robot and stepping method, with the shipped actuators and with
+//! every joint passive (`cargo bench --bench step`). One iteration advances a fresh run by
 //! `STEPS` steps of the scenario's dt (each of its `substeps`); criterion reports the time per iteration, so the
 //! cost of one step is that divided by `STEPS`.
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use svasim::actuator::ActuatorModel;
+use svasim::physics::EngineKind;
 use svasim::scenario::{self, Scenario};
 use svasim::sim::runner::Sim;
 use svasim::sim::stepping::Method;
@@ -35,6 +36,10 @@ fn bench_steps(c: &mut Criterion) {
         ("euler", Method::Euler),
         ("extrapolated-4", Method::Extrapolated { order: 4 }),
         (
+            "extrapolated-5 (default)",
+            Method::Extrapolated { order: 5 },
+        ),
+        (
             "adaptive-1e-8",
             Method::Adaptive {
                 tolerance_rad: 1e-8,
@@ -44,29 +49,33 @@ fn bench_steps(c: &mut Criterion) {
     ];
     let mut g = c.benchmark_group(format!("{STEPS} steps"));
     g.sample_size(20);
-    for (robot, path) in cases {
-        let shipped = load(path);
-        for (actuators, base) in [("SVA", shipped.clone()), ("passive", passive(shipped))] {
-            for (mname, method) in methods {
-                let mut scn = base.clone();
-                scn.stepping.method = method;
-                // The scenario's own substeps (the exo needs 4 for its explicit cuffs).
-                let h = scn.dt_s / scn.substeps as f64;
-                g.bench_function(format!("{robot} / {actuators} / {mname}"), |b| {
-                    b.iter_batched(
-                        || Sim::new(&scn).expect("the scenario builds"),
-                        |mut sim| {
-                            for _ in 0..STEPS {
-                                sim.control(&scn);
-                                for _ in 0..scn.substeps {
-                                    sim.advance(&scn, h).expect("the run does not diverge");
+    for engine in [EngineKind::Articulated, EngineKind::Rapier] {
+        for (robot, path) in cases {
+            let shipped = load(path);
+            for (actuators, base) in [("SVA", shipped.clone()), ("passive", passive(shipped))] {
+                for (mname, method) in methods {
+                    let mut scn = base.clone();
+                    scn.stepping.method = method;
+                    scn.engine = engine;
+                    // The scenario's own substeps.
+                    let h = scn.dt_s / scn.substeps as f64;
+                    let name = format!("{} / {robot} / {actuators} / {mname}", engine.name());
+                    g.bench_function(name, |b| {
+                        b.iter_batched(
+                            || Sim::new(&scn).expect("the scenario builds"),
+                            |mut sim| {
+                                for _ in 0..STEPS {
+                                    sim.control(&scn);
+                                    for _ in 0..scn.substeps {
+                                        sim.advance(&scn, h).expect("the run does not diverge");
+                                    }
                                 }
-                            }
-                            sim
-                        },
-                        BatchSize::SmallInput,
-                    )
-                });
+                                sim
+                            },
+                            BatchSize::SmallInput,
+                        )
+                    });
+                }
             }
         }
     }
