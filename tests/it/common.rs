@@ -168,3 +168,9 @@ pub fn shipped_with(rel: &str, key: &str, value: toml::Value) -> svasim::scenari
     svasim::scenario::set_key(&path, &mut table, key, value).unwrap();
     svasim::scenario::resolve_table(&path, table).unwrap()
 }
+
+/// Both multibody engines, for the physics-level tests that must hold on each.
+pub const ENGINES: [svasim::physics::EngineKind; 2] = [
+    svasim::physics::EngineKind::Articulated,
+    svasim::physics::EngineKind::Rapier,
+];

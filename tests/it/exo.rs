@@ -76,7 +76,7 @@ fn accel(m: &ArmModel, q: &[f64], qd: &[f64]) -> Vec<f64> {
 }
 
 /// Max |q − q_ref| over 1 s of the unactuated exoskeleton released from a raised posture.
-fn exo_free_error(dt: f64) -> f64 {
+fn exo_free_error(engine: EngineKind, dt: f64) -> f64 {
     let mut model = load_urdf(&at("robots/exo4.urdf")).unwrap();
     // The free mechanism: the hard limits are contacts the equations above do not have,
     // and the release below swings through the elbow's.
@@ -85,7 +85,7 @@ fn exo_free_error(dt: f64) -> f64 {
     }
     let q0 = vec![0.2, 0.3, 0.1, 0.5];
     let v0 = vec![0.0, 0.0, 0.0, 0.0];
-    let mut ph = Physics::build(EngineKind::Rapier, &model, G, &q0, &v0).unwrap();
+    let mut ph = Physics::build(engine, &model, G, &q0, &v0).unwrap();
     let (mut q, mut v) = (q0, v0);
     let loads = [DofLoad::default(); 4];
     let mut err: f64 = 0.0;
@@ -102,16 +102,19 @@ fn exo_free_error(dt: f64) -> f64 {
 
 #[test]
 fn the_exoskeleton_falls_under_gravity_as_its_equations_of_motion_say() {
-    // rapier's step is first order with a large constant on this chain (measured: 2.5e-2
-    // rad at 1 ms, 2.5e-3 at 0.1 ms): 1e-3 rad over 1 s needs dt ≤ 40 µs, so the documented
-    // accuracy step of exo4 is 25 µs.
-    let e_50 = exo_free_error(5e-5);
-    let e_25 = exo_free_error(2.5e-5);
-    println!(
-        "exo4 free motion under gravity, 1 s: max |q − q_rk4| = {e_50:.3e} rad at 50 µs, {e_25:.3e} rad at 25 µs"
-    );
-    assert!(e_25 < 1e-3, "error {e_25} rad at 25 µs");
-    // Both integrate the same equations: halving dt halves the distance.
-    let order = (e_50 / e_25).log2();
-    assert!((order - 1.0).abs() < 0.15, "observed order {order}");
+    for engine in crate::common::ENGINES {
+        println!("engine: {}", engine.name());
+        // rapier's step is first order with a large constant on this chain (measured: 2.5e-2
+        // rad at 1 ms, 2.5e-3 at 0.1 ms): 1e-3 rad over 1 s needs dt ≤ 40 µs, so the documented
+        // accuracy step of exo4 is 25 µs.
+        let e_50 = exo_free_error(engine, 5e-5);
+        let e_25 = exo_free_error(engine, 2.5e-5);
+        println!(
+            "exo4 free motion under gravity, 1 s: max |q − q_rk4| = {e_50:.3e} rad at 50 µs, {e_25:.3e} rad at 25 µs"
+        );
+        assert!(e_25 < 1e-3, "error {e_25} rad at 25 µs");
+        // Both integrate the same equations: halving dt halves the distance.
+        let order = (e_50 / e_25).log2();
+        assert!((order - 1.0).abs() < 0.15, "observed order {order}");
+    }
 }

@@ -2,7 +2,7 @@
 
 use crate::common::{scratch, write};
 use svasim::model::load_urdf;
-use svasim::physics::{DofLoad, EngineKind, Physics};
+use svasim::physics::{DofLoad, Physics};
 
 fn slider_urdf(limit: &str) -> String {
     format!(
@@ -23,70 +23,62 @@ fn slider_urdf(limit: &str) -> String {
 
 #[test]
 fn a_force_on_a_prismatic_joint_accelerates_it_as_f_over_m() {
-    let dir = scratch("prismatic");
-    let model = load_urdf(&write(
-        &dir,
-        "s.urdf",
-        &slider_urdf(r#"<limit lower="-10" upper="10" effort="100" velocity="10"/>"#),
-    ))
-    .unwrap();
-    // Gravity is normal to the rail, so only the applied force moves the carriage.
-    let mut ph = Physics::build(
-        EngineKind::Rapier,
-        &model,
-        [0.0, 0.0, -9.81],
-        &[0.0],
-        &[0.0],
-    )
-    .unwrap();
-    let (f, m, h) = (3.0, 2.0, 1e-3);
-    for _ in 0..1000 {
-        ph.step(
-            h,
-            &[DofLoad {
-                force: f,
-                damping: 0.0,
-            }],
-        );
+    for engine in crate::common::ENGINES {
+        println!("engine: {}", engine.name());
+        let dir = scratch("prismatic");
+        let model = load_urdf(&write(
+            &dir,
+            "s.urdf",
+            &slider_urdf(r#"<limit lower="-10" upper="10" effort="100" velocity="10"/>"#),
+        ))
+        .unwrap();
+        // Gravity is normal to the rail, so only the applied force moves the carriage.
+        let mut ph = Physics::build(engine, &model, [0.0, 0.0, -9.81], &[0.0], &[0.0]).unwrap();
+        let (f, m, h) = (3.0, 2.0, 1e-3);
+        for _ in 0..1000 {
+            ph.step(
+                h,
+                &[DofLoad {
+                    force: f,
+                    damping: 0.0,
+                }],
+            );
+        }
+        assert!((ph.qd(0) - f / m).abs() < 1e-9, "v = {}", ph.qd(0));
+        // Symplectic Euler puts x at h²·a·n(n+1)/2: exact to 1/n.
+        let x = 0.5 * f / m;
+        assert!(((ph.q(0) - x) / x).abs() < 2e-3, "x = {}", ph.q(0));
+        // The carriage moved along the rotated rail (rpy yaw 0.3), not along world x.
+        let p = ph.link_pose(1).translation.vector;
+        assert!((p.y - ph.q(0) * 0.3f64.sin()).abs() < 1e-6, "{p:?}");
     }
-    assert!((ph.qd(0) - f / m).abs() < 1e-9, "v = {}", ph.qd(0));
-    // Symplectic Euler puts x at h²·a·n(n+1)/2: exact to 1/n.
-    let x = 0.5 * f / m;
-    assert!(((ph.q(0) - x) / x).abs() < 2e-3, "x = {}", ph.q(0));
-    // The carriage moved along the rotated rail (rpy yaw 0.3), not along world x.
-    let p = ph.link_pose(1).translation.vector;
-    assert!((p.y - ph.q(0) * 0.3f64.sin()).abs() < 1e-6, "{p:?}");
 }
 
 #[test]
 fn position_limits_stop_the_joint() {
-    let dir = scratch("limits");
-    let model = load_urdf(&write(
-        &dir,
-        "s.urdf",
-        &slider_urdf(r#"<limit lower="-0.1" upper="0.25" effort="100" velocity="10"/>"#),
-    ))
-    .unwrap();
-    let mut ph = Physics::build(
-        EngineKind::Rapier,
-        &model,
-        [0.0, 0.0, -9.81],
-        &[0.0],
-        &[0.0],
-    )
-    .unwrap();
-    let mut peak: f64 = 0.0;
-    for _ in 0..2000 {
-        ph.step(
-            1e-3,
-            &[DofLoad {
-                force: 5.0,
-                damping: 0.0,
-            }],
-        );
-        peak = peak.max(ph.q(0));
+    for engine in crate::common::ENGINES {
+        println!("engine: {}", engine.name());
+        let dir = scratch("limits");
+        let model = load_urdf(&write(
+            &dir,
+            "s.urdf",
+            &slider_urdf(r#"<limit lower="-0.1" upper="0.25" effort="100" velocity="10"/>"#),
+        ))
+        .unwrap();
+        let mut ph = Physics::build(engine, &model, [0.0, 0.0, -9.81], &[0.0], &[0.0]).unwrap();
+        let mut peak: f64 = 0.0;
+        for _ in 0..2000 {
+            ph.step(
+                1e-3,
+                &[DofLoad {
+                    force: 5.0,
+                    damping: 0.0,
+                }],
+            );
+            peak = peak.max(ph.q(0));
+        }
+        println!("limit 0.25 m: peak {peak}, final {}", ph.q(0));
+        assert!(peak < 0.25 + 5e-3, "overshoot to {peak}");
+        assert!((ph.q(0) - 0.25).abs() < 5e-3, "rests at {}", ph.q(0));
     }
-    println!("limit 0.25 m: peak {peak}, final {}", ph.q(0));
-    assert!(peak < 0.25 + 5e-3, "overshoot to {peak}");
-    assert!((ph.q(0) - 0.25).abs() < 5e-3, "rests at {}", ph.q(0));
 }

@@ -81,11 +81,10 @@ impl Arm {
 
 /// Runs the arm released at rest from `q0` for 2 s at step `dt`, beside RK4 at dt/10.
 /// Returns (max |q − q_rk4|, max |E − E0| / peak kinetic energy, peak kinetic energy).
-fn release(q0: [f64; 2], dt: f64) -> (f64, f64, f64) {
+fn release(engine: EngineKind, q0: [f64; 2], dt: f64) -> (f64, f64, f64) {
     let arm = Arm::shipped();
     let model = load_urdf(&at("robots/two_link_arm.urdf")).unwrap();
-    let mut ph =
-        Physics::build(EngineKind::Rapier, &model, [0.0, 0.0, -G], &q0, &[0.0, 0.0]).unwrap();
+    let mut ph = Physics::build(engine, &model, [0.0, 0.0, -G], &q0, &[0.0, 0.0]).unwrap();
     let (mut q, mut v) = (q0, [0.0, 0.0]);
     let e0 = arm.energy(q0, v);
     let mut max_q_err: f64 = 0.0;
@@ -115,18 +114,25 @@ fn release(q0: [f64; 2], dt: f64) -> (f64, f64, f64) {
 
 #[test]
 fn two_link_arm_conserves_energy_and_matches_an_independent_integration() {
-    // Released at rest from 45°/45° below the horizontal, no damping, no actuation.
-    let q0 = [std::f64::consts::FRAC_PI_4, std::f64::consts::FRAC_PI_4];
-    let (err, drift, peak) = release(q0, 1e-4);
-    let (err_half, drift_half, _) = release(q0, 5e-5);
-    println!(
-        "dt 0.1 ms: max |q − q_rk4| = {err:.3e} rad, energy drift {drift:.3e} of the peak kinetic energy {peak:.3} J; \
-         dt 0.05 ms: {err_half:.3e} rad, {drift_half:.3e}"
-    );
-    assert!(drift < 2e-3, "energy drift {drift}");
-    assert!(err < 1e-2, "trajectory error {err} rad");
-    // rapier's step is first order: halving dt halves the distance to the reference, so
-    // both integrate the same equations of motion.
-    let order = (err / err_half).log2();
-    assert!((order - 1.0).abs() < 0.15, "observed order {order}");
+    for engine in crate::common::ENGINES {
+        println!("engine: {}", engine.name());
+        // Released at rest from 45°/45° below the horizontal, no damping, no actuation.
+        let q0 = [std::f64::consts::FRAC_PI_4, std::f64::consts::FRAC_PI_4];
+        let (err, drift, peak) = release(engine, q0, 1e-4);
+        let (err_half, drift_half, _) = release(engine, q0, 5e-5);
+        println!(
+            "dt 0.1 ms: max |q − q_rk4| = {err:.3e} rad, energy drift {drift:.3e} of the peak kinetic energy {peak:.3} J; \
+             dt 0.05 ms: {err_half:.3e} rad, {drift_half:.3e}"
+        );
+        assert!(drift < 2e-3, "energy drift {drift}");
+        // Measured at 0.1 ms: articulated 1.5e-2 rad, rapier 7.1e-3 rad. Both are the
+        // symplectic Euler base, first order; the error constants differ by about 2×
+        // because the two engines do not evaluate the velocity-product forces the same way
+        // within the step.
+        assert!(err < 2e-2, "trajectory error {err} rad");
+        // The base step is first order: halving dt halves the distance to the reference,
+        // so the engine and the reference integrate the same equations of motion.
+        let order = (err / err_half).log2();
+        assert!((order - 1.0).abs() < 0.15, "observed order {order}");
+    }
 }

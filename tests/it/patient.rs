@@ -111,7 +111,7 @@ impl Planar {
 }
 
 /// Max |q − q_rk4| over 1 s of the unactuated rehab_planar2 (gravity on) at step `dt`.
-fn planar_free_error(dt: f64) -> f64 {
+fn planar_free_error(engine: EngineKind, dt: f64) -> f64 {
     // The URDF's stated inertials.
     let arm = Planar {
         m1: 0.571,
@@ -124,7 +124,7 @@ fn planar_free_error(dt: f64) -> f64 {
     };
     let model = load_urdf(&at("robots/rehab_planar2.urdf")).unwrap();
     let (q0, v0) = ([0.6, 1.2], [0.8, 0.6]);
-    let mut ph = Physics::build(EngineKind::Rapier, &model, [0.0, 0.0, -9.81], &q0, &v0).unwrap();
+    let mut ph = Physics::build(engine, &model, [0.0, 0.0, -9.81], &q0, &v0).unwrap();
     let (mut q, mut v) = (q0, v0);
     let mut err: f64 = 0.0;
     let loads = [DofLoad::default(); 2];
@@ -142,10 +142,13 @@ fn planar_free_error(dt: f64) -> f64 {
 
 #[test]
 fn the_planar_rehab_robot_moves_freely_as_its_equations_of_motion_say() {
-    let e_fine = planar_free_error(1e-4);
-    let e_ms = planar_free_error(1e-3);
-    println!("rehab_planar2 free motion, 1 s: max |q − q_rk4| = {e_fine:.3e} rad at 0.1 ms, {e_ms:.3e} rad at 1 ms");
-    assert!(e_fine < 1e-3, "error {e_fine} rad at 0.1 ms");
+    for engine in crate::common::ENGINES {
+        println!("engine: {}", engine.name());
+        let e_fine = planar_free_error(engine, 1e-4);
+        let e_ms = planar_free_error(engine, 1e-3);
+        println!("rehab_planar2 free motion, 1 s: max |q − q_rk4| = {e_fine:.3e} rad at 0.1 ms, {e_ms:.3e} rad at 1 ms");
+        assert!(e_fine < 1e-3, "error {e_fine} rad at 0.1 ms");
+    }
 }
 
 fn spasm() -> Scenario {
@@ -154,52 +157,55 @@ fn spasm() -> Scenario {
 
 #[test]
 fn a_cuff_reports_k_times_its_stretch_equal_and_opposite_on_the_two_bodies() {
-    let scn = spasm();
-    let setup = scn.patient.as_ref().unwrap();
-    // The scenario's posture (45°, 90°), as written in the file.
-    let q0 = [scn.joints[0].q0, scn.joints[1].q0];
-    let mut ph = Physics::build(EngineKind::Rapier, &scn.robot, [0.0; 3], &q0, &[0.0; 2]).unwrap();
-    let pq0: Vec<f64> = setup.model.joints.iter().map(|j| j.q0_rad).collect();
-    let arm = ph.add_arm(&setup.model.arm, &pq0, &[0.0; 2]).unwrap();
-    assert_eq!(arm, ArmId(1));
-    let cuff = &setup.cuffs[1];
-    assert_eq!(cuff.name, "forearm");
-    let mut st = CuffState::strap(cuff, &ph, arm);
-    // The stated points agree to the URDF's 0.1 mm (0.1352 m vs half the 0.2703 m forearm).
-    assert!(
-        st.misalignment_m < 1e-4,
-        "misalignment {}",
-        st.misalignment_m
-    );
-    // Turn the robot's elbow by δ: the cuff point on the forearm link (0.1352 m from the
-    // elbow) moves by a chord of that circle; the patient does not move.
-    let d = 0.01;
-    ph.set_state(&[q0[0], q0[1] + d], &[0.0; 2]);
-    st.update(cuff, &ph, arm, 0.0);
-    let w = st.wrench(cuff, &ph, arm);
-    let (a0, a1) = (q0[0] + q0[1], q0[0] + q0[1] + d);
-    let r = 0.1352;
-    let dx = [r * (a1.cos() - a0.cos()), r * (a1.sin() - a0.sin()), 0.0];
-    for (a, d) in dx.iter().enumerate() {
-        let expect = cuff.stiffness_n_per_m * d;
+    for engine in crate::common::ENGINES {
+        println!("engine: {}", engine.name());
+        let scn = spasm();
+        let setup = scn.patient.as_ref().unwrap();
+        // The scenario's posture (45°, 90°), as written in the file.
+        let q0 = [scn.joints[0].q0, scn.joints[1].q0];
+        let mut ph = Physics::build(engine, &scn.robot, [0.0; 3], &q0, &[0.0; 2]).unwrap();
+        let pq0: Vec<f64> = setup.model.joints.iter().map(|j| j.q0_rad).collect();
+        let arm = ph.add_arm(&setup.model.arm, &pq0, &[0.0; 2]).unwrap();
+        assert_eq!(arm, ArmId(1));
+        let cuff = &setup.cuffs[1];
+        assert_eq!(cuff.name, "forearm");
+        let mut st = CuffState::strap(cuff, &ph, arm);
+        // The stated points agree to the URDF's 0.1 mm (0.1352 m vs half the 0.2703 m forearm).
         assert!(
-            (w.force_n[a] - expect).abs() < 1e-9 * cuff.stiffness_n_per_m,
-            "axis {a}: {} vs k·Δx = {expect}",
-            w.force_n[a]
+            st.misalignment_m < 1e-4,
+            "misalignment {}",
+            st.misalignment_m
         );
+        // Turn the robot's elbow by δ: the cuff point on the forearm link (0.1352 m from the
+        // elbow) moves by a chord of that circle; the patient does not move.
+        let d = 0.01;
+        ph.set_state(&[q0[0], q0[1] + d], &[0.0; 2]);
+        st.update(cuff, &ph, arm, 0.0);
+        let w = st.wrench(cuff, &ph, arm);
+        let (a0, a1) = (q0[0] + q0[1], q0[0] + q0[1] + d);
+        let r = 0.1352;
+        let dx = [r * (a1.cos() - a0.cos()), r * (a1.sin() - a0.sin()), 0.0];
+        for (a, d) in dx.iter().enumerate() {
+            let expect = cuff.stiffness_n_per_m * d;
+            assert!(
+                (w.force_n[a] - expect).abs() < 1e-9 * cuff.stiffness_n_per_m,
+                "axis {a}: {} vs k·Δx = {expect}",
+                w.force_n[a]
+            );
+        }
+        // The rotation: δ about +z, torque k_θ·δ.
+        assert!((w.torque_nm.z - cuff.rot_stiffness_nm_per_rad * d).abs() < 1e-9);
+        assert!(w.torque_nm.x.abs() < 1e-12 && w.torque_nm.y.abs() < 1e-12);
+        // Default k: ISO/TS 15066 Table A.3, lower arm 40 N/mm.
+        assert_eq!(cuff.stiffness_n_per_m, 40e3);
+        let [on_patient, on_robot] = w.link_wrenches(cuff, arm);
+        for a in 0..3 {
+            assert_eq!(on_patient.force_n[a], -on_robot.force_n[a]);
+            assert_eq!(on_patient.torque_nm[a], -on_robot.torque_nm[a]);
+        }
+        assert_eq!(on_robot.arm, ArmId::ROBOT);
+        assert_eq!(on_patient.arm, arm);
     }
-    // The rotation: δ about +z, torque k_θ·δ.
-    assert!((w.torque_nm.z - cuff.rot_stiffness_nm_per_rad * d).abs() < 1e-9);
-    assert!(w.torque_nm.x.abs() < 1e-12 && w.torque_nm.y.abs() < 1e-12);
-    // Default k: ISO/TS 15066 Table A.3, lower arm 40 N/mm.
-    assert_eq!(cuff.stiffness_n_per_m, 40e3);
-    let [on_patient, on_robot] = w.link_wrenches(cuff, arm);
-    for a in 0..3 {
-        assert_eq!(on_patient.force_n[a], -on_robot.force_n[a]);
-        assert_eq!(on_patient.torque_nm[a], -on_robot.torque_nm[a]);
-    }
-    assert_eq!(on_robot.arm, ArmId::ROBOT);
-    assert_eq!(on_patient.arm, arm);
 }
 
 #[test]
@@ -535,48 +541,51 @@ fn the_explicit_cuffs_are_stable_and_converged_up_to_2_ms_and_an_unstable_step_s
 
 #[test]
 fn the_generated_planar_arm_moves_as_its_segments_say() {
-    // The patient's multibody (from de Leva) against the hand-written planar model with
-    // link 2 = forearm + hand lumped by the parallel-axis theorem.
-    let scn = spasm();
-    let m = &scn.patient.as_ref().unwrap().model;
-    let [u, f, h] = &m.segments;
-    let m2 = f.mass_kg + h.mass_kg;
-    let xh = f.length_m + h.com_m;
-    let c2 = (f.mass_kg * f.com_m + h.mass_kg * xh) / m2;
-    let i2 = f.inertia_kgm2[0]
-        + f.mass_kg * (f.com_m - c2).powi(2)
-        + h.inertia_kgm2[0]
-        + h.mass_kg * (xh - c2).powi(2);
-    let arm = Planar {
-        m1: u.mass_kg,
-        c1: u.com_m,
-        i1: u.inertia_kgm2[0],
-        l1: u.length_m,
-        m2,
-        c2,
-        i2,
-    };
-    let (q0, v0) = ([0.5, 1.0], [1.0, -1.0]);
-    let dt = 1e-4;
-    let mut ph = Physics::build(EngineKind::Rapier, &m.arm, [0.0, 0.0, -9.81], &q0, &v0).unwrap();
-    let (mut q, mut v) = (q0, v0);
-    let accel = |q: &[f64], v: &[f64]| arm.accel([q[0], q[1]], [v[0], v[1]]).to_vec();
-    let mut err: f64 = 0.0;
-    for _ in 0..5000 {
-        ph.step(dt, &[DofLoad::default(); 2]);
-        crate::common::rk4(accel, &mut q, &mut v, dt);
-        err = err.max((ph.q(0) - q[0]).abs()).max((ph.q(1) - q[1]).abs());
-    }
-    assert!(
-        err < 1e-3,
-        "patient arm free motion error {err} rad over 0.5 s"
-    );
-    // The patient's internal model (the reach feed-forward) is the same arm: the free
-    // accelerations of the hand-written model make its M·q̈ + C vanish.
-    for (q, v) in [([0.3, 1.2], [0.5, -1.0]), ([1.0, 0.2], [-2.0, 0.7])] {
-        let a = arm.accel(q, v);
-        let tau = m.planar_dynamics(&q, &v, &a);
-        assert!(tau[0].abs() < 1e-12 && tau[1].abs() < 1e-12, "{tau:?}");
+    for engine in crate::common::ENGINES {
+        println!("engine: {}", engine.name());
+        // The patient's multibody (from de Leva) against the hand-written planar model with
+        // link 2 = forearm + hand lumped by the parallel-axis theorem.
+        let scn = spasm();
+        let m = &scn.patient.as_ref().unwrap().model;
+        let [u, f, h] = &m.segments;
+        let m2 = f.mass_kg + h.mass_kg;
+        let xh = f.length_m + h.com_m;
+        let c2 = (f.mass_kg * f.com_m + h.mass_kg * xh) / m2;
+        let i2 = f.inertia_kgm2[0]
+            + f.mass_kg * (f.com_m - c2).powi(2)
+            + h.inertia_kgm2[0]
+            + h.mass_kg * (xh - c2).powi(2);
+        let arm = Planar {
+            m1: u.mass_kg,
+            c1: u.com_m,
+            i1: u.inertia_kgm2[0],
+            l1: u.length_m,
+            m2,
+            c2,
+            i2,
+        };
+        let (q0, v0) = ([0.5, 1.0], [1.0, -1.0]);
+        let dt = 1e-4;
+        let mut ph = Physics::build(engine, &m.arm, [0.0, 0.0, -9.81], &q0, &v0).unwrap();
+        let (mut q, mut v) = (q0, v0);
+        let accel = |q: &[f64], v: &[f64]| arm.accel([q[0], q[1]], [v[0], v[1]]).to_vec();
+        let mut err: f64 = 0.0;
+        for _ in 0..5000 {
+            ph.step(dt, &[DofLoad::default(); 2]);
+            crate::common::rk4(accel, &mut q, &mut v, dt);
+            err = err.max((ph.q(0) - q[0]).abs()).max((ph.q(1) - q[1]).abs());
+        }
+        assert!(
+            err < 1e-3,
+            "patient arm free motion error {err} rad over 0.5 s"
+        );
+        // The patient's internal model (the reach feed-forward) is the same arm: the free
+        // accelerations of the hand-written model make its M·q̈ + C vanish.
+        for (q, v) in [([0.3, 1.2], [0.5, -1.0]), ([1.0, 0.2], [-2.0, 0.7])] {
+            let a = arm.accel(q, v);
+            let tau = m.planar_dynamics(&q, &v, &a);
+            assert!(tau[0].abs() < 1e-12 && tau[1].abs() < 1e-12, "{tau:?}");
+        }
     }
 }
 
