@@ -1333,11 +1333,14 @@ def trajectory_error(t, theta, names, t_ref, q_ref, spacing, grid):
     idx = np.rint(t[keep] / spacing).astype(int)
     if np.any(np.abs(idx * spacing - t[keep]) > 1e-9):
         sys.exit("svasim's logged times are not on the reference's grid")
-    missing = [n for n in names if n not in theta]
-    if missing:
-        sys.exit(f"svasim's CSV has no theta2 column for {missing}")
-    q = np.column_stack([theta[n][keep] for n in names])
-    return float(np.max(np.abs(q - q_ref[idx]))), len(idx)
+    have = [k for k, n in enumerate(names) if n in theta]
+    if not have:
+        sys.exit(f"svasim's CSV has no theta2 column for any of {names}")
+    if len(have) < len(names):
+        print(f"> note: svasim logs no theta2 for {[n for n in names if n not in theta]}; "
+              "its error is over the others", file=sys.stderr)
+    q = np.column_stack([theta[names[k]][keep] for k in have])
+    return float(np.max(np.abs(q - q_ref[idx][:, have]))), len(idx)
 
 
 def svasim_bench(args, paths, engines, duration=None):
@@ -1360,38 +1363,72 @@ def svasim_bench(args, paths, engines, duration=None):
     return found
 
 
-def svasim_sva_rows(args, scn, tmp, names, t_ref, q_ref, spacing, duration):
-    """svasim's rows: per engine, method and dt, the error of `svasim run` against the
-    reference on the common grid and the median wall time of `svasim bench --off-only`."""
-    out = os.path.join(tmp, "svasim_runs")
-    os.makedirs(out, exist_ok=True)
-    engines = [e.strip() for e in args.engines.split(",")]
-    methods = [m.strip() for m in (args.svasim_methods or scn["method"]).split(",")]
+def svasim_variants(args, scn, tmp, spacing):
+    """The scenario variants svasim runs: (method, dt, grid, path, run name) per method and step."""
     variants = []
-    for method in methods:
+    for method in [m.strip() for m in (args.svasim_methods or scn["method"]).split(",")]:
         for dt in [float(v) for v in args.svasim_dts.split(",")]:
             grid = common_grid(dt, spacing)
             path, name = svasim_variant(scn, tmp, method, dt, grid_ratio(grid, dt))
             variants.append((method, dt, grid, path, name))
+    return variants
+
+
+def svasim_error_rows(args, variants, tmp, names, t_ref, q_ref, spacing):
+    """Per engine and variant, the error of `svasim run` against the reference on the common grid."""
+    out = os.path.join(tmp, "svasim_runs")
+    os.makedirs(out, exist_ok=True)
     rows = []
     for method, dt, grid, path, name in variants:
-        for engine in engines:
+        for engine in [e.strip() for e in args.engines.split(",")]:
             print(f"> svasim run {os.path.basename(path)} --engine {engine}", file=sys.stderr)
             t, theta = svasim_trajectory(args, path, name, engine, out)
             err, n = trajectory_error(t, theta, names, t_ref, q_ref, spacing, grid)
             rows.append({"engine": f"svasim-{engine}", "method": method, "dt_s": dt, "max_error_rad": err,
-                         "grid_s": grid, "grid_points": n, "scenario_variant": name})
+                         "grid_s": grid, "grid_points": n, "scenario_variant": name, "wall_s_rounds": []})
+    return rows
+
+
+def svasim_time_round(args, variants, rows):
+    """One round of `svasim bench VARIANTS --off-only`: each row's median this round, kept in
+    wall_s_rounds; wall_s = the least of the rounds' medians."""
+    engines = [e.strip() for e in args.engines.split(",")]
     print(f"> svasim bench ({len(variants)} variants × {len(engines)} engines, --off-only)", file=sys.stderr)
     times = svasim_bench(args, [v[3] for v in variants], engines)
     for r in rows:
         wall, steps = times[(r["scenario_variant"], r["engine"].split("-", 1)[1])]
-        r.update({"wall_s": wall, "steps": steps, "steps_per_s": steps / wall,
-                  "timing": f"svasim bench --off-only, median of {args.svasim_repeat} (set-up included)"})
-    # The fixed cost in those medians: one step of the 1 ms-or-coarsest variant of each engine.
+        r["wall_s_rounds"].append(wall)
+        r.update({"wall_s": min(r["wall_s_rounds"]), "steps": steps, "steps_per_s": steps / min(r["wall_s_rounds"]),
+                  "timing": f"svasim bench --off-only: least over rounds of the median of {args.svasim_repeat} "
+                            "(runner::run, engine set-up included)"})
+
+
+def svasim_fixed_cost(args, variants):
+    """The fixed cost in those medians: set-up and one step of the first variant, per engine."""
+    engines = [e.strip() for e in args.engines.split(",")]
     first = variants[0]
     one = svasim_bench(args, [first[3]], engines, duration=first[1])
-    setup = {e: one[(first[4], e)][0] for e in engines}
-    return rows, setup
+    return {e: one[(first[4], e)][0] for e in engines}
+
+
+def merge_mujoco_round(rows, found):
+    """Keep each MuJoCo point's least wall time over the rounds (the errors are the same)."""
+    if not rows:
+        for r in found:
+            r["wall_s_rounds"] = [r["wall_s"]]
+            r["wall_s_python_loop_rounds"] = [r["wall_s_python_loop"]] if "wall_s_python_loop" in r else []
+        return found
+    for r, f in zip(rows, found):
+        assert (r["method"], r["dt_s"]) == (f["method"], f["dt_s"]) and r["max_error_rad"] == f["max_error_rad"]
+        r["wall_s_rounds"].append(f["wall_s"])
+        r["wall_s"] = min(r["wall_s_rounds"])
+        r["steps_per_s"] = r["steps"] / r["wall_s"]
+        r["timed_runs"] += f["timed_runs"]
+        r["wall_s_best"] = min(r["wall_s_best"], f["wall_s_best"])
+        if "wall_s_python_loop" in f:
+            r["wall_s_python_loop_rounds"].append(f["wall_s_python_loop"])
+            r["wall_s_python_loop"] = min(r["wall_s_python_loop_rounds"])
+    return rows
 
 
 def svasim_finest(args, scn, tmp, names, t_ref, q_ref, spacing):
@@ -1408,7 +1445,7 @@ def svasim_finest(args, scn, tmp, names, t_ref, q_ref, spacing):
         print(f"> svasim run {os.path.basename(path)} --engine {engine} (the check)", file=sys.stderr)
         t, theta = svasim_trajectory(args, path, name, engine, out)
         found[engine], _ = trajectory_error(t, theta, names, t_ref, q_ref, spacing, grid)
-        trajectories[engine] = np.column_stack([theta[n] for n in names])
+        trajectories[engine] = np.column_stack([theta[n] for n in names if n in theta])
     if len(trajectories) == 2:
         a, b = trajectories.values()
         found["between_engines"] = float(np.max(np.abs(a - b)))
@@ -1494,22 +1531,34 @@ def compare_sva(ap, args, tmp):
     if sva_checks:
         print_sva_checks(sva_checks, notes)
 
-    # MuJoCo's rows: voltages by the callback (default) and/or held over each step.
-    roller = mujoco.rollout.Rollout(nthread=0)
-    rows = []
-    if args.mujoco_ctrl in ("callback", "both"):
-        commands.install()
-        rows += mujoco_rows(model, args, q0, qd0, q_ref, spacing, duration, cols, roller)
-        commands.remove()
-    if args.mujoco_ctrl in ("per-step", "both"):
-        rows += mujoco_rows(model, args, q0, qd0, q_ref, spacing, duration, cols, roller,
-                            control=commands.per_step, label=" (ctrl per step)")
-
-    # svasim's rows and its finest run against the reference.
-    setup, finest = {}, None
+    # svasim's errors (one run each), then the timing in rounds: MuJoCo's rows (voltages by
+    # the callback and/or held over each step), then one `svasim bench`, --rounds times, each
+    # point keeping its least median, so that both sides see the machine's load alike.
+    setup, finest, sv_rows, variants = {}, None, [], []
     if args.svasim:
-        found, setup = svasim_sva_rows(args, scn, tmp, names, t_ref, q_ref, spacing, duration)
-        rows += found
+        variants = svasim_variants(args, scn, tmp, spacing)
+        sv_rows = svasim_error_rows(args, variants, tmp, names, t_ref, q_ref, spacing)
+    roller = mujoco.rollout.Rollout(nthread=0)
+    mj_rows = []
+    loads = []
+    for k in range(args.rounds):
+        print(f"> round {k + 1} of {args.rounds}: MuJoCo", file=sys.stderr)
+        loads.append(os.getloadavg()[0])
+        found = []
+        if args.mujoco_ctrl in ("callback", "both"):
+            commands.install()
+            found += mujoco_rows(model, args, q0, qd0, q_ref, spacing, duration, cols, roller)
+            commands.remove()
+        if args.mujoco_ctrl in ("per-step", "both"):
+            found += mujoco_rows(model, args, q0, qd0, q_ref, spacing, duration, cols, roller,
+                                 control=commands.per_step, label=" (ctrl per step)")
+        mj_rows = merge_mujoco_round(mj_rows, found)
+        if args.svasim:
+            svasim_time_round(args, variants, sv_rows)
+    loads.append(os.getloadavg()[0])
+    rows = mj_rows + sv_rows
+    if args.svasim:
+        setup = svasim_fixed_cost(args, variants)
         finest = svasim_finest(args, scn, tmp, names, t_ref, q_ref, spacing)
 
     targets = []
@@ -1519,9 +1568,10 @@ def compare_sva(ap, args, tmp):
                  "at": {f"{t:g}": at_target(group, t) for t in args.targets}}
         targets.append(entry)
 
-    print(f"## Work-precision: {duration:g} s, reference every {spacing:g} s, MuJoCo wall = "
-          f"{args.stat} of ≥ {args.repeat} runs (≥ {args.min_time:g} s of runs), svasim wall = median "
-          f"of {args.svasim_repeat} `svasim bench --off-only` runs\n")
+    print(f"## Work-precision: {duration:g} s, reference every {spacing:g} s; wall = the least over "
+          f"{args.rounds} rounds of: MuJoCo's {args.stat} of ≥ {args.repeat} runs (≥ {args.min_time:g} s "
+          f"of runs), svasim's median of {args.svasim_repeat} `svasim bench --off-only` runs; load average "
+          f"at the rounds' starts and end {', '.join(f'{v:.1f}' for v in loads)}\n")
     print_rows(rows)
     headline = print_sva_summary(rows, targets, args.targets, duration)
     if finest:
@@ -1555,8 +1605,10 @@ def compare_sva(ap, args, tmp):
             "duration_s": duration,
             "reference_spacing_s": spacing,
             "mujoco_version": mujoco.__version__,
-            "timing": f"MuJoCo: mujoco.rollout, {args.stat} of >= {args.repeat} runs and >= {args.min_time} s; "
-                      f"svasim: bench --off-only median of {args.svasim_repeat}",
+            "timing": f"least over {args.rounds} rounds of: MuJoCo mujoco.rollout, {args.stat} of >= "
+                      f"{args.repeat} runs and >= {args.min_time} s; svasim bench --off-only median of "
+                      f"{args.svasim_repeat}",
+            "loadavg_rounds": loads,
             "euler_damping": args.euler_damping,
             "machine": {"cpu": cpu_name(), "cores": os.cpu_count(), "python": platform.python_version(),
                         "loadavg_end": os.getloadavg()},
@@ -1721,6 +1773,9 @@ def parse_args():
     sv.add_argument("--svasim-methods", help="svasim methods (euler, extrapolated-K, adaptive-TOL; "
                                              "default: the scenario's own)")
     sv.add_argument("--svasim-repeat", type=int, default=5, help="svasim bench --repeat")
+    sv.add_argument("--rounds", type=int, default=3,
+                    help="time both sides this many times, alternately, keeping each point's least "
+                         "median (a loaded machine disturbs some rounds, rarely all)")
     sv.add_argument("--svasim-check-dt", type=float, default=1e-4,
                     help="step of svasim's finest run, checked against the reference")
     sv.add_argument("--targets", default=",".join(f"{t:g}" for t in SVA_TARGETS_RAD),
