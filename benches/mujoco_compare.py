@@ -103,7 +103,8 @@ thesis defaults of ``src/actuator/thesis.rs`` where the scenario gives none):
     −(g·KT)²/R·ω1 = −Beff·ω1 as the hinge's joint damping (plus viscous drive friction
     bv); ``--motor dcmotor`` MuJoCo's ``<dcmotor>`` (gear g, motorconst KT KT,
     resistance R, inductance L, saturation current = svasim's current limit) with the
-    back-EMF inside the actuator. The two agree to 1e-14 rad at L = 0.
+    back-EMF inside the actuator. The two agree to 1e-14 rad at L = 0 (RK4 at 1e-5 s on
+    both shipped scenarios; Euler differs, its back-EMF being explicit in the actuator).
   * a fixed tendon ``J_B1`` = θ1 − θ2 with damping B1: −B1·(ω1 − ω2) on the rotor,
     +B1·(ω1 − ω2) on the joint (eqs. 7 and 9).
   * the supply limit as ``ctrlrange`` (MuJoCo clamps ctrl as svasim clamps Vin);
@@ -124,10 +125,17 @@ gearbox efficiency below 1 (power-direction switch), patients, cuffs,
 controllers and back-driving. With ``--motor general`` it also refuses an
 inductance (the electrical dynamics L·di/dt; a motor with L = 0 reduces to the
 torque (KT/R)·(V − KE·ω), whose −KT·KE/R·ω part is the rotor damping) and a
-current limit; ``--motor dcmotor`` carries both. Neither shipped SVA scenario
-needs them (L = 0, η = 1, no friction, no current limit), so svasim runs the
-scenario itself, only its step, log and output keys changed (``svasim_variant``
-writes those TOMLs into a temporary folder).
+current limit; ``--motor dcmotor`` carries both, the inductance only in the limit
+dt → 0: MuJoCo 4.0.1 refuses a ``<dcmotor>`` with ``actearly="false"``, and with L > 0
+its torque uses the current predicted one step ahead, so its model depends on dt
+and converges at first order. On ``benches/thesis_step_inductance.toml`` (the bench
+rig with L = 10 mH, L/R = 83 µs) RK4 at 10 and 5 µs differ by 1.2e-6 rad, svasim's
+run is 1.2e-6 rad from RK4 at 5 µs but 2.5e-8 rad from the Richardson limit
+2·q(5 µs) − q(10 µs): the same model, but not at any step worth timing (the script
+warns, and its model check calls that comparison void). Neither shipped SVA
+scenario needs any of this (L = 0, η = 1, no friction, no current limit), so svasim
+runs the scenario itself, only its step, log and output keys changed
+(``svasim_variant`` writes those TOMLs into a temporary folder).
 
 The one model difference left is the rotor bodies: MuJoCo refuses a moving body
 without mass and inertia (> mjMINVAL = 1e-15) even when its dof has armature, so
@@ -149,9 +157,14 @@ and 2.9e-12 rad (thesis_step), five to six orders below 1e-6 rad.
 svasim's rows: per engine and step, the error is ``svasim run VARIANT --engine E``'s
 ``<joint>.theta2_rad`` against the reference on the same grid as MuJoCo's (every
 max(dt, 1 ms)); the wall time is the median of ``svasim bench VARIANTS --engines
-articulated,rapier --off-only --repeat N`` (whole runs, set-up included; the
-set-up plus one step is printed, under 0.5 ms), read from its µs/step column.
-MuJoCo's wall time defaults to the median in this mode too (``--stat``). Steps
+articulated,rapier --off-only --repeat N`` (whole ``runner::run`` calls, the engine's
+set-up included, the scenario parsed once; set-up plus one step is printed, under
+0.5 ms), read from its µs/step column. MuJoCo's wall time defaults to the median
+of whole runs in this mode too (``--stat``). Both sides are timed in ``--rounds``
+(3) alternating rounds — all MuJoCo points, then one ``svasim bench`` — and each
+point keeps its least median: on a shared machine some rounds are disturbed,
+rarely all, and both sides get the same treatment (with it, two full runs on the
+loaded 2-core machine gave the same ratios to 1 %; without, 1.3× to 2.9×). Steps
 that do not divide the run are left out of both lists. "Steps per second at 1e-6
 rad" keeps the rule above: between the two runs that bracket the level on the
 error-vs-wall curve, log(wall) and log(dt) are interpolated linearly in
@@ -162,9 +175,8 @@ runs, marked as such and used in no ratio.
 
 SVA-mode caveats:
   * Timing is of one thread each, on whatever the machine's load leaves; the
-    run prints the load average. Ratios from a loaded 2-core machine carry ±30 %.
-  * svasim's wall includes set-up (URDF, scenario, engine build); MuJoCo's
-    compilation is not timed.
+    run prints the load average at each round.
+  * svasim's wall includes the engine's set-up; MuJoCo's compilation is not timed.
   * MuJoCo's Euler integrates joint damping (the rotor's Beff, the joint's B2)
     implicitly but the tendon damper B1 explicitly: on the bench rig with B1 raised
     to 1 N·m·s/rad (B1·h/Jl = 10 at 1 ms) it blows up at 1 ms. implicitfast puts the
@@ -720,8 +732,10 @@ def at_target(rows, target, wall_key="wall_s"):
     # Not a measurement: the two costliest runs' log-log slope carried on to the target.
     (w0, e0, h0, _), (w1, e1, h1, _) = pts[-2:] if len(pts) > 1 else (pts[0], pts[0])
     if len(pts) > 1 and math.isfinite(e0) and 0.0 < e1 < e0:
-        out["extrapolated_wall_s"] = w1 * (target / e1) ** (math.log(w1 / w0) / math.log(e1 / e0))
-        out["extrapolated_dt_s"] = h1 * (target / e1) ** (math.log(h1 / h0) / math.log(e1 / e0))
+        lt = math.log(target / e1) / math.log(e1 / e0)
+        if abs(lt * math.log(w1 / w0)) < 50:  # a flat curve extrapolates to nothing useful
+            out["extrapolated_wall_s"] = w1 * math.exp(lt * math.log(w1 / w0))
+            out["extrapolated_dt_s"] = h1 * math.exp(lt * math.log(h1 / h0))
     return out
 
 
@@ -1158,12 +1172,13 @@ def sva_model_checks(model, scn, commands, motor, seed=1):
     d = mujoco.MjData(model)
     d.qpos[:] = rng.uniform(-1, 1, model.nq)
     d.qvel[:] = rng.uniform(-3, 3, model.nv)
+    d.act[:] = rng.uniform(-0.1, 0.1, model.na)  # currents, A (dcmotor with inductance)
     d.time = float(rng.uniform(0, scn["duration"]))
     commands.install()
     mujoco.mj_forward(model, d)
     commands.remove()
     worst_rotor = worst_joint = scale = 0.0
-    vins = {}
+    vins, skipped = {}, []
     act = 0
     for name, js in scn["joints"].items():
         j = dof(name)
@@ -1179,10 +1194,15 @@ def sva_model_checks(model, scn, commands, motor, seed=1):
             vins[name] = vin
             act += 1
             damper = js["b1"] * (w1 - w2)
-            rhs = js["torque_per_volt"] * vin - (js["beff"] + js["viscous"]) * w1 - damper  # eq. 7
-            got = d.qfrc_passive[r] + d.qfrc_actuator[r]
-            worst_rotor = max(worst_rotor, abs(got - rhs))
-            scale = max(scale, abs(rhs))
+            if js["drive"]["inductance_h"] > 0:
+                # <dcmotor> with L > 0 is actearly: its torque uses the current predicted one
+                # step ahead, not d.act, so there is no instantaneous equation to check.
+                skipped.append(name)
+            else:
+                rhs = js["torque_per_volt"] * vin - (js["beff"] + js["viscous"]) * w1 - damper  # eq. 7
+                got = d.qfrc_passive[r] + d.qfrc_actuator[r]
+                worst_rotor = max(worst_rotor, abs(got - rhs))
+                scale = max(scale, abs(rhs))
         want = damper - model.dof_damping[j] * w2  # eq. 9 plus the joint's own damping B2
         worst_joint = max(worst_joint, abs(d.qfrc_passive[j] + d.qfrc_actuator[j] - want))
     full = np.zeros((model.nv, model.nv))
@@ -1196,6 +1216,7 @@ def sva_model_checks(model, scn, commands, motor, seed=1):
         "motor": motor,
         "equation_state": {"time_s": float(d.time), "vin_v": vins},
         "rotor_torque_abs_diff_nm": float(worst_rotor),
+        "rotor_torque_check_skipped": skipped,
         "rotor_torque_scale_nm": float(scale),
         "joint_torque_abs_diff_nm": float(worst_joint),
         "mass_matrix_rotor_arm_coupling_max": coupling,
@@ -1230,6 +1251,9 @@ def print_sva_checks(checks, notes):
           f"{checks['mass_matrix_rotor_diag_minus_armature_max']:.1e} kg·m² (the rotor bodies' "
           f"{ROTOR_BODY_MASS_KG:g} kg, {ROTOR_BODY_INERTIA_KGM2:g} kg·m²); "
           f"voltage callback − Python profile: {fmt(checks['callback_vs_python_max_abs_v'], '.1e')} V.")
+    if checks["rotor_torque_check_skipped"]:
+        print(f"(rotor torque not checked at {', '.join(checks['rotor_torque_check_skipped'])}: "
+              "an inductive <dcmotor> is actearly)")
     for note in notes:
         print(f"- {note}")
     print()
@@ -1522,6 +1546,11 @@ def compare_sva(ap, args, tmp):
                  f"×1000 moves the trajectory by {rotor_effect * 1000:.1e} rad, so they account for "
                  f"≈ {rotor_effect:.1e} rad (RK4 at {check_dt:g} s, both)")
     for name, js in scn["joints"].items():
+        if js.get("drive", {}).get("inductance_h"):
+            notes.append(f"WARNING: {name}: L = {js['drive']['inductance_h']:g} H. MuJoCo 4.0.1 refuses a <dcmotor> "
+                         "with actearly=false: the torque uses the current predicted one step ahead, so "
+                         "MuJoCo's model depends on dt and converges at first order (the reference's "
+                         "self-check above shows it); svasim integrates L·di/dt as a state")
         vmax = js.get("drive", {}).get("supply_voltage_v")
         if vmax is not None:
             notes.append(f"{name}: supply limit ±{vmax:g} V as ctrlrange (MuJoCo clamps ctrl; svasim clamps Vin)")
