@@ -129,19 +129,7 @@ fn steady_state_matches_eqs_14_to_16_at_any_dt() {
 #[test]
 fn stiff_coupling_stays_bounded_and_settles() {
     // Jl = 1e-6 kg·m², B1 = 0.05 N·m·s/rad, dt = 2 ms: B1·dt/Jl = 100.
-    let dir = crate::common::scratch("stiff");
-    let urdf = std::fs::read_to_string(at("robots/sva_bench.urdf"))
-        .unwrap()
-        .replace("ixx=\"9.1667e-5\"", "ixx=\"1.0e-6\"")
-        .replace("iyy=\"9.1667e-5\"", "iyy=\"1.0e-6\"")
-        .replace("izz=\"1.0e-4\"", "izz=\"1.0e-6\"");
-    crate::common::write(&dir, "stiff.urdf", &urdf);
-    let toml = std::fs::read_to_string(at("scenarios/thesis_step.toml"))
-        .unwrap()
-        .replace("../robots/sva_bench.urdf", "stiff.urdf")
-        .replace("b1_preset = \"B1H\"", "b1_nms_per_rad = 0.05")
-        .replace("dt_s = 0.001", "dt_s = 0.002");
-    let path = crate::common::write(&dir, "stiff.toml", &toml);
+    let stiff = stiff_bench("stiff");
     // Every method: the Euler step with either coupling, and the extrapolating ones over
     // their backward-Euler base (B1·h/Jl = 100 is far outside any explicit method's
     // stability region).
@@ -160,7 +148,7 @@ fn stiff_coupling_stays_bounded_and_settles() {
             CouplingScheme::BackwardEuler,
         ),
     ] {
-        let mut scn = scenario::load(&path).unwrap();
+        let mut scn = stiff.clone();
         scn.stepping.method = method;
         scn.coupling = scheme;
         let p = sva(&scn);
