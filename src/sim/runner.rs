@@ -3,7 +3,8 @@
 //! [`Sim`] is the mutable state of one run (the multibody and every actuator state); the
 //! [`Scenario`] is the immutable model it is stepped against. Nothing here does I/O: each
 //! logged sample goes to a [`Sink`] as a [`Frame`], and what a sink does with it (keep it in
-//! a [`RunLog`], stream it to files or a viewer) is decided at the edge.
+//! a [`RunLog`], stream it to files or a viewer) is decided at the edge. [`run_with`] is
+//! [`Run`] stepped to the end; [`Run`] itself opens the loop one step at a time.
 //!
 //! The sinks and frames are in [`crate::sim::sink`], the state with its control period in
 //! [`crate::sim::period`]; both are re-exported here with the samples and the state, so
@@ -28,12 +29,7 @@ pub enum Logging {
 
 /// Runs `scn` from its initial state to `duration_s` and keeps the logged samples in memory.
 pub fn run(scn: &Scenario, logging: Logging) -> Result<RunLog, RunError> {
-    let mut log = RunLog::for_scenario(scn);
-    if let Logging::Every(n) = logging {
-        let capacity = scn.n_steps() / n as usize + 2;
-        log.times_s.reserve(capacity);
-        log.samples.reserve(capacity);
-    }
+    let mut log = RunLog::for_run(scn, logging);
     run_with(scn, logging, &mut log)?;
     Ok(log)
 }
@@ -44,24 +40,75 @@ pub fn run(scn: &Scenario, logging: Logging) -> Result<RunLog, RunError> {
 /// [`Logging::FinalOnly`] the final state alone. A sink that [`Sink::observes`] also sees
 /// the state after every substep, whatever the logging: the full-rate checks.
 pub fn run_with(scn: &Scenario, logging: Logging, sink: &mut dyn Sink) -> Result<(), RunError> {
-    let mut sim = Sim::new(scn)?;
-    let n_steps = scn.n_steps();
-    let mut out = Emitter::new(scn, sink);
-    let check_every_step = out.monitor.is_active();
-    let observes = out.sink.observes();
-    sim.control(scn);
-    let log0 = matches!(logging, Logging::Every(_)) || n_steps == 0;
-    out.emit(
-        &sim,
-        0,
-        Emit {
-            observe: observes,
-            limits: true,
-            log: log0,
-        },
-    )?;
-    for k in 1..=n_steps {
-        sim.period(
+    let mut run = Run::new(scn, logging, sink)?;
+    while run.step()? {}
+    run.finish()
+}
+
+/// A run in progress, one step of `dt_s` at a time: the loop of [`run_with`] with its state
+/// open between steps (what a test that watches every step, or a caller that interleaves
+/// runs, needs). [`Run::new`] takes and emits the initial state, each [`Run::step`] one
+/// step, and [`Run::finish`] hands the sink the accuracy report.
+pub struct Run<'a> {
+    scn: &'a Scenario,
+    logging: Logging,
+    sim: Sim,
+    out: Emitter<'a>,
+    /// Steps taken.
+    k: usize,
+    n_steps: usize,
+    check_every_step: bool,
+    observes: bool,
+}
+
+impl<'a> Run<'a> {
+    /// The initial state of `scn`, with its controller run once and the state at t = 0
+    /// handed to `sink` (checked, observed, and logged unless [`Logging::FinalOnly`] with
+    /// steps to come).
+    pub fn new(
+        scn: &'a Scenario,
+        logging: Logging,
+        sink: &'a mut dyn Sink,
+    ) -> Result<Self, RunError> {
+        let mut sim = Sim::new(scn)?;
+        let n_steps = scn.n_steps();
+        let mut out = Emitter::new(scn, sink);
+        let check_every_step = out.monitor.is_active();
+        let observes = out.sink.observes();
+        sim.control(scn);
+        let log0 = matches!(logging, Logging::Every(_)) || n_steps == 0;
+        out.emit(
+            &sim,
+            0,
+            Emit {
+                observe: observes,
+                limits: true,
+                log: log0,
+            },
+        )?;
+        Ok(Run {
+            scn,
+            logging,
+            sim,
+            out,
+            k: 0,
+            n_steps,
+            check_every_step,
+            observes,
+        })
+    }
+
+    /// Takes the next step and hands its state to the sink; `Ok(false)`, doing nothing,
+    /// once all `duration_s / dt_s` steps are taken.
+    pub fn step(&mut self) -> Result<bool, RunError> {
+        if self.k >= self.n_steps {
+            return Ok(false);
+        }
+        self.k += 1;
+        let k = self.k;
+        let (scn, observes) = (self.scn, self.observes);
+        let out = &mut self.out;
+        self.sim.period(
             scn,
             Period::Step(k),
             PeriodCommand::Scenario,
@@ -80,25 +127,47 @@ pub fn run_with(scn: &Scenario, logging: Logging, sink: &mut dyn Sink) -> Result
                 Ok(())
             },
         )?;
-        let log = match logging {
-            Logging::Every(n) => k % n as usize == 0,
-            Logging::FinalOnly => k == n_steps,
+        let log = match self.logging {
+            Logging::Every(n) => k.is_multiple_of(n as usize),
+            Logging::FinalOnly => k == self.n_steps,
         };
         // Limits are checked at every step, so events carry the time they happened even
         // when the step is not logged; with nothing to check, unlogged steps cost nothing.
-        out.emit(
-            &sim,
+        self.out.emit(
+            &self.sim,
             k,
             Emit {
                 observe: observes,
-                limits: check_every_step || log,
+                limits: self.check_every_step || log,
                 log,
             },
         )?;
+        Ok(true)
     }
-    out.sink
-        .accuracy(&sim.stepper.report)
-        .map_err(RunError::Sink)
+
+    /// Steps taken so far.
+    pub fn steps_taken(&self) -> usize {
+        self.k
+    }
+
+    /// Steps the run takes in all (`duration_s / dt_s`).
+    pub fn n_steps(&self) -> usize {
+        self.n_steps
+    }
+
+    /// The state now.
+    pub fn sim(&self) -> &Sim {
+        &self.sim
+    }
+
+    /// Ends the run: hands the stepping method's accuracy report to the sink (once, after
+    /// the last frame; call it after the last [`Run::step`]).
+    pub fn finish(self) -> Result<(), RunError> {
+        self.out
+            .sink
+            .accuracy(&self.sim.stepper.report)
+            .map_err(RunError::Sink)
+    }
 }
 
 /// What [`Emitter::emit`] does with the state at one instant.

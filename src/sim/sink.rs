@@ -4,6 +4,7 @@
 
 use crate::scenario::Scenario;
 use crate::sim::monitor::Event;
+use crate::sim::runner::Logging;
 use crate::sim::sample::{CuffSample, JointSample, PatientSample};
 use crate::sim::state::SinkError;
 use crate::sim::stepping::AccuracyReport;
@@ -109,6 +110,24 @@ impl RunLog {
         if let Some(p) = &scn.patient {
             log.cuff_names = p.cuffs.iter().map(|c| c.name.clone()).collect();
             log.patient_joint_names = p.model.joints.iter().map(|j| j.name.clone()).collect();
+        }
+        log
+    }
+
+    /// An empty log for a run of `scn` logged as `logging`, with room for every sample the
+    /// run will keep, so that keeping one costs only its copy.
+    pub fn for_run(scn: &Scenario, logging: Logging) -> Self {
+        let mut log = RunLog::for_scenario(scn);
+        let capacity = match logging {
+            Logging::Every(n) => scn.n_steps() / n as usize + 2,
+            Logging::FinalOnly => 1,
+        };
+        log.times_s.reserve(capacity);
+        log.samples.reserve(capacity);
+        if scn.patient.is_some() {
+            log.cuffs.reserve(capacity);
+            log.patient.reserve(capacity);
+            log.hand_m.reserve(capacity);
         }
         log
     }
