@@ -1,6 +1,7 @@
-//! The articulated-body engine allocates nothing per step: a counting global allocator
-//! (its own test binary, so no other test's allocations are seen) around every per-step
-//! function, after the model and its data are built.
+//! The articulated-body engine, and the run loop of a patient scenario around it,
+//! allocate nothing per step: a counting global allocator (its own test binary, so no
+//! other test's allocations are seen) around every per-step function, after the model and
+//! its data are built, and around the steps of whole shipped scenarios after a warm-up.
 //!
 //! The count is per thread (a const-initialised thread-local `Cell`, which itself never
 //! allocates), so the test harness's other threads cannot disturb it.
@@ -10,7 +11,8 @@ use std::cell::Cell;
 
 use nalgebra::DMatrix;
 use svasim::physics::articulated::{ArticulatedData, ArticulatedModel, ExternalWrench};
-use svasim::physics::DofLoad;
+use svasim::physics::{DofLoad, EngineKind};
+use svasim::sim::runner::{Logging, Run, RunLog};
 
 struct Counting;
 
@@ -147,4 +149,67 @@ fn no_per_step_function_allocates() {
         0,
         "rk4_step_with_error"
     );
+}
+
+/// Steps taken before counting: the first steps size the buffers that grow to the run's
+/// needs once (the snapshots and the extrapolation tableau on the first step, the
+/// patient's delay lines over their longest delay, 60 ms).
+const WARM_UP_STEPS: usize = 100;
+
+/// The run loop of shipped patient scenarios, stepped exactly as
+/// `runner::run(scn, Logging::FinalOnly)` steps it, allocates nothing per step after the
+/// warm-up: spasm, cuffs and the 4-DoF exoskeleton with its patient (`exo4_hold`), the
+/// elbow spasm (`spasm_elbow`), and an end-stop contact located mid-run
+/// (`endstop_impact`, whose limit events are raised in the counted steps too). The final
+/// step keeps its one frame in the log, so it may allocate the log's copies of it.
+#[test]
+fn a_patient_scenario_run_loop_allocates_nothing_per_step() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut counts = Vec::new();
+    for rel in [
+        "scenarios/exo4_hold.toml",
+        "scenarios/spasm_elbow.toml",
+        "scenarios/endstop_impact.toml",
+    ] {
+        let scn = svasim::scenario::load(&root.join(rel)).unwrap_or_else(|e| panic!("{rel}: {e}"));
+        assert!(scn.patient.is_some(), "{rel}: a patient scenario");
+        assert_eq!(scn.engine, EngineKind::Articulated, "{rel}");
+        let mut log = RunLog::for_run(&scn, Logging::FinalOnly);
+        let mut run = Run::new(&scn, Logging::FinalOnly, &mut log).unwrap();
+        let n = run.n_steps();
+        assert!(n > WARM_UP_STEPS + 1, "{rel}: {n} steps");
+        for _ in 0..WARM_UP_STEPS {
+            assert!(run.step().unwrap());
+        }
+        let contacts_warm = run.sim().stepper.report.stop_contacts;
+        let before = allocations();
+        for _ in WARM_UP_STEPS + 1..n {
+            // No assert inside the counted steps: a message would allocate.
+            let _ = run.step().unwrap();
+        }
+        let per_steps = allocations() - before;
+        let last = count(|| assert!(run.step().unwrap()));
+        assert!(!run.step().unwrap(), "{rel}: the run ends after its steps");
+        let contacts = run.sim().stepper.report.stop_contacts - contacts_warm;
+        run.finish().unwrap();
+        assert_eq!(log.samples.len(), 1, "{rel}: the final sample alone");
+        println!(
+            "{rel}: {per_steps} allocations over steps {}..{} (after {WARM_UP_STEPS} warm-up \
+             steps; {contacts} end-stop contacts located there), {last} on the final step \
+             (the log's copy of its frame)",
+            WARM_UP_STEPS + 1,
+            n - 1,
+        );
+        counts.push((rel, per_steps, last, contacts));
+    }
+    let (_, _, _, contacts) = counts[2];
+    assert!(
+        contacts > 0,
+        "endstop_impact locates its contact in the counted steps"
+    );
+    for (rel, per_steps, last, _) in counts {
+        assert_eq!(per_steps, 0, "{rel}: allocations in the counted steps");
+        // The log keeps the final frame: its joints, cuffs and patient joints copied.
+        assert!(last <= 3, "{rel}: {last} allocations on the final step");
+    }
 }
