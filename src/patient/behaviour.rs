@@ -3,7 +3,6 @@
 //! scenario are summed. Delayed quantities are read from the [`PatientState`] delay line.
 
 use super::PatientModel;
-use std::collections::VecDeque;
 
 /// A minimum-jerk reach in joint space (Flash & Hogan 1985; sheet §5.5):
 /// q_d(t) = q_a + (q_b − q_a)·(10τ³ − 15τ⁴ + 6τ⁵), τ = (t − t0)/T clamped to [0, 1],
@@ -150,58 +149,167 @@ impl Behaviour {
     }
 }
 
-/// The mutable patient state beyond the multibody: a delay line of (t, q, q̇) samples.
-#[derive(Debug, Clone, Default)]
+/// The mutable patient state beyond the multibody: a delay line of (t, q, q̇) samples,
+/// oldest first.
+///
+/// The samples live in one ring buffer (flat slices of times, angles and speeds) that
+/// doubles when a sample does not fit and never shrinks: once it holds the longest delay's
+/// window, recording and copying it (`clone_from`, the stepper's snapshots) allocate
+/// nothing, where a queue of per-sample vectors allocated two of them per substep and per
+/// copied sample.
+#[derive(Debug, Default)]
 pub struct PatientState {
-    history: VecDeque<(f64, Vec<f64>, Vec<f64>)>,
+    /// Joints per sample.
+    n: usize,
+    /// Sample time of each slot, s (its length is the capacity in samples).
+    t: Vec<f64>,
+    /// `n` joint angles per slot, rad.
+    q: Vec<f64>,
+    /// `n` joint speeds per slot, rad/s.
+    qd: Vec<f64>,
+    /// The slot of the oldest sample.
+    head: usize,
+    /// Samples held.
+    len: usize,
     max_delay_s: f64,
 }
+
+/// Slots of a new delay line; it doubles from there as the delays and substeps need.
+const INITIAL_SLOTS: usize = 16;
 
 impl PatientState {
     /// The initial state: the delay line holds the initial angles (the arm at rest before
     /// t = 0).
     pub fn new(model: &PatientModel) -> Self {
-        let q0: Vec<f64> = model.joints.iter().map(|j| j.q0_rad).collect();
-        let n = q0.len();
-        let mut history = VecDeque::new();
-        history.push_back((0.0, q0, vec![0.0; n]));
-        PatientState {
-            history,
+        let n = model.joints.len();
+        let mut state = PatientState {
+            n,
+            t: vec![0.0; INITIAL_SLOTS],
+            q: vec![0.0; INITIAL_SLOTS * n],
+            qd: vec![0.0; INITIAL_SLOTS * n],
+            head: 0,
+            len: 1,
             max_delay_s: model
                 .behaviours
                 .iter()
                 .map(Behaviour::delay_s)
                 .fold(0.0, f64::max),
+        };
+        for (q, j) in state.q.iter_mut().zip(&model.joints) {
+            *q = j.q0_rad;
+        }
+        state
+    }
+
+    /// Capacity, in samples.
+    fn slots(&self) -> usize {
+        self.t.len()
+    }
+
+    /// The slot of the `i`-th sample from the oldest (`i` < capacity).
+    fn slot(&self, i: usize) -> usize {
+        let s = self.head + i;
+        if s >= self.slots() {
+            s - self.slots()
+        } else {
+            s
         }
     }
 
-    /// Appends the joint state at time `t`, dropping what no delay needs any more.
+    /// The time of the `i`-th sample from the oldest, s.
+    fn time(&self, i: usize) -> f64 {
+        self.t[self.slot(i)]
+    }
+
+    /// Moves the samples, oldest first, into a new ring of `slots` slots.
+    fn grow(&mut self, slots: usize) {
+        let n = self.n;
+        let mut t = vec![0.0; slots];
+        let mut q = vec![0.0; slots * n];
+        let mut qd = vec![0.0; slots * n];
+        for i in 0..self.len {
+            let s = self.slot(i);
+            t[i] = self.t[s];
+            q[i * n..(i + 1) * n].copy_from_slice(&self.q[s * n..(s + 1) * n]);
+            qd[i * n..(i + 1) * n].copy_from_slice(&self.qd[s * n..(s + 1) * n]);
+        }
+        (self.t, self.q, self.qd, self.head) = (t, q, qd, 0);
+    }
+
+    /// Appends the joint state at time `t` (one angle and one speed per joint), dropping
+    /// what no delay needs any more.
     pub fn record(&mut self, t: f64, q: &[f64], qd: &[f64]) {
-        self.history.push_back((t, q.to_vec(), qd.to_vec()));
-        while self.history.len() > 2 && self.history[1].0 <= t - self.max_delay_s {
-            self.history.pop_front();
+        if self.len == self.slots() {
+            self.grow((2 * self.slots()).max(INITIAL_SLOTS));
+        }
+        let (s, n) = (self.slot(self.len), self.n);
+        self.t[s] = t;
+        self.q[s * n..(s + 1) * n].copy_from_slice(q);
+        self.qd[s * n..(s + 1) * n].copy_from_slice(qd);
+        self.len += 1;
+        while self.len > 2 && self.time(1) <= t - self.max_delay_s {
+            self.head = self.slot(1);
+            self.len -= 1;
         }
     }
 
     /// Overwrites the newest entry's angles and speeds (its time stays): the extrapolating
     /// stepper's result replaces the finest run's.
     pub fn replace_last(&mut self, q: &[f64], qd: &[f64]) {
-        if let Some(last) = self.history.back_mut() {
-            last.1.copy_from_slice(q);
-            last.2.copy_from_slice(qd);
+        if self.len > 0 {
+            let (s, n) = (self.slot(self.len - 1), self.n);
+            self.q[s * n..(s + 1) * n].copy_from_slice(q);
+            self.qd[s * n..(s + 1) * n].copy_from_slice(qd);
         }
     }
 
     /// (q, q̇) of joint `j` at `t` (the latest sample at or before `t`; the oldest sample
     /// before the start).
     pub fn delayed(&self, j: usize, t: f64) -> (f64, f64) {
-        let s = self
-            .history
-            .iter()
+        let i = (0..self.len)
             .rev()
-            .find(|s| s.0 <= t + 1e-12)
-            .unwrap_or(&self.history[0]);
-        (s.1[j], s.2[j])
+            .find(|&i| self.time(i) <= t + 1e-12)
+            .unwrap_or(0);
+        let k = self.slot(i) * self.n + j;
+        (self.q[k], self.qd[k])
+    }
+}
+
+impl Clone for PatientState {
+    fn clone(&self) -> Self {
+        PatientState {
+            t: self.t.clone(),
+            q: self.q.clone(),
+            qd: self.qd.clone(),
+            ..*self
+        }
+    }
+
+    /// Copies `source`'s samples into this ring, allocating only when it has fewer slots
+    /// than `source` has samples (then it takes `source`'s capacity).
+    fn clone_from(&mut self, source: &Self) {
+        if self.n == source.n && self.slots() != source.slots() && self.slots() >= source.len {
+            // Another capacity (a snapshot taken before the state's ring last grew, or
+            // put back into the grown one): the samples move, oldest first, to slot 0.
+            let n = self.n;
+            for i in 0..source.len {
+                let s = source.slot(i);
+                self.t[i] = source.t[s];
+                self.q[i * n..(i + 1) * n].copy_from_slice(&source.q[s * n..(s + 1) * n]);
+                self.qd[i * n..(i + 1) * n].copy_from_slice(&source.qd[s * n..(s + 1) * n]);
+            }
+            self.head = 0;
+        } else {
+            // The same capacity (the usual case) copies the ring as it is, without
+            // reallocating; too few slots take `source`'s.
+            self.t.clone_from(&source.t);
+            self.q.clone_from(&source.q);
+            self.qd.clone_from(&source.qd);
+            self.head = source.head;
+        }
+        self.n = source.n;
+        self.len = source.len;
+        self.max_delay_s = source.max_delay_s;
     }
 }
 
