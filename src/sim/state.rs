@@ -59,6 +59,10 @@ pub struct PatientSim {
     pub interaction_nm: Vec<f64>,
     loads: Vec<DofLoad>,
     link_wrenches: Vec<LinkWrench>,
+    /// The joint angles and speeds a substep hands the delay line (reused, not allocated
+    /// per substep).
+    q: Vec<f64>,
+    qd: Vec<f64>,
 }
 
 /// The mutable state of one run: the multibody, every actuator and the patient, and the
@@ -84,8 +88,8 @@ pub struct SimState {
 
 /// Everything a step changes, saved so that a step can be taken again from the same
 /// state (the extrapolating and error-estimating steppers). Reused between steps: saving
-/// into an existing snapshot allocates nothing once its vectors have grown (the patient's
-/// delay line excepted).
+/// into an existing snapshot allocates nothing once its vectors (the patient's delay line
+/// included) have grown to the state's.
 #[derive(Debug, Clone, Default)]
 pub struct SimSnapshot {
     t_s: f64,
@@ -153,7 +157,9 @@ impl SimState {
                     behaviour_nm: vec![0.0; nj],
                     interaction_nm: vec![0.0; nj],
                     loads: vec![DofLoad::default(); nj],
-                    link_wrenches: Vec::new(),
+                    link_wrenches: Vec::with_capacity(2 * p.cuffs.len()),
+                    q: Vec::with_capacity(nj),
+                    qd: Vec::with_capacity(nj),
                 })
             }
         };
@@ -576,9 +582,11 @@ impl SimState {
                 ps.cuffs[c].update(cm, &self.physics, ps.arm, h);
             }
             let n = setup.model.joints.len();
-            let q: Vec<f64> = (0..n).map(|i| self.physics.arm_q(ps.arm, i)).collect();
-            let qd: Vec<f64> = (0..n).map(|i| self.physics.arm_qd(ps.arm, i)).collect();
-            ps.state.record(t1, &q, &qd);
+            ps.q.clear();
+            ps.q.extend((0..n).map(|i| self.physics.arm_q(ps.arm, i)));
+            ps.qd.clear();
+            ps.qd.extend((0..n).map(|i| self.physics.arm_qd(ps.arm, i)));
+            ps.state.record(t1, &ps.q, &ps.qd);
         }
         for (j, js) in scn.joints.iter().enumerate() {
             let omega2 = self.physics.qd(j);
