@@ -93,10 +93,9 @@ impl Sim {
 
     /// The initial state of `scn`.
     pub fn new(scn: &Scenario) -> Result<Self, RunError> {
-        Ok(Sim {
-            state: SimState::new(scn)?,
-            stepper: Stepper::default(),
-        })
+        let state = SimState::new(scn)?;
+        let stepper = Stepper::new(&state, scn);
+        Ok(Sim { state, stepper })
     }
 
     /// Advances `h` under the scenario's command profiles (or the controller's held

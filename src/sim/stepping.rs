@@ -114,7 +114,8 @@ impl AccuracyReport {
     }
 }
 
-/// The stepper's working memory (allocated on the first step, reused after).
+/// The stepper's working memory: sized up front by [`Stepper::new`] (or, from
+/// [`Default`], on first use), reused after.
 #[derive(Default)]
 pub struct Stepper {
     /// One start-of-step snapshot per split level of the adaptive method.
@@ -187,6 +188,37 @@ fn angle_diff(a: &[f64], b: &[f64], n: usize) -> f64 {
 }
 
 impl Stepper {
+    /// A stepper for `sim` under `scn`'s method with its working memory sized up front:
+    /// every start-of-step snapshot the method can use, the piece start of end-stop
+    /// location, the tableau's rows, and the speeds and accelerations of the robot, so that
+    /// no step allocates — neither the first nor one that locates a contact mid-run (the
+    /// patient's delay line excepted, which grows with its window over the first steps).
+    pub fn new(sim: &SimState, scn: &Scenario) -> Self {
+        let mut stepper = Stepper::default();
+        let (levels, rows) = match scn.stepping.method {
+            Method::Euler => (1, 1),
+            Method::Extrapolated { order } => (1, order as usize),
+            // A split level per halving down to MIN_SPLIT, and the unsplit step.
+            Method::Adaptive { max_order, .. } => (
+                (1.0 / MIN_SPLIT).log2().round() as usize + 1,
+                max_order as usize,
+            ),
+        };
+        stepper.snapshot_slot(levels - 1);
+        for start in &mut stepper.starts {
+            sim.save(start);
+        }
+        sim.save(&mut stepper.piece_start);
+        sim.gather(&mut stepper.x);
+        let len = stepper.x.len();
+        stepper.prev = (0..rows).map(|_| Vec::with_capacity(len)).collect();
+        stepper.cur = (0..rows).map(|_| Vec::with_capacity(len)).collect();
+        let n = sim.physics.ndofs();
+        stepper.speeds.reserve(n);
+        stepper.accel.reserve(n);
+        stepper
+    }
+
     /// Advances `sim` by `h` with `vin(j, t)` the terminal voltages, by `scn`'s method,
     /// stopping exactly at every end-stop contact of the robot within the step (see the
     /// module documentation).
