@@ -9,6 +9,7 @@
 use crate::model::JointKind;
 use crate::scenario::Scenario;
 use crate::sim::sample::JointSample;
+use std::fmt::Write;
 
 /// How serious an event is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -75,7 +76,14 @@ enum Quantity {
 pub struct LimitMonitor {
     names: Vec<String>,
     checks: Vec<Check>,
+    /// One event per check, its text written in place: a crossing mid-run allocates
+    /// nothing (unless its line is longer than any before it).
+    events: Vec<Event>,
 }
+
+/// Room for an event's line beyond the joint's name: the longest fixed text is 64 bytes,
+/// and a value and a bound rarely print in more than 20 each.
+const EVENT_TEXT_CAPACITY: usize = 128;
 
 impl LimitMonitor {
     /// The checks the URDF of `scn` calls for.
@@ -101,9 +109,21 @@ impl LimitMonitor {
                 add(Quantity::Upper(l.upper));
             }
         }
+        let names: Vec<String> = scn.joints.iter().map(|j| j.name.clone()).collect();
+        let events = checks
+            .iter()
+            .map(|c| Event {
+                step: 0,
+                t_s: 0.0,
+                level: EventLevel::Info,
+                source: "limits",
+                text: String::with_capacity(EVENT_TEXT_CAPACITY + names[c.joint].len()),
+            })
+            .collect();
         LimitMonitor {
-            names: scn.joints.iter().map(|j| j.name.clone()).collect(),
+            names,
             checks,
+            events,
         }
     }
 
@@ -112,8 +132,10 @@ impl LimitMonitor {
         !self.checks.is_empty()
     }
 
-    /// Compares the samples of step `step` at `t_s` with every bound and appends the crossings to `out`.
-    pub fn check(&mut self, step: usize, t_s: f64, samples: &[JointSample], out: &mut Vec<Event>) {
+    /// Compares the samples of step `step` at `t_s` with every bound and returns the
+    /// crossings, in check order (valid until the next call).
+    pub fn check(&mut self, step: usize, t_s: f64, samples: &[JointSample]) -> &[Event] {
+        let mut n = 0;
         for c in &mut self.checks {
             let s = &samples[c.joint];
             let (beyond, quantity, value, bound) = match c.what {
@@ -142,26 +164,26 @@ impl LimitMonitor {
             }
             c.beyond = beyond;
             let name = &self.names[c.joint];
-            let (level, text) = if beyond {
-                (
-                    EventLevel::Warning,
-                    format!(
-                        "joint '{name}': {quantity} = {value:.6} reached the URDF limit {bound}"
-                    ),
+            let e = &mut self.events[n];
+            n += 1;
+            e.step = step;
+            e.t_s = t_s;
+            e.text.clear();
+            // Writing into a String cannot fail.
+            let _ = if beyond {
+                e.level = EventLevel::Warning;
+                write!(
+                    e.text,
+                    "joint '{name}': {quantity} = {value:.6} reached the URDF limit {bound}"
                 )
             } else {
-                (
-                    EventLevel::Info,
-                    format!("joint '{name}': {quantity} = {value:.6} back within the URDF limit {bound}"),
+                e.level = EventLevel::Info;
+                write!(
+                    e.text,
+                    "joint '{name}': {quantity} = {value:.6} back within the URDF limit {bound}"
                 )
             };
-            out.push(Event {
-                step,
-                t_s,
-                level,
-                source: "limits",
-                text,
-            });
         }
+        &self.events[..n]
     }
 }

@@ -11,7 +11,7 @@
 //! that a run's user needs this module alone.
 
 use crate::scenario::Scenario;
-use crate::sim::monitor::{Event, LimitMonitor};
+use crate::sim::monitor::LimitMonitor;
 pub use crate::sim::period::{Period, PeriodCommand, Sim};
 pub use crate::sim::sample::{CuffSample, JointSample, PatientSample};
 pub use crate::sim::sink::{Frame, RunLog, Sink};
@@ -187,7 +187,6 @@ struct Emitter<'a> {
     scn: &'a Scenario,
     sink: &'a mut dyn Sink,
     monitor: LimitMonitor,
-    events: Vec<Event>,
     samples: Vec<JointSample>,
     cuff_samples: Vec<CuffSample>,
     patient_samples: Vec<PatientSample>,
@@ -204,7 +203,6 @@ impl<'a> Emitter<'a> {
             scn,
             sink,
             monitor: LimitMonitor::new(scn),
-            events: Vec::new(),
             samples: vec![JointSample::default(); scn.joints.len()],
             cuff_samples: Vec::new(),
             patient_samples: Vec::new(),
@@ -243,10 +241,7 @@ impl<'a> Emitter<'a> {
                 .map_err(RunError::Sink)?;
         }
         if what.limits {
-            self.events.clear();
-            self.monitor
-                .check(k, sim.t_s, &self.samples, &mut self.events);
-            for e in &self.events {
+            for e in self.monitor.check(k, sim.t_s, &self.samples) {
                 self.sink.event(e).map_err(RunError::Sink)?;
             }
         }
