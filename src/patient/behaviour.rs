@@ -362,3 +362,96 @@ pub fn torques(model: &PatientModel, state: &PatientState, t: f64, out: &mut [f6
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::{PatientState, INITIAL_SLOTS};
+    use std::collections::VecDeque;
+
+    /// The delay line as it was before the ring: a queue of per-sample vectors.
+    #[derive(Clone)]
+    struct Queue {
+        history: VecDeque<(f64, Vec<f64>, Vec<f64>)>,
+        max_delay_s: f64,
+    }
+
+    impl Queue {
+        fn record(&mut self, t: f64, q: &[f64], qd: &[f64]) {
+            self.history.push_back((t, q.to_vec(), qd.to_vec()));
+            while self.history.len() > 2 && self.history[1].0 <= t - self.max_delay_s {
+                self.history.pop_front();
+            }
+        }
+        fn replace_last(&mut self, q: &[f64], qd: &[f64]) {
+            let last = self.history.back_mut().unwrap();
+            last.1.copy_from_slice(q);
+            last.2.copy_from_slice(qd);
+        }
+        fn delayed(&self, j: usize, t: f64) -> (f64, f64) {
+            let s = self
+                .history
+                .iter()
+                .rev()
+                .find(|s| s.0 <= t + 1e-12)
+                .unwrap_or(&self.history[0]);
+            (s.1[j], s.2[j])
+        }
+    }
+
+    #[test]
+    fn the_ring_reads_as_the_queue_through_growth_wraps_copies_and_restores() {
+        let (n, max_delay_s) = (2, 0.03);
+        let mut ring = PatientState {
+            n,
+            t: vec![0.0; INITIAL_SLOTS],
+            q: vec![0.0; INITIAL_SLOTS * n],
+            qd: vec![0.0; INITIAL_SLOTS * n],
+            head: 0,
+            len: 1,
+            max_delay_s,
+        };
+        let mut queue = Queue {
+            history: VecDeque::from([(0.0, vec![0.0; n], vec![0.0; n])]),
+            max_delay_s,
+        };
+        let mut saved = (PatientState::default(), queue.clone(), 0.0);
+        let mut t = 0.0;
+        for k in 1..3000_usize {
+            // Substeps of 0.1 to 0.7 ms, and a stretch of 20 µs ones (a located contact's
+            // short pieces) that makes the ring grow long after it started.
+            t += if (1500..1900).contains(&k) {
+                2e-5
+            } else {
+                1e-4 * (1 + k % 7) as f64
+            };
+            let (q, qd) = ([t.sin(), k as f64], [t.cos(), -(k as f64)]);
+            ring.record(t, &q, &qd);
+            queue.record(t, &q, &qd);
+            if k % 3 == 0 {
+                ring.replace_last(&qd, &q);
+                queue.replace_last(&qd, &q);
+            }
+            if k % 5 == 0 {
+                saved.0.clone_from(&ring);
+                (saved.1, saved.2) = (queue.clone(), t);
+            }
+            if k % 11 == 0 {
+                ring.clone_from(&saved.0);
+                (queue, t) = (saved.1.clone(), saved.2);
+            }
+            let copy = ring.clone();
+            for d in [-1e-3, 0.0, 1e-4, 0.01, 0.0299, 0.03, 0.05] {
+                for j in 0..n {
+                    let want = queue.delayed(j, t - d);
+                    assert_eq!(ring.delayed(j, t - d), want, "k = {k}, d = {d}, j = {j}");
+                    assert_eq!(copy.delayed(j, t - d), want, "the clone, k = {k}");
+                }
+            }
+        }
+        assert!(
+            ring.slots() > 4 * INITIAL_SLOTS,
+            "the ring grew: {}",
+            ring.slots()
+        );
+    }
+}
