@@ -13,6 +13,7 @@ use nalgebra::DMatrix;
 use svasim::physics::articulated::{ArticulatedData, ArticulatedModel, ExternalWrench};
 use svasim::physics::{DofLoad, EngineKind};
 use svasim::sim::runner::{Logging, Run, RunLog};
+use svasim::sim::stepping::Method;
 
 struct Counting;
 
@@ -152,64 +153,129 @@ fn no_per_step_function_allocates() {
 }
 
 /// Steps taken before counting: the first steps size the buffers that grow to the run's
-/// needs once (the snapshots and the extrapolation tableau on the first step, the
-/// patient's delay lines over their longest delay, 60 ms).
+/// needs once (the patient's delay line doubles until it holds its longest delay's window,
+/// 60 ms for `reach_assist`'s reach, and the snapshots' copies of it follow).
 const WARM_UP_STEPS: usize = 100;
+
+/// What the counted steps of one run did.
+struct Counted {
+    /// Allocations over the steps after the warm-up but the last.
+    steps: usize,
+    /// Allocations of the last step (it keeps the final frame in the log).
+    last: usize,
+    /// End-stop contacts located in the counted steps.
+    contacts: u64,
+    /// Adaptive splits in the counted steps.
+    splits: u64,
+}
+
+/// Runs `scn` as `runner::run(scn, Logging::FinalOnly)` does (the same log, the same
+/// loop), one step at a time, counting after the warm-up.
+fn count_run(label: &str, scn: &svasim::scenario::Scenario) -> Counted {
+    let mut log = RunLog::for_run(scn, Logging::FinalOnly);
+    let mut run = Run::new(scn, Logging::FinalOnly, &mut log).unwrap();
+    let n = run.n_steps();
+    assert!(n > WARM_UP_STEPS + 1, "{label}: {n} steps");
+    for _ in 0..WARM_UP_STEPS {
+        assert!(run.step().unwrap());
+    }
+    let warm = run.sim().stepper.report;
+    let before = allocations();
+    for _ in WARM_UP_STEPS + 1..n {
+        // No assert inside the counted steps: a failure message would allocate.
+        let _ = run.step().unwrap();
+    }
+    let steps = allocations() - before;
+    let last = count(|| assert!(run.step().unwrap()));
+    assert!(
+        !run.step().unwrap(),
+        "{label}: the run ends after its steps"
+    );
+    let report = run.sim().stepper.report;
+    run.finish().unwrap();
+    assert_eq!(log.samples.len(), 1, "{label}: the final sample alone");
+    let counted = Counted {
+        steps,
+        last,
+        contacts: report.stop_contacts - warm.stop_contacts,
+        splits: report.splits - warm.splits,
+    };
+    println!(
+        "{label}: {steps} allocations over steps {}..{} (after {WARM_UP_STEPS} warm-up steps; \
+         {} end-stop contacts located and {} adaptive splits there), {last} on the final \
+         step (the log's copy of its frame)",
+        WARM_UP_STEPS + 1,
+        n - 1,
+        counted.contacts,
+        counted.splits,
+    );
+    counted
+}
 
 /// The run loop of shipped patient scenarios, stepped exactly as
 /// `runner::run(scn, Logging::FinalOnly)` steps it, allocates nothing per step after the
 /// warm-up: spasm, cuffs and the 4-DoF exoskeleton with its patient (`exo4_hold`), the
-/// elbow spasm (`spasm_elbow`), and an end-stop contact located mid-run
-/// (`endstop_impact`, whose limit events are raised in the counted steps too). The final
-/// step keeps its one frame in the log, so it may allocate the log's copies of it.
+/// elbow spasm (`spasm_elbow`), an end-stop contact located mid-run (`endstop_impact`,
+/// whose limit events are raised in the counted steps too; also under the Euler method
+/// with its sampled error estimate and the adaptive one with its splits), and the delay
+/// lines of a reach (`reach_assist`, 60 ms) and of spasticity (`passive_rom`, 30 ms). The
+/// final step keeps its one frame in the log, so it may allocate the log's copies of it.
 #[test]
 fn a_patient_scenario_run_loop_allocates_nothing_per_step() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let load = |rel: &str| {
+        let scn = svasim::scenario::load(&root.join(rel)).unwrap_or_else(|e| panic!("{rel}: {e}"));
+        assert!(scn.patient.is_some(), "{rel}: a patient scenario");
+        assert_eq!(scn.engine, EngineKind::Articulated, "{rel}");
+        scn
+    };
     let mut counts = Vec::new();
     for rel in [
         "scenarios/exo4_hold.toml",
         "scenarios/spasm_elbow.toml",
         "scenarios/endstop_impact.toml",
+        "scenarios/reach_assist.toml",
+        "scenarios/passive_rom.toml",
     ] {
-        let scn = svasim::scenario::load(&root.join(rel)).unwrap_or_else(|e| panic!("{rel}: {e}"));
-        assert!(scn.patient.is_some(), "{rel}: a patient scenario");
-        assert_eq!(scn.engine, EngineKind::Articulated, "{rel}");
-        let mut log = RunLog::for_run(&scn, Logging::FinalOnly);
-        let mut run = Run::new(&scn, Logging::FinalOnly, &mut log).unwrap();
-        let n = run.n_steps();
-        assert!(n > WARM_UP_STEPS + 1, "{rel}: {n} steps");
-        for _ in 0..WARM_UP_STEPS {
-            assert!(run.step().unwrap());
-        }
-        let contacts_warm = run.sim().stepper.report.stop_contacts;
-        let before = allocations();
-        for _ in WARM_UP_STEPS + 1..n {
-            // No assert inside the counted steps: a message would allocate.
-            let _ = run.step().unwrap();
-        }
-        let per_steps = allocations() - before;
-        let last = count(|| assert!(run.step().unwrap()));
-        assert!(!run.step().unwrap(), "{rel}: the run ends after its steps");
-        let contacts = run.sim().stepper.report.stop_contacts - contacts_warm;
-        run.finish().unwrap();
-        assert_eq!(log.samples.len(), 1, "{rel}: the final sample alone");
-        println!(
-            "{rel}: {per_steps} allocations over steps {}..{} (after {WARM_UP_STEPS} warm-up \
-             steps; {contacts} end-stop contacts located there), {last} on the final step \
-             (the log's copy of its frame)",
-            WARM_UP_STEPS + 1,
-            n - 1,
-        );
-        counts.push((rel, per_steps, last, contacts));
+        counts.push((rel.to_string(), count_run(rel, &load(rel))));
     }
-    let (_, _, _, contacts) = counts[2];
-    assert!(
-        contacts > 0,
-        "endstop_impact locates its contact in the counted steps"
-    );
-    for (rel, per_steps, last, _) in counts {
-        assert_eq!(per_steps, 0, "{rel}: allocations in the counted steps");
+    for (name, method) in [
+        ("euler", Method::Euler),
+        (
+            "adaptive",
+            Method::Adaptive {
+                tolerance_rad: 1e-10,
+                max_order: 6,
+            },
+        ),
+    ] {
+        let mut scn = load("scenarios/endstop_impact.toml");
+        scn.stepping.method = method;
+        let label = format!("scenarios/endstop_impact.toml ({name})");
+        let counted = count_run(&label, &scn);
+        counts.push((label, counted));
+    }
+    for (label, c) in &counts {
+        if label.contains("endstop_impact") {
+            assert!(
+                c.contacts > 0,
+                "{label}: the contact is located in the counted steps"
+            );
+        }
+        if label.contains("adaptive") {
+            assert!(
+                c.splits > 0,
+                "{label}: steps are split in the counted steps"
+            );
+        }
+    }
+    for (label, c) in counts {
+        assert_eq!(c.steps, 0, "{label}: allocations in the counted steps");
         // The log keeps the final frame: its joints, cuffs and patient joints copied.
-        assert!(last <= 3, "{rel}: {last} allocations on the final step");
+        assert!(
+            c.last <= 3,
+            "{label}: {} allocations on the final step",
+            c.last
+        );
     }
 }
