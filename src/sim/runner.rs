@@ -6,26 +6,17 @@
 //! a [`RunLog`], stream it to files or a viewer) is decided at the edge. [`run_with`] is
 //! [`Run`] stepped to the end; [`Run`] itself opens the loop one step at a time.
 //!
-//! The sinks and frames are in [`crate::sim::sink`], the state with its control period in
-//! [`crate::sim::period`]; both are re-exported here with the samples and the state, so
-//! that a run's user needs this module alone.
+//! The sinks, frames and logging rates are in [`crate::sim::sink`], the state with its
+//! control period in [`crate::sim::period`]; both are re-exported here with the samples
+//! and the state, so that a run's user needs this module alone.
 
 use crate::scenario::Scenario;
 use crate::sim::monitor::LimitMonitor;
 pub use crate::sim::period::{Period, PeriodCommand, Sim};
 pub use crate::sim::sample::{CuffSample, JointSample, PatientSample};
-pub use crate::sim::sink::{Frame, RunLog, Sink};
+pub use crate::sim::sink::{Frame, Logging, RunLog, Sink};
 pub use crate::sim::state::{PatientSim, RunError, SimSnapshot, SimState, SinkError};
 use nalgebra::Isometry3;
-
-/// Whether and how densely a run keeps its samples.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Logging {
-    /// Keep only the final sample (sweeps, benchmarks).
-    FinalOnly,
-    /// Keep every n-th step (and t = 0).
-    Every(u32),
-}
 
 /// Runs `scn` from its initial state to `duration_s` and keeps the logged samples in memory.
 pub fn run(scn: &Scenario, logging: Logging) -> Result<RunLog, RunError> {

@@ -1,14 +1,22 @@
-//! What a run hands out as it goes: the [`Frame`] of one logged sample, the [`Sink`] that
-//! receives frames, events and the accuracy report, and [`RunLog`], the sink that keeps
-//! everything in memory.
+//! What a run hands out as it goes: the [`Logging`] that says which samples it logs, the
+//! [`Frame`] of one logged sample, the [`Sink`] that receives frames, events and the
+//! accuracy report, and [`RunLog`], the sink that keeps everything in memory.
 
 use crate::scenario::Scenario;
 use crate::sim::monitor::Event;
-use crate::sim::runner::Logging;
 use crate::sim::sample::{CuffSample, JointSample, PatientSample};
 use crate::sim::state::SinkError;
 use crate::sim::stepping::AccuracyReport;
 use nalgebra::Isometry3;
+
+/// Whether and how densely a run keeps its samples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Logging {
+    /// Keep only the final sample (sweeps, benchmarks).
+    FinalOnly,
+    /// Keep every n-th step (and t = 0).
+    Every(u32),
+}
 
 /// One logged sample of the whole arm.
 #[derive(Debug, Clone, Copy)]
