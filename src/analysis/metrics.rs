@@ -114,15 +114,35 @@ pub fn evaluate(scn: &Scenario, log: &RunLog) -> SafetyReport {
 pub struct SafetyMonitor<'a> {
     scn: &'a Scenario,
     report: SafetyReport,
-    seen: Vec<String>,
+    /// The limits flagged so far, so that a limit held exceeded formats its line once.
+    seen: Vec<Limit>,
     above_force_since: Vec<Option<f64>>,
     above_pressure_since: Vec<Option<f64>>,
     /// ∫|F|² dt per cuff, for the RMS.
     sq: Vec<f64>,
-    /// The previous sample: time, and per cuff the positive power and |F|.
-    prev: Option<(f64, Vec<(f64, f64)>)>,
+    /// The previous sample's time.
+    prev_t: Option<f64>,
+    /// Per cuff, the previous sample's positive power and |F| (valid once `prev_t` is).
+    prev: Vec<(f64, f64)>,
     first_t: Option<f64>,
 }
+
+/// One limit of one cuff or patient joint (by index): each is reported once, at its first
+/// violation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Limit {
+    ForceTransient(usize),
+    PressureTransient(usize),
+    QuasiStatic(usize, &'static str),
+    ContactEnergy(usize),
+    RangeOfMotion(usize),
+    Speed(usize),
+    InteractionTorque(usize),
+}
+
+/// Limits per cuff and per patient joint, for the room `seen` is given up front.
+const LIMITS_PER_CUFF: usize = 5;
+const LIMITS_PER_JOINT: usize = 3;
 
 impl<'a> SafetyMonitor<'a> {
     /// A monitor for the patient of `scn` (it does nothing without one).
@@ -139,18 +159,34 @@ impl<'a> SafetyMonitor<'a> {
                 violations: Vec::new(),
                 divergence: None,
             },
-            seen: Vec::new(),
+            seen: Vec::with_capacity(LIMITS_PER_CUFF * nc + LIMITS_PER_JOINT * nj),
             above_force_since: vec![None; nc],
             above_pressure_since: vec![None; nc],
             sq: vec![0.0; nc],
-            prev: None,
+            prev_t: None,
+            prev: vec![(0.0, 0.0); nc],
             first_t: None,
         }
     }
 
-    fn flag(&mut self, t_s: f64, what: String, value: f64, limit: f64) {
-        if !self.seen.contains(&what) {
-            self.seen.push(what.clone());
+    /// Records the first violation of `key`; `what` builds its line only then (a limit
+    /// held exceeded for many samples formats nothing after its first).
+    fn flag(
+        &mut self,
+        t_s: f64,
+        key: Limit,
+        what: impl FnOnce() -> String,
+        value: f64,
+        limit: f64,
+    ) {
+        if self.seen.contains(&key) {
+            return;
+        }
+        self.seen.push(key);
+        let what = what();
+        // Violations are told apart by their line: two limits that read the same (cuffs of
+        // one name) are one.
+        if self.report.violations.iter().all(|v| v.what != what) {
             self.report.violations.push(Violation {
                 t_s,
                 what,
@@ -162,13 +198,15 @@ impl<'a> SafetyMonitor<'a> {
 
     /// The next state (in time order): each cuff and each patient joint at `t`.
     pub fn push(&mut self, t: f64, cuffs: &[CuffSample], patient: &[PatientSample]) {
-        let Some(setup) = &self.scn.patient else {
+        // The scenario outlives the monitor's borrow, so the names it lends the lines do
+        // not hold `self`.
+        let scn: &'a Scenario = self.scn;
+        let Some(setup) = &scn.patient else {
             return;
         };
-        let lim = &self.scn.safety;
+        let lim = &scn.safety;
         self.first_t.get_or_insert(t);
-        let dt = self.prev.as_ref().map_or(0.0, |p| t - p.0);
-        let mut now = Vec::with_capacity(setup.cuffs.len());
+        let dt = self.prev_t.map_or(0.0, |p| t - p);
         for (c, cm) in setup.cuffs.iter().enumerate() {
             let s = &cuffs[c];
             let f = s.force_magnitude_n();
@@ -180,12 +218,12 @@ impl<'a> SafetyMonitor<'a> {
                 .peak_torque_nm
                 .max(nalgebra::Vector3::from(s.torque_nm).norm());
             // Trapezoidal integrals over the interval since the previous sample.
-            if let Some((_, prev)) = &self.prev {
-                let (prev_power, prev_f) = prev[c];
+            if self.prev_t.is_some() {
+                let (prev_power, prev_f) = self.prev[c];
                 m.transferred_energy_j += 0.5 * (s.power_w.max(0.0) + prev_power) * dt;
                 self.sq[c] += 0.5 * (f * f + prev_f * prev_f) * dt;
             }
-            now.push((s.power_w.max(0.0), f));
+            self.prev[c] = (s.power_w.max(0.0), f);
             let energy = f * f / (2.0 * cm.stiffness_n_per_m);
             m.peak_contact_energy_j = m.peak_contact_energy_j.max(energy);
             let Some(l) = lim.cuffs.get(c).copied() else {
@@ -195,7 +233,8 @@ impl<'a> SafetyMonitor<'a> {
             if f > 2.0 * l.force_limit_n {
                 self.flag(
                     t,
-                    format!("cuff {name}: force (transient)"),
+                    Limit::ForceTransient(c),
+                    || format!("cuff {name}: force (transient)"),
                     f,
                     2.0 * l.force_limit_n,
                 );
@@ -203,7 +242,8 @@ impl<'a> SafetyMonitor<'a> {
             if p > 2.0 * l.pressure_limit_n_per_cm2 {
                 self.flag(
                     t,
-                    format!("cuff {name}: pressure (transient)"),
+                    Limit::PressureTransient(c),
+                    || format!("cuff {name}: pressure (transient)"),
                     p,
                     2.0 * l.pressure_limit_n_per_cm2,
                 );
@@ -222,7 +262,8 @@ impl<'a> SafetyMonitor<'a> {
                     if t - t0 > lim.quasi_static_after_s {
                         self.flag(
                             t,
-                            format!("cuff {name}: {what} (quasi-static)"),
+                            Limit::QuasiStatic(c, what),
+                            || format!("cuff {name}: {what} (quasi-static)"),
                             value,
                             limit,
                         );
@@ -234,13 +275,14 @@ impl<'a> SafetyMonitor<'a> {
             if energy > l.contact_energy_limit_j {
                 self.flag(
                     t,
-                    format!("cuff {name}: contact energy"),
+                    Limit::ContactEnergy(c),
+                    || format!("cuff {name}: contact energy"),
                     energy,
                     l.contact_energy_limit_j,
                 );
             }
         }
-        self.prev = Some((t, now));
+        self.prev_t = Some(t);
         for (i, pj) in setup.model.joints.iter().enumerate() {
             let s = &patient[i];
             let m = &mut self.report.joints[i];
@@ -253,7 +295,8 @@ impl<'a> SafetyMonitor<'a> {
             if exc > lim.rom_tolerance_rad {
                 self.flag(
                     t,
-                    format!("patient {name}: range of motion exceeded (rad past the limit)"),
+                    Limit::RangeOfMotion(i),
+                    || format!("patient {name}: range of motion exceeded (rad past the limit)"),
                     exc,
                     lim.rom_tolerance_rad,
                 );
@@ -261,7 +304,8 @@ impl<'a> SafetyMonitor<'a> {
             if s.qd_rad_s.abs() > lim.joint_speed_limit_rad_s {
                 self.flag(
                     t,
-                    format!("patient {name}: speed"),
+                    Limit::Speed(i),
+                    || format!("patient {name}: speed"),
                     s.qd_rad_s.abs(),
                     lim.joint_speed_limit_rad_s,
                 );
@@ -270,7 +314,8 @@ impl<'a> SafetyMonitor<'a> {
                 if s.interaction_nm.abs() > tl {
                     self.flag(
                         t,
-                        format!("patient {name}: interaction torque"),
+                        Limit::InteractionTorque(i),
+                        || format!("patient {name}: interaction torque"),
                         s.interaction_nm.abs(),
                         tl,
                     );
@@ -281,8 +326,8 @@ impl<'a> SafetyMonitor<'a> {
 
     /// The report over every sample pushed.
     pub fn finish(mut self) -> SafetyReport {
-        let span = match (&self.prev, self.first_t) {
-            (Some((last, _)), Some(first)) => last - first,
+        let span = match (self.prev_t, self.first_t) {
+            (Some(last), Some(first)) => last - first,
             _ => 0.0,
         };
         for (c, m) in self.report.cuffs.iter_mut().enumerate() {
