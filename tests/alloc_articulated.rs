@@ -279,3 +279,35 @@ fn a_patient_scenario_run_loop_allocates_nothing_per_step() {
         );
     }
 }
+
+/// The full-rate checks around the loop (`outcome::simulate`, as `svasim run` runs a
+/// scenario: the safety monitor, the task monitor and the limit events at every substep)
+/// allocate nothing per state either: a run twice as long allocates exactly as much. (The
+/// loop is not open step by step there, so the whole runs are counted.)
+#[test]
+fn the_full_rate_checks_allocate_nothing_per_state() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    for rel in [
+        "scenarios/exo4_hold.toml",
+        "scenarios/endstop_impact.toml",
+        "scenarios/reach_assist.toml",
+    ] {
+        let mut scn =
+            svasim::scenario::load(&root.join(rel)).unwrap_or_else(|e| panic!("{rel}: {e}"));
+        let mut runs = [(0.3, 0), (0.6, 0)];
+        for (duration_s, n) in &mut runs {
+            scn.duration_s = *duration_s;
+            *n = count(|| {
+                let (_, outcome) =
+                    svasim::analysis::outcome::simulate_in_memory(&scn, Logging::FinalOnly, None)
+                        .unwrap();
+                assert!(outcome.complete());
+            });
+        }
+        println!(
+            "{rel}: {} allocations in a {} s run, {} in a {} s one",
+            runs[0].1, runs[0].0, runs[1].1, runs[1].0
+        );
+        assert_eq!(runs[0].1, runs[1].1, "{rel}: allocations grow with the run");
+    }
+}
