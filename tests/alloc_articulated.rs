@@ -1,6 +1,7 @@
-//! The articulated-body engine allocates nothing per step: a counting global allocator
-//! (its own test binary, so no other test's allocations are seen) around every per-step
-//! function, after the model and its data are built.
+//! The articulated-body engine, and the run loop of a patient scenario around it,
+//! allocate nothing per step: a counting global allocator (its own test binary, so no
+//! other test's allocations are seen) around every per-step function, after the model and
+//! its data are built, and around the steps of whole shipped scenarios after a warm-up.
 //!
 //! The count is per thread (a const-initialised thread-local `Cell`, which itself never
 //! allocates), so the test harness's other threads cannot disturb it.
@@ -10,7 +11,9 @@ use std::cell::Cell;
 
 use nalgebra::DMatrix;
 use svasim::physics::articulated::{ArticulatedData, ArticulatedModel, ExternalWrench};
-use svasim::physics::DofLoad;
+use svasim::physics::{DofLoad, EngineKind};
+use svasim::sim::runner::{Logging, Run, RunLog};
+use svasim::sim::stepping::Method;
 
 struct Counting;
 
@@ -147,4 +150,164 @@ fn no_per_step_function_allocates() {
         0,
         "rk4_step_with_error"
     );
+}
+
+/// Steps taken before counting: the first steps size the buffers that grow to the run's
+/// needs once (the patient's delay line doubles until it holds its longest delay's window,
+/// 60 ms for `reach_assist`'s reach, and the snapshots' copies of it follow).
+const WARM_UP_STEPS: usize = 100;
+
+/// What the counted steps of one run did.
+struct Counted {
+    /// Allocations over the steps after the warm-up but the last.
+    steps: usize,
+    /// Allocations of the last step (it keeps the final frame in the log).
+    last: usize,
+    /// End-stop contacts located in the counted steps.
+    contacts: u64,
+    /// Adaptive splits in the counted steps.
+    splits: u64,
+}
+
+/// Runs `scn` as `runner::run(scn, Logging::FinalOnly)` does (the same log, the same
+/// loop), one step at a time, counting after the warm-up.
+fn count_run(label: &str, scn: &svasim::scenario::Scenario) -> Counted {
+    let mut log = RunLog::for_run(scn, Logging::FinalOnly);
+    let mut run = Run::new(scn, Logging::FinalOnly, &mut log).unwrap();
+    let n = run.n_steps();
+    assert!(n > WARM_UP_STEPS + 1, "{label}: {n} steps");
+    for _ in 0..WARM_UP_STEPS {
+        assert!(run.step().unwrap());
+    }
+    let warm = run.sim().stepper.report;
+    let before = allocations();
+    for _ in WARM_UP_STEPS + 1..n {
+        // No assert inside the counted steps: a failure message would allocate.
+        let _ = run.step().unwrap();
+    }
+    let steps = allocations() - before;
+    let last = count(|| assert!(run.step().unwrap()));
+    assert!(
+        !run.step().unwrap(),
+        "{label}: the run ends after its steps"
+    );
+    let report = run.sim().stepper.report;
+    run.finish().unwrap();
+    assert_eq!(log.samples.len(), 1, "{label}: the final sample alone");
+    let counted = Counted {
+        steps,
+        last,
+        contacts: report.stop_contacts - warm.stop_contacts,
+        splits: report.splits - warm.splits,
+    };
+    println!(
+        "{label}: {steps} allocations over steps {}..{} (after {WARM_UP_STEPS} warm-up steps; \
+         {} end-stop contacts located and {} adaptive splits there), {last} on the final \
+         step (the log's copy of its frame)",
+        WARM_UP_STEPS + 1,
+        n - 1,
+        counted.contacts,
+        counted.splits,
+    );
+    counted
+}
+
+/// The run loop of shipped patient scenarios, stepped exactly as
+/// `runner::run(scn, Logging::FinalOnly)` steps it, allocates nothing per step after the
+/// warm-up: spasm, cuffs and the 4-DoF exoskeleton with its patient (`exo4_hold`), the
+/// elbow spasm (`spasm_elbow`), an end-stop contact located mid-run (`endstop_impact`,
+/// whose limit events are raised in the counted steps too; also under the Euler method
+/// with its sampled error estimate and the adaptive one with its splits), and the delay
+/// lines of a reach (`reach_assist`, 60 ms) and of spasticity (`passive_rom`, 30 ms). The
+/// final step keeps its one frame in the log, so it may allocate the log's copies of it.
+#[test]
+fn a_patient_scenario_run_loop_allocates_nothing_per_step() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let load = |rel: &str| {
+        let scn = svasim::scenario::load(&root.join(rel)).unwrap_or_else(|e| panic!("{rel}: {e}"));
+        assert!(scn.patient.is_some(), "{rel}: a patient scenario");
+        assert_eq!(scn.engine, EngineKind::Articulated, "{rel}");
+        scn
+    };
+    let mut counts = Vec::new();
+    for rel in [
+        "scenarios/exo4_hold.toml",
+        "scenarios/spasm_elbow.toml",
+        "scenarios/endstop_impact.toml",
+        "scenarios/reach_assist.toml",
+        "scenarios/passive_rom.toml",
+    ] {
+        counts.push((rel.to_string(), count_run(rel, &load(rel))));
+    }
+    for (name, method) in [
+        ("euler", Method::Euler),
+        (
+            "adaptive",
+            Method::Adaptive {
+                tolerance_rad: 1e-10,
+                max_order: 6,
+            },
+        ),
+    ] {
+        let mut scn = load("scenarios/endstop_impact.toml");
+        scn.stepping.method = method;
+        let label = format!("scenarios/endstop_impact.toml ({name})");
+        let counted = count_run(&label, &scn);
+        counts.push((label, counted));
+    }
+    for (label, c) in &counts {
+        if label.contains("endstop_impact") {
+            assert!(
+                c.contacts > 0,
+                "{label}: the contact is located in the counted steps"
+            );
+        }
+        if label.contains("adaptive") {
+            assert!(
+                c.splits > 0,
+                "{label}: steps are split in the counted steps"
+            );
+        }
+    }
+    for (label, c) in counts {
+        assert_eq!(c.steps, 0, "{label}: allocations in the counted steps");
+        // The log keeps the final frame: its joints, cuffs and patient joints copied.
+        assert!(
+            c.last <= 3,
+            "{label}: {} allocations on the final step",
+            c.last
+        );
+    }
+}
+
+/// The full-rate checks around the loop (`outcome::simulate`, as `svasim run` runs a
+/// scenario: the safety monitor, the task monitor and the limit events at every substep)
+/// allocate nothing per state either: a run twice as long allocates exactly as much. (The
+/// loop is not open step by step there, so the whole runs are counted.)
+#[test]
+fn the_full_rate_checks_allocate_nothing_per_state() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    for rel in [
+        "scenarios/exo4_hold.toml",
+        "scenarios/endstop_impact.toml",
+        "scenarios/reach_assist.toml",
+    ] {
+        let mut scn =
+            svasim::scenario::load(&root.join(rel)).unwrap_or_else(|e| panic!("{rel}: {e}"));
+        let mut runs = [(0.3, 0), (0.6, 0)];
+        for (duration_s, n) in &mut runs {
+            scn.duration_s = *duration_s;
+            *n = count(|| {
+                let (_, outcome) =
+                    svasim::analysis::outcome::simulate_in_memory(&scn, Logging::FinalOnly, None)
+                        .unwrap();
+                assert!(outcome.complete());
+            });
+        }
+        println!(
+            "{rel}: {} allocations in a {} s run, {} in a {} s one",
+            runs[0].1, runs[0].0, runs[1].1, runs[1].0
+        );
+        assert_eq!(runs[0].1, runs[1].1, "{rel}: allocations grow with the run");
+    }
 }

@@ -1,6 +1,6 @@
-//! What a run hands out as it goes: the [`Frame`] of one logged sample, the [`Sink`] that
-//! receives frames, events and the accuracy report, and [`RunLog`], the sink that keeps
-//! everything in memory.
+//! What a run hands out as it goes: the [`Logging`] that says which samples it logs, the
+//! [`Frame`] of one logged sample, the [`Sink`] that receives frames, events and the
+//! accuracy report, and [`RunLog`], the sink that keeps everything in memory.
 
 use crate::scenario::Scenario;
 use crate::sim::monitor::Event;
@@ -8,6 +8,15 @@ use crate::sim::sample::{CuffSample, JointSample, PatientSample};
 use crate::sim::state::SinkError;
 use crate::sim::stepping::AccuracyReport;
 use nalgebra::Isometry3;
+
+/// Whether and how densely a run keeps its samples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Logging {
+    /// Keep only the final sample (sweeps, benchmarks).
+    FinalOnly,
+    /// Keep every n-th step (and t = 0).
+    Every(u32),
+}
 
 /// One logged sample of the whole arm.
 #[derive(Debug, Clone, Copy)]
@@ -109,6 +118,24 @@ impl RunLog {
         if let Some(p) = &scn.patient {
             log.cuff_names = p.cuffs.iter().map(|c| c.name.clone()).collect();
             log.patient_joint_names = p.model.joints.iter().map(|j| j.name.clone()).collect();
+        }
+        log
+    }
+
+    /// An empty log for a run of `scn` logged as `logging`, with room for every sample the
+    /// run will keep, so that keeping one costs only its copy.
+    pub fn for_run(scn: &Scenario, logging: Logging) -> Self {
+        let mut log = RunLog::for_scenario(scn);
+        let capacity = match logging {
+            Logging::Every(n) => scn.n_steps() / n as usize + 2,
+            Logging::FinalOnly => 1,
+        };
+        log.times_s.reserve(capacity);
+        log.samples.reserve(capacity);
+        if scn.patient.is_some() {
+            log.cuffs.reserve(capacity);
+            log.patient.reserve(capacity);
+            log.hand_m.reserve(capacity);
         }
         log
     }
