@@ -74,7 +74,7 @@ SVA mode (``--sva``): the scenario's SVA-driven arm
 SVAs (``type = "sva"``, or passive) in MuJoCo the way MuJoCo users model a series
 viscous actuator, and reports, in one run, the work-precision of MuJoCo's Euler,
 implicitfast and RK4 and of svasim's two engines (``articulated``, the default, and
-``rapier``, with the scenario's own method, default extrapolated order 4) against
+``rapier``, with the scenario's own method, default extrapolated order 5) against
 one reference, with steps per second at equal accuracy (1e-6 rad, and 1e-3 rad).
 Setup as above, plus a C compiler (``cc``, or ``$CC``) for the voltage callback
 and a release build of svasim::
@@ -1045,10 +1045,15 @@ def read_sva_scenario(path, motor):
             "joints": joints, "method": svasim_method_label(integ)}
 
 
+# svasim's default `[integration] order` (`DEFAULT_ORDER` in src/scenario/integration.rs);
+# every run's summary is checked against the label, so a change there stops the script.
+SVASIM_DEFAULT_ORDER = 5
+
+
 def svasim_method_label(integ):
     method = integ.get("method", "extrapolated")
     if method == "extrapolated":
-        return f"extrapolated-{integ.get('order', 4)}"
+        return f"extrapolated-{integ.get('order', SVASIM_DEFAULT_ORDER)}"
     if method == "adaptive":
         return f"adaptive-{integ.get('tolerance_rad', 1e-7):g}"
     return method
@@ -1315,10 +1320,10 @@ def svasim_variant(scn, tmp, method, dt, log_every):
     raw["robot"] = scn["robot"]
     integ = raw.setdefault("integration", {})
     integ["dt_s"] = dt
-    if method != scn["method"]:
-        for key in ("method", "order", "tolerance_rad", "coupling", "estimate_every_n_steps"):
-            integ.pop(key, None)
-        integ.update(svasim_method_table(method))
+    # Always spelled out, so that the run is the labelled method whatever svasim's defaults.
+    for key in ("method", "order", "tolerance_rad", "coupling", "estimate_every_n_steps"):
+        integ.pop(key, None)
+    integ.update(svasim_method_table(method))
     raw["output"] = {"log_every_n_steps": log_every, "rrd": False, "csv": True}
     path = os.path.join(tmp, name + ".toml")
     with open(path, "w") as f:
@@ -1337,9 +1342,17 @@ def svasim_cmd(args, cmd, timeout=3600):
     return proc
 
 
-def svasim_trajectory(args, path, name, engine, out):
-    """`svasim run VARIANT --engine E --out DIR`: (t, theta2 by joint) from DIR/<name>.csv."""
+def svasim_trajectory(args, path, name, engine, out, method):
+    """`svasim run VARIANT --engine E --out DIR`: (t, theta2 by joint) from DIR/<name>.csv,
+    after checking from DIR/<name>.summary.json that svasim ran `method`."""
     svasim_cmd(args, ["run", path, "--engine", engine, "--out", out])
+    summary_path = os.path.join(out, name + ".summary.json")
+    with open(summary_path) as f:
+        stepping = json.load(f)["stepping"]
+    os.remove(summary_path)
+    ran = stepping["method"] + (f"-{stepping['order']}" if stepping["method"] == "extrapolated" else "")
+    if stepping["method"] != "adaptive" and ran != method:
+        sys.exit(f"{path}: svasim ran {ran}, not the labelled {method}")
     csv_path = os.path.join(out, name + ".csv")
     with open(csv_path, newline="") as f:
         header = next(csv.reader(f))
@@ -1406,7 +1419,7 @@ def svasim_error_rows(args, variants, tmp, names, t_ref, q_ref, spacing):
     for method, dt, grid, path, name in variants:
         for engine in [e.strip() for e in args.engines.split(",")]:
             print(f"> svasim run {os.path.basename(path)} --engine {engine}", file=sys.stderr)
-            t, theta = svasim_trajectory(args, path, name, engine, out)
+            t, theta = svasim_trajectory(args, path, name, engine, out, method)
             err, n = trajectory_error(t, theta, names, t_ref, q_ref, spacing, grid)
             rows.append({"engine": f"svasim-{engine}", "method": method, "dt_s": dt, "max_error_rad": err,
                          "grid_s": grid, "grid_points": n, "scenario_variant": name, "wall_s_rounds": []})
@@ -1467,7 +1480,7 @@ def svasim_finest(args, scn, tmp, names, t_ref, q_ref, spacing):
     trajectories = {}
     for engine in [e.strip() for e in args.engines.split(",")]:
         print(f"> svasim run {os.path.basename(path)} --engine {engine} (the check)", file=sys.stderr)
-        t, theta = svasim_trajectory(args, path, name, engine, out)
+        t, theta = svasim_trajectory(args, path, name, engine, out, method)
         found[engine], _ = trajectory_error(t, theta, names, t_ref, q_ref, spacing, grid)
         trajectories[engine] = np.column_stack([theta[n] for n in names if n in theta])
     if len(trajectories) == 2:
