@@ -79,11 +79,11 @@ one reference, with steps per second at equal accuracy (1e-6 rad, and 1e-3 rad).
 Setup as above, plus a C compiler (``cc``, or ``$CC``) for the voltage callback
 and a release build of svasim::
 
-    CARGO_TARGET_DIR=/work/tgt-h10 cargo build --release   # or plain cargo build --release
+    cargo build --release
     $PY benches/mujoco_compare.py --sva --scenario scenarios/chain7_sva.toml \
-        --svasim /work/tgt-h10/release/svasim --json /tmp/chain7_sva_mj.json
+        --svasim target/release/svasim --json /tmp/chain7_sva_mj.json
     $PY benches/mujoco_compare.py --sva --scenario scenarios/thesis_step.toml \
-        --svasim /work/tgt-h10/release/svasim --json /tmp/thesis_step_mj.json
+        --svasim target/release/svasim --json /tmp/thesis_step_mj.json
     # MuJoCo alone (no --svasim); --save-mjcf XML writes the MJCF it built;
     # --motor dcmotor uses MuJoCo's <dcmotor>; --mujoco-ctrl both adds runs with the
     # voltage held over each step; --svasim-methods euler,extrapolated-4 other methods
