@@ -21,17 +21,19 @@ fn slider_urdf(limit: &str) -> String {
     )
 }
 
+/// The slider with `limit`, loaded through the URDF loader from a scratch folder `name`.
+fn slider(name: &str, limit: &str) -> svasim::model::ArmModel {
+    load_urdf(&write(&scratch(name), "s.urdf", &slider_urdf(limit))).unwrap()
+}
+
 #[test]
 fn a_force_on_a_prismatic_joint_accelerates_it_as_f_over_m() {
     for engine in crate::common::ENGINES {
         println!("engine: {}", engine.name());
-        let dir = scratch("prismatic");
-        let model = load_urdf(&write(
-            &dir,
-            "s.urdf",
-            &slider_urdf(r#"<limit lower="-10" upper="10" effort="100" velocity="10"/>"#),
-        ))
-        .unwrap();
+        let model = slider(
+            "prismatic",
+            r#"<limit lower="-10" upper="10" effort="100" velocity="10"/>"#,
+        );
         // Gravity is normal to the rail, so only the applied force moves the carriage.
         let mut ph = Physics::build(engine, &model, [0.0, 0.0, -9.81], &[0.0], &[0.0]).unwrap();
         let (f, m, h) = (3.0, 2.0, 1e-3);
@@ -58,13 +60,10 @@ fn a_force_on_a_prismatic_joint_accelerates_it_as_f_over_m() {
 fn position_limits_stop_the_joint() {
     for engine in crate::common::ENGINES {
         println!("engine: {}", engine.name());
-        let dir = scratch("limits");
-        let model = load_urdf(&write(
-            &dir,
-            "s.urdf",
-            &slider_urdf(r#"<limit lower="-0.1" upper="0.25" effort="100" velocity="10"/>"#),
-        ))
-        .unwrap();
+        let model = slider(
+            "limits",
+            r#"<limit lower="-0.1" upper="0.25" effort="100" velocity="10"/>"#,
+        );
         let mut ph = Physics::build(engine, &model, [0.0, 0.0, -9.81], &[0.0], &[0.0]).unwrap();
         let mut peak: f64 = 0.0;
         for _ in 0..2000 {
@@ -89,13 +88,10 @@ fn position_limits_stop_the_joint() {
 /// accelerates it at (f − F)/m.
 #[test]
 fn dry_friction_stops_and_holds_the_joint_as_coulomb_says() {
-    let dir = scratch("dry-friction");
-    let model = load_urdf(&write(
-        &dir,
-        "s.urdf",
-        &slider_urdf(r#"<limit lower="-10" upper="10" effort="100" velocity="10"/>"#),
-    ))
-    .unwrap();
+    let model = slider(
+        "dry-friction",
+        r#"<limit lower="-10" upper="10" effort="100" velocity="10"/>"#,
+    );
     let (m, f_dry, v0, h) = (2.0, 3.0, 0.9, 1e-4);
     let (t_stop, x_stop) = (m * v0 / f_dry, m * v0 * v0 / (2.0 * f_dry));
     for engine in crate::common::ENGINES {
