@@ -311,7 +311,11 @@ pub fn prepare(
         qv[I] = 0.0;
     }
 
-    let solve = |m: &Matrix3<f64>, r: &Vector3<f64>| m.lu().solve(r).unwrap_or(*r);
+    // The closed-form 3×3 inverse (nalgebra's cofactor formula): the matrix is I − θh·A with
+    // one row possibly pinned, far from singular, and an LU with pivoting cost twice as much
+    // in this, the hottest actuator call (once or twice per actuator per substep).
+    let inverse = |m: &Matrix3<f64>| m.try_inverse().unwrap_or_else(Matrix3::identity);
+    let solve = |m: &Matrix3<f64>, r: &Vector3<f64>| inverse(m) * r;
     let mut friction_nm = 0.0;
     if friction.has_dry() {
         // Try sticking: ω1⁺ = 0, with the joint speed predicted unchanged.
@@ -332,9 +336,9 @@ pub fn prepare(
             r0[W] -= h * friction_nm / jd;
         }
     }
-    let lu = m.lu();
-    let p = lu.solve(&r0).unwrap_or(r0);
-    let q = lu.solve(&qv).unwrap_or(qv);
+    let inv = inverse(&m);
+    let p = inv * r0;
+    let q = inv * qv;
     // τ̄ = cx·[(1−θ)x + θx⁺] + cz·[(1−θ)ω2 + θω2⁺], with x⁺ = p + q·ω2⁺.
     let force = cx.dot(&(x * (1.0 - th) + p * th)) + cz * (1.0 - th) * z0;
     let damping = -(th * cx.dot(&q) + th * cz);

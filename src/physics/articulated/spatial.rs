@@ -212,19 +212,37 @@ impl Transform {
     /// coordinates (Featherstone eq. 2.66), by blocks.
     pub fn inertia_to_parent(&self, i: &Inertia) -> Inertia {
         // First rotate every block into A's axes, then shift the reference point from B's
-        // origin to A's by r (the translation xlt(r) of eq. 2.28 written out).
+        // origin to A's by r (the translation xlt(r) of eq. 2.28 written out). The products
+        // with [r]× are taken row by row as cross products (18 multiplications, not 27): this
+        // is the innermost call of the ABA's backward pass.
         let a = self.e.tr_mul(&(i.a * self.e));
         let b = self.e.tr_mul(&(i.b * self.e));
         let c = self.e.tr_mul(&(i.c * self.e));
-        let rx = skew(&self.r);
-        let b_rx = b * rx;
-        let rx_c = rx * c;
+        let b_rx = mul_skew(&b, &self.r);
+        // [r]×·c = −(c·[r]×)ᵀ for a symmetric c.
+        let rx_c = -mul_skew(&c, &self.r).transpose();
         Inertia {
-            a: a - b_rx - b_rx.transpose() - rx_c * rx,
+            a: a - b_rx - b_rx.transpose() - mul_skew(&rx_c, &self.r),
             b: b + rx_c,
             c,
         }
     }
+}
+
+/// `m·[r]×`: row i of the product is row i of m crossed with r.
+fn mul_skew(m: &Matrix3<f64>, r: &Vector3<f64>) -> Matrix3<f64> {
+    let row = |i: usize| {
+        let (x0, x1, x2) = (m[(i, 0)], m[(i, 1)], m[(i, 2)]);
+        [
+            x1 * r[2] - x2 * r[1],
+            x2 * r[0] - x0 * r[2],
+            x0 * r[1] - x1 * r[0],
+        ]
+    };
+    let (r0, r1, r2) = (row(0), row(1), row(2));
+    Matrix3::new(
+        r0[0], r0[1], r0[2], r1[0], r1[1], r1[2], r2[0], r2[1], r2[2],
+    )
 }
 
 /// A symmetric 6×6 spatial (or articulated-body) inertia by 3×3 blocks,
