@@ -183,3 +183,58 @@ q0_rad = -0.6
         assert!(er <= 1e-8, "{}: rapier {er:.3e} rad", scn.name);
     }
 }
+
+/// Dry friction through the run loop, on both engines: a slider (2 kg, gravity normal to its
+/// rail) launched at 0.9 m/s against 3 N of Coulomb friction (URDF `<dynamics friction>`)
+/// stops at t = m·v0/F = 0.6 s, x = m·v0²/(2F) = 0.27 m and stays. Before the stop the motion
+/// is quadratic in t, which the tableau integrates exactly; the stop falls inside a substep,
+/// where the friction impulse needed to hold the slider is below its bound F·h, so it
+/// stops dead there. The run's own error estimate must cover the error it makes (up to
+/// round-off, 1e-12 m: the order is not lost silently).
+#[test]
+fn dry_friction_in_the_run_loop_stops_where_coulomb_says_and_the_estimate_covers_the_error() {
+    let dir = crate::common::scratch("engines-friction");
+    crate::common::write(
+        &dir,
+        "slider.urdf",
+        r#"<robot name="slider">
+  <link name="base"/>
+  <link name="carriage"><inertial><mass value="2.0"/>
+    <inertia ixx="1e-3" ixy="0" ixz="0" iyy="1e-3" iyz="0" izz="1e-3"/></inertial></link>
+  <joint name="rail" type="prismatic"><parent link="base"/><child link="carriage"/>
+    <axis xyz="1 0 0"/><limit lower="-10" upper="10" effort="100" velocity="10"/>
+    <dynamics damping="0" friction="3.0"/></joint>
+</robot>"#,
+    );
+    let path = crate::common::write(
+        &dir,
+        "slider.toml",
+        "robot = \"slider.urdf\"\nduration_s = 1.0\n[joints.rail]\nqd0_rad_s = 0.9\n",
+    );
+    let scn = scenario::load(&path).unwrap();
+    assert_eq!(scn.joints[0].friction_nm, 3.0);
+    let x_stop = 2.0 * 0.9 * 0.9 / (2.0 * 3.0);
+    for engine in [EngineKind::Articulated, EngineKind::Rapier] {
+        let (log, outcome) = on(&scn, engine);
+        let last = log.samples.last().unwrap()[0];
+        let err = (last.theta2_rad - x_stop).abs();
+        let est = accumulated(&outcome);
+        println!(
+            "{}: x at 1 s {:.9} m (Coulomb {x_stop} m), error {err:.2e} m, speed {:.1e} m/s; estimate {est:.2e} m",
+            engine.name(),
+            last.theta2_rad,
+            last.omega2_rad_s
+        );
+        assert!(
+            last.omega2_rad_s.abs() < 1e-9,
+            "{}: it stays stopped",
+            engine.name()
+        );
+        assert!(
+            err <= est + 1e-12,
+            "{}: error {err:.3e} > estimate {est:.3e}",
+            engine.name()
+        );
+        assert!(err < 1e-3, "{}: {err}", engine.name());
+    }
+}
