@@ -1,9 +1,13 @@
-//! `svasim workprec`: work–precision of the stepping methods on a free arm — for each
-//! method and step, the largest joint-angle error over the run against an independent
-//! reference (recursive Newton–Euler + RK4 at a small step, [`crate::physics::reference`], sharing
-//! nothing with rapier), beside the wall time of the run. A benchmark: the figures depend
+//! `svasim workprec`: work–precision of the stepping methods on a free arm, or one driven by
+//! open-loop SVAs with a linear drive — for each method and step, the largest joint-angle
+//! error over the run against an independent reference (recursive Newton–Euler + RK4 at a
+//! small step, [`crate::physics::reference`], sharing nothing with either engine; the SVAs'
+//! rotor equations written out from eqs. 7 and 9 and integrated in the same RK4 stages),
+//! beside the wall time of the run. A benchmark: the figures depend
 //! on the machine and are printed and written, never asserted.
 
+use crate::actuator::ActuatorModel;
+use crate::control::ControllerSpec;
 use crate::format::plot::{Curve, Figure, Panel, Style};
 use crate::physics::reference::Dynamics;
 use crate::scenario::Scenario;
@@ -90,24 +94,87 @@ fn label(m: &Method) -> String {
     }
 }
 
-/// Refuses what the reference does not model: it is the rigid arm alone.
+/// Refuses what the reference does not model: the rigid arm with its viscous joint damping,
+/// and on any joint an SVA whose drive is linear (see [`SvaReference`]).
 fn check_free_arm(scn: &Scenario) -> Result<()> {
     if scn.patient.is_some() {
         bail!("{}: workprec needs a free arm; this scenario has a patient (the reference models the rigid arm only)", scn.source.display());
     }
+    if scn.controller.is_some() {
+        bail!(
+            "{}: workprec needs open-loop commands; this scenario has a robot [controller]",
+            scn.source.display()
+        );
+    }
     for j in &scn.joints {
-        if j.actuator.kind() != crate::actuator::ActuatorKind::None
+        let sva_ok = match &j.actuator {
+            ActuatorModel::None => true,
+            ActuatorModel::Sva(p) => SvaReference::new(p, j).is_some(),
+            _ => false,
+        };
+        if !sva_ok
             || j.friction_nm != 0.0
             || !matches!(j.backdrive, crate::scenario::Backdrive::None)
+            || !matches!(
+                j.controller,
+                ControllerSpec::Passive | ControllerSpec::OpenLoop { .. }
+            )
         {
             bail!(
-                "{}: joint '{}' has an actuator, dry friction or a back-drive; workprec needs a free arm (the reference models the rigid arm and its viscous joint damping only)",
+                "{}: joint '{}': workprec's reference models the rigid arm, its viscous joint damping and open-loop SVAs with a linear drive (no inductance, current limit, gearbox loss or dry drive friction); this joint has another actuator, dry friction, a back-drive or a controller",
                 scn.source.display(),
                 j.name
             );
         }
     }
     Ok(())
+}
+
+/// An SVA the reference integrates itself: the drive of eq. 7 with no inductance (the
+/// current algebraic), no current limit, no gearbox loss and no dry drive friction, so that
+/// the rotor obeys one linear ODE,
+/// `Jd·ω̇1 = (g·KT/R)·sat(Vin(t)) − (Beff + bv)·ω1 − B1·(ω1 − ω2)`, and the joint gets
+/// `τ = B1·(ω1 − ω2)` (eq. 9). Written from the thesis's equations, not from the actuator code
+/// the run loop uses.
+#[derive(Debug, Clone)]
+struct SvaReference {
+    jd_kgm2: f64,
+    gain_nm_per_v: f64,
+    damping_nms_per_rad: f64,
+    b1_nms_per_rad: f64,
+    supply_v: Option<f64>,
+    command: crate::signal::profile::Profile,
+    omega1_0_rad_s: f64,
+}
+
+impl SvaReference {
+    fn new(p: &crate::actuator::sva::SvaParams, j: &crate::scenario::JointSetup) -> Option<Self> {
+        let d = &p.drive;
+        let linear = d.inductance_h == 0.0
+            && d.current_limit_a.is_none()
+            && d.gearbox_efficiency == 1.0
+            && p.friction.coulomb_nm == 0.0
+            && p.friction.static_nm == 0.0;
+        linear.then(|| SvaReference {
+            jd_kgm2: d.jd_kgm2(),
+            gain_nm_per_v: d.torque_per_volt_nm_per_v(),
+            damping_nms_per_rad: d.beff_nms_per_rad() + p.friction.viscous_nms_per_rad,
+            b1_nms_per_rad: p.b1_nms_per_rad,
+            supply_v: d.supply_voltage_v,
+            command: j.command.clone(),
+            omega1_0_rad_s: j.omega1_0_rad_s,
+        })
+    }
+
+    /// (τ on the joint, ω̇1) at time `t_s`.
+    fn rates(&self, t_s: f64, omega1: f64, omega2: f64) -> (f64, f64) {
+        let v = self.command.value(t_s);
+        let v = self.supply_v.map_or(v, |s| v.clamp(-s, s));
+        let tau = self.b1_nms_per_rad * (omega1 - omega2);
+        let w1dot =
+            (self.gain_nm_per_v * v - self.damping_nms_per_rad * omega1 - tau) / self.jd_kgm2;
+        (tau, w1dot)
+    }
 }
 
 /// The reference joint angles of `scn`'s free arm at every multiple of `grid_s` up to its
@@ -124,13 +191,70 @@ fn reference_per(scn: &Scenario, grid_s: f64, per: usize) -> Vec<Vec<f64>> {
     let d = Dynamics::new(&scn.robot, scn.gravity_m_s2, &damping);
     let mut q: Vec<f64> = scn.joints.iter().map(|j| j.q0).collect();
     let mut v: Vec<f64> = scn.joints.iter().map(|j| j.qd0).collect();
-    let tau = vec![0.0; q.len()];
+    let svas: Vec<Option<SvaReference>> = scn
+        .joints
+        .iter()
+        .map(|j| match &j.actuator {
+            ActuatorModel::Sva(p) => SvaReference::new(p, j),
+            _ => None,
+        })
+        .collect();
     let n = (scn.duration_s / grid_s).round() as usize;
     let mut out = Vec::with_capacity(n + 1);
     out.push(q.clone());
-    for _ in 0..n {
-        for _ in 0..per {
-            d.rk4_step(&mut q, &mut v, &tau, h);
+    if svas.iter().all(Option::is_none) {
+        let tau = vec![0.0; q.len()];
+        for _ in 0..n {
+            for _ in 0..per {
+                d.rk4_step(&mut q, &mut v, &tau, h);
+            }
+            out.push(q.clone());
+        }
+        return out;
+    }
+    // With SVAs: classical RK4 on (q, q̇, ω1), the command sampled at each stage's time.
+    let mut w: Vec<f64> = svas
+        .iter()
+        .map(|s| s.as_ref().map_or(0.0, |s| s.omega1_0_rad_s))
+        .collect();
+    let rates = |t: f64, q: &[f64], v: &[f64], w: &[f64]| -> (Vec<f64>, Vec<f64>) {
+        let mut tau = vec![0.0; q.len()];
+        let mut wdot = vec![0.0; q.len()];
+        for (i, s) in svas.iter().enumerate() {
+            if let Some(s) = s {
+                (tau[i], wdot[i]) = s.rates(t, w[i], v[i]);
+            }
+        }
+        (d.forward(q, v, &tau).iter().copied().collect(), wdot)
+    };
+    let axpy = |x: &[f64], y: &[f64], a: f64| -> Vec<f64> {
+        x.iter().zip(y).map(|(x, y)| x + a * y).collect()
+    };
+    let mut t = 0.0;
+    for k in 0..n {
+        for s in 0..per {
+            let (a1, b1) = rates(t, &q, &v, &w);
+            let (q2, v2, w2) = (
+                axpy(&q, &v, h / 2.0),
+                axpy(&v, &a1, h / 2.0),
+                axpy(&w, &b1, h / 2.0),
+            );
+            let (a2, b2) = rates(t + h / 2.0, &q2, &v2, &w2);
+            let (q3, v3, w3) = (
+                axpy(&q, &v2, h / 2.0),
+                axpy(&v, &a2, h / 2.0),
+                axpy(&w, &b2, h / 2.0),
+            );
+            let (a3, b3) = rates(t + h / 2.0, &q3, &v3, &w3);
+            let (q4, v4, w4) = (axpy(&q, &v3, h), axpy(&v, &a3, h), axpy(&w, &b3, h));
+            let (a4, b4) = rates(t + h, &q4, &v4, &w4);
+            for i in 0..q.len() {
+                q[i] += h / 6.0 * (v[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]);
+                v[i] += h / 6.0 * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i]);
+                w[i] += h / 6.0 * (b1[i] + 2.0 * b2[i] + 2.0 * b3[i] + b4[i]);
+            }
+            // Times from the step count, not by accumulation.
+            t = (k * per + s + 1) as f64 * h;
         }
         out.push(q.clone());
     }

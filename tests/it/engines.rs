@@ -129,7 +129,8 @@ fn error_vs_reference(scn: &Scenario, engine: EngineKind, reference: &[Vec<f64>]
 }
 
 /// Issue 12's must-show: the release scenarios at dt = 1 ms on the default method stay
-/// within 1e-8 rad of the reference over 2 s, and so does an arm with a 15 g finger
+/// within 1e-8 rad of the reference over 2 s, and so do the SVA-driven chain and the bench
+/// rig (their rotors in the reference's RK4 stages), and an arm with a 15 g finger
 /// (inertia diag(2.4e-6, 2.4e-6, 7.5e-7) kg·m², off the joint axes, principal axes turned),
 /// on both engines: the small link's inertia is oriented right in both (rapier's own
 /// eigensolver put it about the wrong axes: 1.6e-4 rad).
@@ -161,12 +162,15 @@ q0_rad = -0.6
         at("scenarios/two_link_release.toml"),
         at("scenarios/chain7_release.toml"),
         finger,
+        // Driven by SVAs: the reference integrates their rotors from eqs. 7 and 9 itself.
+        at("scenarios/chain7_sva.toml"),
+        at("scenarios/thesis_step.toml"),
     ] {
         let scn = scenario::load(&path).unwrap();
         assert_eq!(scn.engine, EngineKind::Articulated, "the default engine");
         assert_eq!(scn.stepping.method, default, "the default method");
         assert_eq!(scn.dt_s, 1e-3);
-        assert_eq!(scn.duration_s, 2.0);
+        assert!(scn.duration_s >= 1.0);
         let reference = svasim::analysis::workprec::reference(&scn, scn.dt_s, 1e-5);
         let swing = reference
             .iter()
@@ -175,8 +179,8 @@ q0_rad = -0.6
         let (ea, est_a) = error_vs_reference(&scn, EngineKind::Articulated, &reference);
         let (er, est_r) = error_vs_reference(&scn, EngineKind::Rapier, &reference);
         println!(
-            "{}: max |q − q_ref| over 2 s at 1 ms: articulated {ea:.2e} rad (estimate {est_a:.1e}), rapier {er:.2e} rad (estimate {est_r:.1e}); swing {swing:.2} rad",
-            scn.name
+            "{}: max |q − q_ref| over {} s at 1 ms: articulated {ea:.2e} rad (estimate {est_a:.1e}), rapier {er:.2e} rad (estimate {est_r:.1e}); swing {swing:.2} rad",
+            scn.name, scn.duration_s
         );
         assert!(swing > 0.3, "{}: the arm must move", scn.name);
         assert!(ea <= 1e-8, "{}: articulated {ea:.3e} rad", scn.name);
@@ -237,4 +241,36 @@ fn dry_friction_in_the_run_loop_stops_where_coulomb_says_and_the_estimate_covers
         );
         assert!(err < 1e-3, "{}: {err}", engine.name());
     }
+}
+
+/// `workprec` takes the arms its reference models and refuses the rest in one line naming
+/// the file (and the joint): a patient, or a drive with an inductance.
+#[test]
+fn workprec_refuses_what_its_reference_does_not_model() {
+    let (ok, _, err) = crate::common::svasim(&[
+        "workprec",
+        "--quiet",
+        &at("scenarios/exo4_hold.toml").display().to_string(),
+    ]);
+    assert!(
+        !ok && err.contains("exo4_hold.toml") && err.contains("patient"),
+        "{err}"
+    );
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    let dir = crate::common::scratch("workprec-refuses");
+    let inductive = crate::common::scenario_copy(
+        &dir,
+        "scenarios/thesis_step.toml",
+        &[(
+            "resistance_ohm = 120.0",
+            "resistance_ohm = 120.0\ninductance_h = 1e-3",
+        )],
+    );
+    let (ok, _, err) =
+        crate::common::svasim(&["workprec", "--quiet", &inductive.display().to_string()]);
+    assert!(
+        !ok && err.contains("output_shaft") && err.contains("inductance"),
+        "{err}"
+    );
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
 }
