@@ -37,6 +37,9 @@ pub struct Args {
     /// Time recording off only (skip the three recording cases).
     #[arg(long)]
     pub off_only: bool,
+    /// Also write the cases as JSON here (`BenchReportJson`, docs/schema.md).
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
 }
 
 /// Runs the command: times every case, prints the table.
@@ -63,6 +66,10 @@ pub fn exec(args: &Args, progress: super::progress::Progress) -> Result<std::pro
     )?;
     drop(bar);
     print!("{}", report.table());
+    if let Some(path) = &args.json {
+        crate::format::record::write_json(path, &report.json(args.repeat.max(1)))?;
+        println!("wrote {}", path.display());
+    }
     Ok(std::process::ExitCode::SUCCESS)
 }
 
@@ -126,6 +133,21 @@ pub struct BenchCase {
     /// Mean CPU time per run of the simulating thread alone, s: the critical path when
     /// rerun's threads have a core of their own.
     pub main_cpu_s: Option<f64>,
+    /// Median CPU time per run of the simulating thread, s (`CLOCK_THREAD_CPUTIME_ID`, ns
+    /// resolution), where the platform tells.
+    pub thread_cpu_s: Option<f64>,
+}
+
+/// CPU time the calling thread has run, ns, from `clock_gettime(CLOCK_THREAD_CPUTIME_ID)`:
+/// fine enough to time one short run, where `/proc`'s clock ticks (10 ms) are not.
+fn thread_cpu_ns() -> Option<u64> {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec; the call only writes it.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    (rc == 0).then(|| ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64)
 }
 
 /// CPU time (user + system) of the process and of the calling thread, s, from Linux's
@@ -227,9 +249,11 @@ pub fn run(
             };
             let files = RunFiles::new(&dir, "bench", true, csv);
             let mut times = Vec::with_capacity(repeat);
+            let mut thread_cpu = Vec::with_capacity(repeat);
             let mut samples = 1;
             let cpu0 = cpu_times();
             for _ in 0..repeat {
+                let c0 = thread_cpu_ns();
                 let t0 = Instant::now();
                 if recording == Recording::Off {
                     std::hint::black_box(runner::run(&scn, Logging::FinalOnly)?);
@@ -246,6 +270,9 @@ pub fn run(
                     samples = w.samples;
                 }
                 times.push(t0.elapsed().as_secs_f64());
+                if let (Some(a), Some(b)) = (c0, thread_cpu_ns()) {
+                    thread_cpu.push(b.saturating_sub(a) as f64 * 1e-9);
+                }
                 on_done(cases.len() * repeat + times.len(), total);
             }
             let cpu = cpu_times()
@@ -267,6 +294,7 @@ pub fn run(
                 off_s,
                 cpu_s: cpu.map(|c| c.0),
                 main_cpu_s: cpu.map(|c| c.1),
+                thread_cpu_s: (thread_cpu.len() == repeat).then(|| median(thread_cpu)),
             });
         }
     }
@@ -278,6 +306,33 @@ pub fn run(
 }
 
 impl BenchReport {
+    /// The report as `--json` writes it.
+    pub fn json(&self, repeat: usize) -> crate::report::schema::BenchReportJson {
+        use crate::report::schema::{BenchCaseJson, BenchReportJson, SCHEMA_VERSION};
+        BenchReportJson {
+            schema_version: SCHEMA_VERSION,
+            repeat,
+            cases: self
+                .cases
+                .iter()
+                .map(|c| BenchCaseJson {
+                    scenario: c.scenario.clone(),
+                    engine: c.engine.name().into(),
+                    joints: c.joints,
+                    recording: c.recording.label().into(),
+                    steps: c.steps,
+                    samples: c.samples,
+                    duration_s: c.duration_s,
+                    median_s: c.median_s,
+                    us_per_step: 1e6 / c.steps_per_s(),
+                    real_time_factor: c.real_time_factor(),
+                    thread_cpu_s: c.thread_cpu_s.unwrap_or(f64::NAN),
+                    off_median_s: c.off_s,
+                })
+                .collect(),
+        }
+    }
+
     /// The printed table.
     pub fn table(&self) -> String {
         let mut s = format!(

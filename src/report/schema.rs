@@ -1325,3 +1325,50 @@ pub struct ImpedanceReport {
     /// Always true: a measurement is written whole or not at all.
     pub complete: bool,
 }
+
+/// `svasim bench --json FILE`: the timed cases, one object each.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BenchReportJson {
+    /// [`SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// Repetitions per case (the medians are over them).
+    pub repeat: usize,
+    /// The cases, in the order timed.
+    pub cases: Vec<BenchCaseJson>,
+}
+
+/// One scenario on one engine in one recording mode.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BenchCaseJson {
+    /// The scenario's name.
+    pub scenario: String,
+    /// The multibody engine: `articulated` or `rapier`.
+    pub engine: String,
+    /// Moving joints of the robot.
+    pub joints: usize,
+    /// `off`, `rrd full`, `rrd 100 Hz` or `rrd+csv full`.
+    pub recording: String,
+    /// Control periods per run.
+    pub steps: usize,
+    /// Rows logged per run.
+    pub samples: usize,
+    /// Simulated time per run, s.
+    pub duration_s: f64,
+    /// Median wall time per run, s.
+    pub median_s: f64,
+    /// Median wall time per step, µs.
+    pub us_per_step: f64,
+    /// Simulated time over the median wall time.
+    pub real_time_factor: f64,
+    /// Median CPU time of the simulating thread per run, s (`CLOCK_THREAD_CPUTIME_ID`, ns
+    /// resolution; null where the platform does not tell): what the run cost the core it ran on, whatever else
+    /// the machine was doing.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub thread_cpu_s: f64,
+    /// Median wall time of the same scenario and engine with recording off, s (null when
+    /// off was not timed).
+    #[serde(deserialize_with = "nan_if_null")]
+    pub off_median_s: f64,
+}

@@ -274,3 +274,37 @@ fn workprec_refuses_what_its_reference_does_not_model() {
     );
     assert_eq!(err.trim().lines().count(), 1, "{err}");
 }
+
+/// `svasim bench --json`: every case of every engine, typed, with the thread's CPU time.
+#[test]
+fn bench_writes_its_cases_as_typed_json() {
+    let dir = crate::common::scratch("bench-json");
+    let out = dir.join("bench.json");
+    let (ok, stdout, err) = crate::common::svasim(&[
+        "bench",
+        "--quiet",
+        "--off-only",
+        "--repeat",
+        "2",
+        "--duration-s",
+        "0.05",
+        "--json",
+        &out.display().to_string(),
+        &at("scenarios/thesis_step.toml").display().to_string(),
+    ]);
+    assert!(ok, "{stdout}{err}");
+    let r: svasim::report::schema::BenchReportJson = crate::common::read_typed(&out);
+    assert_eq!(r.repeat, 2);
+    assert_eq!(r.cases.len(), 2, "one case per engine");
+    for (c, engine) in r.cases.iter().zip(["articulated", "rapier"]) {
+        assert_eq!((c.engine.as_str(), c.recording.as_str()), (engine, "off"));
+        assert_eq!(c.steps, 50);
+        assert!((c.us_per_step - 1e6 * c.median_s / 50.0).abs() < 1e-6 * c.us_per_step);
+        assert!((c.real_time_factor - 0.05 / c.median_s).abs() < 1e-9 * c.real_time_factor);
+        // The thread ran the whole time it was timed, and no longer than the wall time.
+        assert!(
+            c.thread_cpu_s > 0.0 && c.thread_cpu_s <= 1.5 * c.median_s,
+            "{c:?}"
+        );
+    }
+}
