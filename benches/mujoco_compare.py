@@ -159,7 +159,7 @@ svasim's rows: per engine and step, the error is ``svasim run VARIANT --engine E
 max(dt, 1 ms)); the wall time is the median of ``svasim bench VARIANTS --engines
 articulated,rapier --off-only --repeat N`` (whole ``runner::run`` calls, the engine's
 set-up included, the scenario parsed once; set-up plus one step is printed, under
-0.5 ms), read from its µs/step column. MuJoCo's wall time defaults to the median
+0.5 ms), read from its ``--json`` report. MuJoCo's wall time defaults to the median
 of whole runs in this mode too (``--stat``). Both sides are timed in ``--rounds``
 (3) alternating rounds — all MuJoCo points, then one ``svasim bench`` — and each
 point keeps its least median: on a shared machine some rounds are disturbed,
@@ -1381,23 +1381,21 @@ def trajectory_error(t, theta, names, t_ref, q_ref, spacing, grid):
 
 
 def svasim_bench(args, paths, engines, duration=None):
-    """`svasim bench PATHS --engines E --off-only`: {(run name, engine): (median s, steps)}, the
-    median from its µs/step column (3 significant digits; `median s` has 4 decimals only)."""
-    cmd = ["bench", *paths, "--engines", ",".join(engines), "--off-only", "--repeat", str(args.svasim_repeat)]
-    if duration is not None:
-        cmd += ["--duration-s", repr(duration)]
-    out = svasim_cmd(args, cmd).stdout.splitlines()
-    head = next((i for i, line in enumerate(out) if line.split()[:2] == ["scenario", "engine"]), None)
-    if head is None or "median s" not in out[head]:
-        sys.exit("cannot read `svasim bench`'s table (no 'scenario engine … median s' header)")
-    found = {}
-    for line in out[head + 1:]:
-        tok = line.split()
-        if len(tok) < 8 or tok[3] != "off":
-            break
-        steps = int(tok[4])
-        found[(tok[0], tok[1])] = (float(tok[7]) * 1e-6 * steps, steps)
-    return found
+    """`svasim bench PATHS --engines E --off-only --json F`: {(run name, engine): (median s,
+    steps)}, read from its typed JSON (`BenchReportJson`, docs/schema.md)."""
+    with tempfile.TemporaryDirectory(prefix="svasim-bench-") as tmp:
+        out = os.path.join(tmp, "bench.json")
+        cmd = ["bench", *paths, "--engines", ",".join(engines), "--off-only",
+               "--repeat", str(args.svasim_repeat), "--json", out]
+        if duration is not None:
+            cmd += ["--duration-s", repr(duration)]
+        svasim_cmd(args, cmd)
+        with open(out) as f:
+            report = json.load(f)
+    if report.get("schema_version") != 1:
+        sys.exit(f"`svasim bench --json`: schema_version {report.get('schema_version')!r}, this script reads 1")
+    return {(c["scenario"], c["engine"]): (c["median_s"], c["steps"])
+            for c in report["cases"] if c["recording"] == "off"}
 
 
 def svasim_variants(args, scn, tmp, spacing):
