@@ -2,8 +2,8 @@
 //!
 //! A simulator for rehabilitation arms whose joints are driven by series viscous actuators
 //! (SVA): a geared DC motor whose output drives the joint through a viscous rotary damper
-//! (Wiltsie, MIT 2010). A URDF arm is loaded into a rapier3d-f64 reduced-coordinate
-//! multibody; each actuated joint gets an actuator model that follows the thesis's state
+//! (Wiltsie, MIT 2010). A URDF arm is loaded into svasim's O(n) articulated-body engine (or,
+//! by choice, a rapier3d-f64 reduced-coordinate multibody); each actuated joint gets an actuator model that follows the thesis's state
 //! equations; declarative TOML scenarios say what to run; runs are written as rerun
 //! recordings, CSV and JSON summaries.
 //!

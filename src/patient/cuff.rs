@@ -15,7 +15,7 @@
 //!
 //! Integration: the spring–damper is explicit (evaluated once per substep from the poses
 //! after the last substep; the relative velocity is the backward difference of the
-//! stretch over that substep, exactly the velocity rapier's symplectic Euler used to move
+//! stretch over that substep, exactly the velocity the engine's symplectic Euler used to move
 //! the poses). Stable while ω·h < 2 with ω = √(k/m_eff): for the shipped scenarios
 //! (forearm cuff 40 N/mm on a ≈ 1 kg effective mass, ω ≈ 200 rad/s) h = 1 ms gives
 //! ω·h ≈ 0.2; see docs/models/patient-and-safety.md for the measured limits.

@@ -4,7 +4,7 @@
 /// The integration method of a run (see [`crate::sim::stepping`] for orders and stability).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Method {
-    /// The base substep: rapier's symplectic Euler with the θ-method actuators. Order 1.
+    /// The base substep: the engine's symplectic Euler with the θ-method actuators. Order 1.
     Euler,
     /// Extrapolation of the base over 1, 2, …, `order` substeps. Order `order`.
     Extrapolated {

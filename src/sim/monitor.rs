@@ -49,7 +49,8 @@ pub struct Event {
 }
 
 /// Margin inside a position limit that still counts as "at the end stop", rad or m:
-/// rapier's limit constraint is soft, so the joint rests a hair beyond the bound.
+/// a stop's constraint may leave the joint resting a hair beyond the bound (rapier's is
+/// soft; the articulated engine's projects it back within round-off).
 const END_STOP_MARGIN: f64 = 1e-3;
 
 /// One quantity of one joint compared with a bound.

@@ -1,9 +1,10 @@
 //! How one step is integrated, and what the run learns about its own accuracy.
 //!
-//! The base method is svasim's coupled substep ([`SimState::substep_with`]): rapier's
-//! symplectic Euler on the multibodies (v += h·M̃⁻¹f, then q += h·v⁺), the actuators'
-//! θ-method folded into rapier's implicit joint damping, the explicit cuffs and the
-//! patient's behaviours. It is first order in h for the arm, however accurate the actuator
+//! The base method is svasim's coupled substep ([`SimState::substep_with`]): the engine's
+//! symplectic Euler on the multibodies (v += h·M̃⁻¹f, then q += h·v⁺; the same on the
+//! articulated and the rapier engine, see [`crate::physics`]), the actuators' θ-method
+//! folded into the engine's implicit joint damping, the explicit cuffs and the patient's
+//! behaviours. It is first order in h for the arm, however accurate the actuator
 //! part is on its own.
 //!
 //! Three methods are offered (`[integration] method` in a scenario):
@@ -34,9 +35,10 @@
 //! lines between substeps) are taken from the finest run; at a stick–slip transition the
 //! expansion breaks down and the order drops locally, which the error estimate shows.
 //!
-//! **End stops (event location).** A joint that reaches its URDF limit stops dead: rapier's
-//! limit is a rigid, inelastic constraint. The impact is a jump in the joint speed, so no
-//! step that contains it has an error expansion — and rapier on its own resolves it late
+//! **End stops (event location).** A joint that reaches its URDF limit stops dead: both
+//! engines' stops are rigid, inelastic constraints. The impact is a jump in the joint speed,
+//! so no step that contains it has an error expansion — and a stop that acts from the
+//! substep after the crossing (rapier's limit on its own) resolves it late
 //! (the constraint acts only once a substep starts past the limit: an overshoot of up to
 //! v·h, driven back within one substep), so an explicit cuff on the stopped link sees a
 //! stretch and a stretch rate that depend on the step. Each method therefore locates the
