@@ -1,7 +1,7 @@
 <?xml version="1.0"?>
 <!--
   A 4-DOF upper-limb exoskeleton for the right arm (the ARMin III / ArmeoPower class,
-  sheet §3: three actuated shoulder DOF + elbow flexion), under gravity. World frame: x
+  Nef, Guidali & Riener 2009: three actuated shoulder DOF + elbow flexion), under gravity. World frame: x
   forward, y left, z up; the shoulder joint centre at the origin; at q = 0 the arm hangs
   straight down (-z). Joint chain and axes (each joint frame = its child link frame):
     shoulder_abduction  about -x (positive lifts the right arm sideways, towards -y)

@@ -1,7 +1,7 @@
 <?xml version="1.0"?>
 <!--
   A planar 2-DOF shoulder-elbow rehabilitation exoskeleton moving in the horizontal plane
-  (the KINARM-exoskeleton / MIT-MANUS class of planar arm trainers, sheet §3): shoulder
+  (the KINARM-exoskeleton / MIT-MANUS class of planar arm trainers): shoulder
   horizontal flexion and elbow flexion, both about the vertical world axis +z; gravity
   (-z) acts along the joint axes and does no work. The links run along +x at q = 0 and are
   set to the de Leva segment lengths of a 1.75 m male (upper arm 0.2832 m, forearm

@@ -11,11 +11,11 @@ pub const TORQUE_CONSTANT_NM_PER_A: f64 = 0.049;
 /// Terminal resistance R as printed in Table 1, Ω. The reference sheet explains why 120 Ω
 /// (not 12 Ω) fits the A-max 22 family at this KT; it stays a parameter.
 pub const RESISTANCE_OHM: f64 = 120.0;
-/// Rotor inertia Jm, kg·m²: not in the thesis; A-max 22 class datasheets give 4.1–4.4 g·cm²
-/// (domain-numbers.md §1.1).
+/// Rotor inertia Jm, kg·m²: not in the thesis; maxon A-max 22 datasheets give 4.1–4.4 g·cm²
+/// (4.36 g·cm² for #110121).
 pub const ROTOR_INERTIA_KGM2: f64 = 4.3e-7;
 /// Gearbox inertia Jg at its output, kg·m²: not in the thesis; about 0.3 g·cm² at the motor
-/// shaft (domain-numbers.md §1.2) times g² ≈ 1.24e-4.
+/// shaft (small maxon spur gearheads list 0.1–0.8 g·cm²) times g² ≈ 1.24e-4.
 pub const GEARBOX_INERTIA_KGM2: f64 = 1.24e-4;
 /// Load inertia Jl of the bench shaft, kg·m²: not in the thesis; a light shaft and coupling.
 pub const LOAD_INERTIA_KGM2: f64 = 1.0e-4;

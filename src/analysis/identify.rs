@@ -129,7 +129,7 @@ pub struct Identification {
     pub samples: Vec<(f64, f64)>,
 }
 
-/// dx/dt over the `window` following samples, (x[k+w] − x[k])/(t[k+w] − t[k]) (the window
+/// dx/dt over the `window` following samples, `(x[k+w] − x[k])/(t[k+w] − t[k])` (the window
 /// shrinks at the end; the last sample repeats the one before).
 ///
 /// Over the same 20 samples as the torque's median filter, so that speed and torque

@@ -1,6 +1,6 @@
 //! Safety metrics and the verdict of a run with a patient.
 //!
-//! Per cuff (ISO/TS 15066:2016 Annex A, sheet §4.1): peak and RMS force, peak pressure
+//! Per cuff (ISO/TS 15066:2016 Annex A): peak and RMS force, peak pressure
 //! |F|/A over the stated contact area, the energy transferred into the patient (∫(F·v_p)⁺dt,
 //! the positive work of the cuff force on the patient segment over the run) and the peak
 //! contact energy |F|²/(2k) (the energy stored in the soft tissue of stiffness k, Annex A's

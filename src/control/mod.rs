@@ -6,7 +6,7 @@
 //! - **damper-torque feedback** ([`TorqueLoop`]): τ̂ = B1·(ω̂1 − ω̂2) from the two encoders
 //!   (thesis section 5, proposed future work), and a PI loop with anti-windup on the torque
 //!   error, plus a model feedforward;
-//! - **joint impedance** ([`ImpedanceLaw`]): τ_ref = K·(θ_ref − θ2) − D·ω̂2 on top of the
+//! - **joint impedance** ([`ImpedanceParams`]): τ_ref = K·(θ_ref − θ2) − D·ω̂2 on top of the
 //!   torque loop.
 //!
 //! Time is the drive's sample clock (`Measurement::t_s`) from the first sample on, so a

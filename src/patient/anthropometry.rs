@@ -6,8 +6,8 @@
 //! I = m·(r·L)² with r the radius of gyration (fraction of L) about each principal axis.
 //!
 //! Segment lengths: de Leva's mean lengths (male: upper arm 281.7 mm, forearm 268.9 mm, hand
-//! to the 3rd metacarpale 86.2 mm; female 275.1 / 264.3 / 78.0 mm [R]) scaled by
-//! height / de Leva's mean stature (1.741 m male, 1.735 m female [R]); a scenario may give
+//! to the 3rd metacarpale 86.2 mm; female 275.1 / 264.3 / 78.0 mm; de Leva, *J. Biomech.* 29(9):1223–1230, 1996) scaled by
+//! height / de Leva's mean stature (1.741 m male, 1.735 m female); a scenario may give
 //! the lengths instead.
 //!
 //! Plausibility ([`BODY_MASS_RANGE_KG`], [`HEIGHT_RANGE_M`], [`segment_length_range_m`]):

@@ -4,7 +4,7 @@
 
 use super::PatientModel;
 
-/// A minimum-jerk reach in joint space (Flash & Hogan 1985; sheet §5.5):
+/// A minimum-jerk reach in joint space (Flash & Hogan, *J. Neurosci.* 5(7):1688–1703, 1985):
 /// q_d(t) = q_a + (q_b − q_a)·(10τ³ − 15τ⁴ + 6τ⁵), τ = (t − t0)/T clamped to [0, 1],
 /// tracked by the patient's own joint torques
 /// τ = sat_S( τ_ff + Kp·(q_d(t) − q(t − d)) + Kd·(q̇_d(t) − q̇(t − d)) ),
@@ -49,14 +49,14 @@ impl Reach {
     }
 }
 
-/// The stretch-reflex threshold (λ) model of spasticity (Feldman; Levin & Feldman 2003;
-/// sheet §5.4) on one joint's flexors. With θ the flexion angle (0 = straight), the flexors
+/// The stretch-reflex threshold (λ) model of spasticity (Feldman; Levin & Feldman 2003) on
+/// one joint's flexors. With θ the flexion angle (0 = straight), the flexors
 /// lengthen as θ falls, and the reflex is recruited when θ(t − d) drops below the dynamic
 /// threshold λ = γ + μ·v, v = −θ̇(t − d) the stretch speed:
 /// τ = k·(λ − θ(t − d))⁺ + b·v⁺ while recruited, 0 otherwise (flexion positive).
 /// Defaults: γ = 73.37° − 5.70°·MAS (read as a flexion angle: check the sign convention
 /// against Levin & Feldman before relying on it), μ = 0.25 s, k and b the McCrea 2003
-/// values at that MAS, d = 30 ms (short-latency stretch reflex 20–30 ms [R]).
+/// values at that MAS, d = 30 ms (the short-latency stretch reflex, 20–30 ms).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Spasticity {
     /// Patient joint index.

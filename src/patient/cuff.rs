@@ -9,7 +9,7 @@
 //! (x_r − x_p)×F: second order in the cuff's stretch.
 //!
 //! Default stiffness: the ISO/TS 15066 Table A.3 body-model constants of the region (upper
-//! arm 30 N/mm, lower arm 40 N/mm, hand 75 N/mm; sheet §4.1 [V]). Default damping
+//! arm 30 N/mm, lower arm 40 N/mm, hand 75 N/mm). Default damping
 //! c = 2·ζ·√(k·m_H), ζ = 0.3, m_H the Table A.3 effective mass (3, 2, 0.6 kg). Default
 //! rotational stiffness k_θ = k·w²/4 for a strap of width w = 0.08 m, c_θ = c·w²/4.
 //!

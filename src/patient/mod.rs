@@ -35,14 +35,15 @@ use std::f64::consts::PI;
 /// Degrees per radian, for the per-degree constants of the sources.
 const DEG_PER_RAD: f64 = 180.0 / PI;
 
-/// Passive elbow-flexor stiffness from the Modified Ashworth Score, McCrea, Eng & Hodgson
-/// 2003 (via the numbers sheet §5.3 [V]): K = (2.22e-4·MAS + 1.62e-4) N·m/deg per kg of body
+/// Passive elbow-flexor stiffness from the Modified Ashworth Score (McCrea, Eng & Hodgson,
+/// "Linear spring-damper model of the hypertonic elbow flexors in chronic hemiparetic
+/// stroke", *Clin. Neurophysiol.* 2003): K = (2.22e-4·MAS + 1.62e-4) N·m/deg per kg of body
 /// mass. Returns N·m/rad.
 pub fn mccrea_stiffness_nm_per_rad(mas: f64, body_mass_kg: f64) -> f64 {
     (2.22e-4 * mas + 1.62e-4) * DEG_PER_RAD * body_mass_kg
 }
 
-/// Passive elbow-flexor damping from the MAS (McCrea 2003, §5.3 [V]):
+/// Passive elbow-flexor damping from the MAS (McCrea, Eng & Hodgson 2003):
 /// B = (7.12e-5·MAS + 2.47e-5) N·m·s/deg per kg. Returns N·m·s/rad.
 pub fn mccrea_damping_nms_per_rad(mas: f64, body_mass_kg: f64) -> f64 {
     (7.12e-5 * mas + 2.47e-5) * DEG_PER_RAD * body_mass_kg
@@ -399,9 +400,9 @@ fn planar_parts(segments: &[SegmentParams; 3], shoulder_m: [f64; 3]) -> (Vec<Lin
     )
 }
 
-/// The default passive joints: McCrea 2003 stiffness and damping at the given MAS (the
-/// sheet gives elbow values only; the shoulder DoFs use the same MAS-0 law, within the
-/// 0.5–2 N·m/rad healthy relaxed range [R]); ROM planar shoulder −30…120°, elbow 0…150°;
+/// The default passive joints: McCrea 2003 stiffness and damping at the given MAS (McCrea
+/// gives elbow values only; the shoulder DoFs use the same MAS-0 law, within the
+/// 0.5–2 N·m/rad healthy relaxed range reported in the literature); ROM planar shoulder −30…120°, elbow 0…150°;
 /// spatial shoulder flexion −30…100°, abduction −70…120°, rotation −49…90° (the public
 /// stroke-arm model of §3, which gives the elbow 0…170°);
 /// end stops 50 N·m/rad and 1 N·m·s/rad (≈ 10–70 × the passive stiffness, so excursions

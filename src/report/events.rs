@@ -4,7 +4,7 @@ use crate::analysis::metrics::SafetyReport;
 use crate::analysis::outcome::RunOutcome;
 
 /// The safety violations of a run as recording events under `<prefix>/safety/violations`:
-/// "VERDICT FAIL: <what> = <value> > limit <limit>" at each violation's time (the first
+/// `VERDICT FAIL: <what> = <value> > limit <limit>` at each violation's time (the first
 /// occurrence of each check), or one "VERDICT PASS" at the end.
 pub fn safety_events(
     report: &crate::analysis::metrics::SafetyReport,

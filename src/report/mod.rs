@@ -1,6 +1,6 @@
 //! Turning a run into files and pictures: the recording (geometry, poses, time series,
 //! events and the viewer layout), the CSV and the summary. The edge between the pure
-//! simulation and the file system: [`RunWriter`] is the runner's [`Sink`] for `svasim run`.
+//! simulation and the file system: [`RunWriter`] is the runner's [`Sink`](crate::sim::sink::Sink) for `svasim run`.
 
 pub mod blueprint;
 pub mod columns;

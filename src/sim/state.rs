@@ -40,7 +40,7 @@ pub enum RunError {
     Sink(SinkError),
 }
 
-/// What a [`Sink`] fails with: its own error, boxed so the runner never sees file types.
+/// What a [`Sink`](crate::sim::sink::Sink) fails with: its own error, boxed so the runner never sees file types.
 pub type SinkError = Box<dyn std::error::Error + Send + Sync>;
 
 /// The mutable state of the patient in a run.
@@ -270,7 +270,7 @@ impl SimState {
         Some((cuffs, joints, hand))
     }
 
-    /// [`Sim::patient_sample`] into reused buffers: fills `cuffs` and `joints` and returns
+    /// [`SimState::patient_sample`] into reused buffers: fills `cuffs` and `joints` and returns
     /// the hand position, or `None` (buffers cleared) without a patient.
     pub fn patient_sample_into(
         &self,
@@ -455,7 +455,7 @@ impl SimState {
         nq
     }
 
-    /// Sets every continuous state from `x` (laid out as by [`Sim::gather`]); the discrete
+    /// Sets every continuous state from `x` (laid out as by [`SimState::gather`]); the discrete
     /// ones stay as they are.
     pub fn scatter(&mut self, x: &[f64]) {
         let nq = (0..self.physics.n_arms())

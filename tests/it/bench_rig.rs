@@ -206,7 +206,7 @@ fn exact_with_inductance(p: &SvaParams, l: &BenchLoad, vin: f64, t: f64) -> nalg
 
 #[test]
 fn terminal_inductance_matches_the_exact_three_state_response() {
-    // L = 7.3 mH: the A-max 22 winding at KT = 0.049 (domain-numbers.md §1.1), L/R = 61 µs.
+    // L = 7.3 mH: the maxon A-max 22 winding at KT = 0.049 (its datasheets' L scaled by KT²), L/R = 61 µs.
     // Until h resolves L/R the current's first transient is only roughly followed (the
     // θ-method stays stable, and the mechanical states filter it); at 10 µs it is resolved.
     for (dt, tol) in [(1e-3, 1e-2), (1e-4, 1e-3), (1e-5, 1e-5)] {

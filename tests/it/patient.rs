@@ -43,7 +43,7 @@ fn de_leva_segments_of_a_75_kg_male_match_the_table() {
     }
     // Lengths: de Leva's means scaled by height / mean stature 1.741 m.
     assert!((s[0].length_m - 0.2817 * 1.75 / 1.741).abs() < 1e-12);
-    // With de Leva's mean lengths, the numbers sheet's worked example (§5.1), digit by
+    // With de Leva's mean lengths, de Leva's (1996, Table 4) worked example, digit by
     // digit: mass (2 decimals), CoM (3), inertias (4).
     let m = segments(75.0, 1.741, Sex::Male, Some([0.2817, 0.2689, 0.0862]));
     let expect = [
@@ -631,7 +631,7 @@ fn behaviour_torques_follow_their_equations() {
         -p.stiffness_nm_per_rad * (beyond - p.rest_rad) - p.stop_stiffness_nm_per_rad * 0.02;
     assert!((f_out - expect).abs() < 1e-12);
     assert_eq!(d_out, p.damping_nms_per_rad + p.stop_damping_nms_per_rad);
-    // McCrea at MAS 2 for 75 kg: K 2.60 N·m/rad, B 0.72 N·m·s/rad (sheet §5.3).
+    // McCrea at MAS 2 for 75 kg: K 2.60 N·m/rad, B 0.72 N·m·s/rad (McCrea, Eng & Hodgson 2003).
     assert!(prints_as(p.stiffness_nm_per_rad, 2.60, 2));
     assert!(prints_as(p.damping_nms_per_rad, 0.72, 2));
 }

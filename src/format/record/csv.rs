@@ -38,7 +38,7 @@ const TIME_COLUMN: &str = "t_s";
 /// Bytes the writer gathers before each write to its file.
 const BUFFER: usize = 1 << 16;
 
-/// The one float format of every CSV svasim writes (see the [module](self) documentation):
+/// The one float format of every CSV svasim writes (see the module documentation):
 /// `{:?}`, the shortest text that parses back to the identical `f64`; `NaN`, `inf`, `-inf`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CsvFloat(pub f64);
@@ -192,7 +192,7 @@ pub fn write_table(path: &Path, table: &CsvTable) -> Result<(), RecordError> {
 }
 
 /// The writer under every CSV svasim writes: the `csv` crate, configured for the dialect
-/// of the [module](self) documentation, with a cell at a time and one float format.
+/// of the module documentation, with a cell at a time and one float format.
 pub struct CsvWriter<W: io::Write> {
     w: csv::Writer<W>,
     /// The text of the number being written, reused from cell to cell.
@@ -301,7 +301,7 @@ pub fn write_csv(path: &Path, log: &SeriesLog) -> Result<(), RecordError> {
 /// behind.
 ///
 /// The header is `t_s,<column>...`, then one row per call to [`CsvStream::row`], in the
-/// dialect of the [module](self) documentation.
+/// dialect of the module documentation.
 #[derive(Debug)]
 pub struct CsvStream {
     w: CsvWriter<fs::File>,
@@ -419,7 +419,7 @@ pub struct CsvReadError {
 }
 
 /// Reads every record of the CSV file at `path` (the header is the first), in the dialect
-/// of the [module](self) documentation. Records may differ in length; the caller checks.
+/// of the module documentation. Records may differ in length; the caller checks.
 pub fn read_csv(path: &Path) -> Result<Vec<CsvRecord>, CsvReadError> {
     let bytes = fs::read(path).map_err(|e| CsvReadError {
         path: path.to_owned(),

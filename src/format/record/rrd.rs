@@ -28,7 +28,7 @@ pub fn entity_path_of(parts: &[&str]) -> String {
 /// [`SIM_TIME`] (a duration; rerun stores it as whole nanoseconds, so times are rounded to
 /// 1 ns) and [`STEP`] (the sample index). Each entity also gets a static `SeriesLines` whose
 /// name is the series' `csv_column`, so the viewer labels the plot. Data is sent in columns
-/// of [`ROWS_PER_CHUNK`] rows, not row by row.
+/// of `ROWS_PER_CHUNK` (16384) rows, not row by row.
 ///
 /// Errors if `app_id` is empty, a series has not one value per sample time, an entity path
 /// is malformed or used twice, or a time is not finite or beyond ±9.2e9 s.

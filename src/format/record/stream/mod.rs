@@ -171,7 +171,7 @@ impl RrdStream {
     }
 
     /// Appends one row: its step index and time, one value per series, one pose per moving
-    /// body and one arrow per arrow spec (in the layout's order). Every [`ROWS_PER_CHUNK`]
+    /// body and one arrow per arrow spec (in the layout's order). Every `ROWS_PER_CHUNK`
     /// rows (more often towards the end when the layout says how many rows to expect) the
     /// columns are sent. Times are stored as whole nanoseconds; poses and arrows as rerun's
     /// f32.
