@@ -64,9 +64,10 @@ pub enum Command {
     Identify(identify::Args),
     /// Measure run time with recording off, at full rate, at 100 Hz, and with .rrd + .csv.
     Bench(bench::Args),
-    /// Work–precision of the stepping methods on a free arm (no actuators or patient):
-    /// max joint-angle error against an independent reference (recursive Newton–Euler +
-    /// RK4) vs wall time, per method and step; writes DIR/<name>.workprec.{json,csv,png}.
+    /// Work–precision of the stepping methods on a free arm or one driven by open-loop SVAs
+    /// (no patient): max joint-angle error against an independent reference (recursive
+    /// Newton–Euler + RK4, the SVA rotors in its stages) vs wall time, per method, step and
+    /// engine; writes DIR/<name>.workprec.{json,csv,png}.
     Workprec(workprec::Args),
 }
 

@@ -19,14 +19,16 @@ fn method(s: &str) -> Result<Method, String> {
 /// The command line of `svasim workprec`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct Args {
-    /// The scenario file (TOML) of a free arm, e.g. scenarios/chain7_release.toml.
+    /// The scenario file (TOML) of a free arm or one driven by open-loop SVAs, e.g.
+    /// scenarios/chain7_release.toml or scenarios/chain7_sva.toml.
     pub scenario: PathBuf,
-    /// Comma-separated methods: euler, extrapolated-K (K = 2..8), adaptive-TOL.
+    /// Comma-separated methods: euler, extrapolated-K (K = 2..8; 5 is the default method),
+    /// adaptive-TOL.
     #[arg(
         long,
         value_delimiter = ',',
         value_parser = method,
-        default_value = "euler,extrapolated-2,extrapolated-4,extrapolated-6,adaptive-1e-8"
+        default_value = "euler,extrapolated-2,extrapolated-4,extrapolated-5,extrapolated-6,adaptive-1e-8"
     )]
     pub methods: Vec<Method>,
     /// Comma-separated steps, s (each a multiple of the smallest).
