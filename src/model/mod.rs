@@ -118,6 +118,17 @@ pub struct Joint {
     pub friction: f64,
 }
 
+impl Joint {
+    /// The end stops [lower, upper] (rad or m) the dynamics enforce: the URDF limits of a
+    /// revolute or prismatic joint; none for a continuous joint (whose `<limit>` carries
+    /// effort and velocity only) or a joint without limits.
+    pub fn end_stops(&self) -> Option<[f64; 2]> {
+        self.limit
+            .filter(|_| self.kind != JointKind::Continuous)
+            .map(|l| [l.lower, l.upper])
+    }
+}
+
 /// A validated robot model loaded from a URDF.
 ///
 /// Invariants (checked by [`load_urdf`]): exactly one root link; every joint's parent and

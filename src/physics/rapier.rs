@@ -157,15 +157,13 @@ fn insert_arm(world: &mut PhysicsWorld, model: &ArmModel) -> Result<ArmBody, Phy
             .local_frame1(frame1)
             .local_frame2(frame2)
             .contacts_enabled(false);
-        if let Some(lim) = joint.limit {
-            if joint.kind != JointKind::Continuous {
-                let axis = if joint.kind == JointKind::Prismatic {
-                    JointAxis::LinX
-                } else {
-                    JointAxis::AngX
-                };
-                gj = gj.limits(axis, [lim.lower, lim.upper]);
-            }
+        if let Some(stops) = joint.end_stops() {
+            let axis = if joint.kind == JointKind::Prismatic {
+                JointAxis::LinX
+            } else {
+                JointAxis::AngX
+            };
+            gj = gj.limits(axis, stops);
         }
         world
             .multibody_joints
@@ -183,10 +181,7 @@ fn insert_arm(world: &mut PhysicsWorld, model: &ArmModel) -> Result<ArmBody, Phy
                 link_id: 0,
                 axis_child: v3(joint.axis.as_ref()),
                 anchor_child: DVec3::ZERO,
-                limits: joint
-                    .limit
-                    .filter(|_| joint.kind != JointKind::Continuous)
-                    .map(|l| [l.lower, l.upper]),
+                limits: joint.end_stops(),
             });
         }
     }

@@ -6,7 +6,6 @@
 //! timeline. Later safety checks (cuff forces, patient joint limits) raise events the same
 //! way.
 
-use crate::model::JointKind;
 use crate::scenario::Scenario;
 use crate::sim::sample::JointSample;
 use std::fmt::Write;
@@ -105,9 +104,9 @@ impl LimitMonitor {
             if let Some(v) = joint.velocity_limit {
                 add(Quantity::Velocity(v));
             }
-            if let (Some(l), true) = (joint.limit, joint.kind != JointKind::Continuous) {
-                add(Quantity::Lower(l.lower));
-                add(Quantity::Upper(l.upper));
+            if let Some([lower, upper]) = joint.end_stops() {
+                add(Quantity::Lower(lower));
+                add(Quantity::Upper(upper));
             }
         }
         let names: Vec<String> = scn.joints.iter().map(|j| j.name.clone()).collect();

@@ -84,12 +84,7 @@ impl Tree {
     fn new(model: ArticulatedModel, arm: &ArmModel, q0: &[f64], qd0: &[f64]) -> Self {
         let n = model.ndofs();
         let limits = (0..n)
-            .map(|i| {
-                let j = &arm.joints[model.dof_joint(i).0];
-                j.limit
-                    .filter(|_| j.kind != crate::model::JointKind::Continuous)
-                    .map(|l| [l.lower, l.upper])
-            })
+            .map(|i| arm.joints[model.dof_joint(i).0].end_stops())
             .collect();
         Tree {
             data: RefCell::new(ArticulatedData::new(&model)),
