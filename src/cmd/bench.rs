@@ -128,7 +128,7 @@ pub struct BenchCase {
     /// Median wall time of the same scenario with recording off, s.
     pub off_s: f64,
     /// Mean CPU time per run of the whole process (rerun's writer threads included), s,
-    /// where the platform tells (Linux `/proc`).
+    /// where the platform tells.
     pub cpu_s: Option<f64>,
     /// Mean CPU time per run of the simulating thread alone, s: the critical path when
     /// rerun's threads have a core of their own.
@@ -138,30 +138,17 @@ pub struct BenchCase {
     pub thread_cpu_s: Option<f64>,
 }
 
-/// CPU time the calling thread has run, ns, from `clock_gettime(CLOCK_THREAD_CPUTIME_ID)`:
-/// fine enough to time one short run, where `/proc`'s clock ticks (10 ms) are not.
-fn thread_cpu_ns() -> Option<u64> {
+/// CPU time, s, of the clock `clock` (`CLOCK_PROCESS_CPUTIME_ID`: every thread of the
+/// process; `CLOCK_THREAD_CPUTIME_ID`: the calling thread), from `clock_gettime`: ns
+/// resolution, fine enough to time one short run (`/proc`'s clock ticks are 10 ms).
+fn cpu_s(clock: libc::clockid_t) -> Option<f64> {
     let mut ts = libc::timespec {
         tv_sec: 0,
         tv_nsec: 0,
     };
     // SAFETY: `ts` is a valid, writable timespec; the call only writes it.
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    (rc == 0).then(|| ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64)
-}
-
-/// CPU time (user + system) of the process and of the calling thread, s, from Linux's
-/// `/proc` (in clock ticks of 10 ms, so it is summed over all repetitions).
-fn cpu_times() -> Option<(f64, f64)> {
-    let ticks = |path: &str| -> Option<f64> {
-        let text = std::fs::read_to_string(path).ok()?;
-        // Fields after the parenthesised command name; utime and stime are the 14th and
-        // 15th fields of the whole line.
-        let rest = &text[text.rfind(')')? + 2..];
-        let f: Vec<&str> = rest.split_whitespace().collect();
-        Some((f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?) / 100.0)
-    };
-    Some((ticks("/proc/self/stat")?, ticks("/proc/thread-self/stat")?))
+    let rc = unsafe { libc::clock_gettime(clock, &mut ts) };
+    (rc == 0).then_some(ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9)
 }
 
 impl BenchCase {
@@ -251,9 +238,9 @@ pub fn run(
             let mut times = Vec::with_capacity(repeat);
             let mut thread_cpu = Vec::with_capacity(repeat);
             let mut samples = 1;
-            let cpu0 = cpu_times();
+            let process0 = cpu_s(libc::CLOCK_PROCESS_CPUTIME_ID);
             for _ in 0..repeat {
-                let c0 = thread_cpu_ns();
+                let c0 = cpu_s(libc::CLOCK_THREAD_CPUTIME_ID);
                 let t0 = Instant::now();
                 if recording == Recording::Off {
                     std::hint::black_box(runner::run(&scn, Logging::FinalOnly)?);
@@ -270,14 +257,15 @@ pub fn run(
                     samples = w.samples;
                 }
                 times.push(t0.elapsed().as_secs_f64());
-                if let (Some(a), Some(b)) = (c0, thread_cpu_ns()) {
-                    thread_cpu.push(b.saturating_sub(a) as f64 * 1e-9);
+                if let (Some(a), Some(b)) = (c0, cpu_s(libc::CLOCK_THREAD_CPUTIME_ID)) {
+                    thread_cpu.push(b - a);
                 }
                 on_done(cases.len() * repeat + times.len(), total);
             }
-            let cpu = cpu_times()
-                .zip(cpu0)
-                .map(|(b, a)| ((b.0 - a.0) / repeat as f64, (b.1 - a.1) / repeat as f64));
+            let process_cpu_s = cpu_s(libc::CLOCK_PROCESS_CPUTIME_ID)
+                .zip(process0)
+                .map(|(b, a)| (b - a) / repeat as f64);
+            let thread_cpu = (thread_cpu.len() == repeat).then_some(thread_cpu);
             let median_s = median(times);
             if recording == Recording::Off {
                 off_s = median_s;
@@ -292,9 +280,11 @@ pub fn run(
                 samples,
                 median_s,
                 off_s,
-                cpu_s: cpu.map(|c| c.0),
-                main_cpu_s: cpu.map(|c| c.1),
-                thread_cpu_s: (thread_cpu.len() == repeat).then(|| median(thread_cpu)),
+                cpu_s: process_cpu_s,
+                main_cpu_s: thread_cpu
+                    .as_ref()
+                    .map(|t| t.iter().sum::<f64>() / repeat as f64),
+                thread_cpu_s: thread_cpu.map(median),
             });
         }
     }
