@@ -142,7 +142,7 @@ struct SvaReference {
     gain_nm_per_v: f64,
     damping_nms_per_rad: f64,
     b1_nms_per_rad: f64,
-    supply_v: Option<f64>,
+    drive: crate::actuator::motor::MotorGearbox,
     command: crate::signal::profile::Profile,
     omega1_0_rad_s: f64,
 }
@@ -160,7 +160,7 @@ impl SvaReference {
             gain_nm_per_v: d.torque_per_volt_nm_per_v(),
             damping_nms_per_rad: d.beff_nms_per_rad() + p.friction.viscous_nms_per_rad,
             b1_nms_per_rad: p.b1_nms_per_rad,
-            supply_v: d.supply_voltage_v,
+            drive: *d,
             command: j.command.clone(),
             omega1_0_rad_s: j.omega1_0_rad_s,
         })
@@ -168,8 +168,7 @@ impl SvaReference {
 
     /// (τ on the joint, ω̇1) at time `t_s`.
     fn rates(&self, t_s: f64, omega1: f64, omega2: f64) -> (f64, f64) {
-        let v = self.command.value(t_s);
-        let v = self.supply_v.map_or(v, |s| v.clamp(-s, s));
+        let v = self.drive.saturate(self.command.value(t_s));
         let tau = self.b1_nms_per_rad * (omega1 - omega2);
         let w1dot =
             (self.gain_nm_per_v * v - self.damping_nms_per_rad * omega1 - tau) / self.jd_kgm2;
