@@ -40,7 +40,8 @@ pub enum RunError {
     Sink(SinkError),
 }
 
-/// What a [`Sink`](crate::sim::sink::Sink) fails with: its own error, boxed so the runner never sees file types.
+/// What a [`Sink`](crate::sim::sink::Sink) fails with: its own error, boxed so the runner
+/// never sees file types.
 pub type SinkError = Box<dyn std::error::Error + Send + Sync>;
 
 /// The mutable state of the patient in a run.
