@@ -24,6 +24,7 @@
 
 pub use crate::scenario::limits::{CuffLimits, SafetyLimits};
 use crate::scenario::Scenario;
+use crate::physics::contact::ContactSample;
 use crate::sim::runner::{CuffSample, PatientSample, RunLog};
 
 /// Metrics of one cuff.
@@ -54,6 +55,46 @@ pub struct PatientJointMetrics {
     pub max_rom_excursion_rad: f64,
 }
 
+/// Metrics of one contact pair (see [`crate::scenario::contact`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ContactMetrics {
+    /// max |F|, N (normal and friction).
+    pub peak_force_n: f64,
+    /// When the peak force was reached, s.
+    pub peak_force_t_s: f64,
+    /// max F_n / patch area, N/cm² (0 without an area: two flat surfaces).
+    pub peak_pressure_n_per_cm2: f64,
+    /// max F_n²/(2k), J: the energy stored in the region at the peak (ISO/TS 15066 Annex A's
+    /// transferred energy).
+    pub peak_energy_j: f64,
+    /// Deepest penetration, m.
+    pub peak_depth_m: f64,
+    /// Time in contact over the run, s.
+    pub duration_s: f64,
+    /// Longest single contact, s.
+    pub longest_s: f64,
+    /// First touch, s.
+    pub first_t_s: Option<f64>,
+    /// Whether the contact was ever quasi-static: the body part pressed between this
+    /// surface and another (clamped), or touching for longer than `quasi_static_after_s`.
+    pub quasi_static: bool,
+    /// Whether the body part was ever clamped between this surface and another.
+    pub clamped: bool,
+    /// The force limit the peak was judged against (transient 2F or quasi-static F), N;
+    /// `None` for a contact on no body region.
+    pub force_limit_n: Option<f64>,
+    /// The energy limit at the peak, J.
+    pub energy_limit_j: Option<f64>,
+    /// The pressure limit at the peak pressure, N/cm².
+    pub pressure_limit_n_per_cm2: Option<f64>,
+}
+
+/// The contact state of one pair between samples, for durations and clamping.
+#[derive(Debug, Clone, Copy, Default)]
+struct ContactTrack {
+    since: Option<f64>,
+}
+
 /// A limit exceeded.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Violation {
@@ -74,6 +115,8 @@ pub struct SafetyReport {
     pub cuffs: Vec<CuffMetrics>,
     /// Per patient joint.
     pub joints: Vec<PatientJointMetrics>,
+    /// Per contact pair, in the scenario's pair order (empty without contact).
+    pub contacts: Vec<ContactMetrics>,
     /// Every violation's first occurrence, per check, in time order.
     pub violations: Vec<Violation>,
     /// Where the simulation diverged, if it did: the state named went non-finite or past
@@ -125,6 +168,11 @@ pub struct SafetyMonitor<'a> {
     /// Per cuff, the previous sample's positive power and |F| (valid once `prev_t` is).
     prev: Vec<(f64, f64)>,
     first_t: Option<f64>,
+    tracks: Vec<ContactTrack>,
+    prev_contact_t: Option<f64>,
+    /// Per pair, the unit force direction on its body part in this sample (zero when not
+    /// touching), for clamping.
+    dirs: Vec<nalgebra::Vector3<f64>>,
 }
 
 /// One limit of one cuff or patient joint (by index): each is reported once, at its first
@@ -138,6 +186,9 @@ enum Limit {
     RangeOfMotion(usize),
     Speed(usize),
     InteractionTorque(usize),
+    ContactForce(usize, bool),
+    ContactPressure(usize, bool),
+    ContactEnergy2(usize, bool),
 }
 
 /// Limits per cuff and per patient joint, for the room `seen` is given up front.
@@ -145,8 +196,10 @@ const LIMITS_PER_CUFF: usize = 5;
 const LIMITS_PER_JOINT: usize = 3;
 
 impl<'a> SafetyMonitor<'a> {
-    /// A monitor for the patient of `scn` (it does nothing without one).
+    /// A monitor for the patient and the body contacts of `scn` (it does nothing without
+    /// either).
     pub fn new(scn: &'a Scenario) -> Self {
+        let np = scn.contact.as_ref().map_or(0, |c| c.pairs.len());
         let (nc, nj) = scn
             .patient
             .as_ref()
@@ -156,16 +209,135 @@ impl<'a> SafetyMonitor<'a> {
             report: SafetyReport {
                 cuffs: vec![CuffMetrics::default(); nc],
                 joints: vec![PatientJointMetrics::default(); nj],
+                contacts: vec![ContactMetrics::default(); np],
                 violations: Vec::new(),
                 divergence: None,
             },
-            seen: Vec::with_capacity(LIMITS_PER_CUFF * nc + LIMITS_PER_JOINT * nj),
+            seen: Vec::with_capacity(LIMITS_PER_CUFF * nc + LIMITS_PER_JOINT * nj + 6 * np),
             above_force_since: vec![None; nc],
             above_pressure_since: vec![None; nc],
             sq: vec![0.0; nc],
             prev_t: None,
             prev: vec![(0.0, 0.0); nc],
             first_t: None,
+            tracks: vec![ContactTrack::default(); np],
+            prev_contact_t: None,
+            dirs: vec![nalgebra::Vector3::zeros(); np],
+        }
+    }
+
+    /// The next state's contacts (in time order, one sample per pair): peaks, durations,
+    /// the contact's class (transient, or quasi-static when the body part is clamped
+    /// between two surfaces or the contact lasts longer than `quasi_static_after_s`) and the
+    /// ISO/TS 15066 limits of its region for that class (Table A.2: quasi-static F and p;
+    /// transient twice them; energy F²/(2k) at the Table A.3 k).
+    pub fn push_contacts(&mut self, t: f64, contacts: &[ContactSample]) {
+        let scn: &'a Scenario = self.scn;
+        let Some(setup) = &scn.contact else {
+            return;
+        };
+        let dt = self.prev_contact_t.map_or(0.0, |p| t - p);
+        self.prev_contact_t = Some(t);
+        for (i, (c, info)) in contacts.iter().zip(&setup.pairs).enumerate() {
+            let pair = &setup.model.pairs[i];
+            // The force on the body part: on the pair's second shape as sampled, on the
+            // first reversed.
+            let sign = if info.body_shape == Some(pair.a) { -1.0 } else { 1.0 };
+            self.dirs[i] = if c.active && c.normal_force_n > 0.0 {
+                c.normal * sign
+            } else {
+                nalgebra::Vector3::zeros()
+            };
+        }
+        let lim_qs_after = scn.safety.quasi_static_after_s;
+        for (i, (c, info)) in contacts.iter().zip(&setup.pairs).enumerate() {
+            let touching = c.active && c.normal_force_n > 0.0;
+            let track = &mut self.tracks[i];
+            let m = &mut self.report.contacts[i];
+            if !touching {
+                track.since = None;
+                continue;
+            }
+            let since = *track.since.get_or_insert(t);
+            m.first_t_s.get_or_insert(t);
+            m.duration_s += dt.min(t - since);
+            m.longest_s = m.longest_s.max(t - since);
+            // Clamped: the same body part pushed from (roughly) the opposite side by another
+            // contact in this state.
+            let clamped = info.body_shape.is_some()
+                && setup.pairs.iter().enumerate().any(|(j, o)| {
+                    j != i
+                        && o.body_shape.is_some()
+                        && {
+                            let (pa, pb) = (&setup.model.pairs[i], &setup.model.pairs[j]);
+                            let body = info.body_shape.unwrap_or(usize::MAX);
+                            (pb.a == body || pb.b == body) && (pa.a == body || pa.b == body)
+                        }
+                        && self.dirs[j].dot(&self.dirs[i]) < -0.5
+                });
+            let quasi_static = clamped || t - since > lim_qs_after;
+            m.clamped |= clamped;
+            m.quasi_static |= quasi_static;
+            let f = c.force_n.norm();
+            let p = c.pressure_n_per_cm2().unwrap_or(0.0);
+            m.peak_depth_m = m.peak_depth_m.max(c.depth_m);
+            let Some(region) = info.region else {
+                if f > m.peak_force_n {
+                    m.peak_force_n = f;
+                    m.peak_force_t_s = t;
+                }
+                m.peak_pressure_n_per_cm2 = m.peak_pressure_n_per_cm2.max(p);
+                continue;
+            };
+            let factor = if quasi_static { 1.0 } else { 2.0 };
+            let f_lim = factor * region.iso_force_limit_n();
+            let p_lim = factor * region.iso_pressure_limit_n_per_cm2();
+            let k = region.iso_stiffness_n_per_m();
+            let e = c.normal_force_n * c.normal_force_n / (2.0 * k);
+            let e_lim = f_lim * f_lim / (2.0 * k);
+            if f > m.peak_force_n {
+                m.peak_force_n = f;
+                m.peak_force_t_s = t;
+                m.force_limit_n = Some(f_lim);
+            }
+            if p > m.peak_pressure_n_per_cm2 || m.pressure_limit_n_per_cm2.is_none() {
+                m.peak_pressure_n_per_cm2 = m.peak_pressure_n_per_cm2.max(p);
+                m.pressure_limit_n_per_cm2 = Some(p_lim);
+            }
+            if e > m.peak_energy_j || m.energy_limit_j.is_none() {
+                m.peak_energy_j = m.peak_energy_j.max(e);
+                m.energy_limit_j = Some(e_lim);
+            }
+            let class = if quasi_static { "quasi-static" } else { "transient" };
+            let name = &info.name;
+            let rn = region.name();
+            if f > f_lim {
+                self.flag(
+                    t,
+                    Limit::ContactForce(i, quasi_static),
+                    || format!("contact {name} ({rn}): force ({class})"),
+                    f,
+                    f_lim,
+                );
+            }
+            if p > p_lim {
+                self.flag(
+                    t,
+                    Limit::ContactPressure(i, quasi_static),
+                    || format!("contact {name} ({rn}): pressure ({class})"),
+                    p,
+                    p_lim,
+                );
+            }
+            if e > e_lim {
+                self.flag(
+                    t,
+                    Limit::ContactEnergy2(i, quasi_static),
+                    || format!("contact {name} ({rn}): energy ({class})"),
+                    e,
+                    e_lim,
+                );
+            }
         }
     }
 

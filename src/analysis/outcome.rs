@@ -151,6 +151,9 @@ impl Sink for Observer<'_, '_> {
         self.last.clear();
         self.last.extend_from_slice(frame.joints);
         self.task.push(frame.t_s, frame.joints);
+        if let Some(s) = &mut self.safety {
+            s.push_contacts(frame.t_s, frame.contacts);
+        }
         if let Some((cuffs, joints, hand)) = frame.patient {
             if let Some(s) = &mut self.safety {
                 s.push(frame.t_s, cuffs, joints);
@@ -191,7 +194,7 @@ pub fn simulate(
 ) -> Result<RunOutcome, RunError> {
     let mut obs = Observer {
         inner: sink,
-        safety: scn.patient.as_ref().map(|_| SafetyMonitor::new(scn)),
+        safety: scn.judges_safety().then(|| SafetyMonitor::new(scn)),
         task: TaskMonitor::new(scn),
         deviation: reference_hand_m.map(PathDeviation::new),
         last: Vec::with_capacity(scn.joints.len()),

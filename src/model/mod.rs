@@ -47,6 +47,9 @@ pub struct Link {
     pub inertial: Option<Inertial>,
     /// What the link looks like (its `<visual>` elements, in URDF order).
     pub visuals: Vec<Visual>,
+    /// What the link collides with (its `<collision>` elements, in URDF order; a collision's
+    /// `rgba` is always `None`). Only contact uses them.
+    pub collisions: Vec<Visual>,
 }
 
 /// Joint types svasim simulates.

@@ -23,70 +23,105 @@
 use crate::physics::{ArmId, LinkWrench, Physics};
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 
-/// An ISO/TS 15066 body region a cuff sits on.
+/// An ISO/TS 15066 body region (Annex A, Tables A.2 and A.3): where a cuff sits or a
+/// contact lands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum BodyRegion {
+    /// Skull and forehead.
+    Skull,
+    /// Face.
+    Face,
+    /// Neck.
+    Neck,
+    /// Back and shoulders.
+    Back,
+    /// Chest.
+    Chest,
+    /// Abdomen.
+    Abdomen,
+    /// Pelvis.
+    Pelvis,
     /// Upper arms and elbow joints.
     UpperArm,
     /// Lower arms and wrist joints.
     Forearm,
     /// Hands and fingers.
     Hand,
+    /// Thighs and knees.
+    Thigh,
+    /// Lower legs.
+    LowerLeg,
 }
 
+/// Per region: name; Table A.3 k (N/mm) and m_H (kg); Table A.2 quasi-static force (N) and
+/// the lowest quasi-static pressure of its specific areas (N/cm²).
+const REGIONS: [(BodyRegion, &str, f64, f64, f64, f64); 12] = [
+    // forehead 130, temple 110
+    (BodyRegion::Skull, "skull", 150.0, 4.4, 130.0, 110.0),
+    // masticatory muscle
+    (BodyRegion::Face, "face", 75.0, 4.4, 65.0, 110.0),
+    // neck muscle 140, 7th neck muscle 210
+    (BodyRegion::Neck, "neck", 50.0, 1.2, 150.0, 140.0),
+    // shoulder joint 160, 5th lumbar vertebra 210
+    (BodyRegion::Back, "back", 35.0, 40.0, 210.0, 160.0),
+    // sternum 120, pectoral muscle 170
+    (BodyRegion::Chest, "chest", 25.0, 40.0, 140.0, 120.0),
+    (BodyRegion::Abdomen, "abdomen", 10.0, 40.0, 110.0, 140.0),
+    (BodyRegion::Pelvis, "pelvis", 25.0, 40.0, 180.0, 210.0),
+    // deltoid 190, humerus 220
+    (BodyRegion::UpperArm, "upper_arm", 30.0, 3.0, 150.0, 190.0),
+    // radial bone 190, forearm muscle 180, arm nerve 180
+    (BodyRegion::Forearm, "forearm", 40.0, 2.0, 160.0, 180.0),
+    // thenar eminence and back of the hand 200 (the finger areas are higher)
+    (BodyRegion::Hand, "hand", 75.0, 0.6, 140.0, 200.0),
+    // thigh muscle 250, kneecap 220
+    (BodyRegion::Thigh, "thigh", 50.0, 75.0, 220.0, 220.0),
+    // middle of shin 220, calf muscle 210
+    (BodyRegion::LowerLeg, "lower_leg", 60.0, 75.0, 130.0, 210.0),
+];
+
 impl BodyRegion {
+    fn row(self) -> &'static (BodyRegion, &'static str, f64, f64, f64, f64) {
+        REGIONS
+            .iter()
+            .find(|r| r.0 == self)
+            .expect("every region has a row")
+    }
+
+    /// Every region, in Table A.2 order.
+    pub fn all() -> impl Iterator<Item = BodyRegion> {
+        REGIONS.iter().map(|r| r.0)
+    }
+
     /// The scenario name.
     pub fn name(self) -> &'static str {
-        match self {
-            BodyRegion::UpperArm => "upper_arm",
-            BodyRegion::Forearm => "forearm",
-            BodyRegion::Hand => "hand",
-        }
+        self.row().1
     }
 
     /// The region with this name.
     pub fn from_name(name: &str) -> Option<Self> {
-        [BodyRegion::UpperArm, BodyRegion::Forearm, BodyRegion::Hand]
-            .into_iter()
-            .find(|r| r.name() == name)
+        REGIONS.iter().find(|r| r.1 == name).map(|r| r.0)
     }
 
     /// ISO/TS 15066 Table A.3 effective spring constant, N/m.
     pub fn iso_stiffness_n_per_m(self) -> f64 {
-        match self {
-            BodyRegion::UpperArm => 30e3,
-            BodyRegion::Forearm => 40e3,
-            BodyRegion::Hand => 75e3,
-        }
+        self.row().2 * 1e3
     }
 
     /// ISO/TS 15066 Table A.3 effective mass, kg.
     pub fn iso_mass_kg(self) -> f64 {
-        match self {
-            BodyRegion::UpperArm => 3.0,
-            BodyRegion::Forearm => 2.0,
-            BodyRegion::Hand => 0.6,
-        }
+        self.row().3
     }
 
     /// ISO/TS 15066 Table A.2 quasi-static force limit, N (transient: twice this).
     pub fn iso_force_limit_n(self) -> f64 {
-        match self {
-            BodyRegion::UpperArm => 150.0,
-            BodyRegion::Forearm => 160.0,
-            BodyRegion::Hand => 140.0,
-        }
+        self.row().4
     }
 
-    /// ISO/TS 15066 Table A.2 quasi-static pressure limit, N/cm² (the lowest of the
-    /// region's specific areas: deltoid 190, forearm muscle / arm nerve 180, back of the
-    /// hand / thenar eminence 200); transient: twice this.
+    /// ISO/TS 15066 Table A.2 quasi-static pressure limit, N/cm²: the lowest of the
+    /// region's specific areas (transient: twice this).
     pub fn iso_pressure_limit_n_per_cm2(self) -> f64 {
-        match self {
-            BodyRegion::UpperArm => 190.0,
-            BodyRegion::Forearm => 180.0,
-            BodyRegion::Hand => 200.0,
-        }
+        self.row().5
     }
 }
 

@@ -24,6 +24,7 @@
 
 pub mod anthropometry;
 pub mod behaviour;
+pub mod body;
 pub mod cuff;
 
 use crate::model::{ArmModel, Inertial, Joint, JointKind, Link, LinkId};
@@ -289,8 +290,10 @@ fn link(name: &str, inertial: Option<Inertial>) -> Link {
     Link {
         name: name.into(),
         inertial,
-        // The patient is drawn from its segments, not from URDF visuals.
+        // The patient is drawn from its segments, not from URDF visuals, and collides
+        // through its body capsules (crate::physics::contact), not URDF collisions.
         visuals: Vec::new(),
+        collisions: Vec::new(),
     }
 }
 

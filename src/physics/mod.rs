@@ -19,6 +19,7 @@
 //! [`crate::sim::stepping`] raises either to the same order.
 
 pub mod articulated;
+pub mod contact;
 pub mod rapier;
 pub mod reference;
 

@@ -60,16 +60,16 @@ pub struct RapierWorld {
     stop_penetrated: u64,
 }
 
-fn v3(v: &Vector3<f64>) -> DVec3 {
+pub(crate) fn v3(v: &Vector3<f64>) -> DVec3 {
     DVec3::new(v.x, v.y, v.z)
 }
 
-fn quat(q: &UnitQuaternion<f64>) -> DQuat {
+pub(crate) fn quat(q: &UnitQuaternion<f64>) -> DQuat {
     let c = q.quaternion().coords;
     DQuat::from_xyzw(c.x, c.y, c.z, c.w)
 }
 
-fn pose(iso: &Isometry3<f64>) -> Pose {
+pub(crate) fn pose(iso: &Isometry3<f64>) -> Pose {
     Pose::from_parts(v3(&iso.translation.vector), quat(&iso.rotation))
 }
 

@@ -221,6 +221,79 @@ pub struct CuffJson {
     pub contact_energy_limit_j: Option<f64>,
 }
 
+/// One contact pair's figures (a pair that touched at least once).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactJson {
+    /// The ISO/TS 15066 body region it is judged by (null: no body, e.g. robot–table).
+    pub region: Option<String>,
+    /// `transient` or `quasi_static` (clamped, or longer than `quasi_static_after_s`).
+    pub class: String,
+    /// Whether the body part was clamped between two surfaces.
+    pub clamped: bool,
+    /// First touch, s.
+    pub first_t_s: f64,
+    /// Time in contact, s.
+    pub duration_s: f64,
+    /// Longest single contact, s.
+    pub longest_s: f64,
+    /// Peak force, N, and when.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub peak_force_n: f64,
+    /// When the peak force was reached, s.
+    pub peak_force_t_s: f64,
+    /// The force limit of the peak's class, N.
+    pub force_limit_n: Option<f64>,
+    /// Peak pressure F_n / patch area, N/cm².
+    #[serde(deserialize_with = "nan_if_null")]
+    pub peak_pressure_n_per_cm2: f64,
+    /// Its limit, N/cm².
+    pub pressure_limit_n_per_cm2: Option<f64>,
+    /// Peak energy in the region F_n²/(2k), J.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub peak_energy_j: f64,
+    /// Its limit, J.
+    pub energy_limit_j: Option<f64>,
+    /// Deepest penetration, m.
+    pub peak_depth_m: f64,
+}
+
+impl ContactJson {
+    /// The pairs of `scn` that touched in `r`, by pair name.
+    pub fn all(scn: &Scenario, r: &SafetyReport) -> Option<ByName<ContactJson>> {
+        let setup = scn.contact.as_ref()?;
+        Some(
+            setup
+                .pairs
+                .iter()
+                .zip(&r.contacts)
+                .filter_map(|(info, m)| {
+                    let first_t_s = m.first_t_s?;
+                    Some((
+                        info.name.clone(),
+                        ContactJson {
+                            region: info.region.map(|r| r.name().to_string()),
+                            class: if m.quasi_static { "quasi_static" } else { "transient" }.into(),
+                            clamped: m.clamped,
+                            first_t_s,
+                            duration_s: m.duration_s,
+                            longest_s: m.longest_s,
+                            peak_force_n: m.peak_force_n,
+                            peak_force_t_s: m.peak_force_t_s,
+                            force_limit_n: m.force_limit_n,
+                            peak_pressure_n_per_cm2: m.peak_pressure_n_per_cm2,
+                            pressure_limit_n_per_cm2: m.pressure_limit_n_per_cm2,
+                            peak_energy_j: m.peak_energy_j,
+                            energy_limit_j: m.energy_limit_j,
+                            peak_depth_m: m.peak_depth_m,
+                        },
+                    ))
+                })
+                .collect(),
+        )
+    }
+}
+
 /// One patient joint's figures.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -633,6 +706,9 @@ pub struct RunSummary {
     /// With a patient: how it was placed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub registration: Option<RegistrationJson>,
+    /// With contact: every pair that touched, by `<shape>--<shape>`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub contacts: Option<ByName<ContactJson>>,
     /// Events in all (the recording holds every one).
     pub events_total: usize,
     /// The first events.
@@ -692,7 +768,12 @@ impl RunSummary {
         let patient = outcome
             .safety
             .as_ref()
+            .filter(|_| scn.patient.is_some())
             .map(|r| PatientJson::new(scn, r, outcome.transparency));
+        let contacts = outcome
+            .safety
+            .as_ref()
+            .and_then(|r| ContactJson::all(scn, r));
         let (cuffs, patient_joints, transparency) = match patient {
             Some(p) => (Some(p.cuffs), Some(p.patient_joints), p.transparency),
             None => (None, None, None),
@@ -722,6 +803,7 @@ impl RunSummary {
             patient_joints,
             transparency,
             registration: scn.patient.as_ref().map(RegistrationJson::new),
+            contacts,
             events_total: logged.events_total,
             events: logged.events,
         }

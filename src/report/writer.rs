@@ -377,6 +377,7 @@ mod tests {
                 link_poses: &[],
                 patient_link_poses: &[],
                 patient: None,
+                contacts: &[],
             };
             w.frame(&f).unwrap();
         }

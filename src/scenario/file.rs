@@ -355,6 +355,11 @@ pub struct ScenarioFile {
     /// What counts as doing the task (see [`crate::sim::task`]).
     #[serde(default)]
     pub task: TaskFile,
+    /// Body contact settings (see [`crate::scenario::contact`]).
+    pub contact: Option<super::contact::ContactFile>,
+    /// Fixed objects of the world (a table, a body-part fixture).
+    #[serde(default)]
+    pub environment: Vec<super::contact::EnvironmentFile>,
 }
 
 /// `[task]`: when a run counts as having done its task (see [`crate::sim::task`]).

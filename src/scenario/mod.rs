@@ -9,6 +9,7 @@
 //! `controller`), the sweep override in `set_key`. Everything public is re-exported here.
 
 pub mod actuator;
+pub mod contact;
 mod controller;
 mod file;
 pub mod integration;
@@ -138,6 +139,8 @@ pub struct Scenario {
     pub safety: limits::SafetyLimits,
     /// What counts as doing the task.
     pub task: limits::TaskLimits,
+    /// Body contact, if the scenario has `[contact]` or `[[environment]]`.
+    pub contact: Option<contact::ContactSetup>,
 }
 
 impl Scenario {
@@ -145,6 +148,16 @@ impl Scenario {
     /// patient and no controller (the voltage is the scenario's command profile).
     pub fn is_bench(&self) -> bool {
         self.joints.len() == 1 && self.patient.is_none() && self.controller.is_none()
+    }
+
+    /// Whether a run has safety limits to be judged by: a patient, or a contact on an
+    /// ISO/TS 15066 body region (a region fixture in the environment).
+    pub fn judges_safety(&self) -> bool {
+        self.patient.is_some()
+            || self
+                .contact
+                .as_ref()
+                .is_some_and(|c| c.pairs.iter().any(|p| p.region.is_some()))
     }
 
     /// The same scenario with the patient unstrapped (no cuffs): the patient's unassisted

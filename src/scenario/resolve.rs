@@ -38,7 +38,15 @@ pub fn resolve(path: &Path, file: ScenarioFile) -> Result<Scenario, ScenarioErro
         patient.as_ref().map_or(&[][..], |p| &p.cuffs[..]),
     )?;
     let task = resolve_task(path, &file.task, duration_s)?;
+    let contact = super::contact::resolve_contact(
+        path,
+        file.contact.as_ref(),
+        &file.environment,
+        &robot,
+        patient.as_ref().map(|p| (&p.model, &p.cuffs[..])),
+    )?;
     Ok(Scenario {
+        contact,
         patient,
         controller,
         safety,

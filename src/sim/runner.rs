@@ -10,6 +10,7 @@
 //! control period in [`crate::sim::period`]; both are re-exported here with the samples
 //! and the state, so that a run's user needs this module alone.
 
+use crate::physics::contact::ContactSample;
 use crate::scenario::Scenario;
 use crate::sim::monitor::LimitMonitor;
 pub use crate::sim::period::{Period, PeriodCommand, Sim};
@@ -183,6 +184,7 @@ struct Emitter<'a> {
     patient_samples: Vec<PatientSample>,
     poses: Vec<Isometry3<f64>>,
     patient_poses: Vec<Isometry3<f64>>,
+    contacts: Vec<ContactSample>,
 }
 
 impl<'a> Emitter<'a> {
@@ -199,6 +201,7 @@ impl<'a> Emitter<'a> {
             patient_samples: Vec::new(),
             poses,
             patient_poses: Vec::with_capacity(n_patient_links),
+            contacts: Vec::with_capacity(scn.contact.as_ref().map_or(0, |c| c.model.pairs.len())),
         }
     }
 
@@ -212,6 +215,7 @@ impl<'a> Emitter<'a> {
             *s = sim.sample(scn, j);
         }
         let hand = sim.patient_sample_into(scn, &mut self.cuff_samples, &mut self.patient_samples);
+        sim.contact_samples_into(scn, &mut self.contacts);
         let patient = hand.map(|hand| {
             (
                 self.cuff_samples.as_slice(),
@@ -228,6 +232,7 @@ impl<'a> Emitter<'a> {
                     link_poses: &[],
                     patient_link_poses: &[],
                     patient,
+                    contacts: &self.contacts,
                 })
                 .map_err(RunError::Sink)?;
         }
@@ -258,6 +263,7 @@ impl<'a> Emitter<'a> {
                     link_poses: &self.poses,
                     patient_link_poses: &self.patient_poses,
                     patient,
+                    contacts: &self.contacts,
                 })
                 .map_err(RunError::Sink)?;
         }

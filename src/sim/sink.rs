@@ -2,6 +2,7 @@
 //! [`Frame`] of one logged sample, the [`Sink`] that receives frames, events and the
 //! accuracy report, and [`RunLog`], the sink that keeps everything in memory.
 
+use crate::physics::contact::ContactSample;
 use crate::scenario::Scenario;
 use crate::sim::monitor::Event;
 use crate::sim::sample::{CuffSample, JointSample, PatientSample};
@@ -35,6 +36,9 @@ pub struct Frame<'a> {
     pub patient_link_poses: &'a [Isometry3<f64>],
     /// With a patient: each cuff, each patient joint, and the hand position (m, world).
     pub patient: Option<(&'a [CuffSample], &'a [PatientSample], [f64; 3])>,
+    /// With contact: every pair of the collision world in this state (the scenario's pair
+    /// order; inactive pairs included); empty without contact.
+    pub contacts: &'a [ContactSample],
 }
 
 /// Receives what a run logs: frames at the logging rate and events when they happen.

@@ -10,6 +10,7 @@ use crate::actuator::{ActuatorOutputs, ActuatorState, JointLoad, Pending};
 use crate::control::rehab::{ControlLaw, Controller, JointReading};
 use crate::patient::cuff::{CuffState, CuffWrench};
 use crate::patient::{behaviour, PatientState};
+use crate::physics::contact::ContactSample;
 use crate::physics::{ArmId, DofLoad, LinkWrench, Physics, PhysicsError};
 use crate::scenario::{Backdrive, Scenario};
 use crate::sim::sample::{CuffSample, JointSample, PatientSample};
@@ -85,6 +86,16 @@ pub struct SimState {
     pub(crate) vin_held: Vec<f64>,
     /// The patient, if the scenario has one.
     pub patient: Option<PatientSim>,
+    /// Contact buffers, if the scenario has contact.
+    contact: Option<ContactBuffers>,
+}
+
+/// What the contact of one substep fills (reused, not allocated per substep).
+#[derive(Debug, Default)]
+struct ContactBuffers {
+    samples: Vec<ContactSample>,
+    /// The cuffs' wrenches and the contacts' together: what the engine applies.
+    wrenches: Vec<LinkWrench>,
 }
 
 /// Everything a step changes, saved so that a step can be taken again from the same
@@ -144,6 +155,8 @@ impl SimState {
             Some(p) => {
                 let q0: Vec<f64> = p.model.joints.iter().map(|j| j.q0_rad).collect();
                 let arm = physics.add_arm(&p.model.arm, &q0, &vec![0.0; q0.len()])?;
+                // The contact model names the patient's links as the second arm's.
+                debug_assert_eq!(arm, ArmId(1));
                 let cuffs = p
                     .cuffs
                     .iter()
@@ -175,6 +188,14 @@ impl SimState {
             friction,
             vin_held: vec![0.0; n],
             patient,
+            contact: scn.contact.as_ref().map(|c| {
+                let n = c.model.pairs.len();
+                ContactBuffers {
+                    samples: Vec::with_capacity(n),
+                    // Two link wrenches per pair at most, two per cuff.
+                    wrenches: Vec::with_capacity(2 * n + 2 * scn.patient.as_ref().map_or(0, |p| p.cuffs.len())),
+                }
+            }),
         })
     }
 
@@ -258,6 +279,16 @@ impl SimState {
                     axis.dot(&((w.patient_point_m - origin).cross(&w.force_n) + w.torque_nm))
                 })
                 .sum();
+        }
+    }
+
+    /// The contact of every pair of the scenario's collision world in the current state, into
+    /// `out` (one sample per pair; empty without contact).
+    pub fn contact_samples_into(&self, scn: &Scenario, out: &mut Vec<ContactSample>) {
+        out.clear();
+        if let Some(setup) = scn.contact.as_ref() {
+            let h = scn.dt_s / f64::from(scn.substeps);
+            setup.model.evaluate(&self.physics, h, out, None);
         }
     }
 
@@ -571,11 +602,25 @@ impl SimState {
             self.physics.set_dry_friction(&self.friction);
         }
         self.prepare_patient(scn, t0);
+        if let (Some(setup), Some(cb)) = (scn.contact.as_ref(), self.contact.as_mut()) {
+            cb.wrenches.clear();
+            if let Some(ps) = &self.patient {
+                cb.wrenches.extend_from_slice(&ps.link_wrenches);
+            }
+            setup
+                .model
+                .evaluate(&self.physics, h, &mut cb.samples, Some(&mut cb.wrenches));
+        }
+        let wrenches = match (&self.contact, &self.patient) {
+            (Some(cb), _) => &cb.wrenches[..],
+            (None, Some(ps)) => &ps.link_wrenches[..],
+            (None, None) => &[][..],
+        };
         match self.patient.as_ref() {
             Some(ps) => self
                 .physics
-                .step_arms(h, &[&self.loads, &ps.loads], &ps.link_wrenches),
-            None => self.physics.step(h, &self.loads),
+                .step_arms(h, &[&self.loads, &ps.loads], wrenches),
+            None => self.physics.step_arms(h, &[&self.loads], wrenches),
         }
         self.t_s = t1;
         if let (Some(ps), Some(setup)) = (self.patient.as_mut(), scn.patient.as_ref()) {

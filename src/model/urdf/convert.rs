@@ -63,6 +63,8 @@ pub(super) fn convert_links(
                 inertial,
                 visuals: convert_visuals(l, &named_materials)
                     .map_err(|reason| invalid(source, link_el(&l.name), reason))?,
+                collisions: convert_collisions(l)
+                    .map_err(|reason| invalid(source, link_el(&l.name), reason))?,
             })
         })
         .collect()
@@ -213,6 +215,37 @@ fn convert_visuals(
         .collect()
 }
 
+/// The `<collision>` elements of a link, checked as visuals are (finite origins, positive
+/// finite sizes, non-zero finite mesh scales).
+fn convert_collisions(l: &urdf_rs::Link) -> Result<Vec<Visual>, String> {
+    l.collision
+        .iter()
+        .enumerate()
+        .map(|(k, c)| {
+            let what = |s: &str| format!("<collision> {k} {s}");
+            Ok(Visual {
+                name: c.name.clone(),
+                origin: checked_origin(&c.origin, &what)?,
+                geometry: visual_geometry(&c.geometry, &what)?,
+                rgba: None,
+            })
+        })
+        .collect()
+}
+
+/// An element's `<origin>`, finite.
+fn checked_origin(
+    o: &urdf_rs::Pose,
+    what: &dyn Fn(&str) -> String,
+) -> Result<Isometry3<f64>, String> {
+    let xyz = finite_vec(&o.xyz, &what("origin xyz"))?;
+    let rpy = finite_vec(&o.rpy, &what("origin rpy"))?;
+    Ok(Isometry3::from_parts(
+        Translation3::from(xyz),
+        UnitQuaternion::from_euler_angles(rpy.x, rpy.y, rpy.z),
+    ))
+}
+
 /// The `k`-th `<visual>` of a link.
 fn convert_visual(
     k: usize,
@@ -220,16 +253,12 @@ fn convert_visual(
     materials: &[urdf_rs::Material],
 ) -> Result<Visual, String> {
     let what = |s: &str| format!("<visual> {k} {s}");
-    let xyz = finite_vec(&v.origin.xyz, &what("origin xyz"))?;
-    let rpy = finite_vec(&v.origin.rpy, &what("origin rpy"))?;
+    let origin = checked_origin(&v.origin, &what)?;
     let geometry = visual_geometry(&v.geometry, &what)?;
     let rgba = visual_rgba(v.material.as_ref(), materials, &what)?;
     Ok(Visual {
         name: v.name.clone(),
-        origin: Isometry3::from_parts(
-            Translation3::from(xyz),
-            UnitQuaternion::from_euler_angles(rpy.x, rpy.y, rpy.z),
-        ),
+        origin,
         geometry,
         rgba,
     })

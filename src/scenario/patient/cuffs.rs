@@ -77,7 +77,10 @@ fn resolve_cuff(
     if before.iter().any(|r: &CuffModel| r.name == c.name) {
         return Err(err(path, k("name"), format!("'{}' given twice", c.name)));
     }
-    let region = BodyRegion::from_name(&c.region).ok_or_else(|| {
+    // A cuff straps an arm segment, so only the arm's regions.
+    let region = BodyRegion::from_name(&c.region)
+        .filter(|r| matches!(r, BodyRegion::UpperArm | BodyRegion::Forearm | BodyRegion::Hand))
+        .ok_or_else(|| {
         err(
             path,
             k("region"),

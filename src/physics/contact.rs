@@ -1,0 +1,386 @@
+//! Body contact: a collision world of shapes posed from either engine's kinematics, and a
+//! compliant Hunt–Crossley contact force between any pair of them.
+//!
+//! **Geometry.** Every shape is a parry3d-f64 shape (rapier's geometry crate) fixed to a link
+//! of an arm (the robot's URDF `<collision>` primitives, the patient's body capsules) or to
+//! the world (the scenario's environment). Each substep the shapes are posed from the link
+//! poses the engine reports and every candidate pair that the bounding spheres do not
+//! separate is handed to parry's contact query, which returns the penetration depth δ, the
+//! normal n (from the pair's first shape to its second) and a point on each surface. A
+//! rehabilitation scene has a few dozen shapes, so the pairs are listed once when the model
+//! is built and culled by bounding spheres — cheaper than maintaining a broad phase, and the
+//! same narrow phase rapier's own pipeline uses.
+//!
+//! **Force** (Hunt & Crossley 1975, "Coefficient of restitution interpreted as damping in
+//! vibroimpact", *J. Appl. Mech.* 42(2):440–445, with the linear spring of the ISO/TS 15066
+//! Annex A body model): on the pair's second shape, at the midpoint c of the two surface
+//! points,
+//!
+//! `F_n = max(0, k·δ·(1 + d·δ̇))·n`, δ̇ = −(v₂(c) − v₁(c))·n the approach speed,
+//!
+//! and −F on the first. The damping vanishes with δ, so the force is continuous at first
+//! touch and never pulls; `d = 0` is a perfectly elastic contact, and for small d·v the
+//! coefficient of restitution is e ≈ 1 − (2/3)·d·v at impact speed v (Hunt & Crossley's
+//! eq. 17 read backwards). Friction is Coulomb's, regularised: the tangential force opposes
+//! the sliding velocity v_t with magnitude min(μ·F_n, c_t·|v_t|), c_t = min(μ·F_n/v_s,
+//! m/h), where v_s is the regularisation speed and m/h caps the tangential viscosity so that
+//! the explicit force cannot reverse a sliding mass m within one substep h (stable for
+//! c_t·h/m < 2).
+//!
+//! **Integration.** The contact force is explicit, like the cuffs: evaluated once per
+//! substep from the poses and joint speeds at its start. Stable while ω·h < 2 with
+//! ω = √(k/m_eff); at the ISO/TS 15066 stiffnesses (10–150 N/mm) on a segment or link of 0.5
+//! to 5 kg that is ω·h ≤ 0.55 at h = 1 ms. The force's slope jumps at first touch, so the
+//! extrapolating stepper's order drops locally at each contact onset; its error estimate
+//! shows it.
+//!
+//! **Point velocities** come from the joint speeds through the kinematic Jacobian of the
+//! link's chain (each moving ancestor joint i contributes q̇ᵢ·aᵢ × (c − oᵢ), or q̇ᵢ·aᵢ for a
+//! prismatic joint, with aᵢ and oᵢ its axis and origin in the world), so contact needs no
+//! more from an engine than link poses and joint speeds.
+
+use super::rapier::pose;
+use super::{ArmId, LinkWrench, Physics};
+use crate::model::{ArmModel, Geometry, JointKind};
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use rapier3d_f64::parry::query;
+use rapier3d_f64::parry::shape::SharedShape;
+
+/// What a contact shape is fixed to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Owner {
+    /// A link (`LinkId` index) of an arm: [`ArmId::ROBOT`], or the patient (the second arm
+    /// added to the [`Physics`]).
+    Link {
+        /// The arm.
+        arm: ArmId,
+        /// The link.
+        link: usize,
+    },
+    /// The world (fixed).
+    World,
+}
+
+/// A primitive contact shape, centred on its frame (cylinders and capsules along its z).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ShapeKind {
+    /// Full side lengths, m.
+    Box([f64; 3]),
+    /// Radius, m.
+    Sphere(f64),
+    /// Radius and length of the cylindrical part, m.
+    Capsule(f64, f64),
+    /// Radius and length, m.
+    Cylinder(f64, f64),
+}
+
+impl ShapeKind {
+    /// The shape of a URDF geometry; `None` for a mesh.
+    pub fn from_geometry(g: &Geometry) -> Option<Self> {
+        Some(match g {
+            Geometry::Box { size_m } => ShapeKind::Box([size_m.x, size_m.y, size_m.z]),
+            Geometry::Sphere { radius_m } => ShapeKind::Sphere(*radius_m),
+            Geometry::Capsule { radius_m, length_m } => ShapeKind::Capsule(*radius_m, *length_m),
+            Geometry::Cylinder { radius_m, length_m } => {
+                ShapeKind::Cylinder(*radius_m, *length_m)
+            }
+            Geometry::Mesh { .. } => return None,
+        })
+    }
+
+    /// Radius of curvature of the surface for the contact patch, m (infinite for a box's
+    /// faces; a box's edges are treated as its faces).
+    pub fn curvature_radius_m(self) -> f64 {
+        match self {
+            ShapeKind::Box(_) => f64::INFINITY,
+            ShapeKind::Sphere(r) | ShapeKind::Capsule(r, _) | ShapeKind::Cylinder(r, _) => r,
+        }
+    }
+
+    /// Radius of the smallest sphere about the frame origin that holds the shape, m.
+    fn bounding_radius_m(self) -> f64 {
+        match self {
+            ShapeKind::Box([x, y, z]) => 0.5 * (x * x + y * y + z * z).sqrt(),
+            ShapeKind::Sphere(r) => r,
+            ShapeKind::Capsule(r, l) => r + 0.5 * l,
+            ShapeKind::Cylinder(r, l) => (r * r + 0.25 * l * l).sqrt(),
+        }
+    }
+
+    /// The parry shape and the rotation that puts it in the frame (parry's cylinder lies
+    /// along y, URDF's along z).
+    fn parry(self) -> (SharedShape, UnitQuaternion<f64>) {
+        let id = UnitQuaternion::identity();
+        match self {
+            ShapeKind::Box([x, y, z]) => (SharedShape::cuboid(0.5 * x, 0.5 * y, 0.5 * z), id),
+            ShapeKind::Sphere(r) => (SharedShape::ball(r), id),
+            ShapeKind::Capsule(r, l) => (SharedShape::capsule_z(0.5 * l, r), id),
+            ShapeKind::Cylinder(r, l) => (
+                SharedShape::cylinder(0.5 * l, r),
+                UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
+            ),
+        }
+    }
+}
+
+/// One moving joint on a shape's path to the root.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Ancestor {
+    dof: usize,
+    /// The joint's child link, whose frame holds the joint's axis and origin.
+    child: usize,
+    axis: Vector3<f64>,
+    prismatic: bool,
+}
+
+/// A shape of the collision world (immutable).
+#[derive(Clone)]
+pub struct ContactShape {
+    /// Name, for outputs (`robot.fore_link`, `patient.chest`, `env.table`).
+    pub name: String,
+    /// What it is fixed to.
+    pub owner: Owner,
+    /// Its frame in the owner's link frame (or in the world), m.
+    pub local_pose: Isometry3<f64>,
+    /// The shape.
+    pub kind: ShapeKind,
+    shape: SharedShape,
+    /// `local_pose` with parry's axis convention applied.
+    parry_pose: Isometry3<f64>,
+    ancestors: Vec<Ancestor>,
+}
+
+impl std::fmt::Debug for ContactShape {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ContactShape")
+            .field("name", &self.name)
+            .field("owner", &self.owner)
+            .field("kind", &self.kind)
+            .finish()
+    }
+}
+
+impl ContactShape {
+    /// A shape fixed to `owner` at `local_pose`; `arm` is the owner's model (needed for a
+    /// link owner: the joints its point velocities come from).
+    pub fn new(
+        name: impl Into<String>,
+        owner: Owner,
+        arm: Option<&ArmModel>,
+        local_pose: Isometry3<f64>,
+        kind: ShapeKind,
+    ) -> Self {
+        let (shape, rot) = kind.parry();
+        let mut ancestors = Vec::new();
+        if let (Owner::Link { link, .. }, Some(model)) = (owner, arm) {
+            let dofs: Vec<usize> = model.moving_joints().map(|j| j.0).collect();
+            let mut l = link;
+            // Joints are in topological order: walk from the link to the root.
+            while let Some(j) = model.joints.iter().position(|j| j.child.0 == l) {
+                let joint = &model.joints[j];
+                if let Some(dof) = dofs.iter().position(|&d| d == j) {
+                    ancestors.push(Ancestor {
+                        dof,
+                        child: joint.child.0,
+                        axis: joint.axis.into_inner(),
+                        prismatic: joint.kind == JointKind::Prismatic,
+                    });
+                }
+                l = joint.parent.0;
+            }
+        }
+        ContactShape {
+            name: name.into(),
+            owner,
+            parry_pose: local_pose * Isometry3::from_parts(Default::default(), rot),
+            local_pose,
+            kind,
+            shape,
+            ancestors,
+        }
+    }
+
+    /// The shape's frame in the world now.
+    pub fn world_pose(&self, phys: &Physics) -> Isometry3<f64> {
+        match self.owner {
+            Owner::Link { arm, link } => phys.arm_link_pose(arm, link) * self.local_pose,
+            Owner::World => self.local_pose,
+        }
+    }
+
+    fn parry_world_pose(&self, phys: &Physics) -> Isometry3<f64> {
+        match self.owner {
+            Owner::Link { arm, link } => phys.arm_link_pose(arm, link) * self.parry_pose,
+            Owner::World => self.parry_pose,
+        }
+    }
+
+    /// Velocity of the point `p` (world, m) moving with the shape, m/s.
+    pub fn point_velocity(&self, phys: &Physics, p: &Vector3<f64>) -> Vector3<f64> {
+        let Owner::Link { arm, .. } = self.owner else {
+            return Vector3::zeros();
+        };
+        self.ancestors.iter().fold(Vector3::zeros(), |v, a| {
+            let frame = phys.arm_link_pose(arm, a.child);
+            let axis = frame.rotation * a.axis;
+            let qd = phys.arm_qd(arm, a.dof);
+            if a.prismatic {
+                v + axis * qd
+            } else {
+                v + axis.cross(&(p - frame.translation.vector)) * qd
+            }
+        })
+    }
+}
+
+/// The contact law of one pair of shapes (immutable).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairLaw {
+    /// Normal stiffness k, N/m.
+    pub stiffness_n_per_m: f64,
+    /// Hunt–Crossley damping factor d, s/m.
+    pub damping_s_per_m: f64,
+    /// Coulomb friction coefficient μ.
+    pub friction: f64,
+    /// The smaller of the two bodies' masses, kg (infinite for two fixed shapes): caps the
+    /// regularised friction's viscosity at m/h.
+    pub mass_kg: f64,
+}
+
+/// A pair of shapes that may touch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactPair {
+    /// First shape (index into [`ContactModel::shapes`]); the normal points away from it.
+    pub a: usize,
+    /// Second shape.
+    pub b: usize,
+    /// Its law.
+    pub law: PairLaw,
+}
+
+/// The collision world (immutable): its shapes and the pairs that may touch.
+#[derive(Debug, Clone)]
+pub struct ContactModel {
+    /// Every shape.
+    pub shapes: Vec<ContactShape>,
+    /// The candidate pairs.
+    pub pairs: Vec<ContactPair>,
+    /// Friction regularisation speed v_s, m/s.
+    pub friction_speed_m_s: f64,
+}
+
+/// One pair's contact in one state.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ContactSample {
+    /// Whether the shapes overlap (δ > 0).
+    pub active: bool,
+    /// Penetration depth δ, m.
+    pub depth_m: f64,
+    /// Approach speed δ̇, m/s (positive closing).
+    pub approach_m_s: f64,
+    /// Contact point (midway between the two surface points), m (world).
+    pub point_m: Vector3<f64>,
+    /// Unit normal from the first shape to the second (world).
+    pub normal: Vector3<f64>,
+    /// Force on the second shape, N (world): normal plus friction; −this on the first.
+    pub force_n: Vector3<f64>,
+    /// Normal force F_n ≥ 0, N.
+    pub normal_force_n: f64,
+    /// Contact patch, cm²: the overlap of two surfaces of curvature radii R₁, R₂ pressed δ
+    /// together, π·2R·δ with R = (1/R₁ + 1/R₂)⁻¹; `None` for two flat surfaces.
+    pub area_cm2: Option<f64>,
+    /// Relative velocity of the second shape's point to the first's, m/s (world).
+    pub velocity_m_s: Vector3<f64>,
+}
+
+impl ContactSample {
+    /// Peak pressure estimate F_n / area, N/cm² (`None` without an area).
+    pub fn pressure_n_per_cm2(&self) -> Option<f64> {
+        self.area_cm2
+            .filter(|a| *a > 0.0)
+            .map(|a| self.normal_force_n / a)
+    }
+}
+
+impl ContactModel {
+    /// The contact of every pair in the current state of `phys`, into `out` (one sample per
+    /// pair, in pair order), and the link wrenches they apply for the next substep of `h`
+    /// seconds appended to `wrenches` (if given).
+    pub fn evaluate(
+        &self,
+        phys: &Physics,
+        h: f64,
+        out: &mut Vec<ContactSample>,
+        mut wrenches: Option<&mut Vec<LinkWrench>>,
+    ) {
+        out.clear();
+        for pair in &self.pairs {
+            let s = self.pair_contact(phys, pair, h);
+            if let Some(wrenches) = wrenches.as_deref_mut().filter(|_| s.active && s.normal_force_n > 0.0) {
+                let a = |v: Vector3<f64>| [v.x, v.y, v.z];
+                for (shape, f) in [(pair.b, s.force_n), (pair.a, -s.force_n)] {
+                    if let Owner::Link { arm, link } = self.shapes[shape].owner {
+                        wrenches.push(LinkWrench {
+                            arm,
+                            link,
+                            point_m: a(s.point_m),
+                            force_n: a(f),
+                            torque_nm: [0.0; 3],
+                        });
+                    }
+                }
+            }
+            out.push(s);
+        }
+    }
+
+    fn pair_contact(&self, phys: &Physics, pair: &ContactPair, h: f64) -> ContactSample {
+        let (sa, sb) = (&self.shapes[pair.a], &self.shapes[pair.b]);
+        let (pa, pb) = (sa.world_pose(phys), sb.world_pose(phys));
+        let gap = (pa.translation.vector - pb.translation.vector).norm();
+        if gap > sa.kind.bounding_radius_m() + sb.kind.bounding_radius_m() {
+            return ContactSample::default();
+        }
+        let (qa, qb) = (sa.parry_world_pose(phys), sb.parry_world_pose(phys));
+        let Ok(Some(c)) = query::contact(&pose(&qa), &*sa.shape, &pose(&qb), &*sb.shape, 0.0)
+        else {
+            return ContactSample::default();
+        };
+        let depth = -c.dist;
+        if depth <= 0.0 {
+            return ContactSample::default();
+        }
+        let v = |d: rapier3d_f64::glamx::DVec3| Vector3::new(d.x, d.y, d.z);
+        let n = v(c.normal1);
+        let point = 0.5 * (v(c.point1) + v(c.point2));
+        let vel = sb.point_velocity(phys, &point) - sa.point_velocity(phys, &point);
+        let approach = -vel.dot(&n);
+        let law = &pair.law;
+        let fn_mag = (law.stiffness_n_per_m * depth * (1.0 + law.damping_s_per_m * approach)).max(0.0);
+        let vt = vel - n * vel.dot(&n);
+        let vt_mag = vt.norm();
+        let friction = if vt_mag > 0.0 && law.friction > 0.0 {
+            let coulomb = law.friction * fn_mag;
+            let c_t = (coulomb / self.friction_speed_m_s).min(law.mass_kg / h);
+            -vt / vt_mag * coulomb.min(c_t * vt_mag)
+        } else {
+            Vector3::zeros()
+        };
+        let r = 1.0
+            / (1.0 / sa.kind.curvature_radius_m() + 1.0 / sb.kind.curvature_radius_m());
+        ContactSample {
+            active: true,
+            depth_m: depth,
+            approach_m_s: approach,
+            point_m: point,
+            normal: n,
+            force_n: n * fn_mag + friction,
+            normal_force_n: fn_mag,
+            // m² → cm².
+            area_cm2: r
+                .is_finite()
+                .then(|| std::f64::consts::TAU * r * depth * 1e4),
+            velocity_m_s: vel,
+        }
+    }
+}
