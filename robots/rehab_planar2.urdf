@@ -19,6 +19,8 @@
     0.1352 m; handle 0.05 kg at 0.2703 m. m = 0.313 kg, com x = 0.1566 m;
     Izz = 9.9e-4 + 0.163*0.0214^2 + 0.10*0.0214^2 + 0.05*0.1137^2 = 1.75e-3 kg.m2;
     Ixx = 2.8e-4 kg.m2.
+  Collisions (for body contact): each link's tube as a capsule of radius 20 mm (the
+  tube's half width) along it, its caps short of the joints.
   Limits: hard stops beyond the anatomical range (shoulder -40..135 deg, elbow -10..160 deg);
   bearing damping 0.005 N.m.s/rad.
 -->
@@ -30,6 +32,10 @@
       <mass value="0.571"/>
       <inertia ixx="4.1e-4" ixy="0" ixz="0" iyy="4.12e-3" iyz="0" izz="4.12e-3"/>
     </inertial>
+    <collision>
+      <origin xyz="0.1416 0 0" rpy="0 1.5708 0"/>
+      <geometry><capsule radius="0.02" length="0.18"/></geometry>
+    </collision>
   </link>
   <link name="fore_link">
     <inertial>
@@ -37,6 +43,10 @@
       <mass value="0.313"/>
       <inertia ixx="2.8e-4" ixy="0" ixz="0" iyy="1.75e-3" iyz="0" izz="1.75e-3"/>
     </inertial>
+    <collision>
+      <origin xyz="0.1452 0 0" rpy="0 1.5708 0"/>
+      <geometry><capsule radius="0.02" length="0.21"/></geometry>
+    </collision>
   </link>
   <joint name="shoulder" type="revolute">
     <parent link="base"/>

@@ -255,6 +255,64 @@ pub fn run_with_progress(
     results.into_iter().collect()
 }
 
+/// Per contact pair that touched in any variant: each variant's peak force, with the limit
+/// of its class and region, side by side (empty without contact).
+fn contact_table(scn: &Scenario, variants: &[Variant]) -> String {
+    let Some(setup) = &scn.contact else {
+        return String::new();
+    };
+    let mut s = String::new();
+    for (i, info) in setup.pairs.iter().enumerate() {
+        let metrics: Vec<_> = variants
+            .iter()
+            .map(|v| v.outcome.safety.as_ref().and_then(|r| r.contacts.get(i)).copied())
+            .collect();
+        if metrics.iter().all(|m| m.is_none_or(|m| m.first_t_s.is_none())) {
+            continue;
+        }
+        s.push_str(&format!(
+            "contact {} ({})\n{:<26}",
+            info.name,
+            info.region.map_or("no body region", |r| r.name()),
+            "metric"
+        ));
+        for v in variants {
+            s.push_str(&format!("{:>14}", v.kind.name()));
+        }
+        s.push('\n');
+        type Get = fn(&crate::analysis::metrics::ContactMetrics) -> Option<f64>;
+        let rows: [(&str, Get); 6] = [
+            ("peak_force_n", |m| Some(m.peak_force_n)),
+            ("force_limit_n", |m| m.force_limit_n),
+            ("peak_pressure_n_per_cm2", |m| Some(m.peak_pressure_n_per_cm2)),
+            ("peak_energy_j", |m| Some(m.peak_energy_j)),
+            ("energy_limit_j", |m| m.energy_limit_j),
+            ("duration_s", |m| Some(m.duration_s)),
+        ];
+        for (label, get) in rows {
+            s.push_str(&format!("{label:<26}"));
+            for m in &metrics {
+                match m.filter(|m| m.first_t_s.is_some()).and_then(|m| get(&m)) {
+                    Some(x) => s.push_str(&format!("{x:>14.4e}")),
+                    None => s.push_str(&format!("{:>14}", "-")),
+                }
+            }
+            s.push('\n');
+        }
+        s.push_str(&format!("{:<26}", "class"));
+        for m in &metrics {
+            let word = match m.filter(|m| m.first_t_s.is_some()) {
+                None => "no contact",
+                Some(m) if m.quasi_static => "quasi-static",
+                Some(_) => "transient",
+            };
+            s.push_str(&format!("{word:>14}"));
+        }
+        s.push('\n');
+    }
+    s
+}
+
 /// The side-by-side table: per joint the actuator metrics, then per variant its task
 /// outcome and (with a patient) its safety table; a variant that diverged or did not do
 /// its task is flagged, so that its lower forces are not read as a win.
@@ -316,6 +374,7 @@ pub fn table(scn: &Scenario, variants: &[Variant]) -> String {
             s.push('\n');
         }
     }
+    s.push_str(&contact_table(scn, variants));
     s.push_str(&format!("{:<26}", "outcome"));
     for v in variants {
         let word = match (v.outcome.complete(), v.outcome.task.achieved) {

@@ -6,6 +6,7 @@ pub(crate) mod articulated;
 mod bench_rig;
 mod cli;
 mod common;
+mod contact;
 mod controllers;
 mod docs;
 mod drive;

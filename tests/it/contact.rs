@@ -1,0 +1,213 @@
+//! Body contact (issue: body contact and faults): the Hunt–Crossley contact against closed
+//! forms (rest penetration, the one-mass impact model of ISO/TS 15066 Annex A, energy in an
+//! elastic bounce), region attribution and limits, the runaway strike side by side, and
+//! bad input.
+
+use crate::common::{at, scratch, svasim, write, ENGINES};
+use svasim::analysis::outcome::simulate_in_memory;
+use svasim::scenario::Scenario;
+use svasim::sim::runner::Logging;
+
+fn load(rel: &str) -> Scenario {
+    svasim::scenario::load(&at(rel)).unwrap()
+}
+
+/// The pair of `scn` named `name` (index).
+fn pair(scn: &Scenario, name: &str) -> usize {
+    let c = scn.contact.as_ref().unwrap();
+    c.pairs.iter().position(|p| p.name == name).unwrap_or_else(|| {
+        panic!("no pair {name}: {:?}", c.pairs.iter().map(|p| &p.name).collect::<Vec<_>>())
+    })
+}
+
+#[test]
+fn a_dropped_sphere_rests_at_the_penetration_its_stiffness_predicts_on_both_engines() {
+    for engine in ENGINES {
+        let mut scn = load("tests/data/contact/sphere_drop.toml");
+        scn.engine = engine;
+        let (log, outcome) = simulate_in_memory(&scn, Logging::Every(1), None).unwrap();
+        assert!(outcome.complete());
+        let last = log.samples.last().unwrap()[0];
+        // Ball radius 50 mm on a box whose top face is z = 0; k = series(1e5, 1e5) N/m.
+        let k = 1.0 / (1.0 / 1e5 + 1.0 / 1e5);
+        let expected = 1.0 * 9.81 / k;
+        let depth = 0.05 - last.theta2_rad;
+        assert!(
+            (depth / expected - 1.0).abs() < 0.02,
+            "{engine:?}: rest penetration {depth:.6e} m, m.g/k = {expected:.6e} m"
+        );
+        assert!(last.omega2_rad_s.abs() < 1e-3, "{engine:?}: still moving at {}", last.omega2_rad_s);
+    }
+}
+
+/// The pendulum's peak contact force and its rebound speed, with the scenario's
+/// Hunt–Crossley damping `d` (s/m).
+fn strike(d: Option<f64>) -> (f64, f64, f64) {
+    let path = at("tests/data/contact/pendulum_strike.toml");
+    let mut table = svasim::scenario::read_table(&path).unwrap();
+    if let Some(d) = d {
+        svasim::scenario::set_key(&path, &mut table, "contact.damping_s_per_m", toml::Value::Float(d))
+            .unwrap();
+    }
+    let scn = svasim::scenario::resolve_table(&path, table).unwrap();
+    let (log, outcome) = simulate_in_memory(&scn, Logging::Every(1), None).unwrap();
+    let i = pair(&scn, "robot.arm--env.forearm_fixture");
+    let m = outcome.safety.as_ref().unwrap().contacts[i];
+    // The one-mass model (ISO/TS 15066 Annex A; Hunt & Crossley with d = 0): a pendulum of
+    // inertia I about its pivot meeting a spring k normal to its path at angular speed w has
+    // F_peak = w * sqrt(I * k), whatever the lever arm (I / r^2 and k * r^2 cancel).
+    let inertia: f64 = 2.0 * 0.5 * 0.5 + 1e-3;
+    let k = 40e3; // Table A.3, lower arms and wrists.
+    let one_mass = 3.0 * (inertia * k).sqrt();
+    let rebound = log.samples.last().unwrap()[0].omega2_rad_s;
+    (m.peak_force_n, one_mass, rebound)
+}
+
+#[test]
+fn a_pendulum_striking_a_forearm_fixture_reaches_the_one_mass_model_peak_force() {
+    let (peak, one_mass, _) = strike(None);
+    assert!(
+        (peak / one_mass - 1.0).abs() < 0.10,
+        "default damping: peak {peak:.2} N, one-mass model {one_mass:.2} N"
+    );
+    let (peak0, one_mass, _) = strike(Some(0.0));
+    assert!(
+        (peak0 / one_mass - 1.0).abs() < 0.01,
+        "undamped: peak {peak0:.2} N, one-mass model {one_mass:.2} N"
+    );
+}
+
+#[test]
+fn an_elastic_bounce_creates_no_energy_and_a_damped_one_loses_some() {
+    let (_, _, rebound) = strike(Some(0.0));
+    // The pendulum came in at +3 rad/s; no gravity, so its kinetic energy is (I/2)·w^2.
+    assert!(rebound < 0.0, "it bounced back: {rebound}");
+    assert!(rebound.abs() <= 3.0 * (1.0 + 1e-9), "energy created: {rebound} rad/s out of 3");
+    assert!(rebound.abs() > 0.98 * 3.0, "an elastic contact lost energy: {rebound}");
+    let (_, _, damped) = strike(None);
+    // Hunt–Crossley: e ≈ 1 − (2/3)·d·v = 1 − (2/3)·0.2·1.5 = 0.8 at the bob's 1.5 m/s.
+    let e = damped.abs() / 3.0;
+    assert!(e < 0.95 && e > 0.7, "restitution {e}");
+}
+
+#[test]
+fn a_robot_link_on_each_patient_region_is_judged_by_that_region() {
+    let scn = load("scenarios/runaway_strike.toml");
+    let c = scn.contact.as_ref().unwrap();
+    use svasim::patient::cuff::BodyRegion;
+    for (part, region) in [
+        ("upper_arm", BodyRegion::UpperArm),
+        ("forearm", BodyRegion::Forearm),
+        ("hand", BodyRegion::Hand),
+        ("chest", BodyRegion::Chest),
+        ("abdomen", BodyRegion::Abdomen),
+        ("head", BodyRegion::Skull),
+    ] {
+        let i = pair(&scn, &format!("robot.fore_link--patient.{part}"));
+        assert_eq!(c.pairs[i].region, Some(region), "{part}");
+        assert_eq!(c.model.pairs[i].law.stiffness_n_per_m, region.iso_stiffness_n_per_m());
+    }
+    // And in a run: the strike lands on the chest, judged against 2 × 140 N (transient).
+    let (_, outcome) = simulate_in_memory(&scn, Logging::FinalOnly, None).unwrap();
+    let r = outcome.safety.unwrap();
+    let touched: Vec<&str> = c
+        .pairs
+        .iter()
+        .zip(&r.contacts)
+        .filter(|(_, m)| m.first_t_s.is_some())
+        .map(|(p, _)| p.name.as_str())
+        .collect();
+    assert_eq!(touched, ["robot.fore_link--patient.chest"]);
+    let m = r.contacts[pair(&scn, "robot.fore_link--patient.chest")];
+    assert_eq!(m.force_limit_n, Some(2.0 * 140.0));
+    assert_eq!(m.energy_limit_j, Some(280.0 * 280.0 / (2.0 * 25e3)));
+}
+
+#[test]
+fn the_runaway_strike_sva_peak_is_at_most_half_the_stiff_drives_and_the_stiff_fails() {
+    let scn = load("scenarios/runaway_strike.toml");
+    use svasim::actuator::ActuatorKind;
+    let variants = svasim::analysis::compare::run(
+        &scn,
+        &[ActuatorKind::Sva, ActuatorKind::Stiff, ActuatorKind::Sea],
+    )
+    .unwrap();
+    let i = pair(&scn, "robot.fore_link--patient.chest");
+    let peak = |k: usize| variants[k].outcome.safety.as_ref().unwrap().contacts[i].peak_force_n;
+    let (sva, stiff) = (peak(0), peak(1));
+    assert!(sva > 0.0 && sva <= 0.5 * stiff, "SVA {sva:.1} N, stiff {stiff:.1} N");
+    assert_eq!(variants[1].outcome.verdict().as_str(), "FAIL");
+    let first = variants[1].outcome.first_violation().unwrap();
+    assert!(first.what.contains("patient.chest (chest): force"), "{}", first.what);
+    // Each variant's own verdict stands: every one completed its run.
+    assert!(variants.iter().all(|v| v.outcome.complete()));
+    // The side-by-side table shows the contact per actuator.
+    let table = svasim::analysis::compare::table(&scn, &variants);
+    assert!(table.contains("contact robot.fore_link--patient.chest (chest)"), "{table}");
+}
+
+#[test]
+fn bad_environment_and_contact_input_is_a_one_line_error_naming_file_and_key() {
+    let dir = scratch("contact-errors");
+    std::fs::copy(at("tests/data/contact/pendulum.urdf"), dir.join("pendulum.urdf")).unwrap();
+    let base = "robot = \"pendulum.urdf\"\nduration_s = 0.01\n";
+    for (name, body, key, reason) in [
+        (
+            "size",
+            "[[environment]]\nname = \"t\"\nshape = \"box\"\nsize_m = [0.1, -0.2, 0.1]\n",
+            "environment[0].size_m[1]",
+            "must be positive",
+        ),
+        (
+            "region",
+            "[[environment]]\nname = \"t\"\nshape = \"sphere\"\nradius_m = 0.1\nregion = \"elbow\"\n",
+            "environment[0].region",
+            "not an ISO/TS 15066 body region",
+        ),
+        (
+            "shape",
+            "[[environment]]\nname = \"t\"\nshape = \"cone\"\n",
+            "environment[0].shape",
+            "not one of box, sphere, capsule, cylinder",
+        ),
+        (
+            "radius",
+            "[[environment]]\nname = \"t\"\nshape = \"capsule\"\nlength_m = 0.2\n",
+            "environment[0].radius_m",
+            "needs radius_m",
+        ),
+        (
+            "fixed",
+            "[[environment]]\nname = \"t\"\nshape = \"sphere\"\nradius_m = 0.1\nfixed = false\n",
+            "environment[0].fixed",
+            "only fixed objects",
+        ),
+        (
+            "twice",
+            "[[environment]]\nname = \"t\"\nshape = \"sphere\"\nradius_m = 0.1\n[[environment]]\nname = \"t\"\nshape = \"sphere\"\nradius_m = 0.1\n",
+            "environment[1].name",
+            "given twice",
+        ),
+        (
+            "exclude",
+            "[contact]\nexclude = [[\"robot.arm\", \"env.nothing\"]]\n",
+            "contact.exclude[0][1]",
+            "no contact shape 'env.nothing'",
+        ),
+        (
+            "friction",
+            "[contact]\nfriction = -0.1\n",
+            "contact.friction",
+            "must be finite and not negative",
+        ),
+    ] {
+        let file = write(&dir, &format!("{name}.toml"), &format!("{base}{body}"));
+        let (ok, _, err) = svasim(&["check", file.to_str().unwrap()]);
+        assert!(!ok, "{name}: accepted");
+        let line = err.trim();
+        assert_eq!(line.lines().count(), 1, "{name}: {err}");
+        assert!(line.contains(&format!("{name}.toml")), "{name}: {line}");
+        assert!(line.contains(key), "{name}: {line}");
+        assert!(line.contains(reason), "{name}: {line}");
+    }
+}
