@@ -265,9 +265,18 @@ fn contact_table(scn: &Scenario, variants: &[Variant]) -> String {
     for (i, info) in setup.pairs.iter().enumerate() {
         let metrics: Vec<_> = variants
             .iter()
-            .map(|v| v.outcome.safety.as_ref().and_then(|r| r.contacts.get(i)).copied())
+            .map(|v| {
+                v.outcome
+                    .safety
+                    .as_ref()
+                    .and_then(|r| r.contacts.get(i))
+                    .copied()
+            })
             .collect();
-        if metrics.iter().all(|m| m.is_none_or(|m| m.first_t_s.is_none())) {
+        if metrics
+            .iter()
+            .all(|m| m.is_none_or(|m| m.first_t_s.is_none()))
+        {
             continue;
         }
         s.push_str(&format!(
@@ -284,7 +293,9 @@ fn contact_table(scn: &Scenario, variants: &[Variant]) -> String {
         let rows: [(&str, Get); 6] = [
             ("peak_force_n", |m| Some(m.peak_force_n)),
             ("force_limit_n", |m| m.force_limit_n),
-            ("peak_pressure_n_per_cm2", |m| Some(m.peak_pressure_n_per_cm2)),
+            ("peak_pressure_n_per_cm2", |m| {
+                Some(m.peak_pressure_n_per_cm2)
+            }),
             ("peak_energy_j", |m| Some(m.peak_energy_j)),
             ("energy_limit_j", |m| m.energy_limit_j),
             ("duration_s", |m| Some(m.duration_s)),

@@ -22,9 +22,9 @@
 //! diverged has its divergence as its first violation (its numbers are not to be trusted
 //! from there on).
 
+use crate::physics::contact::ContactSample;
 pub use crate::scenario::limits::{CuffLimits, SafetyLimits};
 use crate::scenario::Scenario;
-use crate::physics::contact::ContactSample;
 use crate::sim::runner::{CuffSample, PatientSample, RunLog};
 
 /// Metrics of one cuff.
@@ -242,7 +242,11 @@ impl<'a> SafetyMonitor<'a> {
             let pair = &setup.model.pairs[i];
             // The force on the body part: on the pair's second shape as sampled, on the
             // first reversed.
-            let sign = if info.body_shape == Some(pair.a) { -1.0 } else { 1.0 };
+            let sign = if info.body_shape == Some(pair.a) {
+                -1.0
+            } else {
+                1.0
+            };
             self.dirs[i] = if c.active && c.normal_force_n > 0.0 {
                 c.normal * sign
             } else {
@@ -308,7 +312,11 @@ impl<'a> SafetyMonitor<'a> {
                 m.peak_energy_j = m.peak_energy_j.max(e);
                 m.energy_limit_j = Some(e_lim);
             }
-            let class = if quasi_static { "quasi-static" } else { "transient" };
+            let class = if quasi_static {
+                "quasi-static"
+            } else {
+                "transient"
+            };
             let name = &info.name;
             let rn = region.name();
             if f > f_lim {

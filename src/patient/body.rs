@@ -77,8 +77,9 @@ pub fn body_parts(model: &PatientModel) -> Vec<BodyPart> {
     let names = ["upper_arm", "forearm", "hand"];
     let axis = model.layout.segment_axis();
     // The capsule's z onto the segment axis.
-    let along = UnitQuaternion::rotation_between(&Vector3::z(), &axis)
-        .unwrap_or_else(|| UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI));
+    let along = UnitQuaternion::rotation_between(&Vector3::z(), &axis).unwrap_or_else(|| {
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI)
+    });
     let links = model.layout.segment_links();
     let mut parts: Vec<BodyPart> = (0..3)
         .map(|i| {

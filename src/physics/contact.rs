@@ -81,9 +81,7 @@ impl ShapeKind {
             Geometry::Box { size_m } => ShapeKind::Box([size_m.x, size_m.y, size_m.z]),
             Geometry::Sphere { radius_m } => ShapeKind::Sphere(*radius_m),
             Geometry::Capsule { radius_m, length_m } => ShapeKind::Capsule(*radius_m, *length_m),
-            Geometry::Cylinder { radius_m, length_m } => {
-                ShapeKind::Cylinder(*radius_m, *length_m)
-            }
+            Geometry::Cylinder { radius_m, length_m } => ShapeKind::Cylinder(*radius_m, *length_m),
             Geometry::Mesh { .. } => return None,
         })
     }
@@ -316,7 +314,10 @@ impl ContactModel {
         out.clear();
         for pair in &self.pairs {
             let s = self.pair_contact(phys, pair, h);
-            if let Some(wrenches) = wrenches.as_deref_mut().filter(|_| s.active && s.normal_force_n > 0.0) {
+            if let Some(wrenches) = wrenches
+                .as_deref_mut()
+                .filter(|_| s.active && s.normal_force_n > 0.0)
+            {
                 let a = |v: Vector3<f64>| [v.x, v.y, v.z];
                 for (shape, f) in [(pair.b, s.force_n), (pair.a, -s.force_n)] {
                     if let Owner::Link { arm, link } = self.shapes[shape].owner {
@@ -356,7 +357,8 @@ impl ContactModel {
         let vel = sb.point_velocity(phys, &point) - sa.point_velocity(phys, &point);
         let approach = -vel.dot(&n);
         let law = &pair.law;
-        let fn_mag = (law.stiffness_n_per_m * depth * (1.0 + law.damping_s_per_m * approach)).max(0.0);
+        let fn_mag =
+            (law.stiffness_n_per_m * depth * (1.0 + law.damping_s_per_m * approach)).max(0.0);
         let vt = vel - n * vel.dot(&n);
         let vt_mag = vt.norm();
         let friction = if vt_mag > 0.0 && law.friction > 0.0 {
@@ -366,8 +368,7 @@ impl ContactModel {
         } else {
             Vector3::zeros()
         };
-        let r = 1.0
-            / (1.0 / sa.kind.curvature_radius_m() + 1.0 / sb.kind.curvature_radius_m());
+        let r = 1.0 / (1.0 / sa.kind.curvature_radius_m() + 1.0 / sb.kind.curvature_radius_m());
         ContactSample {
             active: true,
             depth_m: depth,
@@ -377,9 +378,7 @@ impl ContactModel {
             force_n: n * fn_mag + friction,
             normal_force_n: fn_mag,
             // m² → cm².
-            area_cm2: r
-                .is_finite()
-                .then(|| std::f64::consts::TAU * r * depth * 1e4),
+            area_cm2: r.is_finite().then_some(std::f64::consts::TAU * r * depth * 1e4),
             velocity_m_s: vel,
         }
     }

@@ -273,7 +273,12 @@ impl ContactJson {
                         info.name.clone(),
                         ContactJson {
                             region: info.region.map(|r| r.name().to_string()),
-                            class: if m.quasi_static { "quasi_static" } else { "transient" }.into(),
+                            class: if m.quasi_static {
+                                "quasi_static"
+                            } else {
+                                "transient"
+                            }
+                            .into(),
                             clamped: m.clamped,
                             first_t_s,
                             duration_s: m.duration_s,

@@ -116,7 +116,11 @@ fn positive(path: &Path, key: &str, x: f64) -> Result<f64, ScenarioError> {
     if x.is_finite() && x > 0.0 {
         Ok(x)
     } else {
-        Err(err(path, key, format!("must be positive and finite, got {x}")))
+        Err(err(
+            path,
+            key,
+            format!("must be positive and finite, got {x}"),
+        ))
     }
 }
 
@@ -124,12 +128,19 @@ fn non_negative(path: &Path, key: &str, x: f64) -> Result<f64, ScenarioError> {
     if x.is_finite() && x >= 0.0 {
         Ok(x)
     } else {
-        Err(err(path, key, format!("must be finite and not negative, got {x}")))
+        Err(err(
+            path,
+            key,
+            format!("must be finite and not negative, got {x}"),
+        ))
     }
 }
 
 fn region_names() -> String {
-    BodyRegion::all().map(|r| r.name()).collect::<Vec<_>>().join(", ")
+    BodyRegion::all()
+        .map(|r| r.name())
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// One environment object as a shape, with its region and stiffness.
@@ -157,7 +168,9 @@ fn environment_shape(
             ShapeKind::Box(s)
         }
         "sphere" => ShapeKind::Sphere(need(e.radius_m, "radius_m")?),
-        "capsule" => ShapeKind::Capsule(need(e.radius_m, "radius_m")?, need(e.length_m, "length_m")?),
+        "capsule" => {
+            ShapeKind::Capsule(need(e.radius_m, "radius_m")?, need(e.length_m, "length_m")?)
+        }
         "cylinder" => {
             ShapeKind::Cylinder(need(e.radius_m, "radius_m")?, need(e.length_m, "length_m")?)
         }
@@ -171,7 +184,11 @@ fn environment_shape(
     };
     for (a, x) in e.xyz_m.iter().chain(&e.rpy_rad).enumerate() {
         if !x.is_finite() {
-            let key = if a < 3 { format!("xyz_m[{a}]") } else { format!("rpy_rad[{}]", a - 3) };
+            let key = if a < 3 {
+                format!("xyz_m[{a}]")
+            } else {
+                format!("rpy_rad[{}]", a - 3)
+            };
             return Err(err(path, k(&key), format!("must be finite, got {x}")));
         }
     }
@@ -183,7 +200,10 @@ fn environment_shape(
                 err(
                     path,
                     k("region"),
-                    format!("'{r}' is not an ISO/TS 15066 body region (one of {})", region_names()),
+                    format!(
+                        "'{r}' is not an ISO/TS 15066 body region (one of {})",
+                        region_names()
+                    ),
                 )
             })
         })
@@ -234,7 +254,11 @@ pub fn resolve_contact(
         return Ok(None);
     }
     let c = contact.cloned().unwrap_or_default();
-    let mu = non_negative(path, "contact.friction", c.friction.unwrap_or(DEFAULT_FRICTION))?;
+    let mu = non_negative(
+        path,
+        "contact.friction",
+        c.friction.unwrap_or(DEFAULT_FRICTION),
+    )?;
     let d = non_negative(
         path,
         "contact.damping_s_per_m",
@@ -243,7 +267,8 @@ pub fn resolve_contact(
     let k_robot = positive(
         path,
         "contact.robot_stiffness_n_per_m",
-        c.robot_stiffness_n_per_m.unwrap_or(DEFAULT_RIGID_STIFFNESS_N_PER_M),
+        c.robot_stiffness_n_per_m
+            .unwrap_or(DEFAULT_RIGID_STIFFNESS_N_PER_M),
     )?;
     let v_s = positive(
         path,
@@ -270,13 +295,20 @@ pub fn resolve_contact(
             } else {
                 format!("robot.{}", link.name)
             };
-            let owner = Owner::Link { arm: ArmId::ROBOT, link: l };
+            let owner = Owner::Link {
+                arm: ArmId::ROBOT,
+                link: l,
+            };
             entries.push(Entry {
                 shape: ContactShape::new(name, owner, Some(robot), col.origin, kind),
                 side: Side::Robot(l),
                 region: None,
                 stiffness_n_per_m: k_robot,
-                mass_kg: if l == robot.root.0 { f64::INFINITY } else { mass },
+                mass_kg: if l == robot.root.0 {
+                    f64::INFINITY
+                } else {
+                    mass
+                },
             });
         }
     }
@@ -289,14 +321,23 @@ pub fn resolve_contact(
             };
             let (owner, arm, side) = match part.anchor {
                 BodyAnchor::Link(l) => (
-                    Owner::Link { arm: ArmId(1), link: l },
+                    Owner::Link {
+                        arm: ArmId(1),
+                        link: l,
+                    },
                     Some(&pm.arm),
                     Side::PatientSegment(l),
                 ),
                 BodyAnchor::World => (Owner::World, None, Side::PatientTrunk),
             };
             entries.push(Entry {
-                shape: ContactShape::new(format!("patient.{}", part.name), owner, arm, part.pose, kind),
+                shape: ContactShape::new(
+                    format!("patient.{}", part.name),
+                    owner,
+                    arm,
+                    part.pose,
+                    kind,
+                ),
                 side,
                 region: Some(part.region),
                 stiffness_n_per_m: part.region.iso_stiffness_n_per_m(),
@@ -370,7 +411,12 @@ pub fn resolve_contact(
             // The body part's region, else a region object's.
             let body = [ia, ib]
                 .into_iter()
-                .find(|&s| matches!(entries[s].side, Side::PatientSegment(_) | Side::PatientTrunk))
+                .find(|&s| {
+                    matches!(
+                        entries[s].side,
+                        Side::PatientSegment(_) | Side::PatientTrunk
+                    )
+                })
                 .or_else(|| [ia, ib].into_iter().find(|&s| entries[s].region.is_some()));
             let region = body.and_then(|s| entries[s].region);
             let stiffness = match region {

@@ -193,7 +193,9 @@ impl SimState {
                 ContactBuffers {
                     samples: Vec::with_capacity(n),
                     // Two link wrenches per pair at most, two per cuff.
-                    wrenches: Vec::with_capacity(2 * n + 2 * scn.patient.as_ref().map_or(0, |p| p.cuffs.len())),
+                    wrenches: Vec::with_capacity(
+                        2 * n + 2 * scn.patient.as_ref().map_or(0, |p| p.cuffs.len()),
+                    ),
                 }
             }),
         })

@@ -15,9 +15,15 @@ fn load(rel: &str) -> Scenario {
 /// The pair of `scn` named `name` (index).
 fn pair(scn: &Scenario, name: &str) -> usize {
     let c = scn.contact.as_ref().unwrap();
-    c.pairs.iter().position(|p| p.name == name).unwrap_or_else(|| {
-        panic!("no pair {name}: {:?}", c.pairs.iter().map(|p| &p.name).collect::<Vec<_>>())
-    })
+    c.pairs
+        .iter()
+        .position(|p| p.name == name)
+        .unwrap_or_else(|| {
+            panic!(
+                "no pair {name}: {:?}",
+                c.pairs.iter().map(|p| &p.name).collect::<Vec<_>>()
+            )
+        })
 }
 
 #[test]
@@ -36,7 +42,11 @@ fn a_dropped_sphere_rests_at_the_penetration_its_stiffness_predicts_on_both_engi
             (depth / expected - 1.0).abs() < 0.02,
             "{engine:?}: rest penetration {depth:.6e} m, m.g/k = {expected:.6e} m"
         );
-        assert!(last.omega2_rad_s.abs() < 1e-3, "{engine:?}: still moving at {}", last.omega2_rad_s);
+        assert!(
+            last.omega2_rad_s.abs() < 1e-3,
+            "{engine:?}: still moving at {}",
+            last.omega2_rad_s
+        );
     }
 }
 
@@ -46,8 +56,13 @@ fn strike(d: Option<f64>) -> (f64, f64, f64) {
     let path = at("tests/data/contact/pendulum_strike.toml");
     let mut table = svasim::scenario::read_table(&path).unwrap();
     if let Some(d) = d {
-        svasim::scenario::set_key(&path, &mut table, "contact.damping_s_per_m", toml::Value::Float(d))
-            .unwrap();
+        svasim::scenario::set_key(
+            &path,
+            &mut table,
+            "contact.damping_s_per_m",
+            toml::Value::Float(d),
+        )
+        .unwrap();
     }
     let scn = svasim::scenario::resolve_table(&path, table).unwrap();
     let (log, outcome) = simulate_in_memory(&scn, Logging::Every(1), None).unwrap();
@@ -82,8 +97,14 @@ fn an_elastic_bounce_creates_no_energy_and_a_damped_one_loses_some() {
     let (_, _, rebound) = strike(Some(0.0));
     // The pendulum came in at +3 rad/s; no gravity, so its kinetic energy is (I/2)·w^2.
     assert!(rebound < 0.0, "it bounced back: {rebound}");
-    assert!(rebound.abs() <= 3.0 * (1.0 + 1e-9), "energy created: {rebound} rad/s out of 3");
-    assert!(rebound.abs() > 0.98 * 3.0, "an elastic contact lost energy: {rebound}");
+    assert!(
+        rebound.abs() <= 3.0 * (1.0 + 1e-9),
+        "energy created: {rebound} rad/s out of 3"
+    );
+    assert!(
+        rebound.abs() > 0.98 * 3.0,
+        "an elastic contact lost energy: {rebound}"
+    );
     let (_, _, damped) = strike(None);
     // Hunt–Crossley: e ≈ 1 − (2/3)·d·v = 1 − (2/3)·0.2·1.5 = 0.8 at the bob's 1.5 m/s.
     let e = damped.abs() / 3.0;
@@ -105,7 +126,10 @@ fn a_robot_link_on_each_patient_region_is_judged_by_that_region() {
     ] {
         let i = pair(&scn, &format!("robot.fore_link--patient.{part}"));
         assert_eq!(c.pairs[i].region, Some(region), "{part}");
-        assert_eq!(c.model.pairs[i].law.stiffness_n_per_m, region.iso_stiffness_n_per_m());
+        assert_eq!(
+            c.model.pairs[i].law.stiffness_n_per_m,
+            region.iso_stiffness_n_per_m()
+        );
     }
     // And in a run: the strike lands on the chest, judged against 2 × 140 N (transient).
     let (_, outcome) = simulate_in_memory(&scn, Logging::FinalOnly, None).unwrap();
@@ -135,21 +159,35 @@ fn the_runaway_strike_sva_peak_is_at_most_half_the_stiff_drives_and_the_stiff_fa
     let i = pair(&scn, "robot.fore_link--patient.chest");
     let peak = |k: usize| variants[k].outcome.safety.as_ref().unwrap().contacts[i].peak_force_n;
     let (sva, stiff) = (peak(0), peak(1));
-    assert!(sva > 0.0 && sva <= 0.5 * stiff, "SVA {sva:.1} N, stiff {stiff:.1} N");
+    assert!(
+        sva > 0.0 && sva <= 0.5 * stiff,
+        "SVA {sva:.1} N, stiff {stiff:.1} N"
+    );
     assert_eq!(variants[1].outcome.verdict().as_str(), "FAIL");
     let first = variants[1].outcome.first_violation().unwrap();
-    assert!(first.what.contains("patient.chest (chest): force"), "{}", first.what);
+    assert!(
+        first.what.contains("patient.chest (chest): force"),
+        "{}",
+        first.what
+    );
     // Each variant's own verdict stands: every one completed its run.
     assert!(variants.iter().all(|v| v.outcome.complete()));
     // The side-by-side table shows the contact per actuator.
     let table = svasim::analysis::compare::table(&scn, &variants);
-    assert!(table.contains("contact robot.fore_link--patient.chest (chest)"), "{table}");
+    assert!(
+        table.contains("contact robot.fore_link--patient.chest (chest)"),
+        "{table}"
+    );
 }
 
 #[test]
 fn bad_environment_and_contact_input_is_a_one_line_error_naming_file_and_key() {
     let dir = scratch("contact-errors");
-    std::fs::copy(at("tests/data/contact/pendulum.urdf"), dir.join("pendulum.urdf")).unwrap();
+    std::fs::copy(
+        at("tests/data/contact/pendulum.urdf"),
+        dir.join("pendulum.urdf"),
+    )
+    .unwrap();
     let base = "robot = \"pendulum.urdf\"\nduration_s = 0.01\n";
     for (name, body, key, reason) in [
         (

@@ -79,14 +79,19 @@ fn resolve_cuff(
     }
     // A cuff straps an arm segment, so only the arm's regions.
     let region = BodyRegion::from_name(&c.region)
-        .filter(|r| matches!(r, BodyRegion::UpperArm | BodyRegion::Forearm | BodyRegion::Hand))
+        .filter(|r| {
+            matches!(
+                r,
+                BodyRegion::UpperArm | BodyRegion::Forearm | BodyRegion::Hand
+            )
+        })
         .ok_or_else(|| {
-        err(
-            path,
-            k("region"),
-            format!("'{}' is not one of upper_arm, forearm, hand", c.region),
-        )
-    })?;
+            err(
+                path,
+                k("region"),
+                format!("'{}' is not one of upper_arm, forearm, hand", c.region),
+            )
+        })?;
     let robot_link = robot.link_id(&c.robot_link).ok_or_else(|| {
         err(
             path,
