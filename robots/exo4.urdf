@@ -21,6 +21,9 @@
       Ixx = Iyy = 4.12e-3 kg.m2 (as rehab_planar2's upper link), Izz = 4.1e-4 kg.m2.
     fore_link: tube 0.2703 m, cuff shell, handle: 0.313 kg, com 0.1566 m down;
       Ixx = Iyy = 1.75e-3, Izz = 2.8e-4 kg.m2.
+  Collisions (for body contact): each arm tube as a capsule of radius 20 mm, 80 mm lateral
+  of the arm axis (-y: outside a right arm's upper-arm and forearm capsules), its caps
+  short of the joints.
   Limits: abduction -20..120 deg, flexion -45..150 deg, rotation -50..90 deg, elbow
   -10..160 deg; bearing damping 0.005 N.m.s/rad.
 -->
@@ -46,6 +49,10 @@
       <mass value="0.571"/>
       <inertia ixx="4.12e-3" ixy="0" ixz="0" iyy="4.12e-3" iyz="0" izz="4.1e-4"/>
     </inertial>
+    <collision>
+      <origin xyz="0 -0.08 -0.1416" rpy="0 0 0"/>
+      <geometry><capsule radius="0.02" length="0.2"/></geometry>
+    </collision>
   </link>
   <link name="fore_link">
     <inertial>
@@ -53,6 +60,10 @@
       <mass value="0.313"/>
       <inertia ixx="1.75e-3" ixy="0" ixz="0" iyy="1.75e-3" iyz="0" izz="2.8e-4"/>
     </inertial>
+    <collision>
+      <origin xyz="0 -0.08 -0.1352" rpy="0 0 0"/>
+      <geometry><capsule radius="0.02" length="0.19"/></geometry>
+    </collision>
   </link>
   <joint name="shoulder_abduction" type="revolute">
     <parent link="base"/>

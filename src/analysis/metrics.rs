@@ -80,12 +80,13 @@ pub struct ContactMetrics {
     pub quasi_static: bool,
     /// Whether the body part was ever clamped between this surface and another.
     pub clamped: bool,
-    /// The force limit the peak was judged against (transient 2F or quasi-static F), N;
-    /// `None` for a contact on no body region.
+    /// The force limit of the contact's class (quasi-static F if it ever was quasi-static,
+    /// else the transient 2F), N; `None` for a contact on no body region. Each sample was
+    /// judged against the limit of its own class at that instant.
     pub force_limit_n: Option<f64>,
-    /// The energy limit at the peak, J.
+    /// The energy limit of the contact's class, J.
     pub energy_limit_j: Option<f64>,
-    /// The pressure limit at the peak pressure, N/cm².
+    /// The pressure limit of the contact's class, N/cm².
     pub pressure_limit_n_per_cm2: Option<f64>,
 }
 
@@ -226,12 +227,13 @@ impl<'a> SafetyMonitor<'a> {
         }
     }
 
-    /// The next state's contacts (in time order, one sample per pair): peaks, durations,
-    /// the contact's class (transient, or quasi-static when the body part is clamped
-    /// between two surfaces or the contact lasts longer than `quasi_static_after_s`) and the
-    /// ISO/TS 15066 limits of its region for that class (Table A.2: quasi-static F and p;
-    /// transient twice them; energy F²/(2k) at the Table A.3 k).
-    pub fn push_contacts(&mut self, t: f64, contacts: &[ContactSample]) {
+    /// The next state's contacts (in time order, one sample per pair) with the cuffs of the
+    /// same state: peaks, durations, the contact's class (transient, or quasi-static when
+    /// the body part is clamped between two surfaces — another contact or a cuff pushing it
+    /// from the opposite side — or the contact lasts longer than `quasi_static_after_s`)
+    /// and the ISO/TS 15066 limits of its region for that class (Table A.2: quasi-static F
+    /// and p; transient twice them; energy F²/(2k) at the Table A.3 k).
+    pub fn push_contacts(&mut self, t: f64, contacts: &[ContactSample], cuffs: &[CuffSample]) {
         let scn: &'a Scenario = self.scn;
         let Some(setup) = &scn.contact else {
             return;
@@ -279,6 +281,22 @@ impl<'a> SafetyMonitor<'a> {
                         }
                         && self.dirs[j].dot(&self.dirs[i]) < -0.5
                 });
+            // A cuff on the same patient segment pressing it against this contact.
+            let cuffed = info.body_shape.is_some_and(|b| {
+                let crate::physics::contact::Owner::Link { link, .. } = setup.model.shapes[b].owner
+                else {
+                    return false;
+                };
+                scn.patient.as_ref().is_some_and(|p| {
+                    p.cuffs.iter().zip(cuffs).any(|(cm, cs)| {
+                        let f = nalgebra::Vector3::from(cs.force_n);
+                        cm.patient_link == link
+                            && f.norm() > 0.0
+                            && f.dot(&self.dirs[i]) < -0.5 * f.norm()
+                    })
+                })
+            });
+            let clamped = clamped || cuffed;
             let quasi_static = clamped || t - since > lim_qs_after;
             m.clamped |= clamped;
             m.quasi_static |= quasi_static;
@@ -302,16 +320,9 @@ impl<'a> SafetyMonitor<'a> {
             if f > m.peak_force_n {
                 m.peak_force_n = f;
                 m.peak_force_t_s = t;
-                m.force_limit_n = Some(f_lim);
             }
-            if p > m.peak_pressure_n_per_cm2 || m.pressure_limit_n_per_cm2.is_none() {
-                m.peak_pressure_n_per_cm2 = m.peak_pressure_n_per_cm2.max(p);
-                m.pressure_limit_n_per_cm2 = Some(p_lim);
-            }
-            if e > m.peak_energy_j || m.energy_limit_j.is_none() {
-                m.peak_energy_j = m.peak_energy_j.max(e);
-                m.energy_limit_j = Some(e_lim);
-            }
+            m.peak_pressure_n_per_cm2 = m.peak_pressure_n_per_cm2.max(p);
+            m.peak_energy_j = m.peak_energy_j.max(e);
             let class = if quasi_static {
                 "quasi-static"
             } else {
@@ -506,6 +517,19 @@ impl<'a> SafetyMonitor<'a> {
 
     /// The report over every sample pushed.
     pub fn finish(mut self) -> SafetyReport {
+        // A contact's limits are those of its class: quasi-static once it ever was.
+        if let Some(setup) = &self.scn.contact {
+            for (m, info) in self.report.contacts.iter_mut().zip(&setup.pairs) {
+                let Some(region) = info.region.filter(|_| m.first_t_s.is_some()) else {
+                    continue;
+                };
+                let factor = if m.quasi_static { 1.0 } else { 2.0 };
+                let f = factor * region.iso_force_limit_n();
+                m.force_limit_n = Some(f);
+                m.pressure_limit_n_per_cm2 = Some(factor * region.iso_pressure_limit_n_per_cm2());
+                m.energy_limit_j = Some(f * f / (2.0 * region.iso_stiffness_n_per_m()));
+            }
+        }
         let span = match (self.prev_t, self.first_t) {
             (Some(last), Some(first)) => last - first,
             _ => 0.0,

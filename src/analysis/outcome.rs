@@ -152,7 +152,11 @@ impl Sink for Observer<'_, '_> {
         self.last.extend_from_slice(frame.joints);
         self.task.push(frame.t_s, frame.joints);
         if let Some(s) = &mut self.safety {
-            s.push_contacts(frame.t_s, frame.contacts);
+            s.push_contacts(
+                frame.t_s,
+                frame.contacts,
+                frame.patient.map_or(&[], |p| p.0),
+            );
         }
         if let Some((cuffs, joints, hand)) = frame.patient {
             if let Some(s) = &mut self.safety {

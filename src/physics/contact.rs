@@ -4,11 +4,11 @@
 //! **Geometry.** Every shape is a parry3d-f64 shape (rapier's geometry crate) fixed to a link
 //! of an arm (the robot's URDF `<collision>` primitives, the patient's body capsules) or to
 //! the world (the scenario's environment). Each substep the shapes are posed from the link
-//! poses the engine reports and every candidate pair that the bounding spheres do not
+//! poses the engine reports and every candidate pair that their world-aligned bounding boxes do not
 //! separate is handed to parry's contact query, which returns the penetration depth δ, the
 //! normal n (from the pair's first shape to its second) and a point on each surface. A
 //! rehabilitation scene has a few dozen shapes, so the pairs are listed once when the model
-//! is built and culled by bounding spheres — cheaper than maintaining a broad phase, and the
+//! is built and culled by bounding boxes — cheaper than maintaining a broad phase, and the
 //! same narrow phase rapier's own pipeline uses.
 //!
 //! **Force** (Hunt & Crossley 1975, "Coefficient of restitution interpreted as damping in
@@ -95,13 +95,18 @@ impl ShapeKind {
         }
     }
 
-    /// Radius of the smallest sphere about the frame origin that holds the shape, m.
-    fn bounding_radius_m(self) -> f64 {
+    /// Half-extents of the world-axis-aligned box that holds the shape posed at `pose`
+    /// (about its frame origin), m: a capsule's or cylinder's is its axis segment's extent
+    /// plus the radius (tight for a capsule, a little loose for a tilted cylinder).
+    fn half_extents_m(self, pose: &Isometry3<f64>) -> Vector3<f64> {
+        let r = pose.rotation.to_rotation_matrix();
+        let m = r.matrix();
         match self {
-            ShapeKind::Box([x, y, z]) => 0.5 * (x * x + y * y + z * z).sqrt(),
-            ShapeKind::Sphere(r) => r,
-            ShapeKind::Capsule(r, l) => r + 0.5 * l,
-            ShapeKind::Cylinder(r, l) => (r * r + 0.25 * l * l).sqrt(),
+            ShapeKind::Box([x, y, z]) => m.abs() * Vector3::new(0.5 * x, 0.5 * y, 0.5 * z),
+            ShapeKind::Sphere(rad) => Vector3::repeat(rad),
+            ShapeKind::Capsule(rad, l) | ShapeKind::Cylinder(rad, l) => {
+                m.column(2).abs() * (0.5 * l) + Vector3::repeat(rad)
+            }
         }
     }
 
@@ -143,8 +148,8 @@ pub struct ContactShape {
     /// The shape.
     pub kind: ShapeKind,
     shape: SharedShape,
-    /// `local_pose` with parry's axis convention applied.
-    parry_pose: Isometry3<f64>,
+    /// Parry's axis convention in the shape's frame.
+    parry_rot: UnitQuaternion<f64>,
     ancestors: Vec<Ancestor>,
 }
 
@@ -190,7 +195,7 @@ impl ContactShape {
         ContactShape {
             name: name.into(),
             owner,
-            parry_pose: local_pose * Isometry3::from_parts(Default::default(), rot),
+            parry_rot: rot,
             local_pose,
             kind,
             shape,
@@ -203,13 +208,6 @@ impl ContactShape {
         match self.owner {
             Owner::Link { arm, link } => phys.arm_link_pose(arm, link) * self.local_pose,
             Owner::World => self.local_pose,
-        }
-    }
-
-    fn parry_world_pose(&self, phys: &Physics) -> Isometry3<f64> {
-        match self.owner {
-            Owner::Link { arm, link } => phys.arm_link_pose(arm, link) * self.parry_pose,
-            Owner::World => self.parry_pose,
         }
     }
 
@@ -267,6 +265,24 @@ pub struct ContactModel {
     pub friction_speed_m_s: f64,
 }
 
+/// Working memory of [`ContactModel::evaluate`], sized once for a model so that evaluating
+/// allocates nothing.
+#[derive(Debug, Clone, Default)]
+pub struct ContactScratch {
+    poses: Vec<Isometry3<f64>>,
+    extents: Vec<Vector3<f64>>,
+}
+
+impl ContactScratch {
+    /// Room for every shape of `model`.
+    pub fn for_model(model: &ContactModel) -> Self {
+        ContactScratch {
+            poses: Vec::with_capacity(model.shapes.len()),
+            extents: Vec::with_capacity(model.shapes.len()),
+        }
+    }
+}
+
 /// One pair's contact in one state.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ContactSample {
@@ -302,18 +318,29 @@ impl ContactSample {
 
 impl ContactModel {
     /// The contact of every pair in the current state of `phys`, into `out` (one sample per
-    /// pair, in pair order), and the link wrenches they apply for the next substep of `h`
-    /// seconds appended to `wrenches` (if given).
+    /// pair, in pair order), and the link wrenches they apply appended to `wrenches` (if
+    /// given); `h` is the substep the friction's viscosity cap m/h is sized for.
+    ///
+    /// `scratch` is working memory (each shape's world pose and bounding box, computed once
+    /// per call).
     pub fn evaluate(
         &self,
         phys: &Physics,
         h: f64,
         out: &mut Vec<ContactSample>,
         mut wrenches: Option<&mut Vec<LinkWrench>>,
+        scratch: &mut ContactScratch,
     ) {
         out.clear();
+        scratch.poses.clear();
+        scratch.extents.clear();
+        for s in &self.shapes {
+            let pose = s.world_pose(phys);
+            scratch.extents.push(s.kind.half_extents_m(&pose));
+            scratch.poses.push(pose);
+        }
         for pair in &self.pairs {
-            let s = self.pair_contact(phys, pair, h);
+            let s = self.pair_contact(phys, pair, h, scratch);
             if let Some(wrenches) = wrenches
                 .as_deref_mut()
                 .filter(|_| s.active && s.normal_force_n > 0.0)
@@ -335,14 +362,26 @@ impl ContactModel {
         }
     }
 
-    fn pair_contact(&self, phys: &Physics, pair: &ContactPair, h: f64) -> ContactSample {
+    fn pair_contact(
+        &self,
+        phys: &Physics,
+        pair: &ContactPair,
+        h: f64,
+        scratch: &ContactScratch,
+    ) -> ContactSample {
         let (sa, sb) = (&self.shapes[pair.a], &self.shapes[pair.b]);
-        let (pa, pb) = (sa.world_pose(phys), sb.world_pose(phys));
-        let gap = (pa.translation.vector - pb.translation.vector).norm();
-        if gap > sa.kind.bounding_radius_m() + sb.kind.bounding_radius_m() {
+        let (pa, pb) = (&scratch.poses[pair.a], &scratch.poses[pair.b]);
+        // Cull by world-axis-aligned boxes: a hanging arm beside the trunk, which bounding
+        // spheres of its long capsules would hand to GJK every substep, is separated here.
+        let reach = scratch.extents[pair.a] + scratch.extents[pair.b];
+        let gap = (pa.translation.vector - pb.translation.vector).abs();
+        if gap.x > reach.x || gap.y > reach.y || gap.z > reach.z {
             return ContactSample::default();
         }
-        let (qa, qb) = (sa.parry_world_pose(phys), sb.parry_world_pose(phys));
+        let rot = |p: &Isometry3<f64>, r: &UnitQuaternion<f64>| {
+            Isometry3::from_parts(p.translation, p.rotation * r)
+        };
+        let (qa, qb) = (rot(pa, &sa.parry_rot), rot(pb, &sb.parry_rot));
         let Ok(Some(c)) = query::contact(&pose(&qa), &*sa.shape, &pose(&qb), &*sb.shape, 0.0)
         else {
             return ContactSample::default();
@@ -378,7 +417,9 @@ impl ContactModel {
             force_n: n * fn_mag + friction,
             normal_force_n: fn_mag,
             // m² → cm².
-            area_cm2: r.is_finite().then_some(std::f64::consts::TAU * r * depth * 1e4),
+            area_cm2: r
+                .is_finite()
+                .then_some(std::f64::consts::TAU * r * depth * 1e4),
             velocity_m_s: vel,
         }
     }

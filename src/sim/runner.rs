@@ -10,7 +10,7 @@
 //! control period in [`crate::sim::period`]; both are re-exported here with the samples
 //! and the state, so that a run's user needs this module alone.
 
-use crate::physics::contact::ContactSample;
+use crate::physics::contact::{ContactSample, ContactScratch};
 use crate::scenario::Scenario;
 use crate::sim::monitor::LimitMonitor;
 pub use crate::sim::period::{Period, PeriodCommand, Sim};
@@ -185,6 +185,7 @@ struct Emitter<'a> {
     poses: Vec<Isometry3<f64>>,
     patient_poses: Vec<Isometry3<f64>>,
     contacts: Vec<ContactSample>,
+    contact_scratch: ContactScratch,
 }
 
 impl<'a> Emitter<'a> {
@@ -202,6 +203,11 @@ impl<'a> Emitter<'a> {
             poses,
             patient_poses: Vec::with_capacity(n_patient_links),
             contacts: Vec::with_capacity(scn.contact.as_ref().map_or(0, |c| c.model.pairs.len())),
+            contact_scratch: scn
+                .contact
+                .as_ref()
+                .map(|c| ContactScratch::for_model(&c.model))
+                .unwrap_or_default(),
         }
     }
 
@@ -215,7 +221,7 @@ impl<'a> Emitter<'a> {
             *s = sim.sample(scn, j);
         }
         let hand = sim.patient_sample_into(scn, &mut self.cuff_samples, &mut self.patient_samples);
-        sim.contact_samples_into(scn, &mut self.contacts);
+        sim.contact_samples_into(scn, &mut self.contacts, &mut self.contact_scratch);
         let patient = hand.map(|hand| {
             (
                 self.cuff_samples.as_slice(),

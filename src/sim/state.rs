@@ -10,7 +10,7 @@ use crate::actuator::{ActuatorOutputs, ActuatorState, JointLoad, Pending};
 use crate::control::rehab::{ControlLaw, Controller, JointReading};
 use crate::patient::cuff::{CuffState, CuffWrench};
 use crate::patient::{behaviour, PatientState};
-use crate::physics::contact::ContactSample;
+use crate::physics::contact::{ContactSample, ContactScratch};
 use crate::physics::{ArmId, DofLoad, LinkWrench, Physics, PhysicsError};
 use crate::scenario::{Backdrive, Scenario};
 use crate::sim::sample::{CuffSample, JointSample, PatientSample};
@@ -94,6 +94,7 @@ pub struct SimState {
 #[derive(Debug, Default)]
 struct ContactBuffers {
     samples: Vec<ContactSample>,
+    scratch: ContactScratch,
     /// The cuffs' wrenches and the contacts' together: what the engine applies.
     wrenches: Vec<LinkWrench>,
 }
@@ -192,6 +193,7 @@ impl SimState {
                 let n = c.model.pairs.len();
                 ContactBuffers {
                     samples: Vec::with_capacity(n),
+                    scratch: ContactScratch::for_model(&c.model),
                     // Two link wrenches per pair at most, two per cuff.
                     wrenches: Vec::with_capacity(
                         2 * n + 2 * scn.patient.as_ref().map_or(0, |p| p.cuffs.len()),
@@ -285,12 +287,17 @@ impl SimState {
     }
 
     /// The contact of every pair of the scenario's collision world in the current state, into
-    /// `out` (one sample per pair; empty without contact).
-    pub fn contact_samples_into(&self, scn: &Scenario, out: &mut Vec<ContactSample>) {
+    /// `out` (one sample per pair; empty without contact); `scratch` is working memory.
+    pub fn contact_samples_into(
+        &self,
+        scn: &Scenario,
+        out: &mut Vec<ContactSample>,
+        scratch: &mut ContactScratch,
+    ) {
         out.clear();
         if let Some(setup) = scn.contact.as_ref() {
             let h = scn.dt_s / f64::from(scn.substeps);
-            setup.model.evaluate(&self.physics, h, out, None);
+            setup.model.evaluate(&self.physics, h, out, None, scratch);
         }
     }
 
@@ -609,9 +616,16 @@ impl SimState {
             if let Some(ps) = &self.patient {
                 cb.wrenches.extend_from_slice(&ps.link_wrenches);
             }
-            setup
-                .model
-                .evaluate(&self.physics, h, &mut cb.samples, Some(&mut cb.wrenches));
+            // The friction cap uses the scenario's substep, not this run's h, so that every
+            // run of an extrapolated step integrates the same law.
+            let h_nominal = scn.dt_s / f64::from(scn.substeps);
+            setup.model.evaluate(
+                &self.physics,
+                h_nominal,
+                &mut cb.samples,
+                Some(&mut cb.wrenches),
+                &mut cb.scratch,
+            );
         }
         let wrenches = match (&self.contact, &self.patient) {
             (Some(cb), _) => &cb.wrenches[..],

@@ -249,3 +249,22 @@ fn bad_environment_and_contact_input_is_a_one_line_error_naming_file_and_key() {
         assert!(line.contains(reason), "{name}: {line}");
     }
 }
+
+#[test]
+fn clamp_table_is_quasi_static_and_judged_against_the_quasi_static_limits() {
+    let scn = load("scenarios/clamp_table.toml");
+    let (_, outcome) = simulate_in_memory(&scn, Logging::FinalOnly, None).unwrap();
+    assert!(outcome.complete());
+    let r = outcome.safety.unwrap();
+    let m = r.contacts[pair(&scn, "patient.forearm--env.table")];
+    assert!(m.first_t_s.is_some(), "the forearm never reached the table");
+    // Pressed between the forearm cuff and the table: clamped, so quasi-static.
+    assert!(m.clamped && m.quasi_static, "{m:?}");
+    // Lower arms and wrists, Table A.2: 160 N and 180 N/cm² quasi-static (not 2x).
+    assert_eq!(m.force_limit_n, Some(160.0));
+    assert_eq!(m.pressure_limit_n_per_cm2, Some(180.0));
+    assert!(m.peak_force_n > 20.0, "the press is felt: {m:?}");
+    // The table holds the forearm: it sinks millimetres into the tissue, it does not pass
+    // through.
+    assert!(m.peak_depth_m < 0.01, "{m:?}");
+}
