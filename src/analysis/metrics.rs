@@ -545,12 +545,55 @@ impl<'a> SafetyMonitor<'a> {
     }
 }
 
-/// The printed safety table.
-pub fn table(scn: &Scenario, r: &SafetyReport) -> String {
-    let Some(setup) = &scn.patient else {
+/// The printed contact table: every pair that touched (empty without contact).
+fn contact_table(scn: &Scenario, r: &SafetyReport) -> String {
+    let Some(setup) = &scn.contact else {
         return String::new();
     };
-    let mut s = format!(
+    let mut s = String::new();
+    for (info, m) in setup.pairs.iter().zip(&r.contacts) {
+        let Some(first) = m.first_t_s else {
+            continue;
+        };
+        if s.is_empty() {
+            s = format!(
+                "{:<40} {:<10} {:<12} {:>9} {:>11} {:>11} {:>14} {:>11} {:>10}\n",
+                "contact",
+                "region",
+                "class",
+                "first [s]",
+                "peak F [N]",
+                "F limit [N]",
+                "peak p [N/cm2]",
+                "energy [J]",
+                "E lim [J]"
+            );
+        }
+        let or_na = |v: Option<f64>, p: usize| v.map_or("n/a".into(), |x| format!("{x:.p$}"));
+        s.push_str(&format!(
+            "{:<40} {:<10} {:<12} {:>9.4} {:>11.2} {:>11} {:>14.2} {:>11.4} {:>10}\n",
+            info.name,
+            info.region.map_or("-", |r| r.name()),
+            if m.quasi_static { "quasi-static" } else { "transient" },
+            first,
+            m.peak_force_n,
+            or_na(m.force_limit_n, 1),
+            m.peak_pressure_n_per_cm2,
+            m.peak_energy_j,
+            or_na(m.energy_limit_j, 3),
+        ));
+    }
+    s
+}
+
+/// The printed safety table.
+pub fn table(scn: &Scenario, r: &SafetyReport) -> String {
+    let contacts = contact_table(scn, r);
+    let Some(setup) = &scn.patient else {
+        return contacts + &verdict_line(r);
+    };
+    let mut s = contacts;
+    s.push_str(&format!(
         "{:<12} {:>11} {:>11} {:>11} {:>14} {:>15} {:>13} {:>14}\n",
         "cuff",
         "peak F [N]",
@@ -560,7 +603,7 @@ pub fn table(scn: &Scenario, r: &SafetyReport) -> String {
         "contact E [J]",
         "E limit [J]",
         "transferred [J]"
-    );
+    ));
     for (c, cm) in setup.cuffs.iter().enumerate() {
         let m = &r.cuffs[c];
         let l = scn.safety.cuffs.get(c);

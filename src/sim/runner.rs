@@ -12,7 +12,7 @@
 
 use crate::physics::contact::{ContactSample, ContactScratch};
 use crate::scenario::Scenario;
-use crate::sim::monitor::LimitMonitor;
+use crate::sim::monitor::{Event, EventLevel, LimitMonitor};
 pub use crate::sim::period::{Period, PeriodCommand, Sim};
 pub use crate::sim::sample::{CuffSample, JointSample, PatientSample};
 pub use crate::sim::sink::{Frame, Logging, RunLog, Sink};
@@ -65,7 +65,8 @@ impl<'a> Run<'a> {
         let mut sim = Sim::new(scn)?;
         let n_steps = scn.n_steps();
         let mut out = Emitter::new(scn, sink);
-        let check_every_step = out.monitor.is_active();
+        // Contacts raise events too, so they are checked at every step like the limits.
+        let check_every_step = out.monitor.is_active() || scn.contact.is_some();
         let observes = out.sink.observes();
         sim.control(scn);
         let log0 = matches!(logging, Logging::Every(_)) || n_steps == 0;
@@ -186,6 +187,51 @@ struct Emitter<'a> {
     patient_poses: Vec<Isometry3<f64>>,
     contacts: Vec<ContactSample>,
     contact_scratch: ContactScratch,
+    /// Per contact pair, whether it touched at the last check (for the touch events).
+    touching: Vec<bool>,
+}
+
+/// An info event where a contact pair starts or stops touching (the verdict judges the
+/// contact; these put it on the timeline). Formats text only at a change.
+fn contact_events(
+    scn: &Scenario,
+    contacts: &[ContactSample],
+    touching: &mut [bool],
+    sink: &mut dyn Sink,
+    k: usize,
+    t_s: f64,
+) -> Result<(), RunError> {
+    let Some(setup) = &scn.contact else {
+        return Ok(());
+    };
+    {
+        for (i, c) in contacts.iter().enumerate() {
+            let now = c.active && c.normal_force_n > 0.0;
+            if now == touching[i] {
+                continue;
+            }
+            touching[i] = now;
+            let info = &setup.pairs[i];
+            let region = info.region.map_or("no body region", |r| r.name());
+            let text = if now {
+                format!(
+                    "contact {} ({region}) begins: {:.1} N",
+                    info.name, c.normal_force_n
+                )
+            } else {
+                format!("contact {} ({region}) ends", info.name)
+            };
+            let e = Event {
+                step: k,
+                t_s,
+                level: EventLevel::Info,
+                source: "contact",
+                text,
+            };
+            sink.event(&e).map_err(RunError::Sink)?;
+        }
+    }
+    Ok(())
 }
 
 impl<'a> Emitter<'a> {
@@ -208,6 +254,7 @@ impl<'a> Emitter<'a> {
                 .as_ref()
                 .map(|c| ContactScratch::for_model(&c.model))
                 .unwrap_or_default(),
+            touching: vec![false; scn.contact.as_ref().map_or(0, |c| c.pairs.len())],
         }
     }
 
@@ -246,6 +293,14 @@ impl<'a> Emitter<'a> {
             for e in self.monitor.check(k, sim.t_s, &self.samples) {
                 self.sink.event(e).map_err(RunError::Sink)?;
             }
+            contact_events(
+                self.scn,
+                &self.contacts,
+                &mut self.touching,
+                &mut *self.sink,
+                k,
+                sim.t_s,
+            )?;
         }
         if what.log {
             self.poses.clear();
