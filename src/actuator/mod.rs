@@ -148,6 +148,28 @@ pub enum ActuatorState {
     Rotor(RotorState),
 }
 
+impl ActuatorState {
+    /// What holds the terminals (`Driven` for an actuator without a motor state: a passive
+    /// joint or the ideal source, which has no terminals or gearbox to hold).
+    pub fn terminals(&self) -> motor::Terminals {
+        match self {
+            ActuatorState::None => motor::Terminals::Driven,
+            ActuatorState::Stiff(s) => s.terminals,
+            ActuatorState::Rotor(r) => r.terminals,
+        }
+    }
+
+    /// Opens, brakes or drives the terminals from the next substep on (no effect on a
+    /// state without a motor).
+    pub fn set_terminals(&mut self, t: motor::Terminals) {
+        match self {
+            ActuatorState::None => {}
+            ActuatorState::Stiff(s) => s.terminals = t,
+            ActuatorState::Rotor(r) => r.terminals = t,
+        }
+    }
+}
+
 /// What an actuator remembers between preparing a substep and finishing it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Pending {
@@ -314,6 +336,7 @@ impl ActuatorModel {
                 current_a: 0.0,
                 friction_nm: 0.0,
                 efficiency_factor: 1.0,
+                terminals: motor::Terminals::Driven,
             }),
         }
     }

@@ -184,6 +184,21 @@ impl SeriesElement {
     }
 }
 
+/// What holds a motor's terminals and gearbox output: the drive, nothing, or a brake (the
+/// faults and the protective stop of [`crate::sim`] set it; a run starts `Driven`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Terminals {
+    /// The drive applies the terminal voltage (0 V: shorted).
+    #[default]
+    Driven,
+    /// Open terminals: no current flows, so there is neither motor torque nor back-EMF
+    /// braking; the rotor free-wheels on its inertia and friction.
+    Open,
+    /// A mechanical brake locks the gearbox output (ω1 = 0 from the substep it engages);
+    /// the terminals are shorted.
+    Braked,
+}
+
 /// The mutable rotor state (gearbox output side).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct RotorState {
@@ -202,6 +217,8 @@ pub struct RotorState {
     pub friction_nm: f64,
     /// The efficiency factor used over the last substep.
     pub efficiency_factor: f64,
+    /// What holds the terminals and the gearbox output.
+    pub terminals: Terminals,
 }
 
 const TH: usize = 0;
@@ -250,7 +267,11 @@ pub fn prepare(
     let (h, th) = (u.h, u.theta);
     let jd = drive.jd_kgm2();
     let gk = drive.gk();
-    let inductive = drive.inductance_h > 0.0;
+    // Open terminals pin the current at zero, inductance or not: the current limit's
+    // branch with a limit of 0 A (no motor torque, no back-EMF term).
+    let open = s.terminals == Terminals::Open;
+    let braked = s.terminals == Terminals::Braked;
+    let inductive = drive.inductance_h > 0.0 && !open;
     let v_theta = (1.0 - th) * u.vin_v.0 + th * u.vin_v.1;
     let angle = match series {
         SeriesElement::Damper { .. } => s.theta1_rad,
@@ -259,13 +280,16 @@ pub fn prepare(
     let x = Vector3::new(angle, s.omega1_rad_s, s.current_a);
 
     // Motor torque regime at the start of the substep: efficiency direction and current limit.
-    let i_now = if inductive {
+    let i_now = if open {
+        0.0
+    } else if inductive {
         s.current_a
     } else {
         (u.vin_v.0 - gk * s.omega1_rad_s) / drive.resistance_ohm
     };
     let e = drive.efficiency_factor(gk * i_now * s.omega1_rad_s);
     let saturated = match drive.current_limit_a {
+        _ if open => Some(0.0),
         Some(imax) if !inductive && i_now.abs() > imax => Some(imax.copysign(i_now)),
         _ => None,
     };
@@ -317,7 +341,13 @@ pub fn prepare(
     let inverse = |m: &Matrix3<f64>| m.try_inverse().unwrap_or_else(Matrix3::identity);
     let solve = |m: &Matrix3<f64>, r: &Vector3<f64>| inverse(m) * r;
     let mut friction_nm = 0.0;
-    if friction.has_dry() {
+    if braked {
+        // The brake holds the output: ω1⁺ = 0, whatever the torques (the brake torque is
+        // what it takes; a brake that slips is not modelled).
+        m.set_row(W, &nalgebra::RowVector3::new(0.0, 1.0, 0.0));
+        r0[W] = 0.0;
+        qv[W] = 0.0;
+    } else if friction.has_dry() {
         // Try sticking: ω1⁺ = 0, with the joint speed predicted unchanged.
         let mut ms = m;
         ms.set_row(W, &nalgebra::RowVector3::new(0.0, 1.0, 0.0));
@@ -374,7 +404,9 @@ pub fn finish(
         }
     }
     s.omega1_rad_s = x[W];
-    s.current_a = if drive.inductance_h > 0.0 {
+    s.current_a = if s.terminals == Terminals::Open {
+        0.0
+    } else if drive.inductance_h > 0.0 {
         x[I]
     } else if let Some(isat) = pe.current_saturated {
         isat

@@ -22,7 +22,7 @@
 //! Z(s)   = s·Jd + Beff + bv        (shorted: grows with frequency)
 //! ```
 
-use super::motor::{DriveFriction, MotorGearbox};
+use super::motor::{DriveFriction, MotorGearbox, Terminals};
 use super::JointLoad;
 use nalgebra::Complex;
 
@@ -49,7 +49,16 @@ pub struct StiffState {
     pub omega2_prev: Option<(f64, f64)>,
     /// The efficiency factor of the last substep.
     pub efficiency_factor: f64,
+    /// What holds the terminals and the gearbox output (= the joint).
+    pub terminals: Terminals,
 }
+
+/// The implicit damping that stands for a mechanical brake on a stiff drive, N·m·s/rad: the
+/// gearbox output is the joint, so the brake locks the joint. A viscous lock, because the
+/// multibody takes an actuator's load as `force − damping·ω2⁺`: at 1e6 N·m·s/rad a joint
+/// pushed by 100 N·m creeps at 1e-4 rad/s, and the joint's own inertia (≥ 1e-3 kg·m² on the
+/// arms here) is stopped within a substep under backward Euler.
+pub const BRAKE_DAMPING_NMS_PER_RAD: f64 = 1e6;
 
 /// What finishing a substep needs.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -80,18 +89,24 @@ impl StiffParams {
         let gk = d.gk();
         let bv = self.friction.viscous_nms_per_rad;
         let v_th = (1.0 - theta) * vin_v.0 + theta * vin_v.1;
-        let i_now = if d.inductance_h > 0.0 {
+        let open = s.terminals == Terminals::Open;
+        let inductive = d.inductance_h > 0.0 && !open;
+        let i_now = if open {
+            0.0
+        } else if inductive {
             s.current_a
         } else {
             (vin_v.0 - gk * omega2) / d.resistance_ohm
         };
         let e = d.efficiency_factor(gk * i_now * omega2);
+        // Open terminals: the current limit's branch at 0 A (no torque, no back-EMF).
         let saturated = match d.current_limit_a {
-            Some(imax) if d.inductance_h == 0.0 && i_now.abs() > imax => Some(imax.copysign(i_now)),
+            _ if open => Some(0.0),
+            Some(imax) if !inductive && i_now.abs() > imax => Some(imax.copysign(i_now)),
             _ => None,
         };
         let (mut force, mut damping, ip, iq);
-        if d.inductance_h > 0.0 {
+        if inductive {
             // θ-method on L·i' = V − R·i − gk·ω2: i⁺ = ip + iq·ω2⁺.
             let l = d.inductance_h;
             let m = l + theta * h * d.resistance_ohm;
@@ -116,6 +131,9 @@ impl StiffParams {
         }
         force -= (1.0 - theta) * bv * omega2;
         damping += theta * bv;
+        if s.terminals == Terminals::Braked {
+            damping += BRAKE_DAMPING_NMS_PER_RAD;
+        }
         (
             JointLoad { force, damping },
             StiffPending {
@@ -138,7 +156,9 @@ impl StiffParams {
         h: f64,
     ) {
         let d = &self.drive;
-        s.current_a = if d.inductance_h > 0.0 {
+        s.current_a = if s.terminals == Terminals::Open {
+            0.0
+        } else if d.inductance_h > 0.0 {
             pe.current_p + pe.current_q * omega2_new
         } else if let Some(isat) = pe.saturated {
             isat

@@ -10,6 +10,7 @@
 
 use crate::analysis::metrics::{PathDeviation, SafetyMonitor, SafetyReport, Violation};
 use crate::scenario::Scenario;
+use crate::sim::protection::ProtectionReport;
 use crate::sim::runner::{self, Frame, JointSample, Logging, RunError, RunLog, Sink, SinkError};
 use crate::sim::stepping::AccuracyReport;
 use crate::sim::task::{TaskMonitor, TaskReport};
@@ -79,6 +80,8 @@ pub struct RunOutcome {
     pub transparency: Option<(f64, f64)>,
     /// The stepping method's accuracy report (complete runs).
     pub accuracy: Option<AccuracyReport>,
+    /// With faults: when they fired, and the protective stop (kept when the run diverged).
+    pub protection: Option<ProtectionReport>,
     /// States checked (one per substep, plus the initial state).
     pub states_checked: usize,
     /// What was checked at every one of them, for the summary.
@@ -199,7 +202,23 @@ pub fn simulate(
         states: 0,
         accuracy: None,
     };
-    let divergence = match runner::run_with(scn, logging, &mut obs) {
+    // The loop of `runner::run_with`, open so that what the faults and the protective stop
+    // did is kept when the run diverges too.
+    let mut protection = None;
+    let result = (|| {
+        let mut run = runner::Run::new(scn, logging, &mut obs)?;
+        let stepped = loop {
+            match run.step() {
+                Ok(true) => {}
+                Ok(false) => break Ok(()),
+                Err(e) => break Err(e),
+            }
+        };
+        protection = Some(run.protection());
+        stepped?;
+        run.finish()
+    })();
+    let divergence = match result {
         Ok(()) => None,
         Err(RunError::Diverged {
             t_s,
@@ -226,6 +245,7 @@ pub fn simulate(
         task: obs.task.finish(),
         transparency: obs.deviation.map(|d| d.finish()),
         accuracy: obs.accuracy,
+        protection: protection.filter(|_| !scn.faults.is_empty()),
         states_checked: obs.states,
         checked: match (&scn.patient, scn.safety.interaction_torque_limit_nm) {
             (None, _) => "every substep: divergence (no patient, so no safety limits)",

@@ -171,6 +171,11 @@ pub trait Hardware {
     fn stop_requested(&self) -> bool {
         false
     }
+    /// The safety layer tripped: engage the hardware's own safe state, if it has one
+    /// beyond the safe command (the simulated drive's shorting relay, which holds the
+    /// motor terminals shorted whatever its output stage does after, a runaway included).
+    /// The default does nothing: the safe command the layer writes is all there is.
+    fn engage_safe_state(&mut self) {}
 }
 
 /// A [`Hardware`] behind the enforced lifecycle.

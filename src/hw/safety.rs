@@ -7,7 +7,8 @@
 //! state. It trips, with an event naming the reason, on:
 //! - **watchdog**: no fresh measurement for `watchdog_missed_periods` consecutive reads;
 //! - **limit**: a measured joint position outside its range, a joint speed, an estimated
-//!   damper torque τ̂ = B1·(ω̂1 − ω̂2) or a measured motor current above its limit;
+//!   damper torque τ̂ = B1·(ω̂1 − ω̂2) or a measured motor current above its limit (the
+//!   checks of [`crate::sim::safety`], which the run loop's protective stop shares);
 //! - **error**: the wrapped hardware failed to read or write;
 //! - **interrupt**: Ctrl-C (the loop then stops after commanding the safe state).
 //!
@@ -19,8 +20,8 @@
 use super::report::{HardwareReport, SafetySummary};
 use super::{DriverError, Hardware, JointCommand, Measurement, SafetyEvent};
 pub use crate::scenario::limits::JointLimits;
-use crate::signal::estimator::DamperTorqueEstimator;
 use crate::sim::runner::JointSample;
+use crate::sim::safety::LimitChecks;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
@@ -40,7 +41,7 @@ pub struct SafetyLayer {
     inner: Box<dyn Hardware>,
     config: SafetyConfig,
     names: Vec<String>,
-    estimators: Vec<DamperTorqueEstimator>,
+    checks: LimitChecks,
     interrupt: Option<Arc<AtomicBool>>,
     missed: u32,
     period: u64,
@@ -65,21 +66,12 @@ impl SafetyLayer {
         interrupt: Option<Arc<AtomicBool>>,
     ) -> Self {
         let names = inner.joint_names();
-        let estimators = config
-            .joints
-            .iter()
-            .map(|l| {
-                DamperTorqueEstimator::new(
-                    l.b1_nms_per_rad.unwrap_or(0.0),
-                    config.estimator_bandwidth_hz,
-                )
-            })
-            .collect();
+        let checks = LimitChecks::new(&config.joints, config.estimator_bandwidth_hz);
         let n = names.len();
         SafetyLayer {
             inner,
             names,
-            estimators,
+            checks,
             interrupt,
             missed: 0,
             period: 0,
@@ -109,6 +101,7 @@ impl SafetyLayer {
         if safe_state {
             // `period` counts reads; the safe command goes out in this same period.
             self.safe_since = Some((self.period.saturating_sub(1), self.last_fresh_period));
+            self.inner.engage_safe_state();
         }
         self.events.push(SafetyEvent {
             period: self.period.saturating_sub(1),
@@ -121,50 +114,9 @@ impl SafetyLayer {
     }
 
     fn check_limits(&mut self, m: &Measurement, dt: f64) {
-        for j in 0..m.joints.len().min(self.config.joints.len()) {
-            let lim = self.config.joints[j];
-            let jm = m.joints[j];
-            let est = self.estimators[j].update(jm.theta1_rad, jm.theta2_rad, dt);
-            let mut violation = None;
-            if let Some((lo, hi)) = lim.position_rad {
-                if jm.theta2_rad < lo || jm.theta2_rad > hi {
-                    violation = Some(format!(
-                        "position {:.6} rad outside [{lo}, {hi}] rad",
-                        jm.theta2_rad
-                    ));
-                }
-            }
-            if let Some(max) = lim.max_speed_rad_s {
-                if est.omega2_rad_s.abs() > max {
-                    violation = Some(format!(
-                        "speed {:.4} rad/s beyond the limit {max} rad/s",
-                        est.omega2_rad_s
-                    ));
-                }
-            }
-            if let (Some(max), Some(_)) = (lim.max_torque_nm, lim.b1_nms_per_rad) {
-                if est.tau_nm.abs() > max {
-                    violation = Some(format!(
-                        "estimated damper torque {:.6} N·m beyond the limit {max} N·m",
-                        est.tau_nm
-                    ));
-                }
-            }
-            if let (Some(max), Some(i)) = (lim.max_current_a, jm.current_a) {
-                if i.abs() > max {
-                    violation = Some(format!(
-                        "measured current {i:.4} A beyond the limit {max} A"
-                    ));
-                }
-            }
-            let non_finite = !(jm.theta1_rad.is_finite() && jm.theta2_rad.is_finite());
-            if non_finite {
-                violation = Some("non-finite encoder reading".into());
-            }
-            if let Some(reason) = violation {
-                if !self.tripped {
-                    self.event("limit", Some(j), reason, true);
-                }
+        if let Some(v) = self.checks.check(m, dt) {
+            if !self.tripped {
+                self.event("limit", Some(v.joint), v.reason, true);
             }
         }
     }
@@ -322,6 +274,10 @@ impl Hardware for SafetyLayer {
 
     fn stop_requested(&self) -> bool {
         self.stop
+    }
+
+    fn engage_safe_state(&mut self) {
+        self.inner.engage_safe_state();
     }
 }
 

@@ -637,6 +637,12 @@ pub struct RunSummary {
     pub events_total: usize,
     /// The first events.
     pub events: Vec<EventJson>,
+    /// With `[[faults]]`: each fault and when it fired.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub faults: Option<Vec<FaultJson>>,
+    /// With `[[faults]]`: the run loop's protective stop.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub protective_stop: Option<ProtectiveStopJson>,
 }
 
 /// What a run's files say besides its outcome: rows and events written, logging interval.
@@ -724,6 +730,11 @@ impl RunSummary {
             registration: scn.patient.as_ref().map(RegistrationJson::new),
             events_total: logged.events_total,
             events: logged.events,
+            faults: outcome.protection.as_ref().map(|p| FaultJson::all(scn, p)),
+            protective_stop: outcome
+                .protection
+                .as_ref()
+                .map(|p| ProtectiveStopJson::new(scn, p)),
         }
     }
 }
@@ -742,6 +753,9 @@ pub struct VariantOutcomeJson {
     pub task: TaskJson,
     /// Whether its figures count: complete and task achieved.
     pub counts: bool,
+    /// With `[[faults]]`: its protective stop.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub protective_stop: Option<ProtectiveStopJson>,
 }
 
 /// `<name>.compare.json`.
@@ -781,6 +795,10 @@ impl CompareReport {
                     verdict: VerdictJson::new(o),
                     task: TaskJson::new(&o.task),
                     counts: v.counts(),
+                    protective_stop: o
+                        .protection
+                        .as_ref()
+                        .map(|p| ProtectiveStopJson::new(scn, p)),
                 };
                 (name(v), entry)
             })
@@ -1371,4 +1389,150 @@ pub struct BenchCaseJson {
     /// off was not timed).
     #[serde(deserialize_with = "nan_if_null")]
     pub off_median_s: f64,
+}
+
+/// One `[[faults]]` entry of a run and when it fired.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FaultJson {
+    /// `runaway`, `encoder_loss`, `gain`, `power_loss` or `brake`.
+    pub kind: String,
+    /// The joint.
+    pub joint: String,
+    /// When it was declared to fire, s.
+    pub t_s: f64,
+    /// When it fired (the end of the control period that reached `t_s`), s; null if the run
+    /// ended (diverged) first.
+    pub fired_t_s: Option<f64>,
+    /// Runaway: the sign of the voltage.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub direction: Option<f64>,
+    /// Runaway: the terminal voltage it drives, V (the supply limit).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vin_v: Option<f64>,
+    /// Gain: the factor on the controller's gains.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub factor: Option<f64>,
+    /// Power loss: `open` or `shorted`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub terminals: Option<String>,
+    /// Brake: `shorted` or `mechanical`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub brake: Option<String>,
+}
+
+impl FaultJson {
+    /// Every fault of `scn` with its firing time from `p`.
+    pub fn all(scn: &Scenario, p: &crate::sim::protection::ProtectionReport) -> Vec<FaultJson> {
+        use crate::scenario::faults::{BrakeKind, FaultKind, PowerLossTerminals};
+        scn.faults
+            .iter()
+            .enumerate()
+            .map(|(i, f)| {
+                let mut j = FaultJson {
+                    kind: f.kind.name().into(),
+                    joint: f.joint_name.clone(),
+                    t_s: f.t_s,
+                    fired_t_s: p.fired_t_s.get(i).copied().flatten(),
+                    direction: None,
+                    vin_v: None,
+                    factor: None,
+                    terminals: None,
+                    brake: None,
+                };
+                match f.kind {
+                    FaultKind::Runaway { direction } => {
+                        j.direction = Some(direction);
+                        j.vin_v = scn.joints[f.joint]
+                            .actuator
+                            .drive()
+                            .and_then(|d| d.supply_voltage_v)
+                            .map(|v| direction * v);
+                    }
+                    FaultKind::EncoderLoss => {}
+                    FaultKind::Gain { factor } => j.factor = Some(factor),
+                    FaultKind::PowerLoss { terminals } => {
+                        j.terminals = Some(
+                            match terminals {
+                                PowerLossTerminals::Open => "open",
+                                PowerLossTerminals::Shorted => "shorted",
+                            }
+                            .into(),
+                        )
+                    }
+                    FaultKind::Brake { brake } => {
+                        j.brake = Some(
+                            match brake {
+                                BrakeKind::Shorted => "shorted",
+                                BrakeKind::Mechanical => "mechanical",
+                            }
+                            .into(),
+                        )
+                    }
+                }
+                j
+            })
+            .collect()
+    }
+}
+
+/// The run loop's protective stop: the drivers' safety-layer checks on what the drive
+/// measures, once per control period; its trip shorts every motor.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProtectiveStopJson {
+    /// Whether it watched the run.
+    pub active: bool,
+    /// What it checks, per control period.
+    pub checked: String,
+    /// Control periods checked.
+    pub periods_checked: u64,
+    /// Whether it tripped.
+    pub tripped: bool,
+    /// When: the measurement that tripped it; the motors are shorted from here, s.
+    pub t_s: Option<f64>,
+    /// The joint whose limit was crossed.
+    pub joint: Option<String>,
+    /// The check: `position`, `speed`, `damper_torque`, `current` or `encoder`.
+    pub check: Option<String>,
+    /// The measured or estimated value that crossed it (rad, rad/s, N·m, A).
+    pub value: Option<f64>,
+    /// The limit crossed.
+    pub limit: Option<f64>,
+    /// The earliest fault fired before the trip (index into `faults`).
+    pub fault: Option<usize>,
+    /// The delay from that fault firing to the motors shorted: `t_s − faults[fault].fired_t_s`,
+    /// s; null if it never tripped (or tripped before any fault).
+    pub delay_s: Option<f64>,
+    /// The safety layer's events (the trip).
+    pub events: Vec<EventJson>,
+}
+
+impl ProtectiveStopJson {
+    /// The protective stop of a run of `scn` from `p`.
+    pub fn new(scn: &Scenario, p: &crate::sim::protection::ProtectionReport) -> Self {
+        let t = p.trip.as_ref();
+        let finite = |v: f64| v.is_finite().then_some(v);
+        ProtectiveStopJson {
+            active: p.layer_active,
+            checked: "at the start of every control period, on the measured encoders (frozen under an encoder loss) and motor current: joint position, estimated joint speed, estimated damper torque B1·(ω̂1 − ω̂2), measured current, each against [joints.NAME.limits]".into(),
+            periods_checked: p.checks,
+            tripped: t.is_some(),
+            t_s: t.map(|t| t.t_s),
+            joint: t.map(|t| scn.joints[t.violation.joint].name.clone()),
+            check: t.map(|t| t.violation.check.to_string()),
+            value: t.and_then(|t| finite(t.violation.value)),
+            limit: t.and_then(|t| finite(t.violation.limit)),
+            fault: t.and_then(|t| t.after_fault),
+            delay_s: t.and_then(|t| t.delay_s),
+            events: t
+                .map(|t| EventJson {
+                    t_s: t.t_s,
+                    level: "ERROR".into(),
+                    text: t.text.clone(),
+                })
+                .into_iter()
+                .collect(),
+        }
+    }
 }

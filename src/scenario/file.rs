@@ -355,6 +355,9 @@ pub struct ScenarioFile {
     /// What counts as doing the task (see [`crate::sim::task`]).
     #[serde(default)]
     pub task: TaskFile,
+    /// Faults injected during the run (default: none).
+    #[serde(default)]
+    pub faults: Vec<super::faults::FaultFile>,
 }
 
 /// `[task]`: when a run counts as having done its task (see [`crate::sim::task`]).

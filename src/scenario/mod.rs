@@ -10,6 +10,7 @@
 
 pub mod actuator;
 mod controller;
+pub mod faults;
 mod file;
 pub mod integration;
 mod joint;
@@ -138,6 +139,8 @@ pub struct Scenario {
     pub safety: limits::SafetyLimits,
     /// What counts as doing the task.
     pub task: limits::TaskLimits,
+    /// `[[faults]]`, in file order.
+    pub faults: Vec<faults::Fault>,
 }
 
 impl Scenario {

@@ -38,7 +38,9 @@ pub fn resolve(path: &Path, file: ScenarioFile) -> Result<Scenario, ScenarioErro
         patient.as_ref().map_or(&[][..], |p| &p.cuffs[..]),
     )?;
     let task = resolve_task(path, &file.task, duration_s)?;
+    let faults = super::faults::resolve_faults(path, &file, &joints, duration_s)?;
     Ok(Scenario {
+        faults,
         patient,
         controller,
         safety,

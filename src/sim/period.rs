@@ -3,6 +3,7 @@
 //! simulated and replayed drives.
 
 use crate::scenario::Scenario;
+use crate::sim::protection::Protection;
 use crate::sim::state::{RunError, SimState};
 use crate::sim::stepping::Stepper;
 
@@ -13,6 +14,8 @@ pub struct Sim {
     pub state: SimState,
     /// The method's working memory and accuracy report.
     pub stepper: Stepper,
+    /// The scenario's faults and the run loop's protective stop.
+    pub protection: Protection,
 }
 
 impl std::ops::Deref for Sim {
@@ -64,6 +67,11 @@ impl Sim {
     /// Advances one control period by the scenario's substeps and stepping method: the one
     /// period every caller uses (the run loop, the impedance measurement, the simulated and
     /// replayed drives). `after(sim, s)` sees the state after substep `s`.
+    ///
+    /// Under the scenario's own command the protective stop checks the state first (where
+    /// a drive reads), then the controller runs; a driver's command is checked by the
+    /// driver's own safety layer. In both, the faults due by the end of the period fire
+    /// there ([`Protection`]), and the command each substep gets is the faulted one.
     pub fn period(
         &mut self,
         scn: &Scenario,
@@ -72,6 +80,13 @@ impl Sim {
         after: &mut dyn FnMut(&Sim, u32) -> Result<(), RunError>,
     ) -> Result<(), RunError> {
         if matches!(command, PeriodCommand::Scenario) {
+            if !self.protection.is_idle() {
+                let step = match period {
+                    Period::Step(k) => k - 1,
+                    Period::Span(..) => 0,
+                };
+                self.protection.check(scn, &mut self.state, step);
+            }
             self.control(scn);
         }
         let mut vins = Vec::new();
@@ -82,10 +97,20 @@ impl Sim {
                 PeriodCommand::Scenario => self.advance(scn, h)?,
                 PeriodCommand::PerSubstep(fill) => {
                     fill(&self.state, &mut vins);
+                    for (j, v) in vins.iter_mut().enumerate() {
+                        *v = self.state.faults.vin(j, *v);
+                    }
                     self.advance_with(scn, h, |j, _| vins[j])?;
                 }
             }
             self.t_s = t_end;
+            if s + 1 == scn.substeps && !self.protection.is_idle() {
+                let step = match period {
+                    Period::Step(k) => k,
+                    Period::Span(..) => 0,
+                };
+                self.protection.fire(scn, &mut self.state, step);
+            }
             after(self, s)?;
         }
         Ok(())
@@ -93,22 +118,33 @@ impl Sim {
 
     /// The initial state of `scn`.
     pub fn new(scn: &Scenario) -> Result<Self, RunError> {
-        let state = SimState::new(scn)?;
+        let mut state = SimState::new(scn)?;
         let stepper = Stepper::new(&state, scn);
-        Ok(Sim { state, stepper })
+        let mut protection = Protection::new(scn);
+        // Faults at t_s = 0 act from the first period on.
+        protection.fire(scn, &mut state, 0);
+        Ok(Sim {
+            state,
+            stepper,
+            protection,
+        })
     }
 
     /// Advances `h` under the scenario's command profiles (or the controller's held
     /// voltages) by the scenario's stepping method.
     pub fn advance(&mut self, scn: &Scenario, h: f64) -> Result<(), RunError> {
-        if scn.controller.is_some() {
+        // Taken out for the step (the stepper borrows the state), as the held voltages.
+        let faults = std::mem::take(&mut self.state.faults);
+        let r = if scn.controller.is_some() {
             let held = std::mem::take(&mut self.state.vin_held);
-            let r = self.advance_with(scn, h, |j, _| held[j]);
+            let r = self.advance_with(scn, h, |j, _| faults.vin(j, held[j]));
             self.state.vin_held = held;
             r
         } else {
-            self.advance_with(scn, h, |j, t| scn.joints[j].command.value(t))
-        }
+            self.advance_with(scn, h, |j, t| faults.vin(j, scn.joints[j].command.value(t)))
+        };
+        self.state.faults = faults;
+        r
     }
 
     /// Advances `h` with `vin(j, t)` the terminal voltages, by the scenario's stepping

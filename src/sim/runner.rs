@@ -50,6 +50,8 @@ pub struct Run<'a> {
     n_steps: usize,
     check_every_step: bool,
     observes: bool,
+    /// The faults' and the protective stop's events, handed on after each step.
+    events: Vec<crate::sim::monitor::Event>,
 }
 
 impl<'a> Run<'a> {
@@ -77,7 +79,7 @@ impl<'a> Run<'a> {
                 log: log0,
             },
         )?;
-        Ok(Run {
+        let mut run = Run {
             scn,
             logging,
             sim,
@@ -86,7 +88,22 @@ impl<'a> Run<'a> {
             n_steps,
             check_every_step,
             observes,
-        })
+            events: Vec::new(),
+        };
+        run.hand_on_events()?;
+        Ok(run)
+    }
+
+    /// Hands the events the faults and the protective stop raised to the sink.
+    fn hand_on_events(&mut self) -> Result<(), RunError> {
+        if !self.sim.protection.has_events() {
+            return Ok(());
+        }
+        self.sim.protection.drain_events(&mut self.events);
+        for e in self.events.drain(..) {
+            self.out.sink.event(&e).map_err(RunError::Sink)?;
+        }
+        Ok(())
     }
 
     /// Takes the next step and hands its state to the sink; `Ok(false)`, doing nothing,
@@ -133,6 +150,7 @@ impl<'a> Run<'a> {
                 log,
             },
         )?;
+        self.hand_on_events()?;
         Ok(true)
     }
 
@@ -149,6 +167,11 @@ impl<'a> Run<'a> {
     /// The state now.
     pub fn sim(&self) -> &Sim {
         &self.sim
+    }
+
+    /// What the faults and the protective stop did so far.
+    pub fn protection(&self) -> crate::sim::protection::ProtectionReport {
+        self.sim.protection.report()
     }
 
     /// Ends the run: hands the stepping method's accuracy report to the sink (once, after

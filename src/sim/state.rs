@@ -12,6 +12,7 @@ use crate::patient::cuff::{CuffState, CuffWrench};
 use crate::patient::{behaviour, PatientState};
 use crate::physics::{ArmId, DofLoad, LinkWrench, Physics, PhysicsError};
 use crate::scenario::{Backdrive, Scenario};
+use crate::sim::faults::CommandFaults;
 use crate::sim::sample::{CuffSample, JointSample, PatientSample};
 use nalgebra::{Point3, Vector3};
 
@@ -83,6 +84,8 @@ pub struct SimState {
     /// The voltage the controller holds on each joint over the current step, V (only
     /// with a controller).
     pub(crate) vin_held: Vec<f64>,
+    /// What the faults and the protective stop do to the command path now.
+    pub faults: CommandFaults,
     /// The patient, if the scenario has one.
     pub patient: Option<PatientSim>,
 }
@@ -174,18 +177,20 @@ impl SimState {
             base_friction: friction.clone(),
             friction,
             vin_held: vec![0.0; n],
+            faults: CommandFaults::new(n),
             patient,
         })
     }
 
     /// The command voltage of joint `j` at `t`: the controller's held voltage, or the
-    /// scenario's profile.
+    /// scenario's profile, unless a fault or the protective stop imposes another.
     fn command(&self, scn: &Scenario, j: usize, t: f64) -> f64 {
-        if scn.controller.is_some() {
+        let commanded = if scn.controller.is_some() {
             self.vin_held[j]
         } else {
             scn.joints[j].command.value(t)
-        }
+        };
+        self.faults.vin(j, commanded)
     }
 
     /// Runs the controller once (start of a control period): reads the robot's joint
@@ -208,6 +213,22 @@ impl SimState {
         if js.actuator.drive().is_none() || ctrl.law == ControlLaw::Zero {
             return 0.0;
         }
+        let fault = self.faults.joints.get(j).copied().unwrap_or_default();
+        if let Some((_, theta2)) = fault.encoders_rad {
+            // Frozen encoders read a constant: the angle they stopped at and zero speeds,
+            // in the law and in the feedforward alike.
+            let m = JointReading {
+                q_rad: theta2,
+                qd_rad_s: 0.0,
+                omega1_rad_s: 0.0,
+            };
+            let tau = fault.gain * ctrl.desired_torque(j, self.t_s, &m);
+            let mut seen = self.actuators[j];
+            if let ActuatorState::Rotor(r) = &mut seen {
+                r.omega1_rad_s = 0.0;
+            }
+            return js.actuator.voltage_for_torque(&seen, tau, 0.0);
+        }
         let omega2 = self.physics.qd(j);
         let o = js
             .actuator
@@ -217,7 +238,8 @@ impl SimState {
             qd_rad_s: omega2,
             omega1_rad_s: o.omega1_rad_s,
         };
-        let tau = ctrl.desired_torque(j, self.t_s, &m);
+        // Every law's torque is linear in its gains K and D, so a gain fault scales it.
+        let tau = fault.gain * ctrl.desired_torque(j, self.t_s, &m);
         js.actuator
             .voltage_for_torque(&self.actuators[j], tau, omega2)
     }
