@@ -3,6 +3,7 @@
 //! and the results side by side.
 
 use crate::actuator::ActuatorKind;
+use crate::actuator::ActuatorModel;
 use crate::analysis::metrics::SafetyReport;
 use crate::analysis::outcome::RunOutcome;
 use crate::scenario::Scenario;
@@ -39,6 +40,11 @@ pub fn variant(scn: &Scenario, kind: ActuatorKind) -> Result<Scenario, CompareEr
                 kind.name()
             ))
         })?;
+        // The safety layer estimates the damper torque from B1: only an SVA has one.
+        js.limits.b1_nms_per_rad = match js.actuator {
+            ActuatorModel::Sva(p) => Some(p.b1_nms_per_rad),
+            _ => None,
+        };
     }
     Ok(v)
 }
@@ -326,6 +332,27 @@ pub fn table(scn: &Scenario, variants: &[Variant]) -> String {
         s.push_str(&format!("{word:>14}"));
     }
     s.push('\n');
+    if !scn.faults.is_empty() {
+        // The protective stop side by side: when it shorted the motors, after how long,
+        // and on which check ("never": it did not trip).
+        let trip = |v: &Variant| v.outcome.protection.as_ref().and_then(|p| p.trip.clone());
+        type Cell = fn(&crate::sim::protection::Trip) -> String;
+        let rows: [(&str, Cell); 3] = [
+            ("protective_stop_t_s", |t| format!("{:.4}", t.t_s)),
+            ("protective_stop_delay_s", |t| {
+                t.delay_s.map_or("n/a".into(), |d| format!("{d:.4}"))
+            }),
+            ("protective_stop_check", |t| t.violation.check.to_string()),
+        ];
+        for (label, cell) in rows {
+            s.push_str(&format!("{label:<26}"));
+            for v in variants {
+                let text = trip(v).map_or("never".into(), |t| cell(&t));
+                s.push_str(&format!("{text:>14}"));
+            }
+            s.push('\n');
+        }
+    }
     for v in variants {
         s.push_str(&format!("actuator {}:\n", v.kind.name()));
         if let Some(r) = &v.outcome.safety {

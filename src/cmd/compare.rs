@@ -58,6 +58,9 @@ pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
         columns
             .events
             .extend(report::verdict_events(&v.outcome, v.kind.name()));
+        columns
+            .events
+            .extend(report::protection_events(&scn, &v.outcome, v.kind.name()));
     }
     let n = columns.times_s.len();
     for s in &mut columns.series {

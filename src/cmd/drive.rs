@@ -57,7 +57,7 @@ pub fn exec(args: &Args) -> Result<ExitCode> {
     let mut drv = session::build_driver(&scn, &opts)?;
     let mut law = JointControllers::new(&session::controller_specs(&scn));
     let started = Instant::now();
-    let log = session::run(&mut drv, &mut law, scn.n_steps())
+    let log = session::run_with_faults(&mut drv, &mut law, scn.n_steps(), &scn.faults)
         .with_context(|| format!("{}: drive with {}", path.display(), args.driver_text()))?;
     let wall = started.elapsed().as_secs_f64();
     let summary = DriveSummary::new(&scn, &opts, &log, wall);

@@ -292,6 +292,25 @@ impl JointControllers {
         out
     }
 
+    /// Multiplies the feedback gains of joint `j`'s controller by `factor` (a gain fault):
+    /// the torque loop's kp and ki, and the impedance's K and D. Open loop and passive
+    /// joints have none.
+    pub fn scale_gains(&mut self, j: usize, factor: f64) {
+        let scale_loop = |inner: &mut TorqueLoop| {
+            inner.pi.kp *= factor;
+            inner.pi.ki *= factor;
+        };
+        match self.joints.get_mut(j) {
+            Some(JointLaw::Torque { inner, .. }) => scale_loop(inner),
+            Some(JointLaw::Impedance { law, inner }) => {
+                law.stiffness_nm_per_rad *= factor;
+                law.damping_nms_per_rad *= factor;
+                scale_loop(inner);
+            }
+            _ => {}
+        }
+    }
+
     /// What joint `j`'s controller estimated and targeted in the last update.
     pub fn state(&self, j: usize) -> JointControlState {
         self.states[j]

@@ -42,6 +42,27 @@ pub struct SimReport {
     pub gage_noise_nm: f64,
     /// Seed of that noise.
     pub noise_seed: u64,
+    /// The scenario's `[[faults]]` and when each fired on the simulated arm, s (null: not
+    /// reached).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub faults: Vec<SimFaultReport>,
+    /// Whether the safety layer engaged the simulated drive's shorting relay (the safe
+    /// state that holds against every fault).
+    #[serde(default)]
+    pub relay_engaged: bool,
+}
+
+/// One fault on the simulated arm.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SimFaultReport {
+    /// Its kind with its parameters, e.g. `runaway (direction +1)`.
+    pub kind: String,
+    /// The joint.
+    pub joint: String,
+    /// Declared time, s.
+    pub t_s: f64,
+    /// When it fired, s (null: the session ended first).
+    pub fired_t_s: Option<f64>,
 }
 
 /// The mock's report.

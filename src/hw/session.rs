@@ -16,6 +16,7 @@ use crate::hw::udp::{UdpConfig, UdpHardware};
 use crate::hw::{
     Driver, DriverError, DriverSpec, Hardware, JointCommand, Measurement, SafetyEvent,
 };
+use crate::scenario::faults::{Fault, FaultKind};
 use crate::scenario::Scenario;
 use crate::sim::runner::JointSample;
 use std::sync::atomic::AtomicBool;
@@ -81,6 +82,25 @@ pub fn run(
     law: &mut JointControllers,
     periods: usize,
 ) -> Result<DriveLog, DriveError> {
+    run_with_faults(driver, law, periods, &[])
+}
+
+/// [`run`] with the scenario's faults: the gain faults act on the controllers here (from
+/// the first period whose measurement is at or after their `t_s`, as in a run); the other
+/// kinds act in the simulated hardware itself.
+pub fn run_with_faults(
+    driver: &mut Driver,
+    law: &mut JointControllers,
+    periods: usize,
+    faults: &[Fault],
+) -> Result<DriveLog, DriveError> {
+    let mut gain_faults: Vec<(f64, usize, f64)> = faults
+        .iter()
+        .filter_map(|f| match f.kind {
+            FaultKind::Gain { factor } => Some((f.t_s, f.joint, factor)),
+            _ => None,
+        })
+        .collect();
     driver.configure()?;
     let names = driver.hardware().joint_names();
     let periods = driver
@@ -96,6 +116,14 @@ pub fn run(
     let mut session = driver.activate()?;
     for _ in 0..periods {
         let m: Measurement = session.read()?;
+        // Like `sim::protection`'s firing: due at the period reaching t_s, despite round-off.
+        gain_faults.retain(|&(t_s, j, factor)| {
+            let due = t_s <= m.t_s + 1e-9;
+            if due {
+                law.scale_gains(j, factor);
+            }
+            !due
+        });
         let commands = law.update(&m);
         let truth = session.hardware().truth();
         session.write(&commands)?;
@@ -221,6 +249,12 @@ pub fn refuse_dropped_sections(scn: &Scenario) -> Result<(), DriverError> {
 /// ([`refuse_dropped_sections`]).
 pub fn build_driver(scn: &Scenario, opts: &DriveOptions) -> Result<Driver, DriverError> {
     refuse_dropped_sections(scn)?;
+    if !scn.faults.is_empty() && !matches!(opts.spec, DriverSpec::Sim) {
+        return Err(DriverError::Scenario(format!(
+            "{}: faults: [[faults]] are injected into the simulated arm only; drive it with --driver sim",
+            scn.source.display()
+        )));
+    }
     let hw = build_hardware(scn, opts)?;
     Ok(Driver::new(Box::new(SafetyLayer::new(
         hw,

@@ -11,11 +11,18 @@
 //! at the gearbox output (eq. 1 with the back-EMF of eq. 2 cancelled).
 //!
 //! `write` advances the simulation by one period, so a loop runs as fast as the machine can.
+//!
+//! The scenario's `[[faults]]` act on the simulated arm as in a run (see
+//! [`crate::sim::protection`]): a runaway or a power loss overrides the written voltage, a
+//! lost encoder reads its frozen angle, open or braked terminals hold the motor. When the
+//! safety layer trips it engages the drive's shorting relay ([`Hardware::engage_safe_state`]),
+//! which shorts every motor whatever the output stage does (a runaway included).
 
-use super::report::{DriverReport, HardwareReport, SimReport};
+use super::report::{DriverReport, HardwareReport, SimFaultReport, SimReport};
 use super::{DriverError, Hardware, JointCommand, JointMeasurement, Measurement};
 use crate::actuator::ActuatorModel;
 use crate::scenario::Scenario;
+use crate::sim::protection::Protection;
 use crate::sim::runner::{JointSample, Period, PeriodCommand, Sim, SimState};
 use crate::util::prng::SplitMix64;
 use std::f64::consts::TAU;
@@ -102,8 +109,17 @@ impl Hardware for SimHardware {
 
     fn read(&mut self) -> Result<Measurement, DriverError> {
         let truth = self.truth_now()?;
+        let frozen: Vec<Option<(f64, f64)>> = self
+            .sim()?
+            .faults
+            .joints
+            .iter()
+            .map(|f| f.encoders_rad)
+            .collect();
         let mut joints = Vec::with_capacity(truth.len());
         for (j, s) in truth.iter().enumerate() {
+            // A lost encoder keeps reading the angle it stopped at.
+            let (theta1, theta2) = frozen[j].unwrap_or((s.theta1_rad, s.theta2_rad));
             let has_actuator = self.scn.joints[j].actuator != ActuatorModel::None;
             let noise = if self.sensors.gage_noise_nm > 0.0 {
                 self.sensors.gage_noise_nm * self.noise.normal()
@@ -111,8 +127,8 @@ impl Hardware for SimHardware {
                 0.0
             };
             joints.push(JointMeasurement {
-                theta1_rad: self.quantise(s.theta1_rad),
-                theta2_rad: self.quantise(s.theta2_rad),
+                theta1_rad: self.quantise(theta1),
+                theta2_rad: self.quantise(theta2),
                 gage_nm: has_actuator.then_some(s.tau_nm + noise),
                 current_a: has_actuator.then_some(s.current_a),
                 applied_vin_v: has_actuator.then_some(s.vin_v),
@@ -162,8 +178,29 @@ impl Hardware for SimHardware {
                 encoder_counts_per_rev: self.sensors.encoder_counts_per_rev,
                 gage_noise_nm: self.sensors.gage_noise_nm,
                 noise_seed: self.sensors.noise_seed,
+                faults: {
+                    let fired = self.sim.as_ref().map(|s| s.protection.report().fired_t_s);
+                    self.scn
+                        .faults
+                        .iter()
+                        .enumerate()
+                        .map(|(i, f)| SimFaultReport {
+                            kind: f.kind.describe(),
+                            joint: f.joint_name.clone(),
+                            t_s: f.t_s,
+                            fired_t_s: fired.as_ref().and_then(|v| v[i]),
+                        })
+                        .collect()
+                },
+                relay_engaged: self.sim.as_ref().is_some_and(|s| s.faults.stopped),
             })),
             safety: None,
+        }
+    }
+
+    fn engage_safe_state(&mut self) {
+        if let Some(sim) = self.sim.as_mut() {
+            Protection::engage(&mut sim.state);
         }
     }
 }
@@ -175,7 +212,7 @@ impl SimHardware {
         Ok((0..self.scn.joints.len())
             .map(|j| {
                 let v = terminal_voltage(&self.scn, j, self.commands[j], sim);
-                sim.sample_with(&self.scn, j, v)
+                sim.sample_with(&self.scn, j, sim.faults.vin(j, v))
             })
             .collect())
     }

@@ -58,3 +58,49 @@ pub fn verdict_events(outcome: &RunOutcome, prefix: &str) -> Vec<crate::format::
         (None, None) => Vec::new(),
     }
 }
+
+/// The faults fired and the protective stop's trip of a run as recording events under
+/// `<prefix>/events/faults` and `<prefix>/events/safety_layer` (what the run's own recording gets from
+/// the event stream; a comparison's variants are run in memory and logged with these).
+pub fn protection_events(
+    scn: &crate::scenario::Scenario,
+    outcome: &RunOutcome,
+    prefix: &str,
+) -> Vec<crate::format::record::TextEvent> {
+    let Some(p) = &outcome.protection else {
+        return Vec::new();
+    };
+    let path = |leaf: &str| {
+        if prefix.is_empty() {
+            format!("{}/{leaf}", super::EVENTS)
+        } else {
+            format!("{prefix}/{}/{leaf}", super::EVENTS)
+        }
+    };
+    let mut out: Vec<_> = scn
+        .faults
+        .iter()
+        .zip(&p.fired_t_s)
+        .enumerate()
+        .filter_map(|(i, (f, t))| {
+            t.map(|t| crate::format::record::TextEvent {
+                t_s: t,
+                entity_path: path("faults"),
+                text: format!(
+                    "fault {i}: {} on joint '{}' (declared t_s = {} s)",
+                    f.kind.describe(),
+                    f.joint_name,
+                    f.t_s
+                ),
+                level: "WARN",
+            })
+        })
+        .collect();
+    out.extend(p.trip.iter().map(|t| crate::format::record::TextEvent {
+        t_s: t.t_s,
+        entity_path: path("safety_layer"),
+        text: t.text.clone(),
+        level: "ERROR",
+    }));
+    out
+}

@@ -126,7 +126,7 @@ impl Protection {
                     let s = st.sample_with(scn, j, 0.0);
                     st.faults.joints[j].encoders_rad = Some((s.theta1_rad, s.theta2_rad));
                 }
-                FaultKind::Gain { factor } => jf.gain = factor,
+                FaultKind::Gain { factor } => jf.gain *= factor,
                 FaultKind::PowerLoss { terminals } => {
                     jf.vin_v = Some(0.0);
                     if terminals == PowerLossTerminals::Open && !st.faults.stopped {
