@@ -4,7 +4,6 @@
 //! command path changes only between control periods, like a drive's PWM update) and lasts
 //! to the end of the run; the kinds and what they do are in `docs/models/faults.md`.
 
-use super::file::ScenarioFile;
 use super::validate::{err, finite};
 use super::{JointSetup, ScenarioError};
 use crate::actuator::ActuatorModel;
@@ -166,17 +165,19 @@ pub struct Fault {
     pub t_s: f64,
 }
 
-/// `[[faults]]`, each on an actuated joint of `joints`, inside the run.
+/// `[[faults]]`, each on an actuated joint of `joints`, inside the run;
+/// `has_controller`: the scenario has a robot `[controller]`.
 pub(super) fn resolve_faults(
     path: &Path,
-    file: &ScenarioFile,
+    faults: &[FaultFile],
     joints: &[JointSetup],
     duration_s: f64,
+    has_controller: bool,
 ) -> Result<Vec<Fault>, ScenarioError> {
-    file.faults
+    faults
         .iter()
         .enumerate()
-        .map(|(i, f)| resolve_fault(path, i, f, joints, duration_s, file.controller.is_some()))
+        .map(|(i, f)| resolve_fault(path, i, f, joints, duration_s, has_controller))
         .collect()
 }
 

@@ -38,7 +38,13 @@ pub fn resolve(path: &Path, file: ScenarioFile) -> Result<Scenario, ScenarioErro
         patient.as_ref().map_or(&[][..], |p| &p.cuffs[..]),
     )?;
     let task = resolve_task(path, &file.task, duration_s)?;
-    let faults = super::faults::resolve_faults(path, &file, &joints, duration_s)?;
+    let faults = super::faults::resolve_faults(
+        path,
+        &file.faults,
+        &joints,
+        duration_s,
+        file.controller.is_some(),
+    )?;
     Ok(Scenario {
         faults,
         patient,

@@ -12,6 +12,7 @@ mod drive;
 mod engines;
 mod errors;
 mod exo;
+mod faults;
 mod identify;
 mod impact;
 mod joint_torque;
