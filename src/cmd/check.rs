@@ -74,6 +74,14 @@ fn check_scenario(path: &Path, meshes: &MeshArgs) -> Result<String> {
             j.command.file()
         ));
     }
+    for (i, f) in scn.faults.iter().enumerate() {
+        s.push_str(&format!(
+            "  fault {i}: {} on '{}' at {} s\n",
+            f.kind.describe(),
+            f.joint_name,
+            f.t_s
+        ));
+    }
     if scn.sweep.is_some() {
         let (_, points) = sweep::expand(path)?;
         s.push_str(&format!(
