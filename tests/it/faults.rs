@@ -157,12 +157,15 @@ fn rotor_equation_error(
 fn power_loss_open_leaves_no_current_and_shorted_brakes_by_back_emf() {
     let dir = scratch("fault-power-loss");
     let mut decel = Vec::new();
-    for terminals in ["open", "shorted"] {
-        let rest = format!(
-            "{SIX_VOLTS}{}",
-            fault("power_loss", &format!("terminals = \"{terminals}\""))
-        );
-        let scn = scenario::load(&bench(&dir, terminals, "sva", &rest)).unwrap();
+    // A shorting brake (the protective stop on one joint) is the shorted power loss's 0 V.
+    for (name, kind, terminals) in [
+        ("open", "power_loss", "terminals = \"open\""),
+        ("shorted", "power_loss", "terminals = \"shorted\""),
+        ("brake_shorted", "brake", "brake = \"shorted\""),
+    ] {
+        let rest = format!("{SIX_VOLTS}{}", fault(kind, terminals));
+        let terminals = if name == "open" { "open" } else { "shorted" };
+        let scn = scenario::load(&bench(&dir, name, "sva", &rest)).unwrap();
         let d = *scn.joints[0].actuator.drive().unwrap();
         let (c, o) = run(&scn);
         assert_eq!(o.protection.unwrap().fired_t_s, vec![Some(T_FAULT)]);
@@ -202,6 +205,10 @@ fn power_loss_open_leaves_no_current_and_shorted_brakes_by_back_emf() {
     assert!(
         decel[1] > 2.0 * decel[0],
         "the back-EMF brakes the shorted motor harder: {decel:?}"
+    );
+    assert_eq!(
+        decel[1], decel[2],
+        "a shorting brake is 0 V, as a shorted power loss"
     );
 }
 
@@ -656,4 +663,46 @@ fn bad_faults_are_one_line_errors_naming_file_and_key() {
         stderr.contains("faults[0].kind: a gain fault multiplies a controller's gains"),
         "{stderr}"
     );
+}
+
+#[test]
+fn a_power_loss_drops_the_arm_until_the_stop_shorts_the_open_motor() {
+    let dir = scratch("fault-power-loss-exo");
+    let path = crate::common::scenario_copy(
+        &dir,
+        "scenarios/exo4_runaway.toml",
+        &[(
+            "kind = \"runaway\"\njoint = \"elbow\"\nt_s = 0.4\ndirection = 1",
+            "kind = \"power_loss\"\njoint = \"shoulder_flexion\"\nt_s = 0.4",
+        )],
+    );
+    let scn = scenario::load(&path).unwrap();
+    let j = scn
+        .joints
+        .iter()
+        .position(|j| j.name == "shoulder_flexion")
+        .unwrap();
+    let d = *scn.joints[j].actuator.drive().unwrap();
+    let (c, o) = run(&scn);
+    let p = o.protection.unwrap();
+    let trip = p.trip.expect("the falling arm trips the stop");
+    assert_eq!(trip.violation.check, "speed");
+    assert!(trip.delay_s.unwrap() > 0.0);
+    let mut open_rows = 0;
+    for (t, s) in c.log.times_s.iter().zip(&c.log.samples) {
+        let s = s[j];
+        if *t > 0.4 + 1e-9 && *t < trip.t_s - 1e-9 {
+            // Open terminals: no current, no braking, while the shoulder carries the arm.
+            assert_eq!(s.current_a, 0.0, "t = {t}");
+            open_rows += 1;
+        } else if *t > trip.t_s + 1e-9 {
+            // The stop's relay shorts the open motor: the back-EMF current brakes it.
+            let i = -d.gk() * s.omega1_rad_s / d.resistance_ohm;
+            assert!(
+                (s.current_a - i).abs() <= 1e-9 * i.abs().max(1e-9),
+                "t = {t}"
+            );
+        }
+    }
+    assert!(open_rows > 0, "the arm fell for a while before the stop");
 }
