@@ -143,6 +143,9 @@ pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
     if written.events_total > written.events.len() {
         println!("… {} events in all", written.events_total);
     }
+    if let Some(p) = &summary.protective_stop {
+        println!("{}", protective_stop_line(p));
+    }
     if scn.is_bench() && outcome.complete() {
         print!("{}", summary::steady_table(&cmp));
     }
@@ -221,4 +224,27 @@ pub fn run_to_files(
     written.safety = outcome.safety.clone();
     written.transparency = outcome.transparency;
     Ok((written, outcome))
+}
+
+/// One line on the protective stop of a run with faults: where it tripped and after how
+/// long, or that it never did.
+fn protective_stop_line(p: &crate::report::schema::ProtectiveStopJson) -> String {
+    match (p.t_s, &p.joint, &p.check) {
+        (Some(t), Some(joint), Some(check)) => format!(
+            "protective stop: tripped at t = {t:.4} s on joint '{joint}' ({check}{}); every motor shorted {}",
+            match (p.value, p.limit) {
+                (Some(v), Some(l)) => format!(" {v:.4} beyond {l}"),
+                _ => String::new(),
+            },
+            p.delay_s.map_or("before any fault fired".into(), |d| format!(
+                "{:.1} ms after fault {}",
+                1e3 * d,
+                p.fault.unwrap_or(0)
+            ))
+        ),
+        _ => format!(
+            "protective stop: never tripped ({} control periods checked against [joints.NAME.limits])",
+            p.periods_checked
+        ),
+    }
 }

@@ -731,10 +731,7 @@ impl RunSummary {
             events_total: logged.events_total,
             events: logged.events,
             faults: outcome.protection.as_ref().map(|p| FaultJson::all(scn, p)),
-            protective_stop: outcome
-                .protection
-                .as_ref()
-                .map(|p| ProtectiveStopJson::new(scn, p)),
+            protective_stop: outcome.protection.as_ref().map(ProtectiveStopJson::new),
         }
     }
 }
@@ -795,10 +792,7 @@ impl CompareReport {
                     verdict: VerdictJson::new(o),
                     task: TaskJson::new(&o.task),
                     counts: v.counts(),
-                    protective_stop: o
-                        .protection
-                        .as_ref()
-                        .map(|p| ProtectiveStopJson::new(scn, p)),
+                    protective_stop: o.protection.as_ref().map(ProtectiveStopJson::new),
                 };
                 (name(v), entry)
             })
@@ -884,6 +878,9 @@ pub struct SweepPointJson {
     /// With a patient.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cuffs: Option<ByName<SweepCuffJson>>,
+    /// With `[[faults]]`: the point's protective stop.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub protective_stop: Option<ProtectiveStopJson>,
 }
 
 impl SweepPointJson {
@@ -916,6 +913,7 @@ impl SweepPointJson {
                     })
                     .collect()
             }),
+            protective_stop: o.protection.as_ref().map(ProtectiveStopJson::new),
         }
     }
 }
@@ -1509,8 +1507,8 @@ pub struct ProtectiveStopJson {
 }
 
 impl ProtectiveStopJson {
-    /// The protective stop of a run of `scn` from `p`.
-    pub fn new(scn: &Scenario, p: &crate::sim::protection::ProtectionReport) -> Self {
+    /// The protective stop of a run from `p`.
+    pub fn new(p: &crate::sim::protection::ProtectionReport) -> Self {
         let t = p.trip.as_ref();
         let finite = |v: f64| v.is_finite().then_some(v);
         ProtectiveStopJson {
@@ -1519,7 +1517,7 @@ impl ProtectiveStopJson {
             periods_checked: p.checks,
             tripped: t.is_some(),
             t_s: t.map(|t| t.t_s),
-            joint: t.map(|t| scn.joints[t.violation.joint].name.clone()),
+            joint: t.map(|t| t.joint_name.clone()),
             check: t.map(|t| t.violation.check.to_string()),
             value: t.and_then(|t| finite(t.violation.value)),
             limit: t.and_then(|t| finite(t.violation.limit)),

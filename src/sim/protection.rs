@@ -32,6 +32,8 @@ pub struct Trip {
     pub t_s: f64,
     /// The limit crossed.
     pub violation: LimitViolation,
+    /// The name of the joint that crossed it.
+    pub joint_name: String,
     /// The earliest fault that had fired by then (index into the scenario's faults).
     pub after_fault: Option<usize>,
     /// `t_s` minus that fault's firing time, s.
@@ -218,6 +220,7 @@ impl Protection {
         });
         self.trip = Some(Trip {
             t_s: st.t_s,
+            joint_name: scn.joints[v.joint].name.clone(),
             violation: v,
             after_fault: first.map(|f| f.0),
             delay_s: delay,

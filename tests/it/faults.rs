@@ -457,6 +457,26 @@ fn the_summary_and_the_comparison_report_the_protective_stop() {
         .iter()
         .any(|e| e.level == "WARN" && e.text.contains("fault 0: runaway")));
 
+    // Limits the runaway never reaches: the stop says it never tripped.
+    let path = crate::common::scenario_copy(
+        &out,
+        "scenarios/exo4_runaway.toml",
+        &[
+            ("max_torque_nm = 6.0", "max_torque_nm = 60.0"),
+            ("max_speed_rad_s = 1.0", "max_speed_rad_s = 10.0"),
+            ("name = \"exo4_runaway\"", "name = \"exo4_runaway_no_trip\""),
+        ],
+    );
+    let (_, stdout, stderr) = svasim(&["run", path.to_str().unwrap(), "--out", o]);
+    assert!(
+        stdout.contains("protective stop: never tripped"),
+        "{stdout}{stderr}"
+    );
+    let s: RunSummary = read_typed(&out.join("exo4_runaway_no_trip.summary.json"));
+    let ps = s.protective_stop.unwrap();
+    assert!(ps.active && !ps.tripped && ps.periods_checked == 1000);
+    assert_eq!((ps.t_s, ps.delay_s, ps.events.len()), (None, None, 0));
+
     let (ok, stdout, stderr) = svasim(&[
         "compare",
         "scenarios/exo4_runaway.toml",
