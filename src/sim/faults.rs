@@ -56,9 +56,4 @@ impl CommandFaults {
             .and_then(|f| f.vin_v)
             .unwrap_or(commanded_v)
     }
-
-    /// Whether anything differs from a run without faults.
-    pub fn any(&self) -> bool {
-        self.stopped || self.joints.iter().any(|f| *f != JointFaults::default())
-    }
 }
