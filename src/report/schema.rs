@@ -1220,6 +1220,21 @@ impl DriveSummary {
                     ));
                 }
             }
+            Some(DriverReport::Sim(r)) => {
+                for (i, f) in r.faults.iter().enumerate() {
+                    s.push_str(&format!(
+                        "  fault {i}: {} on '{}' (t_s = {} s): {}\n",
+                        f.kind,
+                        f.joint,
+                        f.t_s,
+                        f.fired_t_s
+                            .map_or("not reached".into(), |t| format!("fired at {t:.4} s"))
+                    ));
+                }
+                if r.relay_engaged {
+                    s.push_str("  the safety layer's trip engaged the drive's shorting relay\n");
+                }
+            }
             _ => {}
         }
         for e in &self.safety_events {
