@@ -360,6 +360,9 @@ pub struct ScenarioFile {
     /// Fixed objects of the world (a table, a body-part fixture).
     #[serde(default)]
     pub environment: Vec<super::contact::EnvironmentFile>,
+    /// Faults injected during the run (default: none).
+    #[serde(default)]
+    pub faults: Vec<super::faults::FaultFile>,
 }
 
 /// `[task]`: when a run counts as having done its task (see [`crate::sim::task`]).

@@ -11,6 +11,7 @@
 pub mod actuator;
 pub mod contact;
 mod controller;
+pub mod faults;
 mod file;
 pub mod integration;
 mod joint;
@@ -141,6 +142,8 @@ pub struct Scenario {
     pub task: limits::TaskLimits,
     /// Body contact, if the scenario has `[contact]` or `[[environment]]`.
     pub contact: Option<contact::ContactSetup>,
+    /// `[[faults]]`, in file order.
+    pub faults: Vec<faults::Fault>,
 }
 
 impl Scenario {

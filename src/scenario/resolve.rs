@@ -45,8 +45,16 @@ pub fn resolve(path: &Path, file: ScenarioFile) -> Result<Scenario, ScenarioErro
         &robot,
         patient.as_ref().map(|p| (&p.model, &p.cuffs[..])),
     )?;
+    let faults = super::faults::resolve_faults(
+        path,
+        &file.faults,
+        &joints,
+        duration_s,
+        file.controller.is_some(),
+    )?;
     Ok(Scenario {
         contact,
+        faults,
         patient,
         controller,
         safety,
