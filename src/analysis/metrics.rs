@@ -574,7 +574,11 @@ fn contact_table(scn: &Scenario, r: &SafetyReport) -> String {
             "{:<40} {:<10} {:<12} {:>9.4} {:>11.2} {:>11} {:>14.2} {:>11.4} {:>10}\n",
             info.name,
             info.region.map_or("-", |r| r.name()),
-            if m.quasi_static { "quasi-static" } else { "transient" },
+            if m.quasi_static {
+                "quasi-static"
+            } else {
+                "transient"
+            },
             first,
             m.peak_force_n,
             or_na(m.force_limit_n, 1),
