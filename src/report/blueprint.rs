@@ -1,7 +1,7 @@
 //! The viewer layout (blueprint) of a recording: which panels show which entities.
 
 use super::columns::entity_path;
-use super::{CUFFS, EVENTS, IMPEDANCE, SAFETY, WORLD};
+use super::{CONTACTS, CUFFS, EVENTS, IMPEDANCE, SAFETY, WORLD};
 use crate::format::record::{Layout, View, ViewKind};
 
 /// Titles of the panels of the layout, for tests and the README.
@@ -14,6 +14,8 @@ pub mod panels {
     pub const SPEEDS: &str = "Speeds ω1 (gearbox), ω2 (joint) (rad/s)";
     /// Interaction force per cuff (empty until a run has cuffs).
     pub const CUFF_FORCE: &str = "Interaction force per cuff (N)";
+    /// Contact force per body region (runs with contact).
+    pub const CONTACT_FORCE: &str = "Contact force per region (N)";
     /// The patient's joint angles (runs with a patient).
     pub const PATIENT_ANGLES: &str = "Patient joint angles (rad)";
     /// Impedance where a run measures it (empty otherwise).
@@ -31,8 +33,26 @@ pub mod panels {
 /// motor voltage and current, and angles. With a patient (`cuffs` and `patient_joints` not
 /// empty) the interaction force |F| of every cuff gets a panel of its own below ω1/ω2, the
 /// tabs gain the patient's joint angles, and the event log shows the safety verdict too.
-pub fn layout(joints: &[String], cuffs: &[String], patient_joints: &[String]) -> Layout {
+/// With contact (`contact_regions` not empty) the contact force per body region gets a
+/// panel below ω1/ω2.
+pub fn layout(
+    joints: &[String],
+    cuffs: &[String],
+    patient_joints: &[String],
+    contact_regions: &[String],
+) -> Layout {
     let with_patient = !cuffs.is_empty() || !patient_joints.is_empty();
+    let contact_panel = (!contact_regions.is_empty()).then(|| {
+        Layout::View(View {
+            kind: ViewKind::TimeSeries,
+            name: panels::CONTACT_FORCE.into(),
+            origin: "/".into(),
+            contents: contact_regions
+                .iter()
+                .map(|r| format!("/{CONTACTS}/{r}/force_n"))
+                .collect(),
+        })
+    });
     let series = |channels: &[&str]| -> Vec<String> {
         joints
             .iter()
@@ -66,7 +86,7 @@ pub fn layout(joints: &[String], cuffs: &[String], patient_joints: &[String]) ->
                 kind: ViewKind::TextLog,
                 name: panels::EVENTS.into(),
                 origin: "/".into(),
-                contents: if with_patient {
+                contents: if with_patient || contact_panel.is_some() {
                     vec![format!("/{EVENTS}"), format!("/{SAFETY}")]
                 } else {
                     vec![format!("/{EVENTS}")]
@@ -92,9 +112,9 @@ pub fn layout(joints: &[String], cuffs: &[String], patient_joints: &[String]) ->
             .iter()
             .map(|j| format!("/patient/{j}/q_rad"))
             .collect();
-        Layout::Vertical(vec![
-            torque,
-            speeds,
+        let mut column = vec![torque, speeds];
+        column.extend(contact_panel.map(|p| (p, 1.0)));
+        column.extend([
             (plot(panels::CUFF_FORCE, forces), 1.0),
             (
                 Layout::Tabs(vec![
@@ -105,21 +125,21 @@ pub fn layout(joints: &[String], cuffs: &[String], patient_joints: &[String]) ->
                 ]),
                 1.0,
             ),
-        ])
+        ]);
+        Layout::Vertical(column)
     } else {
-        Layout::Vertical(vec![
-            torque,
-            speeds,
-            (
-                Layout::Tabs(vec![
-                    plot(panels::CUFF_FORCE, vec![format!("/{CUFFS}")]),
-                    impedance,
-                    motor,
-                    angles,
-                ]),
-                1.0,
-            ),
-        ])
+        let mut column = vec![torque, speeds];
+        column.extend(contact_panel.map(|p| (p, 1.0)));
+        column.push((
+            Layout::Tabs(vec![
+                plot(panels::CUFF_FORCE, vec![format!("/{CUFFS}")]),
+                impedance,
+                motor,
+                angles,
+            ]),
+            1.0,
+        ));
+        Layout::Vertical(column)
     };
     Layout::Horizontal(vec![(left, 1.2), (right, 1.0)])
 }

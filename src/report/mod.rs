@@ -58,6 +58,19 @@ pub const CUFF_ARROW_M_PER_N: f64 = 0.01;
 pub const PATIENT_RGBA: [u8; 4] = [225, 180, 150, 215];
 /// Colour of the cuff force arrows.
 pub const CUFF_ARROW_RGBA: [u8; 4] = [215, 40, 40, 255];
+/// Contact force series per body region: `contacts/<region>/force_n` (the largest |F| of
+/// the region's contact pairs; `no_region` for contacts on no body).
+pub const CONTACTS: &str = "contacts";
+/// Entity path under which each contact pair's force is an arrow at its contact point:
+/// `world/contacts/<pair>`.
+pub const CONTACT_ARROWS: &str = "world/contacts";
+/// Length of a contact force arrow per newton, m/N: 1 mm per N draws a 280 N chest limit
+/// as 0.28 m, beside the links it comes from.
+pub const CONTACT_ARROW_M_PER_N: f64 = 0.001;
+/// Colour of the environment's objects (a table, a fixture): grey.
+pub const ENVIRONMENT_RGBA: [u8; 4] = [150, 150, 155, 255];
+/// Colour of the contact force arrows (orange, apart from the cuffs' red).
+pub const CONTACT_ARROW_RGBA: [u8; 4] = [245, 140, 20, 255];
 /// Entity path under which the safety verdict is logged: `safety/violations`.
 pub const SAFETY: &str = "safety";
 /// Reserved: impedance estimates per joint, `impedance/<joint>/…`.

@@ -5,7 +5,10 @@ use super::blueprint::layout;
 use super::columns::{drive_series_log, entity_path, patient_quantities, PatientQuantity};
 use super::scene::{cuff_arrow_entity_path, patient_bodies, pose, scene};
 use super::schema;
-use super::{CUFF_ARROW_M_PER_N, CUFF_ARROW_RGBA, EVENTS, JOINT_CHANNELS, RECORDING_ONLY_CHANNELS};
+use super::{
+    CONTACTS, CONTACT_ARROW_M_PER_N, CONTACT_ARROW_RGBA, CUFF_ARROW_M_PER_N, CUFF_ARROW_RGBA,
+    ENVIRONMENT_RGBA, EVENTS, JOINT_CHANNELS, PATIENT_RGBA, RECORDING_ONLY_CHANNELS,
+};
 use crate::analysis::metrics::SafetyReport;
 use crate::format::record::{
     self, Arrow, ArrowSpec, CsvStream, Pose, RecordError, RecordingLayout, RrdStream, RrdTarget,
@@ -47,6 +50,57 @@ pub(super) const SUMMARY_SAMPLES: usize = 1000;
 /// At most this many events are kept for the summary.
 pub(super) const SUMMARY_EVENTS: usize = 100;
 
+/// The contact columns of a run: the body regions in output order and each pair's region.
+struct ContactColumns {
+    regions: Vec<String>,
+    of_pair: Vec<usize>,
+    /// Per region, the largest |F| of this frame (reused).
+    per_region: Vec<f64>,
+    /// Per pair, +1 or −1: the sign that turns its sample's force into the force on the
+    /// pair's body part.
+    sign: Vec<f64>,
+}
+
+/// A world-fixed contact shape as a static body of the scene.
+fn static_body(s: &crate::physics::contact::ContactShape) -> record::Body {
+    use crate::physics::contact::ShapeKind as K;
+    let kind = match s.kind {
+        K::Box([x, y, z]) => record::ShapeKind::Box {
+            half_size_m: [0.5 * x, 0.5 * y, 0.5 * z],
+        },
+        K::Sphere(r) => record::ShapeKind::Sphere { radius_m: r },
+        K::Capsule(r, l) => record::ShapeKind::Capsule {
+            radius_m: r,
+            length_m: l,
+        },
+        K::Cylinder(r, l) => record::ShapeKind::Cylinder {
+            radius_m: r,
+            length_m: l,
+        },
+    };
+    let (path, rgba) = match s.name.split_once('.') {
+        Some(("patient", part)) => (
+            record::entity_path_of(&["world", "patient", part]),
+            PATIENT_RGBA,
+        ),
+        _ => (
+            record::entity_path_of(&["world", "environment", s.name.trim_start_matches("env.")]),
+            ENVIRONMENT_RGBA,
+        ),
+    };
+    record::Body {
+        entity_path: path,
+        moving: false,
+        pose: pose(&s.local_pose),
+        shapes: vec![record::Shape {
+            name: "shape".into(),
+            pose: record::Pose::IDENTITY,
+            kind,
+            rgba,
+        }],
+    }
+}
+
 /// The runner's sink for `svasim run`: streams each frame to the recording and the CSV as it
 /// comes, keeps a bounded sample of the run for the summary, and collects events.
 pub struct RunWriter {
@@ -55,6 +109,8 @@ pub struct RunWriter {
     moving: Vec<usize>,
     /// With a patient: its series, in output order, and its drawn segments' link indices.
     patient: Option<(Vec<PatientQuantity>, Vec<usize>)>,
+    /// With contact: its per-region series.
+    contact: Option<ContactColumns>,
     scalars: Vec<f64>,
     csv_row: Vec<f64>,
     poses: Vec<Pose>,
@@ -145,6 +201,64 @@ impl RunWriter {
                 .collect();
             (quantities.into_iter().map(|q| q.2).collect(), segments)
         });
+        // Contact: one force series per body region (the largest |F| of its pairs) and
+        // one arrow per pair.
+        let contact = scn.contact.as_ref().map(|c| {
+            let mut regions: Vec<String> = Vec::new();
+            let of_pair: Vec<usize> = c
+                .pairs
+                .iter()
+                .map(|p| {
+                    let r = p.region.map_or("no_region", |r| r.name()).to_string();
+                    match regions.iter().position(|x| *x == r) {
+                        Some(i) => i,
+                        None => {
+                            regions.push(r);
+                            regions.len() - 1
+                        }
+                    }
+                })
+                .collect();
+            for r in &regions {
+                series.push(SeriesSpec {
+                    entity_path: format!("{CONTACTS}/{r}/force_n"),
+                    label: format!("contact.{r}.force_n"),
+                });
+                csv_columns.push(format!("contact.{r}.force_n"));
+            }
+            // What stands still (the environment, the patient's trunk and head) is drawn
+            // once, as its contact shape.
+            scene.bodies.extend(
+                c.model
+                    .shapes
+                    .iter()
+                    .filter(|s| s.owner == crate::physics::contact::Owner::World)
+                    .map(static_body),
+            );
+            scene.arrows.extend(c.pairs.iter().map(|p| ArrowSpec {
+                entity_path: record::entity_path_of(&["world", "contacts", &p.name]),
+                rgba: CONTACT_ARROW_RGBA,
+                radius_m: 0.004,
+            }));
+            ContactColumns {
+                regions,
+                of_pair,
+                per_region: Vec::new(),
+                // The arrow shows the force on the body part (or on the second shape).
+                sign: c
+                    .pairs
+                    .iter()
+                    .zip(&c.model.pairs)
+                    .map(|(info, pair)| {
+                        if info.body_shape == Some(pair.a) {
+                            -1.0
+                        } else {
+                            1.0
+                        }
+                    })
+                    .collect(),
+            }
+        });
         let target = RrdTarget {
             file: files.rrd.clone(),
             viewer,
@@ -154,7 +268,12 @@ impl RunWriter {
             let layout = RecordingLayout {
                 series,
                 scene,
-                blueprint: Some(layout(&names, &log.cuff_names, &log.patient_joint_names)),
+                blueprint: Some(layout(
+                    &names,
+                    &log.cuff_names,
+                    &log.patient_joint_names,
+                    contact.as_ref().map_or(&[][..], |c| &c.regions[..]),
+                )),
                 sequence_timeline: None,
                 expected_rows: Some(frames),
             };
@@ -174,6 +293,7 @@ impl RunWriter {
             csv,
             moving,
             patient,
+            contact,
             scalars: Vec::new(),
             csv_row: Vec::new(),
             poses: Vec::new(),
@@ -269,6 +389,27 @@ impl Sink for RunWriter {
                     origin_m: c.point_m,
                     vector_m: c.force_n.map(|f| f * CUFF_ARROW_M_PER_N),
                 }));
+            }
+        }
+        if let Some(c) = &mut self.contact {
+            c.per_region.clear();
+            c.per_region.resize(c.regions.len(), 0.0);
+            for (i, s) in frame.contacts.iter().enumerate() {
+                let r = c.of_pair[i];
+                c.per_region[r] = c.per_region[r].max(s.force_n.norm());
+            }
+            let sign = &c.sign;
+            self.scalars.extend_from_slice(&c.per_region);
+            self.csv_row.extend_from_slice(&c.per_region);
+            if self.rrd.is_some() {
+                self.arrows
+                    .extend(frame.contacts.iter().zip(sign).map(|(s, sign)| {
+                        let a = |v: nalgebra::Vector3<f64>| [v.x, v.y, v.z];
+                        Arrow {
+                            origin_m: a(s.point_m),
+                            vector_m: a(s.force_n * (sign * CONTACT_ARROW_M_PER_N)),
+                        }
+                    }));
             }
         }
         if let Some(rrd) = &mut self.rrd {

@@ -268,3 +268,66 @@ fn clamp_table_is_quasi_static_and_judged_against_the_quasi_static_limits() {
     // through.
     assert!(m.peak_depth_m < 0.01, "{m:?}");
 }
+
+#[test]
+fn the_recording_and_the_csv_hold_the_contact_force_its_arrow_and_the_table() {
+    let dir = scratch("contact-recording");
+    let (ok, _, err) = svasim(&[
+        "run",
+        "scenarios/clamp_table.toml",
+        "--out",
+        dir.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(ok, "{err}");
+    let summary = crate::common::read_json(&dir.join("clamp_table.summary.json"));
+    let peak = summary["contacts"]["patient.forearm--env.table"]["peak_force_n"]
+        .as_f64()
+        .unwrap();
+    // The CSV's per-region column, logged every step (= every substep here), peaks where
+    // the full-rate check did.
+    let mut rd = csv::Reader::from_path(dir.join("clamp_table.csv")).unwrap();
+    let col = rd
+        .headers()
+        .unwrap()
+        .iter()
+        .position(|h| h == "contact.forearm.force_n")
+        .unwrap();
+    let csv_peak = rd
+        .records()
+        .map(|r| r.unwrap()[col].parse::<f64>().unwrap())
+        .fold(0.0, f64::max);
+    assert!(
+        (csv_peak - peak).abs() <= 1e-9 * peak,
+        "CSV {csv_peak}, summary {peak}"
+    );
+    let rec = svasim::format::record::read_rrd(&dir.join("clamp_table.rrd")).unwrap();
+    let series = &rec.scalars["/contacts/forearm/force_n"];
+    let rec_peak = series.iter().map(|r| r.1).fold(0.0, f64::max);
+    assert!(
+        (rec_peak - peak).abs() <= 1e-4 * peak,
+        "recording {rec_peak}, summary {peak}"
+    );
+    // The arrow: the force on the forearm (pushing it up, off the table), 1 mm per N.
+    let arrows = &rec.arrows["/world/contacts/patient.forearm--env.table"];
+    let norm = |v: &[f32; 3]| v.iter().map(|x| (*x as f64).powi(2)).sum::<f64>().sqrt();
+    let longest = arrows.iter().map(|a| norm(&a.vector)).fold(0.0, f64::max);
+    assert!(
+        (longest / (peak * 1e-3) - 1.0).abs() < 1e-4,
+        "arrow {longest} m for {peak} N"
+    );
+    assert!(
+        arrows.iter().all(|a| a.vector[2] >= 0.0),
+        "an arrow points into the table"
+    );
+    // The table is drawn where it stands, and the blueprint has the contact panel.
+    assert!(
+        rec.shapes.contains_key("/world/environment/table/shape"),
+        "{:?}",
+        rec.shapes.keys()
+    );
+    assert!(rec
+        .views
+        .iter()
+        .any(|(_, name)| name == "Contact force per region (N)"));
+}
