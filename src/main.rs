@@ -9,48 +9,48 @@ fn main() -> ExitCode {
         Ok(cli) => cli,
         Err(e) => return usage_error(e),
     };
+    if let Err(e) = svasim::util::interrupt::install() {
+        eprintln!("warning: cannot take over SIGINT and SIGTERM ({e}): an interrupted run may leave hidden temporary files");
+    }
     match svasim::cmd::main(cli) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {}", error_line(&e));
-            ExitCode::FAILURE
+            eprintln!("error: {}", svasim::cmd::common::error_line(&e));
+            if svasim::util::interrupt::requested() {
+                ExitCode::from(svasim::util::interrupt::EXIT_INTERRUPTED)
+            } else {
+                ExitCode::FAILURE
+            }
         }
     }
 }
 
-/// A bad value of an argument (a list element, a driver, a mode) is reported as every other
-/// bad input is, on one line naming the argument and the reason; clap's own rendering adds a
-/// blank line and a pointer to `--help`. Other usage errors (a missing argument, `--help`)
-/// keep clap's text, which needs its lines. Usage errors exit with 2.
+/// A usage error is reported as every other bad input is, on one line (`error: ` and
+/// clap's reason, with the argument and the offending value), exit status 2; clap's own
+/// rendering adds a blank line, a usage line and a pointer to `--help`. `--help` and
+/// `--version`, and a command given without its arguments (which shows the help), keep
+/// clap's text, which needs its lines.
 fn usage_error(e: clap::Error) -> ExitCode {
     use clap::error::ErrorKind;
     match e.kind() {
-        ErrorKind::ValueValidation | ErrorKind::InvalidValue => {
+        ErrorKind::DisplayHelp
+        | ErrorKind::DisplayVersion
+        | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => e.exit(),
+        _ => {
             let text = e.render().to_string();
             let line: Vec<&str> = text
                 .lines()
                 .map(str::trim)
-                .filter(|l| !l.is_empty() && !l.starts_with("For more information"))
+                .filter(|l| {
+                    !l.is_empty()
+                        && !l.starts_with("For more information")
+                        && !l.starts_with("Usage:")
+                })
                 .collect();
             eprintln!("{}", line.join(" "));
             ExitCode::from(2)
         }
-        _ => e.exit(),
     }
-}
-
-/// The error and its causes on one line, each cause once: many errors already say their
-/// cause in their own message, and `{:#}` would repeat it.
-fn error_line(e: &anyhow::Error) -> String {
-    let mut line = e.to_string();
-    for cause in e.chain().skip(1) {
-        let c = cause.to_string();
-        if !line.contains(&c) {
-            line.push_str(": ");
-            line.push_str(&c);
-        }
-    }
-    line
 }
 
 /// Lets glibc's allocator keep freed memory for reuse instead of handing it back to the

@@ -84,6 +84,15 @@ fn variant(
     speed: ProfileFile,
     duration_s: f64,
 ) -> Result<Scenario, ImpedanceError> {
+    // The run's length follows from the lowest frequency or speed asked for, not from the
+    // scenario: bounded here as a scenario's own is when it is resolved.
+    crate::scenario::bounds::check_run_size(&scn.source, duration_s, scn.dt_s, scn.substeps)
+        .map_err(|e| {
+            ImpedanceError::Invalid(format!(
+                "--fmin: a measurement of {duration_s:.4e} s: {}",
+                e.reason
+            ))
+        })?;
     let mut v = scn.clone();
     v.duration_s = duration_s;
     let js = &mut v.joints[setup.joint];
@@ -122,6 +131,7 @@ fn run_with(
 ) -> Result<(), RunError> {
     let mut sim = Sim::new(scn)?;
     for k in 1..=scn.n_steps() {
+        crate::util::interrupt::check().map_err(|e| RunError::Sink(Box::new(e)))?;
         // A `[controller]` (under the scenario's own command) runs once per step, as in
         // `svasim run`: the same control period.
         sim.period(

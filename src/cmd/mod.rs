@@ -71,10 +71,11 @@ pub enum Command {
     Workprec(workprec::Args),
 }
 
-/// Runs the parsed command line.
+/// Runs the parsed command line. A run stopped by SIGINT or SIGTERM fails naming its file
+/// and [`crate::util::interrupt::Interrupted`], whatever layer it unwound through.
 pub fn main(cli: Cli) -> Result<ExitCode> {
     let progress = progress::Progress::new(cli.quiet);
-    match &cli.command {
+    let result = match &cli.command {
         Command::Run(a) => run::exec(a, progress),
         Command::Sweep(a) => sweep::exec(a, progress),
         Command::Compare(a) => compare::exec(a, progress),
@@ -85,5 +86,34 @@ pub fn main(cli: Cli) -> Result<ExitCode> {
         Command::Identify(a) => identify::exec(a),
         Command::Bench(a) => bench::exec(a, progress),
         Command::Workprec(a) => workprec::exec(a, progress),
+    };
+    match result {
+        Err(_) if crate::util::interrupt::requested() => Err(anyhow::anyhow!(
+            "{}: {}",
+            cli.command.input().display(),
+            crate::util::interrupt::Interrupted
+        )),
+        other => other,
+    }
+}
+
+impl Command {
+    /// The file the command reads first (its scenario, log or first file), for messages.
+    pub fn input(&self) -> &std::path::Path {
+        match self {
+            Command::Run(a) => &a.scenario,
+            Command::Sweep(a) => &a.scenario,
+            Command::Compare(a) => &a.scenario,
+            Command::Impedance(a) => &a.scenario,
+            Command::Check(a) => a.files.first().map_or(std::path::Path::new("check"), |p| p),
+            Command::Drive(a) => &a.scenario,
+            Command::FakeDrive(a) => &a.scenario,
+            Command::Identify(a) => &a.log,
+            Command::Bench(a) => a
+                .scenarios
+                .first()
+                .map_or(std::path::Path::new("bench"), |p| p),
+            Command::Workprec(a) => &a.scenario,
+        }
     }
 }

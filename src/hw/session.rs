@@ -91,8 +91,8 @@ pub fn run(
         joint_names: names.clone(),
         ..Default::default()
     };
-    log.times_s.reserve(periods);
-    log.samples.reserve(periods);
+    // No reserve from `periods`: it comes from the scenario (and a hostile one could ask
+    // for more than memory holds); the vectors grow as the run does.
     let mut session = driver.activate()?;
     for _ in 0..periods {
         let m: Measurement = session.read()?;
@@ -117,7 +117,8 @@ pub fn run(
                 .collect(),
         );
         log.periods += 1;
-        if session.hardware().stop_requested() {
+        // Ctrl-C (the safety layer's flag) or SIGTERM (util::interrupt).
+        if session.hardware().stop_requested() || crate::util::interrupt::requested() {
             log.interrupted = true;
             break;
         }

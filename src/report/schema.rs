@@ -1153,7 +1153,8 @@ impl DriveSummary {
             joints,
             report: log.report.clone(),
             safety_events: log.events.clone(),
-            complete: true,
+            // An interrupted session ran fewer periods than the scenario asked for.
+            complete: !log.interrupted,
         }
     }
 

@@ -95,6 +95,9 @@ impl<'a> Run<'a> {
         if self.k >= self.n_steps {
             return Ok(false);
         }
+        // A SIGINT or SIGTERM ends the run here, at the next step: the sink's writers
+        // unwind and remove their temporaries (an atomic load a step; see util::interrupt).
+        crate::util::interrupt::check().map_err(|e| RunError::Sink(Box::new(e)))?;
         self.k += 1;
         let k = self.k;
         let (scn, observes) = (self.scn, self.observes);

@@ -1,4 +1,6 @@
 //! Small building blocks with no knowledge of arms or actuators.
 
+pub mod files;
+pub mod interrupt;
 pub mod jobs;
 pub mod prng;

@@ -263,9 +263,11 @@ impl TempFile {
             std::process::id(),
             TMP_COUNTER.fetch_add(1, Ordering::Relaxed)
         ));
+        let tmp = dir.join(tmp_name);
+        crate::util::interrupt::register_temporary(&tmp);
         Ok(TempFile {
             target: path.to_owned(),
-            tmp: dir.join(tmp_name),
+            tmp,
             dir,
             committed: false,
         })
@@ -281,6 +283,7 @@ impl TempFile {
         let old = fs::File::open(&path).ok();
         fs::rename(&self.tmp, &path).map_err(|source| write_error(&path, source))?;
         self.committed = true;
+        crate::util::interrupt::forget_temporary(&self.tmp);
         // Makes the rename itself durable. Best effort: not every platform or file system
         // can sync a directory, and the data is already complete on disk.
         if let Ok(d) = fs::File::open(&self.dir) {
@@ -300,6 +303,7 @@ impl Drop for TempFile {
     fn drop(&mut self) {
         if !self.committed {
             let _ = fs::remove_file(&self.tmp);
+            crate::util::interrupt::forget_temporary(&self.tmp);
         }
     }
 }
