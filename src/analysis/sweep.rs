@@ -67,6 +67,21 @@ pub type GridPoint = (Vec<(String, String)>, Scenario);
 /// Expands the grid of the scenario at `path` into resolved scenarios (all validated before
 /// any run starts).
 pub fn expand(path: &Path) -> Result<(Scenario, Vec<GridPoint>), SweepError> {
+    let mut points = Vec::new();
+    let base = expand_with(path, |p| {
+        points.push(p);
+        Ok(())
+    })?;
+    Ok((base, points))
+}
+
+/// Resolves the grid of the scenario at `path` one point at a time, handing each to `each`
+/// (which may drop it: `svasim check` holds one point at a time, not the grid); returns the
+/// base scenario.
+pub fn expand_with(
+    path: &Path,
+    mut each: impl FnMut(GridPoint) -> Result<(), SweepError>,
+) -> Result<Scenario, SweepError> {
     let table = scenario::read_table(path)?;
     let base = scenario::resolve_table(path, table.clone())?;
     let Some(sweep) = base.sweep.clone() else {
@@ -101,9 +116,12 @@ pub fn expand(path: &Path) -> Result<(Scenario, Vec<GridPoint>), SweepError> {
     }
     let mut base_table = table;
     base_table.remove("sweep");
-    let mut points = Vec::new();
     let sizes: Vec<usize> = sweep.axis.iter().map(|a| a.values.len()).collect();
-    let total: usize = sizes.iter().product();
+    // Bounded by validation (scenario::bounds::check_sweep); never wrapped.
+    let total = sizes
+        .iter()
+        .try_fold(1usize, |p, &n| p.checked_mul(n))
+        .unwrap_or_else(|| unreachable!("the grid size is bounded when the scenario is resolved"));
     for flat in 0..total {
         let mut rem = flat;
         let mut idx = vec![0; sizes.len()];
@@ -130,9 +148,9 @@ pub fn expand(path: &Path) -> Result<(Scenario, Vec<GridPoint>), SweepError> {
             );
             e
         })?;
-        points.push((settings, scn));
+        each((settings, scn))?;
     }
-    Ok((base, points))
+    Ok(base)
 }
 
 /// Runs every point of the grid in parallel (results in grid order).
@@ -349,7 +367,7 @@ impl SweepResult {
         };
         for k in &self.keys {
             let short = k.rsplit('.').next().unwrap_or(k);
-            s.push_str(&format!("{short:<16}"));
+            s.push_str(&format!("{short:<15} "));
         }
         s.push_str(&format!("{:<15} {:<13}", "verdict", "task"));
         for name in &first.cuff_names {
@@ -358,7 +376,7 @@ impl SweepResult {
         s.push_str("  first violation / task shortfall\n");
         for p in &self.points {
             for (_, v) in &p.settings {
-                s.push_str(&format!("{v:<16}"));
+                s.push_str(&format!("{v:<15} "));
             }
             let o = &p.outcome;
             let verdict = if o.complete() {
@@ -398,7 +416,8 @@ impl SweepResult {
         let mut header = String::new();
         for k in &self.keys {
             let short = k.rsplit('.').next().unwrap_or(k);
-            header.push_str(&format!("{short:<16}"));
+            // A column of at least 16, and a space after a longer key.
+            header.push_str(&format!("{short:<15} "));
         }
         header.push_str(&format!(
             "{:<14} {:>13} {:>13} {:>13} {:>10} {:>10} {:>10}",
@@ -409,7 +428,7 @@ impl SweepResult {
         for p in &self.points {
             for c in &p.steady {
                 for (_, v) in &p.settings {
-                    s.push_str(&format!("{v:<16}"));
+                    s.push_str(&format!("{v:<15} "));
                 }
                 let eq17 = c.b1_nms_per_rad / (c.b1_nms_per_rad + c.b2_nms_per_rad);
                 let (e17, err) = if p.bench_ratio {

@@ -10,6 +10,7 @@ use std::process::ExitCode;
 
 /// The command line of `svasim check`.
 #[derive(Debug, Clone, clap::Args)]
+#[command(allow_negative_numbers = true)]
 pub struct Args {
     /// Files to check.
     #[arg(required = true)]
@@ -42,7 +43,7 @@ pub fn exec(args: &Args) -> ExitCode {
             }
             Err(e) => {
                 failed = true;
-                eprintln!("error: {e:#}");
+                eprintln!("error: {}", super::common::error_line(&e));
             }
         }
     }
@@ -75,11 +76,12 @@ fn check_scenario(path: &Path, meshes: &MeshArgs) -> Result<String> {
         ));
     }
     if scn.sweep.is_some() {
-        let (_, points) = sweep::expand(path)?;
-        s.push_str(&format!(
-            "  sweep: {} grid points, all valid\n",
-            points.len()
-        ));
+        let mut points = 0usize;
+        sweep::expand_with(path, |_| {
+            points += 1;
+            Ok(())
+        })?;
+        s.push_str(&format!("  sweep: {points} grid points, all valid\n"));
     }
     Ok(s)
 }

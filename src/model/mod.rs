@@ -8,6 +8,10 @@ mod urdf;
 mod visual;
 
 pub use urdf::{load_urdf, parse_urdf_str, ModelError};
+
+/// Most bytes of a robot, link or joint name: names end up in file names, table columns
+/// and messages (a padding width over 65 535 used to panic the joint table).
+pub const MAX_NAME_BYTES: usize = 256;
 pub use visual::{
     resolve_mesh_uri, DrawnShape, DrawnVisual, Geometry, MeshFormat, MeshProblem, MeshWarning,
     PackagePath, Visual,

@@ -197,7 +197,14 @@ pub fn resolve_mesh_uri(
         return Err(problem(reason));
     }
     if let Some(found) = candidates.iter().find(|p| p.is_file()) {
-        return Ok(found.clone());
+        // Checked here, where `check` sees it too, not only when the recording copies it.
+        return crate::util::files::check_regular(
+            found,
+            crate::util::files::MAX_MESH_BYTES,
+            "a mesh",
+        )
+        .map(|_| found.clone())
+        .map_err(|e| problem(format!("{}: {e}", found.display())));
     }
     let tried: Vec<String> = candidates.iter().map(|p| p.display().to_string()).collect();
     Err(problem(format!("not found (tried {})", tried.join(", "))))

@@ -9,6 +9,7 @@
 //! `controller`), the sweep override in `set_key`. Everything public is re-exported here.
 
 pub mod actuator;
+pub mod bounds;
 mod controller;
 mod file;
 pub mod integration;
@@ -179,7 +180,12 @@ impl Scenario {
 
 /// Reads a scenario file into a TOML table (syntax errors with line and column).
 pub fn read_table(path: &Path) -> Result<toml::Table, ScenarioError> {
-    let text = std::fs::read_to_string(path).map_err(|e| err(path, "(file)", e.to_string()))?;
+    let text = crate::util::files::read_text_bounded(
+        path,
+        crate::util::files::MAX_SCENARIO_BYTES,
+        "a scenario file",
+    )
+    .map_err(|e| err(path, "(file)", e.to_string()))?;
     text.parse::<toml::Table>().map_err(|e| {
         let (line, col) = e.span().map(|s| line_col(&text, s.start)).unwrap_or((0, 0));
         err(

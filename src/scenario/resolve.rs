@@ -22,6 +22,8 @@ use std::path::Path;
 pub fn resolve(path: &Path, file: ScenarioFile) -> Result<Scenario, ScenarioError> {
     let name = resolve_name(path, file.name.as_deref())?;
     let (duration_s, dt_s) = resolve_timing(path, &file)?;
+    super::bounds::check_run_size(path, duration_s, dt_s, file.integration.substeps)?;
+    super::bounds::check_sweep(path, file.sweep.as_ref())?;
     check_output(path, &file.output)?;
     let (coupling, stepping) = resolve_stepping(path, &file.integration)?;
     let robot = resolve_robot(path, &file)?;
@@ -29,6 +31,11 @@ pub fn resolve(path: &Path, file: ScenarioFile) -> Result<Scenario, ScenarioErro
         .moving_joints()
         .map(|id| resolve_joint(path, &file, &robot, id))
         .collect::<Result<Vec<_>, _>>()?;
+    let limits: Vec<(f64, f64)> = joints
+        .iter()
+        .filter_map(|j| robot.joint(j.joint).limit.map(|l| (l.lower, l.upper)))
+        .collect();
+    super::bounds::check_tolerance(path, &stepping, &joints, &limits)?;
     check_drive(path, &file.drive)?;
     let patient = resolve_patient(path, &file, &robot, &joints)?;
     let controller = resolve_robot_controller(path, &file, &joints)?;
@@ -69,6 +76,7 @@ pub fn resolve(path: &Path, file: ScenarioFile) -> Result<Scenario, ScenarioErro
 fn resolve_name(path: &Path, name: Option<&str>) -> Result<String, ScenarioError> {
     Ok(match name {
         Some(n) => {
+            super::bounds::check_name(path, "name", n)?;
             if n.is_empty()
                 || !n
                     .chars()

@@ -66,6 +66,9 @@ pub trait Sink {
     }
 }
 
+/// Most samples [`RunLog::for_run`] reserves room for before the run.
+const RESERVE_CAP: usize = 1 << 16;
+
 /// Everything a run logged: sample times and, per sample, one [`JointSample`] per joint
 /// (and, with a patient, one [`CuffSample`] per cuff, one [`PatientSample`] per patient
 /// joint and the hand position).
@@ -126,10 +129,13 @@ impl RunLog {
     /// run will keep, so that keeping one costs only its copy.
     pub fn for_run(scn: &Scenario, logging: Logging) -> Self {
         let mut log = RunLog::for_scenario(scn);
+        // Capped: the step count comes from the scenario, and reserving what a hostile one
+        // asks for would abort before the first step; past the cap the vectors grow.
         let capacity = match logging {
-            Logging::Every(n) => scn.n_steps() / n as usize + 2,
+            Logging::Every(n) => (scn.n_steps() / n.max(1) as usize).saturating_add(2),
             Logging::FinalOnly => 1,
-        };
+        }
+        .min(RESERVE_CAP);
         log.times_s.reserve(capacity);
         log.samples.reserve(capacity);
         if scn.patient.is_some() {

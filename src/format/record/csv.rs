@@ -421,11 +421,13 @@ pub struct CsvReadError {
 /// Reads every record of the CSV file at `path` (the header is the first), in the dialect
 /// of the module documentation. Records may differ in length; the caller checks.
 pub fn read_csv(path: &Path) -> Result<Vec<CsvRecord>, CsvReadError> {
-    let bytes = fs::read(path).map_err(|e| CsvReadError {
-        path: path.to_owned(),
-        line: None,
-        reason: e.to_string(),
-    })?;
+    let bytes =
+        crate::util::files::read_bounded(path, crate::util::files::MAX_CSV_BYTES, "a CSV input")
+            .map_err(|e| CsvReadError {
+                path: path.to_owned(),
+                line: None,
+                reason: e.to_string(),
+            })?;
     parse_csv(&bytes).map_err(|(line, reason)| CsvReadError {
         path: path.to_owned(),
         line,

@@ -29,8 +29,8 @@ pub enum ModelError {
     Io {
         /// The file that was being read.
         file: PathBuf,
-        /// The underlying I/O error.
-        io: std::io::Error,
+        /// Why (the operating system's error, or not a regular file, or too large).
+        io: crate::util::files::ReadError,
     },
     /// The text is not XML, or not a URDF `urdf-rs` can parse.
     #[error("{}: xml: not a valid URDF document ({})", one_line(&file.display().to_string()), one_line(reason))]
@@ -56,7 +56,12 @@ const SUPPORTED: &str = "svasim supports revolute, continuous, prismatic, fixed"
 
 /// Reads a URDF file and validates it into an [`ArmModel`].
 pub fn load_urdf(path: &Path) -> Result<ArmModel, ModelError> {
-    let text = std::fs::read_to_string(path).map_err(|io| ModelError::Io {
+    let text = crate::util::files::read_text_bounded(
+        path,
+        crate::util::files::MAX_URDF_BYTES,
+        "a URDF file",
+    )
+    .map_err(|io| ModelError::Io {
         file: path.to_path_buf(),
         io,
     })?;
@@ -72,6 +77,7 @@ pub fn parse_urdf_str(text: &str, source: &Path) -> Result<ArmModel, ModelError>
         file: source.to_path_buf(),
         reason: e.to_string(),
     })?;
+    check_name_lengths(&robot, source)?;
     if robot.links.is_empty() {
         return Err(invalid(
             source,
@@ -105,6 +111,28 @@ pub fn parse_urdf_str(text: &str, source: &Path) -> Result<ArmModel, ModelError>
         joints,
         root: LinkId(tree.root),
     })
+}
+
+/// Every name within [`super::MAX_NAME_BYTES`] (the element is named by a prefix of it).
+fn check_name_lengths(robot: &urdf_rs::Robot, source: &Path) -> Result<(), ModelError> {
+    let names = std::iter::once(("robot", &robot.name))
+        .chain(robot.links.iter().map(|l| ("link", &l.name)))
+        .chain(robot.joints.iter().map(|j| ("joint", &j.name)));
+    for (kind, name) in names {
+        if name.len() > super::MAX_NAME_BYTES {
+            let prefix: String = name.chars().take(32).collect();
+            return Err(invalid(
+                source,
+                format!("{kind} '{prefix}…'"),
+                format!(
+                    "a name of {} bytes is over the bound of {} bytes",
+                    name.len(),
+                    super::MAX_NAME_BYTES
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The [`ModelError::Invalid`] of `element` in `source`.

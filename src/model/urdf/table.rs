@@ -56,7 +56,12 @@ impl ArmModel {
             let line: Vec<String> = row
                 .iter()
                 .zip(widths)
-                .map(|(cell, w)| format!("{cell:<w$}"))
+                // Padded by hand: a format width over 65 535 panics, and a cell's width
+                // comes from the file.
+                .map(|(cell, w)| {
+                    let pad = w.saturating_sub(cell.chars().count());
+                    format!("{cell}{}", " ".repeat(pad))
+                })
                 .collect();
             out.push_str(line.join("  ").trim_end());
             out.push('\n');

@@ -125,10 +125,15 @@ impl RrdStream {
                 media_type,
                 scale,
             } => {
-                let bytes = std::fs::read(file).map_err(|source| RecordError::Asset {
+                let bytes = crate::util::files::read_bounded(
+                    file,
+                    crate::util::files::MAX_MESH_BYTES,
+                    "a mesh",
+                )
+                .map_err(|e| RecordError::Asset {
                     path: self.name.clone(),
                     asset: file.clone(),
-                    source,
+                    source: std::io::Error::other(e.to_string()),
                 })?;
                 t = t.with_scale(f32x3(*scale));
                 rec.log_static(
