@@ -15,12 +15,13 @@ use std::time::Instant;
 
 /// The command line of `svasim bench`.
 #[derive(Debug, Clone, clap::Args)]
+#[command(allow_negative_numbers = true)]
 pub struct Args {
     /// Scenarios to time.
     #[arg(default_values = ["scenarios/thesis_step.toml", "scenarios/arm4_sva.toml", "scenarios/chain7_sva.toml"])]
     pub scenarios: Vec<PathBuf>,
     /// Repetitions per case (the median is reported).
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = 5, value_parser = super::common::repeat_count)]
     pub repeat: usize,
     /// Run each scenario for this long instead of its own duration_s (e.g. 60 for the
     /// long-run figures).
@@ -57,7 +58,7 @@ pub fn exec(args: &Args, progress: super::progress::Progress) -> Result<std::pro
     let report = run(
         &args.scenarios,
         &Plan {
-            repeat: args.repeat.max(1),
+            repeat: args.repeat,
             duration_s: args.duration_s,
             engines: &args.engines,
             recordings,
@@ -67,7 +68,7 @@ pub fn exec(args: &Args, progress: super::progress::Progress) -> Result<std::pro
     drop(bar);
     print!("{}", report.table());
     if let Some(path) = &args.json {
-        crate::format::record::write_json(path, &report.json(args.repeat.max(1)))?;
+        crate::format::record::write_json(path, &report.json(args.repeat))?;
         println!("wrote {}", path.display());
     }
     Ok(std::process::ExitCode::SUCCESS)
@@ -231,7 +232,7 @@ pub fn run(
             let (every, csv) = match recording {
                 Recording::Off => (0, false),
                 Recording::RrdFull => (1, false),
-                Recording::Rrd100Hz => (log_every(100.0, scn.dt_s)?, false),
+                Recording::Rrd100Hz => (log_every(&scn, 100.0)?, false),
                 Recording::RrdCsvFull => (1, true),
             };
             let files = RunFiles::new(&dir, "bench", true, csv);

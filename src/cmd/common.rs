@@ -13,12 +13,60 @@ use clap::Args;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-/// Steps between logged samples for a logging rate of `hz` at step `dt_s`.
-pub fn log_every(hz: f64, dt_s: f64) -> Result<usize> {
+/// Steps between logged samples of `scn` for a logging rate of `hz`: at most every step.
+/// A rate below once in the run logs its start alone (as any interval longer than the run
+/// does); the interval is capped there, so that it always fits the runner's `u32`.
+pub fn log_every(scn: &Scenario, hz: f64) -> Result<usize> {
     if !(hz.is_finite() && hz > 0.0) {
-        bail!("--log-hz: must be a positive number of Hz, got {hz}");
+        bail!(
+            "{}: --log-hz: must be a positive number of Hz, got {hz}",
+            scn.source.display()
+        );
     }
-    Ok(((1.0 / (hz * dt_s)).round() as usize).max(1))
+    let longest = scn.n_steps().saturating_add(1) as f64;
+    Ok((1.0 / (hz * scn.dt_s)).round().clamp(1.0, longest) as usize)
+}
+
+/// The error and its causes on one line, each cause once: many errors already say their
+/// cause in their own message, and `{:#}` would repeat it.
+pub fn error_line(e: &anyhow::Error) -> String {
+    let mut line = e.to_string();
+    for cause in e.chain().skip(1) {
+        let c = cause.to_string();
+        if !line.contains(&c) {
+            line.push_str(": ");
+            line.push_str(&c);
+        }
+    }
+    line
+}
+
+/// Removes what an earlier run of the same name left at `paths` (its summary first), before
+/// this run writes anything: a `"complete": true` summary of that run must not stand beside
+/// this run's files should this one fail or be interrupted.
+pub fn remove_previous(paths: &[&Path]) -> Result<()> {
+    for p in paths {
+        match std::fs::remove_file(p) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => {
+                return Err(anyhow::anyhow!(
+                    "{}: cannot remove the previous run's file ({e}); it would stand beside this run's outputs",
+                    p.display()
+                ))
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Removes the files of `files` that this run renamed into place, when a later one (the
+/// summary) could not be written: without their summary they claim nothing, but they are
+/// not a run's complete output either.
+pub fn remove_run_files(files: &RunFiles) {
+    for p in [&files.rrd, &files.csv].into_iter().flatten() {
+        let _ = std::fs::remove_file(p);
+    }
 }
 
 /// Fails early, before a run, when the output folder cannot be created.
@@ -93,6 +141,20 @@ pub fn distinct_kinds(kinds: &[ActuatorKind]) -> Result<()> {
         bail!("--actuators: name at least one actuator");
     }
     distinct(kinds, "--actuators", |k| k.name())
+}
+
+/// Most timed repetitions `--repeat` takes: each is a whole run, and the timings are kept.
+pub const MAX_REPEAT: usize = 1000;
+
+/// A `--repeat` count: 1 to [`MAX_REPEAT`] (0 would time nothing; it used to be taken as 1
+/// without a word).
+pub fn repeat_count(s: &str) -> Result<usize, String> {
+    match s.trim().parse::<usize>() {
+        Ok(n) if (1..=MAX_REPEAT).contains(&n) => Ok(n),
+        _ => Err(format!(
+            "'{s}' is not a whole number of repetitions from 1 to {MAX_REPEAT}"
+        )),
+    }
 }
 
 /// A positive, finite number of seconds (one element of `--dts`).

@@ -14,6 +14,7 @@ use std::process::ExitCode;
 
 /// The command line of `svasim compare`.
 #[derive(Debug, Clone, clap::Args)]
+#[command(allow_negative_numbers = true)]
 pub struct Args {
     /// The scenario file (TOML).
     pub scenario: PathBuf,
@@ -39,7 +40,19 @@ pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
     for &k in kinds {
         compare::variant(&scn, k)?;
     }
+    // Each variant keeps every substep's joint samples for its metrics, all variants at once.
+    let substeps = (scn.n_steps() as u64).saturating_mul(u64::from(scn.substeps));
+    let row =
+        (std::mem::size_of::<crate::sim::runner::JointSample>() * scn.joints.len() + 64) as u64;
+    scenario::bounds::check_in_memory(
+        &scn.source,
+        "compare",
+        substeps.saturating_mul(kinds.len() as u64),
+        row,
+    )?;
     prepare_out_dir(out)?;
+    let json_path = out.join(format!("{}.compare.json", scn.name));
+    common::remove_previous(&[&json_path])?;
     let bar = progress.items("compare", kinds.len(), "variants");
     let variants = compare::run_with_progress(&scn, kinds, &|d, n| bar.done(d, n))?;
     drop(bar);
@@ -65,7 +78,6 @@ pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
     }
     let rrd = out.join(format!("{}.rrd", scn.name));
     record::write_rrd(&rrd, "svasim", &columns)?;
-    let json_path = out.join(format!("{}.compare.json", scn.name));
     record::write_json(&json_path, &CompareReport::new(&scn, &variants))?;
     print!("{}", compare::table(&scn, &variants));
     for v in &variants {

@@ -14,6 +14,7 @@ use std::time::Instant;
 
 /// The command line of `svasim drive`.
 #[derive(Debug, Clone, clap::Args)]
+#[command(allow_negative_numbers = true)]
 pub struct Args {
     /// The scenario file (TOML); its joints' [controller] tables say what runs.
     pub scenario: PathBuf,
@@ -42,11 +43,33 @@ impl Args {
     }
 }
 
+/// The options that only one driver uses are named when another is chosen, instead of
+/// being ignored without a word.
+fn warn_unused(args: &Args) {
+    if args.calibration.is_some() && !matches!(args.driver, DriverSpec::Replay(_)) {
+        eprintln!(
+            "warning: --calibration: used by the replay driver only; ignored with --driver {}",
+            args.driver_text()
+        );
+    }
+    if args.bind.is_some() && !matches!(args.driver, DriverSpec::Udp(_)) {
+        eprintln!(
+            "warning: --bind: used by the udp driver only; ignored with --driver {}",
+            args.driver_text()
+        );
+    }
+}
+
 /// Runs the command.
 pub fn exec(args: &Args) -> Result<ExitCode> {
     let (path, out) = (args.scenario.as_path(), args.out.as_path());
     let spec = args.driver.clone();
     let scn = scenario::load(path)?;
+    warn_unused(args);
+    // The session keeps every period's samples until it writes them.
+    let row =
+        (std::mem::size_of::<crate::hw::session::DriveSample>() * scn.joints.len() + 64) as u64;
+    scenario::bounds::check_in_memory(&scn.source, "drive", scn.n_steps() as u64, row)?;
     prepare_out_dir(out)?;
     let opts = DriveOptions {
         spec,
@@ -54,6 +77,9 @@ pub fn exec(args: &Args) -> Result<ExitCode> {
         calibration: args.calibration.clone(),
         interrupt: Some(safety::interrupt_flag()),
     };
+    let name = format!("{}.drive-{}", scn.name, opts.spec.tag());
+    let files = RunFiles::new(out, &name, scn.output.rrd, scn.output.csv);
+    common::remove_previous(&[&files.summary])?;
     let mut drv = session::build_driver(&scn, &opts)?;
     let mut law = JointControllers::new(&session::controller_specs(&scn));
     let started = Instant::now();
@@ -61,9 +87,8 @@ pub fn exec(args: &Args) -> Result<ExitCode> {
         .with_context(|| format!("{}: drive with {}", path.display(), args.driver_text()))?;
     let wall = started.elapsed().as_secs_f64();
     let summary = DriveSummary::new(&scn, &opts, &log, wall);
-    let name = format!("{}.drive-{}", scn.name, opts.spec.tag());
-    let files = RunFiles::new(out, &name, scn.output.rrd, scn.output.csv);
-    report::write_drive(&files, "svasim", &log, &summary)?;
+    report::write_drive(&files, "svasim", &log, &summary)
+        .inspect_err(|_| common::remove_run_files(&files))?;
     print!("{}", summary.text());
     common::print_written(&files);
     Ok(ExitCode::SUCCESS)

@@ -10,6 +10,7 @@ use std::process::ExitCode;
 
 /// The command line of `svasim fake-drive`.
 #[derive(Debug, Clone, clap::Args)]
+#[command(allow_negative_numbers = true)]
 pub struct Args {
     /// The scenario whose arm and actuators it simulates (its dt_s is the period).
     pub scenario: PathBuf,

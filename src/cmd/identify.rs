@@ -11,6 +11,7 @@ use std::process::ExitCode;
 
 /// The command line of `svasim identify`.
 #[derive(Debug, Clone, clap::Args)]
+#[command(allow_negative_numbers = true)]
 pub struct Args {
     /// The rig log (CSV: t_s, <joint>.vin_v, <joint>.theta1_rad, [<joint>.theta2_rad],
     /// <joint>.gage_v or <joint>.gage_nm).

@@ -13,8 +13,22 @@ use std::f64::consts::TAU;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+/// Most `--points`: each point is a whole run per actuator.
+pub const MAX_POINTS: usize = 1000;
+
+/// A `--points` count, bounded by [`MAX_POINTS`] (at least 2 is checked with the mode).
+fn points_count(s: &str) -> Result<usize, String> {
+    match s.trim().parse::<usize>() {
+        Ok(n) if n <= MAX_POINTS => Ok(n),
+        _ => Err(format!(
+            "'{s}' is not a whole number of points up to {MAX_POINTS}"
+        )),
+    }
+}
+
 /// The command line of `svasim impedance`.
 #[derive(Debug, Clone, clap::Args)]
+#[command(allow_negative_numbers = true)]
 pub struct Args {
     /// The scenario file (TOML).
     pub scenario: PathBuf,
@@ -31,7 +45,7 @@ pub struct Args {
     #[arg(long, default_value_t = 50.0)]
     pub fmax: f64,
     /// Number of frequencies (log-spaced) or speeds (evenly spaced).
-    #[arg(long, default_value_t = 15)]
+    #[arg(long, default_value_t = 15, value_parser = points_count)]
     pub points: usize,
     /// Back-driving speed amplitude, rad/s (frequency mode).
     #[arg(long, default_value_t = 1.0)]

@@ -18,6 +18,7 @@ use std::time::Instant;
 
 /// The command line of `svasim run`.
 #[derive(Debug, Clone, clap::Args)]
+#[command(allow_negative_numbers = true)]
 pub struct Args {
     /// The scenario file (TOML).
     pub scenario: PathBuf,
@@ -62,12 +63,13 @@ pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
     }
     common::refuse_closed_loop(&scn, "run")?;
     let every = match args.log_hz {
-        Some(hz) => log_every(hz, scn.dt_s)?,
+        Some(hz) => log_every(&scn, hz)?,
         None => scn.output.log_every_n_steps as usize,
     };
     let drawn = args.meshes.visuals(&scn.robot)?;
     prepare_out_dir(&args.out)?;
     let files = RunFiles::new(&args.out, &scn.name, scn.output.rrd, scn.output.csv);
+    common::remove_previous(&[&files.summary])?;
     let viewer = match &args.viewer() {
         Viewer::Spawn if record::viewer_on_path().is_none() => {
             let open = files
@@ -126,7 +128,7 @@ pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
             .collect(),
     };
     let summary = RunSummary::new(&scn, &outcome, logged, &cmp, wall);
-    write_summary(&files, &summary)?;
+    write_summary(&files, &summary).inspect_err(|_| common::remove_run_files(&files))?;
     if let Some(w) = &written.viewer_warning {
         eprintln!("warning: {w}");
     }
@@ -207,8 +209,13 @@ pub fn run_to_files(
     reference_hand_m: Option<&[[f64; 3]]>,
     on_frame_t_s: &dyn Fn(f64),
 ) -> Result<(Written, RunOutcome)> {
-    let every_u32 = u32::try_from(every)
-        .map_err(|_| anyhow::anyhow!("the logging interval of {every} steps is too long"))?;
+    let every_u32 = u32::try_from(every).map_err(|_| {
+        anyhow::anyhow!(
+            "{}: output.log_every_n_steps: {every} steps is over the bound of {} steps",
+            scn.source.display(),
+            u32::MAX
+        )
+    })?;
     let mut writer = RunWriter::create(files, scn, drawn, viewer, every)?;
     let outcome = outcome::simulate(
         scn,

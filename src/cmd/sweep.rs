@@ -11,6 +11,7 @@ use std::process::ExitCode;
 
 /// The command line of `svasim sweep`.
 #[derive(Debug, Clone, clap::Args)]
+#[command(allow_negative_numbers = true)]
 pub struct Args {
     /// The scenario file (TOML) with a [sweep] table.
     pub scenario: PathBuf,
@@ -24,27 +25,20 @@ pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
     let (path, out) = (args.scenario.as_path(), args.out.as_path());
     // Resolve the whole grid before creating anything, so a bad point costs no run.
     let (base, points) = sweep::expand(path)?;
-    // The CSV names a column after each axis: a key swept twice would give two columns of
-    // one name, which the CSV writer refuses; say so now rather than after every run.
-    if let Some(grid) = &base.sweep {
-        let mut seen = std::collections::HashSet::new();
-        if let Some(a) = grid.axis.iter().find(|a| !seen.insert(a.key.as_str())) {
-            anyhow::bail!(
-                "{}: sweep.axis: the key '{}' is swept twice (one axis per key)",
-                path.display(),
-                a.key
-            );
-        }
-    }
+    // (A key swept twice is refused when the scenario is resolved: scenario::bounds.)
     prepare_out_dir(out)?;
+    let csv = out.join(format!("{}.sweep.csv", base.name));
+    let json = out.join(format!("{}.sweep.json", base.name));
+    common::remove_previous(&[&json, &csv])?;
     let bar = progress.items("sweep", points.len(), "points");
     let result = sweep::run_with_progress(path, &|d, n| bar.done(d, n))?;
     drop(bar);
     print!("{}", result.table());
-    let csv = out.join(format!("{}.sweep.csv", result.name));
-    let json = out.join(format!("{}.sweep.json", result.name));
     record::write_table(&csv, &result.csv())?;
-    record::write_json(&json, &SweepReport::new(&result))?;
+    // The report last: on its failure the table of this sweep goes too.
+    record::write_json(&json, &SweepReport::new(&result)).inspect_err(|_| {
+        let _ = std::fs::remove_file(&csv);
+    })?;
     println!("wrote {}\nwrote {}", csv.display(), json.display());
     let outcomes: Vec<_> = result.points.iter().map(|p| p.outcome.clone()).collect();
     Ok(common::exit_for(&base, &outcomes))

@@ -18,6 +18,7 @@ fn method(s: &str) -> Result<Method, String> {
 
 /// The command line of `svasim workprec`.
 #[derive(Debug, Clone, clap::Args)]
+#[command(allow_negative_numbers = true)]
 pub struct Args {
     /// The scenario file (TOML) of a free arm or one driven by open-loop SVAs, e.g.
     /// scenarios/chain7_release.toml or scenarios/chain7_sva.toml.
@@ -43,7 +44,7 @@ pub struct Args {
     #[arg(long, default_value_t = 1e-5)]
     pub reference_step_s: f64,
     /// Timed repetitions per row (the median is reported).
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 3, value_parser = super::common::repeat_count)]
     pub repeat: usize,
     /// Output folder.
     #[arg(long, default_value = "runs")]
@@ -68,6 +69,23 @@ pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
     if !(reference_step_s > 0.0 && reference_step_s.is_finite()) {
         anyhow::bail!("--reference-step-s must be positive, not {reference_step_s}");
     }
+    // The reference's RK4 steps and the runs at the shortest step are bounded as a
+    // scenario's own steps are; the runs keep every step in memory.
+    let bounded = |what: &str, step_s: f64| -> Result<()> {
+        scenario::bounds::check_run_size(&scn.source, scn.duration_s, step_s, 1)
+            .map_err(|e| anyhow::anyhow!("{}: {what}: {}", scn.source.display(), e.reason))
+    };
+    bounded("--reference-step-s", reference_step_s)?;
+    let dt_min = args.dts.iter().copied().fold(f64::INFINITY, f64::min);
+    bounded("--dts", dt_min)?;
+    let row =
+        (std::mem::size_of::<crate::sim::runner::JointSample>() * scn.joints.len() + 64) as u64;
+    scenario::bounds::check_in_memory(
+        &scn.source,
+        "workprec",
+        (scn.duration_s / dt_min).round() as u64,
+        row,
+    )?;
     if let Some(p) = &args.export_reference {
         let table = workprec::Report::reference_csv(&scn, 1e-3, reference_step_s);
         record::write_table(p, &table)?;

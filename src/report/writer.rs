@@ -51,6 +51,8 @@ pub(super) const SUMMARY_EVENTS: usize = 100;
 /// comes, keeps a bounded sample of the run for the summary, and collects events.
 pub struct RunWriter {
     rrd: Option<RrdStream>,
+    /// Where the recording is renamed to, if it is written to a file.
+    rrd_path: Option<PathBuf>,
     csv: Option<CsvStream>,
     moving: Vec<usize>,
     /// With a patient: its series, in output order, and its drawn segments' link indices.
@@ -171,6 +173,7 @@ impl RunWriter {
         };
         Ok(RunWriter {
             rrd,
+            rrd_path: files.rrd.clone(),
             csv,
             moving,
             patient,
@@ -200,14 +203,20 @@ impl RunWriter {
         Ok(())
     }
 
-    /// Completes every file (each renamed over its target only now).
+    /// Completes every file (each renamed over its target only now). Should the CSV fail
+    /// once the recording is in place, the recording is removed again: a run's files are
+    /// there together or not at all.
     pub fn finish(mut self) -> Result<Written, RecordError> {
         let viewer_warning = match self.rrd.take() {
             Some(r) => r.finish()?,
             None => None,
         };
         if let Some(c) = self.csv.take() {
-            c.finish()?;
+            c.finish().inspect_err(|_| {
+                if let Some(p) = &self.rrd_path {
+                    let _ = std::fs::remove_file(p);
+                }
+            })?;
         }
         Ok(Written {
             summary_log: self.summary,

@@ -516,7 +516,8 @@ fn a_sweep_that_sweeps_one_key_twice_is_refused_before_any_run() {
     assert!(!ok, "{stdout}");
     assert_eq!(stderr.lines().count(), 1, "{stderr}");
     assert!(
-        stderr.contains("uneven.toml") && stderr.contains("'duration_s' is swept twice"),
+        stderr.contains("uneven.toml")
+            && stderr.contains("'duration_s' is already the key of sweep.axis[0]"),
         "{stderr}"
     );
     assert!(!out.exists());
