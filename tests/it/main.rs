@@ -12,6 +12,8 @@ mod drive;
 mod engines;
 mod errors;
 mod exo;
+mod fuzz;
+mod hostile;
 mod identify;
 mod impact;
 mod joint_torque;
