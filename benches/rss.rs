@@ -39,6 +39,8 @@ fn scenario(dir: &Path, name: &str, duration_s: f64, extra: &str) -> PathBuf {
 /// Runs `svasim args…` and returns its peak RSS, MiB, and wall time, s.
 fn peak_rss_mib(args: &[&str]) -> (f64, f64) {
     let started = std::time::Instant::now();
+    // Reaped by `wait4` below, which `Child::wait` cannot do: it drops the child's rusage.
+    #[allow(clippy::zombie_processes)]
     let child = Command::new(env!("CARGO_BIN_EXE_svasim"))
         .args(args)
         .stdout(std::process::Stdio::null())
@@ -52,10 +54,13 @@ fn peak_rss_mib(args: &[&str]) -> (f64, f64) {
     // SAFETY: waits for our own child, with valid pointers.
     let r = unsafe { libc::wait4(pid, &mut status, 0, &mut usage) };
     assert_eq!(r, pid, "wait4");
-    assert!(
-        libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0,
-        "{args:?} failed (status {status})"
-    );
+    if !(libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0) {
+        let mut err = String::new();
+        if let Some(mut e) = child.stderr {
+            let _ = std::io::Read::read_to_string(&mut e, &mut err);
+        }
+        panic!("{args:?} failed (status {status}): {err}");
+    }
     // ru_maxrss is in KiB on Linux.
     (
         usage.ru_maxrss as f64 / 1024.0,
@@ -77,7 +82,7 @@ fn main() {
     let cases: Vec<Case> = vec![
         ("run", "arm4_sva", "", vec![]),
         ("sweep", "arm4_sva", sweep_axis, vec![]),
-        ("compare", "arm4_sva", "", vec![]),
+        ("compare", "arm4_sva", "", vec!["--actuators", "sva,stiff"]),
         ("drive", "bench_torque_step", "", vec!["--driver", "sim"]),
         (
             "workprec",

@@ -53,7 +53,7 @@ pub fn check_run_size(
     }
     // In floating point first: the ratio of a hostile file may not fit any integer.
     let steps = (duration_s / dt_s).round();
-    if !(steps <= MAX_STEPS as f64) {
+    if steps.is_nan() || steps > MAX_STEPS as f64 {
         return Err(err(
             path,
             "duration_s",

@@ -47,10 +47,11 @@ fn fuzz<S: Strategy>(
 where
     S::Value: std::fmt::Debug,
 {
-    let started = Instant::now();
+    // The budget is time spent fuzzing, not waiting for the lock.
+    let mut fuzzing = Duration::ZERO;
     let mut cases = 0u64;
     let mut seed = first_seed();
-    while started.elapsed() < budget() || cases == 0 {
+    while fuzzing < budget() || cases == 0 {
         let mut key = [0u8; 32];
         key[..8].copy_from_slice(&seed.to_le_bytes());
         key[8..8 + name.len().min(24)].copy_from_slice(&name.as_bytes()[..name.len().min(24)]);
@@ -62,7 +63,17 @@ where
             },
             TestRng::from_seed(RngAlgorithm::ChaCha, &key),
         );
-        if let Err(e) = runner.run(&strategy, &test) {
+        // A batch holds the real-time lock of the udp tests: their 1 kHz loops fail when
+        // CPU-bound threads take both cores, and the three targets then share one core,
+        // about 60 s in all beside the rest of the suite.
+        let rt = crate::udp::REALTIME
+            .lock()
+            .unwrap_or_else(|e| e.into_inner());
+        let batch = Instant::now();
+        let result = runner.run(&strategy, &test);
+        fuzzing += batch.elapsed();
+        drop(rt);
+        if let Err(e) = result {
             panic!("fuzz target {name}: seed {seed}: {e}");
         }
         cases += 64;
@@ -70,7 +81,7 @@ where
     }
     eprintln!(
         "fuzz target {name}: {cases} cases in {:.1} s, no failure",
-        started.elapsed().as_secs_f64()
+        fuzzing.as_secs_f64()
     );
     cases
 }

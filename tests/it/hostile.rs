@@ -446,3 +446,27 @@ fn sigint_and_sigterm_stop_run_compare_and_sweep_leaving_nothing_that_claims_com
         assert_nothing_claims_completeness(&out, what);
     }
 }
+
+#[test]
+fn sweep_table_columns_stay_apart_for_long_keys() {
+    let dir = scratch("sweep-header");
+    let key = "joints.output_shaft.actuator.drive.gearbox_inertia_kgm2";
+    let scn = thesis_step(
+        &dir,
+        "hdr",
+        &[("duration_s = 1.0", "duration_s = 0.05")],
+        &format!("\n[[sweep.axis]]\nkey = \"{key}\"\nvalues = [1.24e-4, 2.48e-4]\n"),
+    );
+    let out = dir.join("out");
+    let (ok, stdout, stderr) = svasim(&["sweep", &scn, "--out", out.to_str().unwrap()]);
+    assert!(ok, "{stderr}");
+    // The key's last segment (20 characters) is followed by a space, not run into the next
+    // column's name.
+    assert!(
+        stdout
+            .lines()
+            .any(|l| l.starts_with("gearbox_inertia_kgm2 ")),
+        "{stdout}"
+    );
+    assert!(!stdout.contains("gearbox_inertia_kgm2joint"), "{stdout}");
+}
