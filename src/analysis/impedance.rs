@@ -69,6 +69,15 @@ pub fn frequencies(fmin: f64, fmax: f64, n: usize, dt_s: f64) -> Result<Vec<f64>
             1.0 / (dt_s * MIN_STEPS_PER_PERIOD)
         )));
     }
+    // The lowest frequency makes the longest run: refused before any point runs, not
+    // after the others (which may take minutes) have.
+    let longest_s = window_s(fmin).1 + dt_s;
+    if longest_s.is_nan() || longest_s / dt_s > crate::scenario::bounds::MAX_STEPS as f64 {
+        return Err(ImpedanceError::Invalid(format!(
+            "--fmin: {fmin:e} Hz needs a measurement of {longest_s:.4e} s, over the bound of {:e} steps of integration.dt_s = {dt_s} s (raise --fmin)",
+            crate::scenario::bounds::MAX_STEPS
+        )));
+    }
     let (l0, l1) = (fmin.ln(), fmax.ln());
     Ok((0..n)
         .map(|k| (l0 + (l1 - l0) * k as f64 / (n - 1) as f64).exp())
@@ -146,6 +155,17 @@ fn run_with(
     Ok(())
 }
 
+/// When the fit of a measurement at `f_hz` starts and ends, s: after settling past the
+/// actuator's slowest time constant (0.14 s for an SEA with k = 0.5 on the thesis drive:
+/// 2 s leaves e^-14 of the transient), about half a second, never less than a whole period.
+fn window_s(f_hz: f64) -> (f64, f64) {
+    let period = 1.0 / f_hz;
+    let settle_periods = (2.0 / period).ceil().max(1.0);
+    let measure_periods = (0.5 / period).ceil().max(1.0);
+    let t0 = settle_periods * period;
+    (t0, t0 + measure_periods * period)
+}
+
 /// Z(j2πf) of `kind` on the joint, measured by back-driving with a sine.
 pub fn measure_frequency(
     scn: &Scenario,
@@ -153,14 +173,7 @@ pub fn measure_frequency(
     kind: ActuatorKind,
     f_hz: f64,
 ) -> Result<Complex<f64>, ImpedanceError> {
-    let period = 1.0 / f_hz;
-    // Settle past the actuator's slowest time constant (0.14 s for an SEA with k = 0.5 on
-    // the thesis drive: 2 s leaves e^-14 of the transient), then fit about half a second,
-    // never less than a whole period.
-    let settle_periods = (2.0 / period).ceil().max(1.0);
-    let measure_periods = (0.5 / period).ceil().max(1.0);
-    let t0 = settle_periods * period;
-    let t1 = t0 + measure_periods * period;
+    let (t0, t1) = window_s(f_hz);
     let speed = ProfileFile::Sine {
         amplitude: setup.amplitude_rad_s,
         frequency_hz: f_hz,

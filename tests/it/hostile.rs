@@ -470,3 +470,33 @@ fn sweep_table_columns_stay_apart_for_long_keys() {
     );
     assert!(!stdout.contains("gearbox_inertia_kgm2joint"), "{stdout}");
 }
+
+#[test]
+fn an_impedance_run_too_long_for_the_bounds_is_refused_before_any_point_runs() {
+    let dir = scratch("impedance-fmin");
+    let started = Instant::now();
+    let (ok, _, stderr) = svasim(&[
+        "impedance",
+        "scenarios/thesis_impedance.toml",
+        "--joint",
+        "output_shaft",
+        "--fmin",
+        "1e-9",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(!ok);
+    assert_one_line(
+        &stderr,
+        &[
+            "--fmin: 1e-9 Hz needs a measurement of",
+            "over the bound of 1e8 steps",
+        ],
+    );
+    assert!(
+        started.elapsed() < Duration::from_secs(5),
+        "{:?}",
+        started.elapsed()
+    );
+    assert!(entries(&dir).is_empty());
+}
