@@ -359,7 +359,9 @@ pub fn figure(points: &[f64], curves: &[Curve], speed_mode: bool, title: &str) -
 /// Runs the command.
 pub fn exec(req: &Args, progress: super::progress::Progress) -> Result<ExitCode> {
     let scn = scenario::load(&req.scenario)?;
-    let (setup, points) = setup(req, &scn)?;
+    // The options are checked against this scenario: its file leads the error line.
+    let (setup, points) =
+        setup(req, &scn).map_err(|e| e.context(scn.source.display().to_string()))?;
     let speed_mode = req.mode == Mode::Speed;
     crate::cmd::common::prepare_out_dir(&req.out)?;
     let bar = progress.items("impedance", setup.actuators.len() * points.len(), "points");

@@ -489,7 +489,7 @@ fn an_impedance_run_too_long_for_the_bounds_is_refused_before_any_point_runs() {
     assert_one_line(
         &stderr,
         &[
-            "--fmin: 1e-9 Hz needs a measurement of",
+            "error: scenarios/thesis_impedance.toml: --fmin: 1e-9 Hz needs a measurement of",
             "over the bound of 1e8 steps",
         ],
     );
