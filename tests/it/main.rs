@@ -14,6 +14,8 @@ mod engines;
 mod errors;
 mod exo;
 mod faults;
+mod fuzz;
+mod hostile;
 mod identify;
 mod impact;
 mod joint_torque;
