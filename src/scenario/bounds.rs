@@ -37,6 +37,10 @@ pub const MAX_NAME_BYTES: usize = crate::model::MAX_NAME_BYTES;
 /// `drive`, `workprec`) may plan for before it starts.
 pub const MAX_IN_MEMORY_BYTES: u64 = 4 << 30;
 
+/// Most `[[environment]]` objects: the contact pairs grow with the objects times the
+/// other shapes, and every pair is culled once per substep.
+pub const MAX_ENVIRONMENT_OBJECTS: usize = 256;
+
 /// The step and substep counts of a run, bounded.
 pub fn check_run_size(
     path: &Path,

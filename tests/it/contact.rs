@@ -238,6 +238,12 @@ fn bad_environment_and_contact_input_is_a_one_line_error_naming_file_and_key() {
             "contact.friction",
             "must be finite and not negative",
         ),
+        (
+            "many",
+            &"[[environment]]\nname = \"o\"\nshape = \"sphere\"\nradius_m = 0.1\n".repeat(257),
+            "environment",
+            "257 objects, more than the 256 allowed",
+        ),
     ] {
         let file = write(&dir, &format!("{name}.toml"), &format!("{base}{body}"));
         let (ok, _, err) = svasim(&["check", file.to_str().unwrap()]);
