@@ -41,6 +41,18 @@ pub const MAX_IN_MEMORY_BYTES: u64 = 4 << 30;
 /// other shapes, and every pair is culled once per substep.
 pub const MAX_ENVIRONMENT_OBJECTS: usize = 256;
 
+/// The number of `[[environment]]` objects, bounded by [`MAX_ENVIRONMENT_OBJECTS`].
+pub fn check_environment(path: &Path, n: usize) -> Result<(), ScenarioError> {
+    if n > MAX_ENVIRONMENT_OBJECTS {
+        return Err(err(
+            path,
+            "environment",
+            format!("{n} objects, more than the {MAX_ENVIRONMENT_OBJECTS} allowed"),
+        ));
+    }
+    Ok(())
+}
+
 /// The step and substep counts of a run, bounded.
 pub fn check_run_size(
     path: &Path,

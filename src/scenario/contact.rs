@@ -253,17 +253,6 @@ pub fn resolve_contact(
     if contact.is_none() && environment.is_empty() {
         return Ok(None);
     }
-    if environment.len() > super::bounds::MAX_ENVIRONMENT_OBJECTS {
-        return Err(err(
-            path,
-            "environment",
-            format!(
-                "{} objects, more than the {} allowed",
-                environment.len(),
-                super::bounds::MAX_ENVIRONMENT_OBJECTS
-            ),
-        ));
-    }
     let c = contact.cloned().unwrap_or_default();
     let mu = non_negative(
         path,

@@ -45,6 +45,7 @@ pub fn resolve(path: &Path, file: ScenarioFile) -> Result<Scenario, ScenarioErro
         patient.as_ref().map_or(&[][..], |p| &p.cuffs[..]),
     )?;
     let task = resolve_task(path, &file.task, duration_s)?;
+    super::bounds::check_environment(path, file.environment.len())?;
     let contact = super::contact::resolve_contact(
         path,
         file.contact.as_ref(),
