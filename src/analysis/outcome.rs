@@ -80,6 +80,9 @@ pub struct RunOutcome {
     pub transparency: Option<(f64, f64)>,
     /// The stepping method's accuracy report (complete runs).
     pub accuracy: Option<AccuracyReport>,
+    /// With contact but nothing to judge (no patient, no body region): every pair's metrics
+    /// (judged runs carry theirs in `safety`).
+    pub unjudged_contacts: Vec<crate::analysis::metrics::ContactMetrics>,
     /// With faults: when they fired, and the protective stop (kept when the run diverged).
     pub protection: Option<ProtectionReport>,
     /// States checked (one per substep, plus the initial state).
@@ -201,7 +204,8 @@ pub fn simulate(
 ) -> Result<RunOutcome, RunError> {
     let mut obs = Observer {
         inner: sink,
-        safety: scn.judges_safety().then(|| SafetyMonitor::new(scn)),
+        // With contact the monitor also runs where nothing is judged, for the metrics.
+        safety: (scn.judges_safety() || scn.contact.is_some()).then(|| SafetyMonitor::new(scn)),
         task: TaskMonitor::new(scn),
         deviation: reference_hand_m.map(PathDeviation::new),
         last: Vec::with_capacity(scn.joints.len()),
@@ -241,10 +245,16 @@ pub fn simulate(
         Err(e) => return Err(e),
     };
     let mut safety = obs.safety.map(SafetyMonitor::finish);
+    // A run with nothing to judge keeps its contact metrics, not a verdict.
+    let unjudged_contacts = match safety.take_if(|_| !scn.judges_safety()) {
+        Some(r) => r.contacts,
+        None => Vec::new(),
+    };
     if let (Some(r), Some(d)) = (safety.as_mut(), &divergence) {
         r.divergence = Some(d.violation());
     }
     Ok(RunOutcome {
+        unjudged_contacts,
         divergence,
         t_end_s: obs.last_t_s,
         final_joints: obs.last,

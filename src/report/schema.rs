@@ -259,14 +259,17 @@ pub struct ContactJson {
 }
 
 impl ContactJson {
-    /// The pairs of `scn` that touched in `r`, by pair name.
-    pub fn all(scn: &Scenario, r: &SafetyReport) -> Option<ByName<ContactJson>> {
+    /// The pairs of `scn` that touched, from their metrics (in pair order), by pair name.
+    pub fn all(
+        scn: &Scenario,
+        metrics: &[crate::analysis::metrics::ContactMetrics],
+    ) -> Option<ByName<ContactJson>> {
         let setup = scn.contact.as_ref()?;
         Some(
             setup
                 .pairs
                 .iter()
-                .zip(&r.contacts)
+                .zip(metrics)
                 .filter_map(|(info, m)| {
                     let first_t_s = m.first_t_s?;
                     Some((
@@ -781,10 +784,13 @@ impl RunSummary {
             .as_ref()
             .filter(|_| scn.patient.is_some())
             .map(|r| PatientJson::new(scn, r, outcome.transparency));
-        let contacts = outcome
-            .safety
-            .as_ref()
-            .and_then(|r| ContactJson::all(scn, r));
+        let contacts = ContactJson::all(
+            scn,
+            outcome
+                .safety
+                .as_ref()
+                .map_or(&outcome.unjudged_contacts[..], |r| &r.contacts[..]),
+        );
         let (cuffs, patient_joints, transparency) = match patient {
             Some(p) => (Some(p.cuffs), Some(p.patient_joints), p.transparency),
             None => (None, None, None),
