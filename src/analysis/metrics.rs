@@ -90,12 +90,6 @@ pub struct ContactMetrics {
     pub pressure_limit_n_per_cm2: Option<f64>,
 }
 
-/// The contact state of one pair between samples, for durations and clamping.
-#[derive(Debug, Clone, Copy, Default)]
-struct ContactTrack {
-    since: Option<f64>,
-}
-
 /// A limit exceeded.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Violation {
@@ -169,7 +163,8 @@ pub struct SafetyMonitor<'a> {
     /// Per cuff, the previous sample's positive power and |F| (valid once `prev_t` is).
     prev: Vec<(f64, f64)>,
     first_t: Option<f64>,
-    tracks: Vec<ContactTrack>,
+    /// Per pair, when its current contact began (`None` while not touching).
+    touching_since: Vec<Option<f64>>,
     prev_contact_t: Option<f64>,
     /// Per pair, the unit force direction on its body part in this sample (zero when not
     /// touching), for clamping.
@@ -221,7 +216,7 @@ impl<'a> SafetyMonitor<'a> {
             prev_t: None,
             prev: vec![(0.0, 0.0); nc],
             first_t: None,
-            tracks: vec![ContactTrack::default(); np],
+            touching_since: vec![None; np],
             prev_contact_t: None,
             dirs: vec![nalgebra::Vector3::zeros(); np],
         }
@@ -240,47 +235,34 @@ impl<'a> SafetyMonitor<'a> {
         };
         let dt = self.prev_contact_t.map_or(0.0, |p| t - p);
         self.prev_contact_t = Some(t);
-        for (i, (c, info)) in contacts.iter().zip(&setup.pairs).enumerate() {
-            let pair = &setup.model.pairs[i];
-            // The force on the body part: on the pair's second shape as sampled, on the
-            // first reversed.
-            let sign = if info.body_shape == Some(pair.a) {
-                -1.0
-            } else {
-                1.0
-            };
-            self.dirs[i] = if c.active && c.normal_force_n > 0.0 {
-                c.normal * sign
+        for (i, c) in contacts.iter().enumerate() {
+            self.dirs[i] = if c.touching() {
+                c.normal * setup.body_sign(i)
             } else {
                 nalgebra::Vector3::zeros()
             };
         }
         let lim_qs_after = scn.safety.quasi_static_after_s;
         for (i, (c, info)) in contacts.iter().zip(&setup.pairs).enumerate() {
-            let touching = c.active && c.normal_force_n > 0.0;
-            let track = &mut self.tracks[i];
+            let touching = c.touching();
             let m = &mut self.report.contacts[i];
             if !touching {
-                track.since = None;
+                self.touching_since[i] = None;
                 continue;
             }
-            let since = *track.since.get_or_insert(t);
+            let since = *self.touching_since[i].get_or_insert(t);
             m.first_t_s.get_or_insert(t);
             m.duration_s += dt.min(t - since);
             m.longest_s = m.longest_s.max(t - since);
             // Clamped: the same body part pushed from (roughly) the opposite side by another
             // contact in this state.
-            let clamped = info.body_shape.is_some()
-                && setup.pairs.iter().enumerate().any(|(j, o)| {
+            let clamped = info.body_shape.is_some_and(|body| {
+                setup.model.pairs.iter().enumerate().any(|(j, pj)| {
                     j != i
-                        && o.body_shape.is_some()
-                        && {
-                            let (pa, pb) = (&setup.model.pairs[i], &setup.model.pairs[j]);
-                            let body = info.body_shape.unwrap_or(usize::MAX);
-                            (pb.a == body || pb.b == body) && (pa.a == body || pa.b == body)
-                        }
+                        && (pj.a == body || pj.b == body)
                         && self.dirs[j].dot(&self.dirs[i]) < -0.5
-                });
+                })
+            });
             // A cuff on the same patient segment pressing it against this contact.
             let cuffed = info.body_shape.is_some_and(|b| {
                 let crate::physics::contact::Owner::Link { link, .. } = setup.model.shapes[b].owner

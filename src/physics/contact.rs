@@ -308,6 +308,11 @@ pub struct ContactSample {
 }
 
 impl ContactSample {
+    /// Whether the shapes touch and push (δ > 0 and F_n > 0).
+    pub fn touching(&self) -> bool {
+        self.active && self.normal_force_n > 0.0
+    }
+
     /// Peak pressure estimate F_n / area, N/cm² (`None` without an area).
     pub fn pressure_n_per_cm2(&self) -> Option<f64> {
         self.area_cm2
@@ -341,10 +346,7 @@ impl ContactModel {
         }
         for pair in &self.pairs {
             let s = self.pair_contact(phys, pair, h, scratch);
-            if let Some(wrenches) = wrenches
-                .as_deref_mut()
-                .filter(|_| s.active && s.normal_force_n > 0.0)
-            {
+            if let Some(wrenches) = wrenches.as_deref_mut().filter(|_| s.touching()) {
                 let a = |v: Vector3<f64>| [v.x, v.y, v.z];
                 for (shape, f) in [(pair.b, s.force_n), (pair.a, -s.force_n)] {
                     if let Owner::Link { arm, link } = self.shapes[shape].owner {

@@ -247,18 +247,7 @@ impl RunWriter {
                 of_pair,
                 per_region: Vec::new(),
                 // The arrow shows the force on the body part (or on the second shape).
-                sign: c
-                    .pairs
-                    .iter()
-                    .zip(&c.model.pairs)
-                    .map(|(info, pair)| {
-                        if info.body_shape == Some(pair.a) {
-                            -1.0
-                        } else {
-                            1.0
-                        }
-                    })
-                    .collect(),
+                sign: (0..c.pairs.len()).map(|i| c.body_sign(i)).collect(),
             }
         });
         let target = RrdTarget {

@@ -15,7 +15,8 @@
 //! support); robot–environment pairs take the series stiffness of the robot's
 //! `robot_stiffness_n_per_m` and the object's `stiffness_n_per_m`.
 
-use super::{err, ScenarioError};
+use super::validate::{err, finite, non_negative, positive};
+use super::ScenarioError;
 use crate::model::ArmModel;
 use crate::patient::body::{body_parts, BodyAnchor};
 use crate::patient::cuff::{BodyRegion, CuffModel};
@@ -98,6 +99,18 @@ pub struct ContactSetup {
     pub pairs: Vec<PairInfo>,
 }
 
+impl ContactSetup {
+    /// +1 or −1: the sign that turns pair `i`'s sampled force (on its second shape) into the
+    /// force on its body part (on the second shape when it has none).
+    pub fn body_sign(&self, i: usize) -> f64 {
+        if self.pairs[i].body_shape == Some(self.model.pairs[i].a) {
+            -1.0
+        } else {
+            1.0
+        }
+    }
+}
+
 /// Default Coulomb friction of skin on smooth surfaces (0.4–0.6 in Derler & Gerhardt,
 /// "Tribology of skin: review and analysis of experimental results for the friction
 /// coefficient of human skin", *Tribol. Lett.* 45:1–27, 2012).
@@ -111,30 +124,6 @@ const DEFAULT_DAMPING_S_PER_M: f64 = 0.2;
 const DEFAULT_RIGID_STIFFNESS_N_PER_M: f64 = 1e5;
 /// Default friction regularisation speed, m/s.
 const DEFAULT_FRICTION_SPEED_M_S: f64 = 0.01;
-
-fn positive(path: &Path, key: &str, x: f64) -> Result<f64, ScenarioError> {
-    if x.is_finite() && x > 0.0 {
-        Ok(x)
-    } else {
-        Err(err(
-            path,
-            key,
-            format!("must be positive and finite, got {x}"),
-        ))
-    }
-}
-
-fn non_negative(path: &Path, key: &str, x: f64) -> Result<f64, ScenarioError> {
-    if x.is_finite() && x >= 0.0 {
-        Ok(x)
-    } else {
-        Err(err(
-            path,
-            key,
-            format!("must be finite and not negative, got {x}"),
-        ))
-    }
-}
 
 fn region_names() -> String {
     BodyRegion::all()
@@ -182,15 +171,11 @@ fn environment_shape(
             ))
         }
     };
-    for (a, x) in e.xyz_m.iter().chain(&e.rpy_rad).enumerate() {
-        if !x.is_finite() {
-            let key = if a < 3 {
-                format!("xyz_m[{a}]")
-            } else {
-                format!("rpy_rad[{}]", a - 3)
-            };
-            return Err(err(path, k(&key), format!("must be finite, got {x}")));
-        }
+    for (a, x) in e.xyz_m.iter().enumerate() {
+        finite(path, &k(&format!("xyz_m[{a}]")), *x)?;
+    }
+    for (a, x) in e.rpy_rad.iter().enumerate() {
+        finite(path, &k(&format!("rpy_rad[{a}]")), *x)?;
     }
     let region = e
         .region

@@ -230,32 +230,30 @@ fn contact_events(
     let Some(setup) = &scn.contact else {
         return Ok(());
     };
-    {
-        for (i, c) in contacts.iter().enumerate() {
-            let now = c.active && c.normal_force_n > 0.0;
-            if now == touching[i] {
-                continue;
-            }
-            touching[i] = now;
-            let info = &setup.pairs[i];
-            let region = info.region.map_or("no body region", |r| r.name());
-            let text = if now {
-                format!(
-                    "contact {} ({region}) begins: {:.1} N",
-                    info.name, c.normal_force_n
-                )
-            } else {
-                format!("contact {} ({region}) ends", info.name)
-            };
-            let e = Event {
-                step: k,
-                t_s,
-                level: EventLevel::Info,
-                source: "contact",
-                text,
-            };
-            sink.event(&e).map_err(RunError::Sink)?;
+    for (i, c) in contacts.iter().enumerate() {
+        let now = c.touching();
+        if now == touching[i] {
+            continue;
         }
+        touching[i] = now;
+        let info = &setup.pairs[i];
+        let region = info.region.map_or("no body region", |r| r.name());
+        let text = if now {
+            format!(
+                "contact {} ({region}) begins: {:.1} N",
+                info.name, c.normal_force_n
+            )
+        } else {
+            format!("contact {} ({region}) ends", info.name)
+        };
+        let e = Event {
+            step: k,
+            t_s,
+            level: EventLevel::Info,
+            source: "contact",
+            text,
+        };
+        sink.event(&e).map_err(RunError::Sink)?;
     }
     Ok(())
 }

@@ -194,7 +194,7 @@ fn bad_environment_and_contact_input_is_a_one_line_error_naming_file_and_key() {
             "size",
             "[[environment]]\nname = \"t\"\nshape = \"box\"\nsize_m = [0.1, -0.2, 0.1]\n",
             "environment[0].size_m[1]",
-            "must be positive",
+            "must be a positive finite number",
         ),
         (
             "region",
@@ -236,7 +236,7 @@ fn bad_environment_and_contact_input_is_a_one_line_error_naming_file_and_key() {
             "friction",
             "[contact]\nfriction = -0.1\n",
             "contact.friction",
-            "must be finite and not negative",
+            "must be a finite number ≥ 0",
         ),
         (
             "many",
