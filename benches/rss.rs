@@ -91,7 +91,15 @@ fn main() {
             vec!["--methods", "euler", "--dts", "0.001", "--repeat", "1"],
         ),
     ];
+    // `cargo bench --bench rss -- compare drive`: only those commands.
+    let only: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with('-'))
+        .collect();
     for (command, name, extra, more) in cases {
+        if !only.is_empty() && !only.iter().any(|o| o == command) {
+            continue;
+        }
         let mut figures = Vec::new();
         for d in [SHORT_S, LONG_S] {
             let p = scenario(&dir, name, d, extra);

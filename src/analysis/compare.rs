@@ -7,7 +7,7 @@ use crate::actuator::ActuatorModel;
 use crate::analysis::metrics::SafetyReport;
 use crate::analysis::outcome::RunOutcome;
 use crate::scenario::Scenario;
-use crate::sim::runner::{Frame, Logging, RunError, RunLog, Sink, SinkError};
+use crate::sim::runner::{Frame, JointSample, Logging, RunError, RunLog, Sink, SinkError};
 
 /// Why a comparison cannot run.
 #[derive(Debug, thiserror::Error)]
@@ -77,45 +77,113 @@ pub struct JointMetrics {
     pub speed_tracking_rms_rad_s: Option<f64>,
 }
 
-/// Trapezoidal integral of samples over the log's times.
-fn integral(t: &[f64], f: impl Fn(usize) -> f64) -> f64 {
-    (1..t.len())
-        .map(|k| 0.5 * (f(k) + f(k - 1)) * (t[k] - t[k - 1]))
-        .sum()
+/// The metrics of one joint accumulated sample by sample (trapezoids between consecutive
+/// samples), so that a comparison keeps no samples: its memory does not grow with the run.
+#[derive(Debug, Clone)]
+pub struct MetricsAccumulator {
+    backdriven: bool,
+    first_t_s: Option<f64>,
+    last: Option<(f64, [f64; INTEGRANDS])>,
+    // The sums start at −0.0, the neutral element `Iterator::sum` uses, so a metric is the
+    // same number whether accumulated here or summed over a kept log.
+    integrals: [f64; INTEGRANDS],
+    peak_tau_nm: f64,
+    peak_env_tau_nm: f64,
+    peak_power_into_env_w: f64,
+    peak_slip_rad_s: f64,
+    has_speed_ref: bool,
 }
 
-fn rms(t: &[f64], f: impl Fn(usize) -> f64) -> f64 {
-    let span = t.last().copied().unwrap_or(0.0) - t.first().copied().unwrap_or(0.0);
-    if span <= 0.0 {
-        return 0.0;
+/// The integrands: τ², τ_env², −τ_env·ω2, electrical power, dissipated power,
+/// (ω_ref − ω2)².
+const INTEGRANDS: usize = 6;
+
+fn integrands(s: &JointSample) -> [f64; INTEGRANDS] {
+    [
+        s.tau_nm.powi(2),
+        s.env_tau_nm.powi(2),
+        -s.env_tau_nm * s.omega2_rad_s,
+        s.electrical_w,
+        s.dissipated_w,
+        (s.env_speed_ref_rad_s - s.omega2_rad_s).powi(2),
+    ]
+}
+
+impl MetricsAccumulator {
+    /// Nothing seen yet; `backdriven`: whether the joint has an environment (a backdrive)
+    /// whose torque and power mean something.
+    pub fn new(backdriven: bool) -> Self {
+        MetricsAccumulator {
+            backdriven,
+            first_t_s: None,
+            last: None,
+            integrals: [-0.0; INTEGRANDS],
+            peak_tau_nm: 0.0,
+            peak_env_tau_nm: 0.0,
+            peak_power_into_env_w: 0.0,
+            peak_slip_rad_s: 0.0,
+            has_speed_ref: false,
+        }
     }
-    (integral(t, |k| f(k).powi(2)) / span).sqrt()
+
+    /// Adds the joint's sample at time `t_s` (after every earlier one).
+    pub fn push(&mut self, t_s: f64, s: &JointSample) {
+        let f = integrands(s);
+        if let Some((t0, f0)) = self.last {
+            for ((acc, a), b) in self.integrals.iter_mut().zip(f0).zip(f) {
+                *acc += 0.5 * (b + a) * (t_s - t0);
+            }
+        }
+        self.first_t_s.get_or_insert(t_s);
+        self.last = Some((t_s, f));
+        self.peak_tau_nm = self.peak_tau_nm.max(s.tau_nm.abs());
+        self.peak_env_tau_nm = self.peak_env_tau_nm.max(s.env_tau_nm.abs());
+        self.peak_power_into_env_w = self
+            .peak_power_into_env_w
+            .max(-s.env_tau_nm * s.omega2_rad_s);
+        self.peak_slip_rad_s = self
+            .peak_slip_rad_s
+            .max((s.omega1_rad_s - s.omega2_rad_s).abs());
+        self.has_speed_ref |= s.env_speed_ref_rad_s.is_finite();
+    }
+
+    /// The metrics of the samples pushed so far.
+    pub fn metrics(&self) -> JointMetrics {
+        let span = match (self.first_t_s, self.last) {
+            (Some(t0), Some((t1, _))) => t1 - t0,
+            _ => 0.0,
+        };
+        let rms = |i: usize| {
+            if span <= 0.0 {
+                0.0
+            } else {
+                (self.integrals[i] / span).sqrt()
+            }
+        };
+        let b = self.backdriven;
+        JointMetrics {
+            peak_actuator_torque_nm: self.peak_tau_nm,
+            rms_actuator_torque_nm: rms(0),
+            peak_env_torque_nm: b.then_some(self.peak_env_tau_nm),
+            rms_env_torque_nm: b.then(|| rms(1)),
+            peak_power_into_env_w: b.then_some(self.peak_power_into_env_w),
+            energy_into_env_j: b.then_some(self.integrals[2]),
+            electrical_energy_j: self.integrals[3],
+            dissipated_energy_j: self.integrals[4],
+            peak_slip_rad_s: self.peak_slip_rad_s,
+            speed_tracking_rms_rad_s: self.has_speed_ref.then(|| rms(5)),
+        }
+    }
 }
 
-/// Metrics of joint `j` over a run; `backdriven`: whether the joint has an environment
+/// Metrics of joint `j` over a kept log; `backdriven`: whether the joint has an environment
 /// (a backdrive) whose torque and power mean something.
 pub fn joint_metrics(log: &RunLog, j: usize, backdriven: bool) -> JointMetrics {
-    let t = &log.times_s;
-    let s = |k: usize| log.samples[k][j];
-    let peak = |f: &dyn Fn(usize) -> f64| (0..t.len()).map(f).fold(0.0, f64::max);
-    let has_ref = t
-        .iter()
-        .enumerate()
-        .any(|(k, _)| s(k).env_speed_ref_rad_s.is_finite());
-    JointMetrics {
-        peak_actuator_torque_nm: peak(&|k| s(k).tau_nm.abs()),
-        rms_actuator_torque_nm: rms(t, |k| s(k).tau_nm),
-        peak_env_torque_nm: backdriven.then(|| peak(&|k| s(k).env_tau_nm.abs())),
-        rms_env_torque_nm: backdriven.then(|| rms(t, |k| s(k).env_tau_nm)),
-        peak_power_into_env_w: backdriven.then(|| peak(&|k| -s(k).env_tau_nm * s(k).omega2_rad_s)),
-        energy_into_env_j: backdriven
-            .then(|| integral(t, |k| -s(k).env_tau_nm * s(k).omega2_rad_s)),
-        electrical_energy_j: integral(t, |k| s(k).electrical_w),
-        dissipated_energy_j: integral(t, |k| s(k).dissipated_w),
-        peak_slip_rad_s: peak(&|k| (s(k).omega1_rad_s - s(k).omega2_rad_s).abs()),
-        speed_tracking_rms_rad_s: has_ref
-            .then(|| rms(t, |k| s(k).env_speed_ref_rad_s - s(k).omega2_rad_s)),
+    let mut acc = MetricsAccumulator::new(backdriven);
+    for (t, s) in log.times_s.iter().zip(&log.samples) {
+        acc.push(*t, &s[j]);
     }
+    acc.metrics()
 }
 
 impl JointMetrics {
@@ -139,24 +207,31 @@ impl JointMetrics {
     }
 }
 
-/// A variant's log at its logging rate, and its joints at every substep for the metrics
+/// A variant's sink for what it logs, and its joints' metrics accumulated at every substep
 /// (so that a peak does not depend on the logging rate, as the verdict does not).
-struct FullRate {
-    logged: RunLog,
-    every: RunLog,
+struct FullRate<S> {
+    logged: S,
+    every: Vec<MetricsAccumulator>,
 }
 
-impl Sink for FullRate {
+impl<S: Sink> Sink for FullRate<S> {
+    fn wants_link_poses(&self) -> bool {
+        self.logged.wants_link_poses()
+    }
     fn observes(&self) -> bool {
         true
     }
     fn observe(&mut self, frame: &Frame) -> Result<(), SinkError> {
-        self.every.times_s.push(frame.t_s);
-        self.every.samples.push(frame.joints.to_vec());
-        Ok(())
+        for (acc, s) in self.every.iter_mut().zip(frame.joints) {
+            acc.push(frame.t_s, s);
+        }
+        self.logged.observe(frame)
     }
     fn frame(&mut self, frame: &Frame) -> Result<(), SinkError> {
         self.logged.frame(frame)
+    }
+    fn event(&mut self, event: &crate::sim::monitor::Event) -> Result<(), SinkError> {
+        self.logged.event(event)
     }
     fn accuracy(&mut self, report: &crate::sim::stepping::AccuracyReport) -> Result<(), SinkError> {
         self.logged.accuracy(report)
@@ -165,11 +240,12 @@ impl Sink for FullRate {
 
 /// One variant's run.
 #[derive(Debug, Clone)]
-pub struct Variant {
+pub struct Variant<L = RunLog> {
     /// The actuator kind.
     pub kind: ActuatorKind,
-    /// Its log (up to the divergence, if it diverged).
-    pub log: RunLog,
+    /// What received its logged frames: by [`run`], the log kept in memory (up to the
+    /// divergence, if it diverged); by [`run_into`], the caller's sink.
+    pub log: L,
     /// Metrics per joint (in scenario joint order), over every substep.
     pub metrics: Vec<JointMetrics>,
     /// How it ended: complete or diverged, its full-rate safety report, task report and
@@ -177,7 +253,7 @@ pub struct Variant {
     pub outcome: RunOutcome,
 }
 
-impl Variant {
+impl<L> Variant<L> {
     /// The patient's safety report (empty without a patient).
     pub fn safety(&self) -> SafetyReport {
         self.outcome.safety.clone().unwrap_or_default()
@@ -189,19 +265,26 @@ impl Variant {
     }
 }
 
-/// Runs every variant. A variant that diverges keeps its result (a FAIL with its
-/// divergence), and the others still run.
+/// Runs every variant, each log kept in memory. A variant that diverges keeps its result
+/// (a FAIL with its divergence), and the others still run.
 pub fn run(scn: &Scenario, kinds: &[ActuatorKind]) -> Result<Vec<Variant>, CompareError> {
-    run_with_progress(scn, kinds, &crate::util::jobs::silent)
+    run_into(
+        scn,
+        kinds,
+        &|_, v| Ok(RunLog::for_scenario(v)),
+        &crate::util::jobs::silent,
+    )
 }
 
-/// [`run`], the variants in parallel (results in `kinds` order), reporting `(variants
-/// done, total)` to `on_done` as they finish.
-pub fn run_with_progress(
+/// Runs every variant in parallel (results in `kinds` order), its logged frames into the
+/// sink `sink(kind, variant scenario)` makes (a file writer keeps memory flat in run length),
+/// reporting `(variants done, total)` to `on_done` as they finish.
+pub fn run_into<S: Sink + Send>(
     scn: &Scenario,
     kinds: &[ActuatorKind],
+    sink: &(dyn Fn(ActuatorKind, &Scenario) -> Result<S, CompareError> + Sync),
     on_done: crate::util::jobs::OnDone,
-) -> Result<Vec<Variant>, CompareError> {
+) -> Result<Vec<Variant<S>>, CompareError> {
     use rayon::prelude::*;
     // Build every variant first, so a missing parameter costs no run.
     let scenarios = kinds
@@ -219,8 +302,14 @@ pub fn run_with_progress(
         .into_par_iter()
         .map(|(kind, v)| {
             let mut sink = FullRate {
-                logged: RunLog::for_scenario(&v),
-                every: RunLog::for_scenario(&v),
+                logged: sink(kind, &v)?,
+                every: v
+                    .joints
+                    .iter()
+                    .map(|js| {
+                        MetricsAccumulator::new(js.backdrive != crate::scenario::Backdrive::None)
+                    })
+                    .collect(),
             };
             let outcome = crate::analysis::outcome::simulate(
                 &v,
@@ -232,27 +321,14 @@ pub fn run_with_progress(
                 kind: kind.name(),
                 cause: source,
             })?;
-            let metrics = v
-                .joints
-                .iter()
-                .enumerate()
-                .map(|(j, js)| {
-                    joint_metrics(
-                        &sink.every,
-                        j,
-                        js.backdrive != crate::scenario::Backdrive::None,
-                    )
-                })
-                .collect();
-            let log = sink.logged;
             on_done(
                 done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1,
                 total,
             );
             Ok(Variant {
                 kind,
-                log,
-                metrics,
+                metrics: sink.every.iter().map(MetricsAccumulator::metrics).collect(),
+                log: sink.logged,
                 outcome,
             })
         })
@@ -263,7 +339,7 @@ pub fn run_with_progress(
 
 /// Per contact pair that touched in any variant: each variant's peak force, with the limit
 /// of its class and region, side by side (empty without contact).
-fn contact_table(scn: &Scenario, variants: &[Variant]) -> String {
+fn contact_table<L>(scn: &Scenario, variants: &[Variant<L>]) -> String {
     let Some(setup) = &scn.contact else {
         return String::new();
     };
@@ -333,7 +409,7 @@ fn contact_table(scn: &Scenario, variants: &[Variant]) -> String {
 /// The side-by-side table: per joint the actuator metrics, then per variant its task
 /// outcome and (with a patient) its safety table; a variant that diverged or did not do
 /// its task is flagged, so that its lower forces are not read as a win.
-pub fn table(scn: &Scenario, variants: &[Variant]) -> String {
+pub fn table<L>(scn: &Scenario, variants: &[Variant<L>]) -> String {
     let mut s = String::new();
     for (j, js) in scn.joints.iter().enumerate() {
         if js.spec.kind == ActuatorKind::None {
@@ -405,7 +481,7 @@ pub fn table(scn: &Scenario, variants: &[Variant]) -> String {
     if !scn.faults.is_empty() {
         // The protective stop side by side: when it shorted the motors, after how long,
         // and on which check ("never": it did not trip).
-        let trip = |v: &Variant| v.outcome.protection.as_ref().and_then(|p| p.trip.clone());
+        let trip = |v: &Variant<L>| v.outcome.protection.as_ref().and_then(|p| p.trip.clone());
         type Cell = fn(&crate::sim::protection::Trip) -> String;
         let rows: [(&str, Cell); 3] = [
             ("protective_stop_t_s", |t| format!("{:.4}", t.t_s)),

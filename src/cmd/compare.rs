@@ -4,12 +4,16 @@ use super::common::{self, prepare_out_dir};
 use super::progress::Progress;
 use crate::actuator::ActuatorKind;
 use crate::analysis::compare;
-use crate::format::record::{self, SeriesLog};
+use crate::format::record::{self, CsvStream};
 use crate::report;
 use crate::report::schema::CompareReport;
 use crate::scenario;
-use anyhow::Result;
-use std::path::PathBuf;
+use crate::sim::runner::{Frame, RunLog, Sink, SinkError};
+use anyhow::{anyhow, bail, Context as _, Result};
+use compare::Variant;
+use std::fs::{File, OpenOptions};
+use std::io::{BufReader, BufWriter, Read as _, Seek as _, SeekFrom, Write as _};
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// The command line of `svasim compare`.
@@ -40,57 +44,310 @@ pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
     for &k in kinds {
         compare::variant(&scn, k)?;
     }
-    // Each variant keeps every substep's joint samples for its metrics, all variants at once.
-    let substeps = (scn.n_steps() as u64).saturating_mul(u64::from(scn.substeps));
-    let row =
-        (std::mem::size_of::<crate::sim::runner::JointSample>() * scn.joints.len() + 64) as u64;
-    scenario::bounds::check_in_memory(
-        &scn.source,
-        "compare",
-        substeps.saturating_mul(kinds.len() as u64),
-        row,
-    )?;
     prepare_out_dir(out)?;
     let json_path = out.join(format!("{}.compare.json", scn.name));
     common::remove_previous(&[&json_path])?;
     let bar = progress.items("compare", kinds.len(), "variants");
-    let variants = compare::run_with_progress(&scn, kinds, &|d, n| bar.done(d, n))?;
+    let csv_path = |k: ActuatorKind| out.join(format!("{}.{}.csv", scn.name, k.name()));
+    let make = |k: ActuatorKind, v: &scenario::Scenario| {
+        Ok(VariantFiles::create(&csv_path(k), out, &scn.name, k, v))
+    };
+    let mut variants = compare::run_into(&scn, kinds, &make, &|d, n| bar.done(d, n))?;
     drop(bar);
-    let mut columns = SeriesLog::default();
-    for v in &variants {
-        let cols = report::series_log_prefixed(&v.log, v.kind.name());
-        record::write_csv(
-            &out.join(format!("{}.{}.csv", scn.name, v.kind.name())),
-            &report::series_log(&v.log),
-        )?;
-        // Variants that diverged stop early: the recording's times are the longest run's.
-        if cols.times_s.len() > columns.times_s.len() {
-            columns.times_s = cols.times_s;
-        }
-        columns.series.extend(cols.series);
-        columns
-            .events
-            .extend(report::verdict_events(&v.outcome, v.kind.name()));
-        columns
-            .events
-            .extend(report::protection_events(&scn, &v.outcome, v.kind.name()));
-    }
-    let n = columns.times_s.len();
-    for s in &mut columns.series {
-        s.values.resize(n, f64::NAN);
+    for v in &mut variants {
+        v.log.finish()?;
     }
     let rrd = out.join(format!("{}.rrd", scn.name));
-    record::write_rrd(&rrd, "svasim", &columns)?;
+    let mut events = Vec::new();
+    for v in &variants {
+        events.extend(report::verdict_events(&v.outcome, v.kind.name()));
+        events.extend(report::protection_events(&scn, &v.outcome, v.kind.name()));
+    }
+    write_combined_rrd(&rrd, &mut variants, events)?;
     record::write_json(&json_path, &CompareReport::new(&scn, &variants))?;
     print!("{}", compare::table(&scn, &variants));
     for v in &variants {
-        println!(
-            "wrote {}",
-            out.join(format!("{}.{}.csv", scn.name, v.kind.name()))
-                .display()
-        );
+        println!("wrote {}", csv_path(v.kind).display());
     }
     println!("wrote {}\nwrote {}", rrd.display(), json_path.display());
     let outcomes: Vec<_> = variants.iter().map(|v| v.outcome.clone()).collect();
     Ok(common::exit_for(&scn, &outcomes))
+}
+
+/// Logged frames gathered before they are written: a bounded buffer, so that a comparison's
+/// memory does not grow with the run's length.
+const CHUNK_ROWS: usize = 1024;
+
+/// A variant's logged frames streamed to its CSV, and to a spool of the same rows from which
+/// the comparison's recording is written once every variant is done (the recording holds
+/// the variants side by side on one timeline, which parallel runs cannot write as they go).
+struct VariantFiles {
+    csv_path: PathBuf,
+    spool_dir: PathBuf,
+    spool_name: String,
+    prefix: &'static str,
+    chunk: RunLog,
+    /// Opened at the first flush, when the columns are known (the patient's appear with
+    /// its first sample).
+    files: Option<(CsvStream, Spool)>,
+    /// The recording's series of this variant (entity paths under its prefix).
+    specs: Vec<record::SeriesSpec>,
+    /// The rows to record, once the variant is done.
+    spool: Option<Spool>,
+}
+
+impl VariantFiles {
+    fn create(
+        csv_path: &Path,
+        dir: &Path,
+        name: &str,
+        kind: ActuatorKind,
+        scn: &scenario::Scenario,
+    ) -> Self {
+        VariantFiles {
+            csv_path: csv_path.to_owned(),
+            spool_dir: dir.to_owned(),
+            spool_name: format!("{name}.{}", kind.name()),
+            prefix: kind.name(),
+            chunk: RunLog::for_scenario(scn),
+            files: None,
+            specs: Vec::new(),
+            spool: None,
+        }
+    }
+
+    /// Writes the gathered frames and empties the buffer.
+    fn flush(&mut self) -> Result<()> {
+        if self.chunk.times_s.is_empty() {
+            return Ok(());
+        }
+        let cols = report::series_log(&self.chunk);
+        let (csv, spool) = match &mut self.files {
+            Some(files) => files,
+            None if self.spool.is_some() => bail!(
+                "{}: a frame after the variant's files were finished",
+                self.csv_path.display()
+            ),
+            files @ None => {
+                let names: Vec<&str> = cols.series.iter().map(|s| s.csv_column.as_str()).collect();
+                let csv = CsvStream::create(&self.csv_path, &names)?;
+                let spool = Spool::create(&self.spool_dir, &self.spool_name, names.len())?;
+                self.specs = report::series_log_prefixed(&self.chunk, self.prefix)
+                    .series
+                    .into_iter()
+                    .map(|s| record::SeriesSpec {
+                        entity_path: s.entity_path,
+                        label: s.csv_column,
+                    })
+                    .collect();
+                files.insert((csv, spool))
+            }
+        };
+        let mut row = vec![0.0; cols.series.len()];
+        for (k, &t) in cols.times_s.iter().enumerate() {
+            for (v, s) in row.iter_mut().zip(&cols.series) {
+                *v = s.values[k];
+            }
+            csv.row(t, &row)?;
+            spool.row(t, &row)?;
+        }
+        self.chunk.times_s.clear();
+        self.chunk.samples.clear();
+        self.chunk.cuffs.clear();
+        self.chunk.patient.clear();
+        self.chunk.hand_m.clear();
+        Ok(())
+    }
+
+    /// Writes what is left, renames the CSV over its target and makes the spool readable.
+    fn finish(&mut self) -> Result<()> {
+        self.flush()?;
+        let (csv, mut spool) = self
+            .files
+            .take()
+            .ok_or_else(|| anyhow!("{}: the variant logged nothing", self.csv_path.display()))?;
+        if spool.width != self.specs.len() {
+            bail!(
+                "{}: {} recording series for {} columns",
+                self.csv_path.display(),
+                self.specs.len(),
+                spool.width
+            );
+        }
+        csv.finish()?;
+        spool.rewind()?;
+        self.spool = Some(spool);
+        Ok(())
+    }
+}
+
+impl Sink for VariantFiles {
+    fn frame(&mut self, frame: &Frame) -> Result<(), SinkError> {
+        self.chunk.frame(frame)?;
+        if self.chunk.times_s.len() >= CHUNK_ROWS {
+            self.flush()?;
+        }
+        Ok(())
+    }
+}
+
+/// Rows of numbers (a time, then `width` values) kept in a hidden file of the output folder
+/// while the variants run, read back once in order; the file is removed when the spool is
+/// dropped, whether the comparison finished, failed or was interrupted.
+struct Spool {
+    path: PathBuf,
+    width: usize,
+    rows: usize,
+    read: usize,
+    writer: Option<BufWriter<File>>,
+    reader: Option<BufReader<File>>,
+}
+
+impl Spool {
+    fn create(dir: &Path, name: &str, width: usize) -> Result<Self> {
+        let path = dir.join(format!(".{name}.spool-{}", std::process::id()));
+        // `create_new`: a file at that name that is not ours is never overwritten.
+        let file = OpenOptions::new()
+            .write(true)
+            .read(true)
+            .create_new(true)
+            .open(&path)
+            .with_context(|| format!("{}: cannot create", path.display()))?;
+        Ok(Spool {
+            path,
+            width,
+            rows: 0,
+            read: 0,
+            writer: Some(BufWriter::new(file)),
+            reader: None,
+        })
+    }
+
+    fn row(&mut self, t_s: f64, values: &[f64]) -> Result<()> {
+        let w = self
+            .writer
+            .as_mut()
+            .ok_or_else(|| anyhow!("{}: written after rewind", self.path.display()))?;
+        let io = (|| {
+            w.write_all(&t_s.to_le_bytes())?;
+            for v in values {
+                w.write_all(&v.to_le_bytes())?;
+            }
+            std::io::Result::Ok(())
+        })();
+        io.with_context(|| format!("{}: cannot write", self.path.display()))?;
+        self.rows += 1;
+        Ok(())
+    }
+
+    /// Ends writing; the rows are then read from the first.
+    fn rewind(&mut self) -> Result<()> {
+        if let Some(w) = self.writer.take() {
+            let file = w
+                .into_inner()
+                .map_err(|e| e.into_error())
+                .and_then(|mut f| f.seek(SeekFrom::Start(0)).map(|_| f))
+                .with_context(|| format!("{}: cannot write", self.path.display()))?;
+            self.reader = Some(BufReader::new(file));
+        }
+        Ok(())
+    }
+
+    /// The next row's time, its values into `out`; `None` after the last row.
+    fn next(&mut self, out: &mut [f64]) -> Result<Option<f64>> {
+        if self.read == self.rows {
+            return Ok(None);
+        }
+        let path = &self.path;
+        let r = self
+            .reader
+            .as_mut()
+            .ok_or_else(|| anyhow!("{}: read before rewind", path.display()))?;
+        let mut num = || -> Result<f64> {
+            let mut b = [0u8; 8];
+            r.read_exact(&mut b)
+                .with_context(|| format!("{}: cannot read", path.display()))?;
+            Ok(f64::from_le_bytes(b))
+        };
+        let t = num()?;
+        for v in out.iter_mut().take(self.width) {
+            *v = num()?;
+        }
+        self.read += 1;
+        Ok(Some(t))
+    }
+}
+
+impl Drop for Spool {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+/// Rows sent to the recording before waiting for it to write them: the spool is read far
+/// faster than rerun encodes, and the rows would otherwise pile up in its queue, in memory.
+const ROWS_PER_FLUSH: usize = 4096;
+
+/// The comparison's recording: every variant's series under `<actuator>/…` on one timeline
+/// (a variant that diverged stops early: its series end there), and the events, read from
+/// the variants' spools row by row.
+fn write_combined_rrd(
+    path: &Path,
+    variants: &mut [Variant<VariantFiles>],
+    mut events: Vec<record::TextEvent>,
+) -> Result<()> {
+    let widths: Vec<usize> = variants.iter().map(|v| v.log.specs.len()).collect();
+    let layout = record::RecordingLayout {
+        series: variants
+            .iter()
+            .flat_map(|v| v.log.specs.iter().cloned())
+            .collect(),
+        expected_rows: variants
+            .iter()
+            .map(|v| v.log.spool.as_ref().map_or(0, |s| s.rows))
+            .max(),
+        ..Default::default()
+    };
+    let rows = layout.expected_rows.unwrap_or(0);
+    let target = record::RrdTarget {
+        file: Some(path.to_owned()),
+        ..Default::default()
+    };
+    let mut stream = record::RrdStream::create(&target, "svasim", "svasim", &layout)?;
+    // Each event at the first row at or after its time, as `record::write_rrd` places it.
+    events.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
+    let mut pending = events.iter().peekable();
+    let mut row = vec![f64::NAN; widths.iter().sum()];
+    for k in 0..rows {
+        let mut t_s = None;
+        let mut at = 0;
+        for (v, &w) in variants.iter_mut().zip(&widths) {
+            let cells = &mut row[at..at + w];
+            let spool = v
+                .log
+                .spool
+                .as_mut()
+                .ok_or_else(|| anyhow!("{}: a variant's rows are missing", path.display()))?;
+            match spool.next(cells)? {
+                Some(t) => {
+                    t_s.get_or_insert(t);
+                }
+                None => cells.fill(f64::NAN),
+            }
+            at += w;
+        }
+        let t_s = t_s.ok_or_else(|| anyhow!("{}: row {k} of {rows} is missing", path.display()))?;
+        while let Some(e) = pending.next_if(|e| e.t_s <= t_s) {
+            stream.event(&e.entity_path, k as i64, e.t_s, e.level, &e.text)?;
+        }
+        stream.push(k as i64, t_s, &row, &[], &[])?;
+        if (k + 1) % ROWS_PER_FLUSH == 0 {
+            stream.flush()?;
+        }
+    }
+    for e in pending {
+        stream.event(&e.entity_path, rows as i64, e.t_s, e.level, &e.text)?;
+    }
+    stream.finish()?;
+    Ok(())
 }

@@ -873,8 +873,8 @@ pub struct CompareReport {
 
 impl CompareReport {
     /// The comparison of `variants` of `scn`.
-    pub fn new(scn: &Scenario, variants: &[Variant]) -> Self {
-        let name = |v: &Variant| v.kind.name().to_string();
+    pub fn new<L>(scn: &Scenario, variants: &[Variant<L>]) -> Self {
+        let name = |v: &Variant<L>| v.kind.name().to_string();
         let outcomes = variants
             .iter()
             .map(|v| {

@@ -272,6 +272,14 @@ impl RrdStream {
         Ok(())
     }
 
+    /// Sends the buffered rows and waits until the file (and viewer) took everything sent so
+    /// far. For a writer that pushes rows faster than rerun encodes them (rows read back
+    /// from disk rather than simulated): without a wait they queue up in memory.
+    pub fn flush(&mut self) -> Result<(), RecordError> {
+        self.send()?;
+        self.rec().flush_blocking().map_err(|e| self.rerun_error(e))
+    }
+
     /// Sends the last rows, waits for the file (and viewer) to take everything, checks that
     /// the file is complete and renames it over its target. Returns a warning if a viewer
     /// did not take all the data (the file is complete all the same).
