@@ -72,10 +72,10 @@ pub fn frequencies(fmin: f64, fmax: f64, n: usize, dt_s: f64) -> Result<Vec<f64>
     // The lowest frequency makes the longest run: refused before any point runs, not
     // after the others (which may take minutes) have.
     let longest_s = window_s(fmin).1 + dt_s;
-    if longest_s.is_nan() || longest_s / dt_s > crate::scenario::bounds::MAX_STEPS as f64 {
+    let max_steps = crate::scenario::bounds::max_steps();
+    if longest_s.is_nan() || longest_s / dt_s > max_steps as f64 {
         return Err(ImpedanceError::Invalid(format!(
-            "--fmin: {fmin:e} Hz needs a measurement of {longest_s:.4e} s, over the bound of {:e} steps of integration.dt_s = {dt_s} s (raise --fmin)",
-            crate::scenario::bounds::MAX_STEPS
+            "--fmin: {fmin:e} Hz needs a measurement of {longest_s:.4e} s, over the bound of {max_steps:e} steps of integration.dt_s = {dt_s} s (raise --fmin)"
         )));
     }
     let (l0, l1) = (fmin.ln(), fmax.ln());

@@ -9,6 +9,7 @@
 use crate::actuator::ActuatorModel;
 use crate::control::ControllerSpec;
 use crate::format::plot::{Curve, Figure, Panel, Style};
+use crate::format::spool::Spool;
 use crate::physics::reference::Dynamics;
 use crate::scenario::Scenario;
 use crate::sim::runner::{self, Logging};
@@ -179,85 +180,159 @@ impl SvaReference {
 /// The reference joint angles of `scn`'s free arm at every multiple of `grid_s` up to its
 /// duration, by RK4 at `grid_s / per` where `per` is the whole number of steps per grid
 /// interval nearest `grid_s / h` from above (so the reference lands on the grid exactly).
+/// Held in memory: for a short run; [`measure`] streams it.
 pub fn reference(scn: &Scenario, grid_s: f64, h: f64) -> Vec<Vec<f64>> {
     let per = (grid_s / h - 1e-9).ceil().max(1.0) as usize;
-    reference_per(scn, grid_s, per)
+    let mut r = Reference::new(scn, grid_s, per);
+    let mut out = vec![r.q.clone()];
+    while r.advance() {
+        out.push(r.q.clone());
+    }
+    out
 }
 
-fn reference_per(scn: &Scenario, grid_s: f64, per: usize) -> Vec<Vec<f64>> {
-    let h = grid_s / per as f64;
-    let damping: Vec<f64> = scn.joints.iter().map(|j| j.damping_nms_per_rad).collect();
-    let d = Dynamics::new(&scn.robot, scn.gravity_m_s2, &damping);
-    let mut q: Vec<f64> = scn.joints.iter().map(|j| j.q0).collect();
-    let mut v: Vec<f64> = scn.joints.iter().map(|j| j.qd0).collect();
-    let svas: Vec<Option<SvaReference>> = scn
-        .joints
-        .iter()
-        .map(|j| match &j.actuator {
-            ActuatorModel::Sva(p) => SvaReference::new(p, j),
-            _ => None,
-        })
-        .collect();
-    let n = (scn.duration_s / grid_s).round() as usize;
-    let mut out = Vec::with_capacity(n + 1);
-    out.push(q.clone());
-    if svas.iter().all(Option::is_none) {
-        let tau = vec![0.0; q.len()];
-        for _ in 0..n {
-            for _ in 0..per {
-                d.rk4_step(&mut q, &mut v, &tau, h);
-            }
-            out.push(q.clone());
+/// The reference integration of a free arm, advanced one grid interval at a time, so that
+/// nothing of its trajectory need be kept.
+struct Reference {
+    d: Dynamics,
+    svas: Vec<Option<SvaReference>>,
+    q: Vec<f64>,
+    v: Vec<f64>,
+    /// The SVAs' rotor speeds ω1, rad/s (0 on joints without one).
+    w: Vec<f64>,
+    h: f64,
+    per: usize,
+    /// Grid intervals done, of `n`.
+    k: usize,
+    n: usize,
+}
+
+impl Reference {
+    fn new(scn: &Scenario, grid_s: f64, per: usize) -> Self {
+        let damping: Vec<f64> = scn.joints.iter().map(|j| j.damping_nms_per_rad).collect();
+        let svas: Vec<Option<SvaReference>> = scn
+            .joints
+            .iter()
+            .map(|j| match &j.actuator {
+                ActuatorModel::Sva(p) => SvaReference::new(p, j),
+                _ => None,
+            })
+            .collect();
+        let w = svas
+            .iter()
+            .map(|s| s.as_ref().map_or(0.0, |s| s.omega1_0_rad_s))
+            .collect();
+        Reference {
+            d: Dynamics::new(&scn.robot, scn.gravity_m_s2, &damping),
+            svas,
+            q: scn.joints.iter().map(|j| j.q0).collect(),
+            v: scn.joints.iter().map(|j| j.qd0).collect(),
+            w,
+            h: grid_s / per as f64,
+            per,
+            k: 0,
+            n: (scn.duration_s / grid_s).round() as usize,
         }
-        return out;
     }
-    // With SVAs: classical RK4 on (q, q̇, ω1), the command sampled at each stage's time.
-    let mut w: Vec<f64> = svas
-        .iter()
-        .map(|s| s.as_ref().map_or(0.0, |s| s.omega1_0_rad_s))
-        .collect();
-    let rates = |t: f64, q: &[f64], v: &[f64], w: &[f64]| -> (Vec<f64>, Vec<f64>) {
+
+    /// The state's rates at `t`: q̈ and ω̇1.
+    fn rates(&self, t: f64, q: &[f64], v: &[f64], w: &[f64]) -> (Vec<f64>, Vec<f64>) {
         let mut tau = vec![0.0; q.len()];
         let mut wdot = vec![0.0; q.len()];
-        for (i, s) in svas.iter().enumerate() {
+        for (i, s) in self.svas.iter().enumerate() {
             if let Some(s) = s {
                 (tau[i], wdot[i]) = s.rates(t, w[i], v[i]);
             }
         }
-        (d.forward(q, v, &tau).iter().copied().collect(), wdot)
-    };
-    let axpy = |x: &[f64], y: &[f64], a: f64| -> Vec<f64> {
-        x.iter().zip(y).map(|(x, y)| x + a * y).collect()
-    };
-    let mut t = 0.0;
-    for k in 0..n {
-        for s in 0..per {
-            let (a1, b1) = rates(t, &q, &v, &w);
-            let (q2, v2, w2) = (
-                axpy(&q, &v, h / 2.0),
-                axpy(&v, &a1, h / 2.0),
-                axpy(&w, &b1, h / 2.0),
-            );
-            let (a2, b2) = rates(t + h / 2.0, &q2, &v2, &w2);
-            let (q3, v3, w3) = (
-                axpy(&q, &v2, h / 2.0),
-                axpy(&v, &a2, h / 2.0),
-                axpy(&w, &b2, h / 2.0),
-            );
-            let (a3, b3) = rates(t + h / 2.0, &q3, &v3, &w3);
-            let (q4, v4, w4) = (axpy(&q, &v3, h), axpy(&v, &a3, h), axpy(&w, &b3, h));
-            let (a4, b4) = rates(t + h, &q4, &v4, &w4);
-            for i in 0..q.len() {
-                q[i] += h / 6.0 * (v[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]);
-                v[i] += h / 6.0 * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i]);
-                w[i] += h / 6.0 * (b1[i] + 2.0 * b2[i] + 2.0 * b3[i] + b4[i]);
-            }
-            // Times from the step count, not by accumulation.
-            t = (k * per + s + 1) as f64 * h;
-        }
-        out.push(q.clone());
+        (self.d.forward(q, v, &tau).iter().copied().collect(), wdot)
     }
-    out
+
+    /// Advances one grid interval; `false` (and nothing done) once at the duration.
+    fn advance(&mut self) -> bool {
+        if self.k == self.n {
+            return false;
+        }
+        let (h, per, k) = (self.h, self.per, self.k);
+        if self.svas.iter().all(Option::is_none) {
+            let tau = vec![0.0; self.q.len()];
+            for _ in 0..per {
+                self.d.rk4_step(&mut self.q, &mut self.v, &tau, h);
+            }
+            self.k += 1;
+            return true;
+        }
+        // With SVAs: classical RK4 on (q, q̇, ω1), the command sampled at each stage's time.
+        let axpy = |x: &[f64], y: &[f64], a: f64| -> Vec<f64> {
+            x.iter().zip(y).map(|(x, y)| x + a * y).collect()
+        };
+        for s in 0..per {
+            // Times from the step count, not by accumulation.
+            let t = (k * per + s) as f64 * h;
+            let (q, v, w) = (&self.q, &self.v, &self.w);
+            let (a1, b1) = self.rates(t, q, v, w);
+            let (q2, v2, w2) = (
+                axpy(q, v, h / 2.0),
+                axpy(v, &a1, h / 2.0),
+                axpy(w, &b1, h / 2.0),
+            );
+            let (a2, b2) = self.rates(t + h / 2.0, &q2, &v2, &w2);
+            let (q3, v3, w3) = (
+                axpy(q, &v2, h / 2.0),
+                axpy(v, &a2, h / 2.0),
+                axpy(w, &b2, h / 2.0),
+            );
+            let (a3, b3) = self.rates(t + h / 2.0, &q3, &v3, &w3);
+            let (q4, v4, w4) = (axpy(q, &v3, h), axpy(v, &a3, h), axpy(w, &b3, h));
+            let (a4, b4) = self.rates(t + h, &q4, &v4, &w4);
+            for i in 0..self.q.len() {
+                self.q[i] += h / 6.0 * (self.v[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]);
+                self.v[i] += h / 6.0 * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i]);
+                self.w[i] += h / 6.0 * (b1[i] + 2.0 * b2[i] + 2.0 * b3[i] + b4[i]);
+            }
+        }
+        self.k += 1;
+        true
+    }
+}
+
+/// A run's largest joint-angle error against the spooled reference, taken frame by frame
+/// as the run logs them (the reference row of frame k is row k·`every` of the grid), and
+/// its accuracy report.
+struct ErrorAgainst<'a> {
+    reference: &'a mut Spool,
+    every: usize,
+    /// Reference rows read.
+    read: usize,
+    q_ref: Vec<f64>,
+    /// The reference ran out (a run longer than its grid): later frames are not compared.
+    ended: bool,
+    err: f64,
+    accuracy: Option<crate::sim::stepping::AccuracyReport>,
+}
+
+impl runner::Sink for ErrorAgainst<'_> {
+    fn frame(&mut self, frame: &runner::Frame) -> Result<(), runner::SinkError> {
+        let g = frame.step * self.every;
+        while !self.ended && self.read <= g {
+            if self.reference.next(&mut self.q_ref)?.is_none() {
+                self.ended = true;
+            }
+            self.read += 1;
+        }
+        if !self.ended {
+            for (js, q) in frame.joints.iter().zip(&self.q_ref) {
+                self.err = self.err.max((js.theta2_rad - q).abs());
+            }
+        }
+        Ok(())
+    }
+    fn accuracy(
+        &mut self,
+        report: &crate::sim::stepping::AccuracyReport,
+    ) -> Result<(), runner::SinkError> {
+        self.accuracy = Some(*report);
+        Ok(())
+    }
 }
 
 /// Runs every method at every step; `repeat` timed runs each (the median is kept).
@@ -274,18 +349,22 @@ pub fn measure(
         dts,
         reference_step_s,
         repeat,
+        None,
         &crate::util::jobs::silent,
     )
 }
 
 /// [`measure`], reporting `(runs done, total)` to `on_done`: the two reference solutions,
-/// then one per method × step (its error run and timed repetitions).
+/// then one per method × step (its error run and timed repetitions). With `spool_dir`, the
+/// reference trajectory is kept in a file there (unlinked at once) rather than in memory,
+/// so that memory stays flat in the run's length.
 pub fn measure_with_progress(
     scn: &Scenario,
     methods: &[Method],
     dts: &[f64],
     reference_step_s: f64,
     repeat: usize,
+    spool_dir: Option<&Path>,
     on_done: crate::util::jobs::OnDone,
 ) -> Result<Report> {
     let total = 2 + methods.len() * dts.len();
@@ -298,17 +377,30 @@ pub fn measure_with_progress(
         }
     }
     // The reference against itself at (about) twice its step: RK4's error falls 16× per
-    // halving, so the difference bounds the reference's own error.
+    // halving, so the difference bounds the reference's own error. Both run in lockstep and
+    // the finer one is spooled, so that memory does not grow with the run's length.
     let per = (grid / reference_step_s - 1e-9).ceil().max(2.0) as usize;
-    let r1 = reference_per(scn, grid, per);
-    on_done(1, total);
-    let r2 = reference_per(scn, grid, per / 2);
+    let width = scn.joints.len();
+    let mut spool = match spool_dir {
+        Some(dir) => Spool::create(dir, &format!("{}.reference", scn.name), width)?,
+        None => Spool::in_memory(width),
+    };
+    let (mut r1, mut r2) = (
+        Reference::new(scn, grid, per),
+        Reference::new(scn, grid, per / 2),
+    );
+    let mut reference_self_error_rad: f64 = 0.0;
+    loop {
+        crate::util::interrupt::check()?;
+        for (a, b) in r1.q.iter().zip(&r2.q) {
+            reference_self_error_rad = reference_self_error_rad.max((a - b).abs());
+        }
+        spool.row(r1.k as f64 * grid, &r1.q)?;
+        if !(r1.advance() && r2.advance()) {
+            break;
+        }
+    }
     on_done(2, total);
-    let reference_self_error_rad = r1
-        .iter()
-        .zip(&r2)
-        .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs()))
-        .fold(0.0, f64::max);
     let mut rows = Vec::new();
     for m in methods {
         for &dt in dts {
@@ -318,8 +410,18 @@ pub fn measure_with_progress(
             s.dt_s = dt;
             s.substeps = 1;
             s.stepping.method = *m;
-            let log = match runner::run(&s, Logging::Every(1)) {
-                Ok(log) => log,
+            spool.rewind()?;
+            let mut sink = ErrorAgainst {
+                reference: &mut spool,
+                every: (dt / grid).round() as usize,
+                read: 0,
+                q_ref: vec![0.0; width],
+                ended: false,
+                err: 0.0,
+                accuracy: None,
+            };
+            match runner::run_with(&s, Logging::Every(1), &mut sink) {
+                Ok(()) => {}
                 // A step too long for the method is a result of the sweep, not its end.
                 Err(e @ runner::RunError::Diverged { .. }) => {
                     rows.push(Row {
@@ -336,16 +438,7 @@ pub fn measure_with_progress(
                 }
                 Err(e) => return Err(e.into()),
             };
-            let every = (dt / grid).round() as usize;
-            let mut err: f64 = 0.0;
-            for (k, smp) in log.samples.iter().enumerate() {
-                let Some(q_ref) = r1.get(k * every) else {
-                    break;
-                };
-                for (j, js) in smp.iter().enumerate() {
-                    err = err.max((js.theta2_rad - q_ref[j]).abs());
-                }
-            }
+            let (err, accuracy) = (sink.err, sink.accuracy);
             // The timed runs measure the method alone: the Euler step's sampled estimate
             // (two extra half steps on every tenth step by default) is turned off.
             s.stepping.estimate_every_n_steps = 0;
@@ -357,7 +450,7 @@ pub fn measure_with_progress(
             }
             times.sort_by(f64::total_cmp);
             let wall_s = times[times.len() / 2];
-            let acc = log.accuracy.unwrap_or_default();
+            let acc = accuracy.unwrap_or_default();
             rows.push(Row {
                 method: label(m),
                 dt_s: dt,
@@ -545,12 +638,16 @@ impl Report {
     pub fn write(&self, dir: &Path) -> Result<Vec<std::path::PathBuf>> {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("{}: cannot create", dir.display()))?;
-        let file = |ext: &str| dir.join(format!("{}.workprec.{ext}", self.scenario));
-        let (json_p, csv_p, png_p) = (file("json"), file("csv"), file("png"));
+        let [json_p, csv_p, png_p] = Self::paths(dir, &self.scenario);
         crate::format::record::write_json(&json_p, &self.json())?;
         crate::format::record::write_table(&csv_p, &self.csv())?;
         self.figure().write_png(&png_p)?;
         Ok(vec![json_p, csv_p, png_p])
+    }
+
+    /// The report's files for scenario `name` in `dir`: `<name>.workprec.{json,csv,png}`.
+    pub fn paths(dir: &Path, name: &str) -> [std::path::PathBuf; 3] {
+        ["json", "csv", "png"].map(|ext| dir.join(format!("{name}.workprec.{ext}")))
     }
 
     /// The table of `<name>.workprec.csv`: one row per method and step, `estimate_rad`
@@ -578,19 +675,23 @@ impl Report {
         }
         t
     }
+}
 
-    /// The reference trajectory as a CSV table (`t_s,<joint>…`, one row per `grid_s`) for
-    /// other engines (benches/mujoco_compare.py).
-    pub fn reference_csv(scn: &Scenario, grid_s: f64, h: f64) -> crate::format::record::CsvTable {
-        let r = reference(scn, grid_s, h);
-        let mut t = crate::format::record::CsvTable::new(
-            std::iter::once("t_s").chain(scn.joints.iter().map(|j| j.name.as_str())),
-        );
-        for (k, q) in r.iter().enumerate() {
-            let mut row = vec![(k as f64 * grid_s).into()];
-            row.extend(q.iter().map(|&v| v.into()));
-            t.push(row);
+/// Writes the reference trajectory of `scn` (RK4 at about `h`, [`reference`]) to a CSV at
+/// `path`, `t_s,<joint>…`, one row per `grid_s`, as it is integrated: a long run needs no
+/// more memory than a short one, and an interrupted export leaves no file.
+pub fn write_reference_csv(scn: &Scenario, grid_s: f64, h: f64, path: &Path) -> Result<()> {
+    let names: Vec<&str> = scn.joints.iter().map(|j| j.name.as_str()).collect();
+    let mut csv = crate::format::record::CsvStream::create(path, &names)?;
+    let per = (grid_s / h - 1e-9).ceil().max(1.0) as usize;
+    let mut r = Reference::new(scn, grid_s, per);
+    loop {
+        crate::util::interrupt::check()?;
+        csv.row(r.k as f64 * grid_s, &r.q)?;
+        if !r.advance() {
+            break;
         }
-        t
     }
+    csv.finish()?;
+    Ok(())
 }

@@ -2,12 +2,12 @@
 //! decimated to 100 Hz. A benchmark, not a test: figures depend on the machine and are
 //! printed, never asserted.
 
+use super::common;
 use crate::cmd::common::log_every;
 use crate::format::record::Viewer;
 use crate::model::PackagePath;
 use crate::physics::EngineKind;
 use crate::report::RunFiles;
-use crate::scenario;
 use crate::sim::runner::{self, Logging};
 use anyhow::{Context, Result};
 use std::path::PathBuf;
@@ -221,7 +221,7 @@ pub fn run(
         .iter()
         .flat_map(|p| engines.iter().map(move |e| (p, e)))
     {
-        let mut scn = scenario::load(p)?;
+        let mut scn = common::load_scenario(p)?;
         scn.engine = engine;
         if let Some(d) = duration_s {
             scn.duration_s = d;

@@ -1,9 +1,8 @@
 //! `svasim check`: validate URDF and scenario files without running them.
 
-use super::common::MeshArgs;
+use super::common::{self, MeshArgs};
 use crate::analysis::sweep;
 use crate::model::load_urdf;
-use crate::scenario;
 use anyhow::Result;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -55,7 +54,7 @@ pub fn exec(args: &Args) -> ExitCode {
 }
 
 fn check_scenario(path: &Path, meshes: &MeshArgs) -> Result<String> {
-    let scn = scenario::load(path)?;
+    let scn = common::load_scenario(path)?;
     meshes.visuals(&scn.robot)?;
     let mut s = format!(
         "scenario '{}': robot {} ({} moving joints), {} s at dt = {} s × {} substep(s)\n",

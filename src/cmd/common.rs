@@ -79,6 +79,26 @@ pub fn prepare_out_dir(out: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Loads a scenario, warning of each default size bound it goes past (possible only under
+/// `--force`) with what that costs.
+pub fn load_scenario(path: &Path) -> Result<Scenario> {
+    let scn = crate::scenario::load(path)?;
+    warn_over_default(&scn);
+    Ok(scn)
+}
+
+/// The warnings of [`load_scenario`] for a scenario already loaded.
+pub fn warn_over_default(scn: &Scenario) {
+    let points = scn.sweep.as_ref().map_or(0, |s| {
+        s.axis
+            .iter()
+            .fold(1u64, |p, a| p.saturating_mul(a.values.len() as u64))
+    });
+    for w in crate::scenario::bounds::over_default(scn.duration_s, scn.dt_s, scn.substeps, points) {
+        eprintln!("warning: {}: {w}", scn.source.display());
+    }
+}
+
 /// Where meshes are looked for, and what a missing one means.
 #[derive(Debug, Clone, Args)]
 pub struct MeshArgs {

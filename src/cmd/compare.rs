@@ -5,14 +5,13 @@ use super::progress::Progress;
 use crate::actuator::ActuatorKind;
 use crate::analysis::compare;
 use crate::format::record::{self, CsvStream};
+use crate::format::spool::Spool;
 use crate::report;
 use crate::report::schema::CompareReport;
 use crate::scenario;
 use crate::sim::runner::{Frame, RunLog, Sink, SinkError};
-use anyhow::{anyhow, bail, Context as _, Result};
+use anyhow::{anyhow, bail, Result};
 use compare::Variant;
-use std::fs::{File, OpenOptions};
-use std::io::{BufReader, BufWriter, Read as _, Seek as _, SeekFrom, Write as _};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -39,7 +38,7 @@ pub struct Args {
 pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
     let (kinds, out) = (&args.actuators, args.out.as_path());
     common::distinct_kinds(kinds)?;
-    let scn = scenario::load(&args.scenario)?;
+    let scn = common::load_scenario(&args.scenario)?;
     common::refuse_closed_loop(&scn, "compare")?;
     for &k in kinds {
         compare::variant(&scn, k)?;
@@ -166,12 +165,12 @@ impl VariantFiles {
             .files
             .take()
             .ok_or_else(|| anyhow!("{}: the variant logged nothing", self.csv_path.display()))?;
-        if spool.width != self.specs.len() {
+        if spool.width() != self.specs.len() {
             bail!(
                 "{}: {} recording series for {} columns",
                 self.csv_path.display(),
                 self.specs.len(),
-                spool.width
+                spool.width()
             );
         }
         csv.finish()?;
@@ -188,99 +187,6 @@ impl Sink for VariantFiles {
             self.flush()?;
         }
         Ok(())
-    }
-}
-
-/// Rows of numbers (a time, then `width` values) kept in a hidden file of the output folder
-/// while the variants run, read back once in order; the file is removed when the spool is
-/// dropped, whether the comparison finished, failed or was interrupted.
-struct Spool {
-    path: PathBuf,
-    width: usize,
-    rows: usize,
-    read: usize,
-    writer: Option<BufWriter<File>>,
-    reader: Option<BufReader<File>>,
-}
-
-impl Spool {
-    fn create(dir: &Path, name: &str, width: usize) -> Result<Self> {
-        let path = dir.join(format!(".{name}.spool-{}", std::process::id()));
-        // `create_new`: a file at that name that is not ours is never overwritten.
-        let file = OpenOptions::new()
-            .write(true)
-            .read(true)
-            .create_new(true)
-            .open(&path)
-            .with_context(|| format!("{}: cannot create", path.display()))?;
-        Ok(Spool {
-            path,
-            width,
-            rows: 0,
-            read: 0,
-            writer: Some(BufWriter::new(file)),
-            reader: None,
-        })
-    }
-
-    fn row(&mut self, t_s: f64, values: &[f64]) -> Result<()> {
-        let w = self
-            .writer
-            .as_mut()
-            .ok_or_else(|| anyhow!("{}: written after rewind", self.path.display()))?;
-        let io = (|| {
-            w.write_all(&t_s.to_le_bytes())?;
-            for v in values {
-                w.write_all(&v.to_le_bytes())?;
-            }
-            std::io::Result::Ok(())
-        })();
-        io.with_context(|| format!("{}: cannot write", self.path.display()))?;
-        self.rows += 1;
-        Ok(())
-    }
-
-    /// Ends writing; the rows are then read from the first.
-    fn rewind(&mut self) -> Result<()> {
-        if let Some(w) = self.writer.take() {
-            let file = w
-                .into_inner()
-                .map_err(|e| e.into_error())
-                .and_then(|mut f| f.seek(SeekFrom::Start(0)).map(|_| f))
-                .with_context(|| format!("{}: cannot write", self.path.display()))?;
-            self.reader = Some(BufReader::new(file));
-        }
-        Ok(())
-    }
-
-    /// The next row's time, its values into `out`; `None` after the last row.
-    fn next(&mut self, out: &mut [f64]) -> Result<Option<f64>> {
-        if self.read == self.rows {
-            return Ok(None);
-        }
-        let path = &self.path;
-        let r = self
-            .reader
-            .as_mut()
-            .ok_or_else(|| anyhow!("{}: read before rewind", path.display()))?;
-        let mut num = || -> Result<f64> {
-            let mut b = [0u8; 8];
-            r.read_exact(&mut b)
-                .with_context(|| format!("{}: cannot read", path.display()))?;
-            Ok(f64::from_le_bytes(b))
-        };
-        let t = num()?;
-        for v in out.iter_mut().take(self.width) {
-            *v = num()?;
-        }
-        self.read += 1;
-        Ok(Some(t))
-    }
-}
-
-impl Drop for Spool {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.path);
     }
 }
 
@@ -304,7 +210,7 @@ fn write_combined_rrd(
             .collect(),
         expected_rows: variants
             .iter()
-            .map(|v| v.log.spool.as_ref().map_or(0, |s| s.rows))
+            .map(|v| v.log.spool.as_ref().map_or(0, Spool::rows))
             .max(),
         ..Default::default()
     };

@@ -1,9 +1,9 @@
 //! `svasim fake-drive`: a simulated drive on UDP, for testing `drive --driver udp://…`
 //! without hardware.
 
+use super::common;
 use crate::hw::fake_drive::{self, FakeDriveConfig, FakeFaults};
 use crate::hw::safety;
-use crate::scenario;
 use anyhow::{bail, Result};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -29,7 +29,7 @@ pub struct Args {
 /// Runs the command until `--duration-s` or Ctrl-C.
 pub fn exec(args: &Args) -> Result<ExitCode> {
     let (listen, counts_per_rev, duration_s) = (args.listen, args.counts_per_rev, args.duration_s);
-    let scn = scenario::load(&args.scenario)?;
+    let scn = common::load_scenario(&args.scenario)?;
     if let Some(d) = duration_s {
         if !(d.is_finite() && d > 0.0) {
             bail!("--duration-s: must be a positive number of seconds, got {d}");

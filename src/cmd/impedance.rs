@@ -1,12 +1,13 @@
 //! `svasim impedance`: the measurement of [`crate::analysis::impedance`] over frequencies or speeds,
 //! for several actuators, beside the closed form; CSV, Bode plot and table.
 
+use super::common;
 use crate::actuator::ActuatorKind;
 use crate::analysis::impedance::{self, ImpedanceError, ImpedanceSetup};
 use crate::format::plot::{Curve as PlotCurve, Figure, Panel, Style};
 use crate::format::record;
 use crate::report::schema::{ImpedancePointJson, ImpedanceReport, SCHEMA_VERSION};
-use crate::scenario::{self, Scenario};
+use crate::scenario::Scenario;
 use anyhow::{bail, Result};
 use nalgebra::Complex;
 use std::f64::consts::TAU;
@@ -358,7 +359,7 @@ pub fn figure(points: &[f64], curves: &[Curve], speed_mode: bool, title: &str) -
 
 /// Runs the command.
 pub fn exec(req: &Args, progress: super::progress::Progress) -> Result<ExitCode> {
-    let scn = scenario::load(&req.scenario)?;
+    let scn = common::load_scenario(&req.scenario)?;
     // The options are checked against this scenario: its file leads the error line.
     let (setup, points) =
         setup(req, &scn).map_err(|e| e.context(scn.source.display().to_string()))?;

@@ -28,6 +28,10 @@ pub struct Cli {
     /// No progress bars on standard error (they are only drawn when it is a terminal).
     #[arg(long, global = true)]
     pub quiet: bool,
+    /// Allow runs and sweeps past the default size bounds (steps to 1e11, substeps in a run
+    /// to 1e12, sweep points to 1e6); the error without it states the cost.
+    #[arg(long, global = true)]
+    pub force: bool,
     /// What to do.
     #[command(subcommand)]
     pub command: Command,
@@ -75,6 +79,7 @@ pub enum Command {
 /// and [`crate::util::interrupt::Interrupted`], whatever layer it unwound through.
 pub fn main(cli: Cli) -> Result<ExitCode> {
     let progress = progress::Progress::new(cli.quiet);
+    crate::scenario::bounds::force(cli.force);
     let result = match &cli.command {
         Command::Run(a) => run::exec(a, progress),
         Command::Sweep(a) => sweep::exec(a, progress),

@@ -8,7 +8,7 @@ use crate::format::record::{self, Viewer};
 use crate::model::DrawnVisual;
 use crate::report::schema::{EventJson, Logged, RunSummary};
 use crate::report::{verdict_events, write_summary, RunFiles, RunWriter, Written};
-use crate::scenario::{self, Scenario};
+use crate::scenario::Scenario;
 use crate::sim::runner::Logging;
 use crate::sim::stepping::AccuracyReport;
 use anyhow::{Context, Result};
@@ -57,7 +57,7 @@ impl Args {
 
 /// Runs the command.
 pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
-    let mut scn = scenario::load(&args.scenario)?;
+    let mut scn = common::load_scenario(&args.scenario)?;
     if let Some(engine) = args.engine {
         scn.engine = engine;
     }

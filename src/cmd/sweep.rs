@@ -25,6 +25,7 @@ pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
     let (path, out) = (args.scenario.as_path(), args.out.as_path());
     // Resolve the whole grid before creating anything, so a bad point costs no run.
     let (base, points) = sweep::expand(path)?;
+    common::warn_over_default(&base);
     // (A key swept twice is refused when the scenario is resolved: scenario::bounds.)
     prepare_out_dir(out)?;
     let csv = out.join(format!("{}.sweep.csv", base.name));

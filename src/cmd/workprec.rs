@@ -65,12 +65,12 @@ pub struct Args {
 /// Runs the command.
 pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
     let (reference_step_s, out) = (args.reference_step_s, args.out.as_path());
-    let scn = scenario::load(&args.scenario)?;
+    let scn = common::load_scenario(&args.scenario)?;
     if !(reference_step_s > 0.0 && reference_step_s.is_finite()) {
         anyhow::bail!("--reference-step-s must be positive, not {reference_step_s}");
     }
     // The reference's RK4 steps and the runs at the shortest step are bounded as a
-    // scenario's own steps are; the runs keep every step in memory.
+    // scenario's own steps are.
     let bounded = |what: &str, step_s: f64| -> Result<()> {
         scenario::bounds::check_run_size(&scn.source, scn.duration_s, step_s, 1)
             .map_err(|e| anyhow::anyhow!("{}: {what}: {}", scn.source.display(), e.reason))
@@ -78,17 +78,8 @@ pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
     bounded("--reference-step-s", reference_step_s)?;
     let dt_min = args.dts.iter().copied().fold(f64::INFINITY, f64::min);
     bounded("--dts", dt_min)?;
-    let row =
-        (std::mem::size_of::<crate::sim::runner::JointSample>() * scn.joints.len() + 64) as u64;
-    scenario::bounds::check_in_memory(
-        &scn.source,
-        "workprec",
-        (scn.duration_s / dt_min).round() as u64,
-        row,
-    )?;
     if let Some(p) = &args.export_reference {
-        let table = workprec::Report::reference_csv(&scn, 1e-3, reference_step_s);
-        record::write_table(p, &table)?;
+        workprec::write_reference_csv(&scn, 1e-3, reference_step_s, p)?;
         println!(
             "reference trajectory (RNEA + RK4 at {reference_step_s} s, every 1 ms) written to {}",
             p.display()
@@ -102,6 +93,10 @@ pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
         args.engines.clone()
     };
     common::distinct(&engines, "--engines", |e| e.name())?;
+    common::prepare_out_dir(out)?;
+    // An earlier report of the same name must not stand beside an interrupted or failed one.
+    let previous = workprec::Report::paths(out, &scn.name);
+    common::remove_previous(&previous.iter().map(|p| p.as_path()).collect::<Vec<_>>())?;
     let per_engine = 2 + methods.len() * dts.len();
     let bar = progress.items("workprec", engines.len() * per_engine, "runs");
     let mut report: Option<workprec::Report> = None;
@@ -114,6 +109,7 @@ pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
             dts,
             reference_step_s,
             args.repeat,
+            Some(out),
             &|d, _| bar.done(k * per_engine + d, engines.len() * per_engine),
         )?;
         if engines.len() > 1 {

@@ -4,3 +4,4 @@
 pub mod plot;
 pub mod record;
 pub mod riglog;
+pub mod spool;

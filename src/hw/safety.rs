@@ -10,7 +10,7 @@
 //!   damper torque τ̂ = B1·(ω̂1 − ω̂2) or a measured motor current above its limit (the
 //!   checks of [`crate::sim::safety`], which the run loop's protective stop shares);
 //! - **error**: the wrapped hardware failed to read or write;
-//! - **interrupt**: Ctrl-C (the loop then stops after commanding the safe state).
+//! - **interrupt**: SIGINT (Ctrl-C) or SIGTERM (the loop then stops after commanding the safe state).
 //!
 //! Command limits are different: a voltage or current command beyond its limit is clamped
 //! to it (a controller's saturation is not a fault), and a `clamp` event is logged once each
@@ -59,7 +59,7 @@ pub struct SafetyLayer {
 }
 
 impl SafetyLayer {
-    /// Wraps `inner`. `interrupt`, if given, is a flag that Ctrl-C sets.
+    /// Wraps `inner`. `interrupt`, if given, is a flag that SIGINT or SIGTERM sets.
     pub fn new(
         inner: Box<dyn Hardware>,
         config: SafetyConfig,
@@ -181,7 +181,12 @@ impl Hardware for SafetyLayer {
         if let Some(flag) = &self.interrupt {
             if flag.load(Ordering::SeqCst) && !self.stop {
                 self.stop = true;
-                self.event("interrupt", None, "interrupted (Ctrl-C)".into(), true);
+                self.event(
+                    "interrupt",
+                    None,
+                    "interrupted (SIGINT or SIGTERM)".into(),
+                    true,
+                );
             }
         }
         Ok(m)
@@ -281,44 +286,17 @@ impl Hardware for SafetyLayer {
     }
 }
 
-/// A flag that Ctrl-C (SIGINT) sets, for the safety layer to see. The first Ctrl-C only sets
-/// the flag, so the loop can command the safe state and deactivate; the handler stays
-/// installed for the life of the process.
-///
-/// Uses `libc::signal` directly (libc is already in the dependency tree through rerun and
-/// rapier) rather than another crate: the handler does one atomic store, which is
-/// async-signal-safe.
+/// A flag that the first SIGINT (Ctrl-C) or SIGTERM sets, for the safety layer to see:
+/// the loop then commands the safe state and deactivates. The signals are taken by
+/// [`crate::util::interrupt`] (installed by the command line), which sets this flag with its
+/// own; a second signal exits at once there, after removing the temporaries. A library
+/// user that did not install it gets a flag that only it sets.
 pub fn interrupt_flag() -> Arc<AtomicBool> {
     static FLAG: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();
     FLAG.get_or_init(|| {
         let flag = Arc::new(AtomicBool::new(false));
-        install_sigint(flag.clone());
+        crate::util::interrupt::also_set(flag.clone());
         flag
     })
     .clone()
-}
-
-#[cfg(unix)]
-fn install_sigint(flag: Arc<AtomicBool>) {
-    static TARGET: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();
-    let _ = TARGET.set(flag);
-    extern "C" fn on_sigint(_: libc::c_int) {
-        if let Some(f) = TARGET.get() {
-            f.store(true, Ordering::SeqCst);
-        }
-    }
-    // SAFETY: installs a handler that only performs an atomic store on a value initialised
-    // before installation; `signal` has no other preconditions.
-    unsafe {
-        libc::signal(
-            libc::SIGINT,
-            on_sigint as extern "C" fn(libc::c_int) as libc::sighandler_t,
-        );
-    }
-}
-
-#[cfg(not(unix))]
-fn install_sigint(_flag: Arc<AtomicBool>) {
-    // No handler elsewhere: Ctrl-C ends the process, and the drive's own watchdog (see
-    // docs/driver-protocol.md) shorts the motors when the commands stop.
 }

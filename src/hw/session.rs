@@ -8,6 +8,7 @@
 //! deactivates the driver on every exit path.
 
 use crate::control::{ControllerSpec, JointControlState, JointControllers};
+use crate::format::spool::{Spool, SpoolError};
 use crate::hw::mock::{MockFaults, MockHardware};
 use crate::hw::replay::ReplayHardware;
 use crate::hw::safety::{SafetyConfig, SafetyLayer};
@@ -64,6 +65,10 @@ pub enum DriveError {
     /// The driver failed; the driver was deactivated (motors shorted) before returning.
     #[error("{0}")]
     Driver(#[from] DriverError),
+    /// What the periods were handed to failed (a file could not be written, or the run was
+    /// interrupted); the driver was deactivated before returning.
+    #[error("{0}")]
+    Sink(crate::sim::runner::SinkError),
 }
 
 /// The controller specs of a scenario, one per joint.
@@ -94,6 +99,49 @@ pub fn run_with_faults(
     periods: usize,
     faults: &[Fault],
 ) -> Result<DriveLog, DriveError> {
+    let mut kept = DriveLog::default();
+    let mut log = run_into(driver, law, periods, faults, &mut kept)?;
+    log.times_s = kept.times_s;
+    log.fresh = kept.fresh;
+    log.samples = kept.samples;
+    Ok(log)
+}
+
+/// Receives each period of a drive session as it runs (a file writer keeps memory flat in
+/// the session's length; [`DriveLog`] keeps every period).
+pub trait PeriodSink {
+    /// Period at drive time `t_s`, whether its measurement was fresh, one sample per joint.
+    fn period(
+        &mut self,
+        t_s: f64,
+        fresh: bool,
+        samples: &[DriveSample],
+    ) -> Result<(), crate::sim::runner::SinkError>;
+}
+
+impl PeriodSink for DriveLog {
+    fn period(
+        &mut self,
+        t_s: f64,
+        fresh: bool,
+        samples: &[DriveSample],
+    ) -> Result<(), crate::sim::runner::SinkError> {
+        self.times_s.push(t_s);
+        self.fresh.push(fresh);
+        self.samples.push(samples.to_vec());
+        Ok(())
+    }
+}
+
+/// [`run_with_faults`], each period handed to `sink` instead of kept: the returned log has
+/// the session's counts, events and report, and no samples.
+pub fn run_into(
+    driver: &mut Driver,
+    law: &mut JointControllers,
+    periods: usize,
+    faults: &[Fault],
+    sink: &mut dyn PeriodSink,
+) -> Result<DriveLog, DriveError> {
     let mut gain_faults: Vec<(f64, usize, f64)> = faults
         .iter()
         .filter_map(|f| match f.kind {
@@ -114,6 +162,7 @@ pub fn run_with_faults(
     // No reserve from `periods`: it comes from the scenario (and a hostile one could ask
     // for more than memory holds); the vectors grow as the run does.
     let mut session = driver.activate()?;
+    let mut samples = Vec::with_capacity(names.len());
     for _ in 0..periods {
         let m: Measurement = session.read()?;
         // Like `sim::protection`'s firing: due at the period reaching t_s, despite round-off.
@@ -131,19 +180,16 @@ pub fn run_with_faults(
             .hardware()
             .last_written()
             .unwrap_or_else(|| commands.clone());
-        log.times_s.push(m.t_s);
-        log.fresh.push(m.fresh);
-        log.samples.push(
-            (0..names.len())
-                .map(|j| DriveSample {
-                    measured: m.joints[j],
-                    command: commands[j],
-                    written: written[j],
-                    control: law.state(j),
-                    truth: truth.as_ref().map(|t| t[j]),
-                })
-                .collect(),
-        );
+        samples.clear();
+        samples.extend((0..names.len()).map(|j| DriveSample {
+            measured: m.joints[j],
+            command: commands[j],
+            written: written[j],
+            control: law.state(j),
+            truth: truth.as_ref().map(|t| t[j]),
+        }));
+        sink.period(m.t_s, m.fresh, &samples)
+            .map_err(DriveError::Sink)?;
         log.periods += 1;
         // Ctrl-C (the safety layer's flag) or SIGTERM (util::interrupt).
         if session.hardware().stop_requested() || crate::util::interrupt::requested() {
@@ -277,46 +323,260 @@ pub struct StepMetrics {
     pub steady_error: f64,
 }
 
-/// The step metrics of `y` (sampled at `t`) for a step from `y0` to `y1` at `t_step`.
+/// The step metrics of `y` (sampled at `t`) for a step from `y0` to `y1` at `t_step`
+/// ([`StepAccumulator`] over the samples in memory).
 pub fn step_metrics(t: &[f64], y: &[f64], t_step: f64, y0: f64, y1: f64) -> StepMetrics {
-    let step = y1 - y0;
-    let frac = |v: f64| (v - y0) / step;
-    let after: Vec<(f64, f64)> = t
-        .iter()
-        .zip(y)
-        .filter(|(&tt, _)| tt >= t_step)
-        .map(|(&tt, &v)| (tt, v))
-        .collect();
-    let cross = |level: f64| after.iter().find(|(_, v)| frac(*v) >= level).map(|p| p.0);
-    let rise_time_s = match (cross(0.1), cross(0.9)) {
-        (Some(a), Some(b)) => b - a,
-        _ => f64::NAN,
+    let mut acc = StepAccumulator::new(t_step, y0, y1, Spool::in_memory(1));
+    let nan = StepMetrics {
+        step: y1 - y0,
+        rise_time_s: f64::NAN,
+        overshoot_percent: f64::NAN,
+        steady_error: f64::NAN,
     };
-    let peak = after.iter().map(|(_, v)| frac(*v)).fold(f64::MIN, f64::max);
-    let tail = &after[after.len() - (after.len() / 10).max(1)..];
-    let steady_error = tail.iter().map(|(_, v)| v - y1).sum::<f64>() / tail.len() as f64;
-    StepMetrics {
-        step,
-        rise_time_s,
-        overshoot_percent: (100.0 * (peak - 1.0)).max(0.0),
-        steady_error,
+    // An in-memory spool fails only if misused, which this does not do.
+    for (&tt, &v) in t.iter().zip(y) {
+        if acc.push(tt, v).is_err() {
+            return nan;
+        }
+    }
+    acc.metrics().unwrap_or(nan)
+}
+
+/// [`StepMetrics`] gathered sample by sample: the 10 % and 90 % crossings and the peak as
+/// they come, the samples after the step in a [`Spool`] (a file, so memory stays flat in
+/// the run's length) for the mean over their last tenth, read back once at the end.
+pub struct StepAccumulator {
+    t_step: f64,
+    y0: f64,
+    y1: f64,
+    /// Samples at or after the step.
+    n: usize,
+    cross_10: Option<f64>,
+    cross_90: Option<f64>,
+    /// Largest fraction of the step reached.
+    peak: f64,
+    after: Spool,
+}
+
+impl StepAccumulator {
+    /// A step from `y0` to `y1` at `t_step`; `after` (one value a row) takes the samples
+    /// from the step on.
+    pub fn new(t_step: f64, y0: f64, y1: f64, after: Spool) -> Self {
+        StepAccumulator {
+            t_step,
+            y0,
+            y1,
+            n: 0,
+            cross_10: None,
+            cross_90: None,
+            peak: f64::MIN,
+            after,
+        }
+    }
+
+    /// Adds the sample `y` at `t`.
+    pub fn push(&mut self, t: f64, y: f64) -> Result<(), SpoolError> {
+        if t < self.t_step {
+            return Ok(());
+        }
+        let frac = (y - self.y0) / (self.y1 - self.y0);
+        if frac >= 0.1 && self.cross_10.is_none() {
+            self.cross_10 = Some(t);
+        }
+        if frac >= 0.9 && self.cross_90.is_none() {
+            self.cross_90 = Some(t);
+        }
+        self.peak = self.peak.max(frac);
+        self.n += 1;
+        self.after.row(t, &[y])
+    }
+
+    /// The metrics of the samples so far: the steady error is the mean over the last tenth
+    /// (at least one) of the samples after the step, NaN if there were none.
+    pub fn metrics(&mut self) -> Result<StepMetrics, SpoolError> {
+        let tail = (self.n / 10).max(1);
+        let mut steady_error = f64::NAN;
+        if self.n > 0 {
+            self.after.rewind()?;
+            let mut v = [0.0];
+            let mut sum = 0.0;
+            for k in 0..self.n {
+                if self.after.next(&mut v)?.is_none() {
+                    break;
+                }
+                if k >= self.n - tail {
+                    sum += v[0] - self.y1;
+                }
+            }
+            steady_error = sum / tail as f64;
+        }
+        Ok(StepMetrics {
+            step: self.y1 - self.y0,
+            rise_time_s: match (self.cross_10, self.cross_90) {
+                (Some(a), Some(b)) => b - a,
+                _ => f64::NAN,
+            },
+            overshoot_percent: (100.0 * (self.peak - 1.0)).max(0.0),
+            steady_error,
+        })
     }
 }
 
 /// The largest |τ̂ − τ| over the samples from `t_from` on, and the RMS over the same span,
 /// for joint `j` of a log with simulated truth (N·m); `None` without truth.
 pub fn estimate_error(log: &DriveLog, j: usize, t_from: f64) -> Option<(f64, f64)> {
-    let mut max = 0.0f64;
-    let mut sq = 0.0;
-    let mut n = 0usize;
+    let mut acc = EstimateError::new(t_from);
     for (t, s) in log.times_s.iter().zip(&log.samples) {
-        if *t < t_from {
-            continue;
-        }
-        let e = s[j].control.tau_nm - s[j].truth?.tau_nm;
-        max = max.max(e.abs());
-        sq += e * e;
-        n += 1;
+        acc.push(*t, &s[j]);
     }
-    (n > 0).then(|| (max, (sq / n as f64).sqrt()))
+    acc.value()
+}
+
+/// [`estimate_error`] gathered period by period.
+#[derive(Debug, Clone, Copy)]
+pub struct EstimateError {
+    t_from: f64,
+    max: f64,
+    sq: f64,
+    n: usize,
+    without_truth: bool,
+}
+
+impl EstimateError {
+    /// Nothing seen; samples before `t_from` will not count.
+    pub fn new(t_from: f64) -> Self {
+        EstimateError {
+            t_from,
+            max: 0.0,
+            sq: 0.0,
+            n: 0,
+            without_truth: false,
+        }
+    }
+
+    /// Adds the joint's sample at drive time `t_s`.
+    pub fn push(&mut self, t_s: f64, s: &DriveSample) {
+        if t_s < self.t_from {
+            return;
+        }
+        match s.truth {
+            Some(truth) => {
+                let e = s.control.tau_nm - truth.tau_nm;
+                self.max = self.max.max(e.abs());
+                self.sq += e * e;
+                self.n += 1;
+            }
+            None => self.without_truth = true,
+        }
+    }
+
+    /// (max, RMS), N·m; `None` if a sample had no truth or none counted.
+    pub fn value(&self) -> Option<(f64, f64)> {
+        (!self.without_truth && self.n > 0).then(|| (self.max, (self.sq / self.n as f64).sqrt()))
+    }
+}
+
+/// What a drive summary computes from the periods, gathered as they come: per joint the
+/// estimate error and, for joints whose summary has step metrics, a [`StepAccumulator`]
+/// (its samples spooled to a file where [`DriveStats::new`] is given a folder, so that
+/// memory does not grow with the session's length).
+#[derive(Default)]
+pub struct DriveStats {
+    t0_s: Option<f64>,
+    errors: Vec<EstimateError>,
+    /// Per joint: `Some` if its step response is measured.
+    steps: Vec<Option<StepAccumulator>>,
+    /// Per joint, after [`DriveStats::finish`]: its step metrics.
+    step_metrics: Vec<Option<StepMetrics>>,
+    /// Per joint: whether its first sample had simulated truth.
+    first_has_truth: Vec<bool>,
+}
+
+/// A joint's step target: (step time, s; value before; value after), in the signal's unit.
+pub type StepTarget = (f64, f64, f64);
+
+impl DriveStats {
+    /// For joints with a step target (`targets[j]`, times from the first period) whose
+    /// summary measures the step response. With `spool` (a folder and a name), their samples
+    /// are spooled to hidden files there, unlinked at once; without, kept in memory.
+    pub fn new(
+        targets: &[Option<StepTarget>],
+        spool: Option<(&std::path::Path, &str)>,
+    ) -> Result<Self, SpoolError> {
+        let steps = targets
+            .iter()
+            .enumerate()
+            .map(|(j, t)| {
+                t.map(|(at_s, y0, y1)| {
+                    let after = match spool {
+                        Some((dir, name)) => Spool::create(dir, &format!("{name}.step-{j}"), 1)?,
+                        None => Spool::in_memory(1),
+                    };
+                    Ok(StepAccumulator::new(at_s, y0, y1, after))
+                })
+                .transpose()
+            })
+            .collect::<Result<Vec<_>, SpoolError>>()?;
+        Ok(DriveStats {
+            t0_s: None,
+            errors: vec![EstimateError::new(0.0); targets.len()],
+            steps,
+            step_metrics: Vec::new(),
+            first_has_truth: Vec::new(),
+        })
+    }
+
+    /// Computes the step metrics of every joint that has them (reading back its spool).
+    pub fn finish(&mut self) -> Result<(), SpoolError> {
+        self.step_metrics = self
+            .steps
+            .iter_mut()
+            .map(|s| s.as_mut().map(StepAccumulator::metrics).transpose())
+            .collect::<Result<_, _>>()?;
+        Ok(())
+    }
+
+    /// Joint `j`'s estimate error (max, RMS), N·m; `None` without simulated truth.
+    pub fn estimate_error(&self, j: usize) -> Option<(f64, f64)> {
+        self.errors.get(j).and_then(EstimateError::value)
+    }
+
+    /// Joint `j`'s step metrics (of the simulated truth's torque where there is one, else
+    /// of the controller's estimate), once [`DriveStats::finish`] ran; `None` if it has no
+    /// step target or no period came.
+    pub fn step_metrics(&self, j: usize) -> Option<StepMetrics> {
+        self.step_metrics
+            .get(j)
+            .copied()
+            .flatten()
+            .filter(|_| self.t0_s.is_some())
+    }
+
+    /// Whether joint `j`'s first sample had simulated truth.
+    pub fn measured_by_truth(&self, j: usize) -> bool {
+        self.first_has_truth.get(j).copied().unwrap_or(false)
+    }
+}
+
+impl PeriodSink for DriveStats {
+    fn period(
+        &mut self,
+        t_s: f64,
+        _fresh: bool,
+        samples: &[DriveSample],
+    ) -> Result<(), crate::sim::runner::SinkError> {
+        let t0 = *self.t0_s.get_or_insert(t_s);
+        if self.first_has_truth.is_empty() {
+            self.first_has_truth = samples.iter().map(|s| s.truth.is_some()).collect();
+        }
+        for (j, s) in samples.iter().enumerate() {
+            if let Some(e) = self.errors.get_mut(j) {
+                e.push(t_s, s);
+            }
+            if let Some(Some(acc)) = self.steps.get_mut(j) {
+                acc.push(t_s - t0, s.truth.map_or(s.control.tau_nm, |t| t.tau_nm))?;
+            }
+        }
+        Ok(())
+    }
 }

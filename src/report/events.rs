@@ -61,7 +61,7 @@ pub fn verdict_events(outcome: &RunOutcome, prefix: &str) -> Vec<crate::format::
 
 /// The faults fired and the protective stop's trip of a run as recording events under
 /// `<prefix>/events/faults` and `<prefix>/events/safety_layer` (what the run's own recording gets from
-/// the event stream; a comparison's variants are run in memory and logged with these).
+/// the event stream; a comparison's variants are logged with these).
 pub fn protection_events(
     scn: &crate::scenario::Scenario,
     outcome: &RunOutcome,

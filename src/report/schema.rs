@@ -16,7 +16,7 @@ use crate::analysis::summary::{rel_error, Steady, SteadyComparison};
 use crate::analysis::sweep::{SweepPoint, SweepResult};
 use crate::control::ControllerSpec;
 use crate::hw::report::{DriverReport, HardwareReport};
-use crate::hw::session::{estimate_error, step_metrics, DriveLog, DriveOptions, StepMetrics};
+use crate::hw::session::{DriveLog, DriveOptions, DriveStats, StepTarget};
 use crate::hw::SafetyEvent;
 use crate::scenario::patient::PatientSetup;
 use crate::scenario::Scenario;
@@ -1219,7 +1219,7 @@ pub struct DriveSummary {
     pub dt_s: f64,
     /// Periods run.
     pub periods: usize,
-    /// Whether Ctrl-C ended it early.
+    /// Whether SIGINT (Ctrl-C) or SIGTERM ended it early.
     pub interrupted: bool,
     /// Wall time, s.
     pub wall_time_s: f64,
@@ -1234,8 +1234,15 @@ pub struct DriveSummary {
 }
 
 impl DriveSummary {
-    /// The summary of a session `log` of `scn` run with `opts` in `wall_s`.
-    pub fn new(scn: &Scenario, opts: &DriveOptions, log: &DriveLog, wall_s: f64) -> Self {
+    /// The summary of a session `log` of `scn` run with `opts` in `wall_s`, from the
+    /// statistics gathered over its periods (see [`DriveSummary::keeps_step`]).
+    pub fn new(
+        scn: &Scenario,
+        opts: &DriveOptions,
+        log: &DriveLog,
+        stats: &DriveStats,
+        wall_s: f64,
+    ) -> Self {
         let joints = scn
             .joints
             .iter()
@@ -1243,8 +1250,9 @@ impl DriveSummary {
             .map(|(j, js)| {
                 let entry = DriveJointJson {
                     controller: js.controller.kind_name().into(),
-                    torque_step: torque_step(js, j, log),
-                    estimate_error_nm: estimate_error(log, j, 0.0)
+                    torque_step: torque_step(j, stats),
+                    estimate_error_nm: stats
+                        .estimate_error(j)
                         .map(|(max, rms)| EstimateErrorJson { max, rms }),
                 };
                 (js.name.clone(), entry)
@@ -1353,40 +1361,39 @@ impl DriveSummary {
     }
 }
 
-/// The torque step response of joint `j`, when its controller tracks a step target.
-fn torque_step(
-    js: &crate::scenario::JointSetup,
-    j: usize,
-    log: &DriveLog,
-) -> Option<TorqueStepJson> {
+/// The step target (at_s, before, after) of joint `js`'s controller, when it tracks a torque
+/// step.
+fn step_target(js: &crate::scenario::JointSetup) -> Option<StepTarget> {
     let ControllerSpec::Torque { target_nm, .. } = &js.controller else {
         return None;
     };
-    let crate::signal::profile::ProfileFile::Step {
-        before: before_v,
-        after: after_v,
-        at_s,
-    } = target_nm.file()
-    else {
-        return None;
-    };
-    let tau: Vec<f64> = log
-        .samples
-        .iter()
-        .map(|s| s[j].truth.map_or(s[j].control.tau_nm, |t| t.tau_nm))
-        .collect();
-    let t0 = log.times_s.first().copied().unwrap_or(0.0);
-    let t: Vec<f64> = log.times_s.iter().map(|t| t - t0).collect();
-    if t.is_empty() {
-        return None;
+    match target_nm.file() {
+        crate::signal::profile::ProfileFile::Step {
+            before,
+            after,
+            at_s,
+        } => Some((*at_s, *before, *after)),
+        _ => None,
     }
-    let m: StepMetrics = step_metrics(&t, &tau, *at_s, *before_v, *after_v);
+}
+
+impl DriveSummary {
+    /// Per joint of `scn`, its torque step target when the summary measures its step
+    /// response (and so the statistics must gather it).
+    pub fn step_targets(scn: &Scenario) -> Vec<Option<StepTarget>> {
+        scn.joints.iter().map(step_target).collect()
+    }
+}
+
+/// The torque step response of joint `j`, when its controller tracks a step target.
+fn torque_step(j: usize, stats: &DriveStats) -> Option<TorqueStepJson> {
+    let m = stats.step_metrics(j)?;
     Some(TorqueStepJson {
         step: m.step,
         rise_time_s: m.rise_time_s,
         overshoot_percent: m.overshoot_percent,
         steady_error: m.steady_error,
-        measured_by: if log.samples[0][j].truth.is_some() {
+        measured_by: if stats.measured_by_truth(j) {
             "simulated truth"
         } else {
             "the controller's estimate"

@@ -11,31 +11,127 @@ use super::integration::{Method, Stepping, MIN_TOLERANCE_RAD};
 use super::validate::err;
 use super::{JointSetup, ScenarioError};
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Most steps of `dt_s` in a run (`duration_s / dt_s`): 27.8 hours of simulated time at
-/// 1 kHz. A `run` logging every step of that writes about 100 GB; one of `compare`,
-/// `drive` or `workprec`, which keep their runs in memory, is refused long before (see
-/// [`check_in_memory`]).
+/// 1 kHz. A `run` logging every step of that writes about 100 GB. `--force` lifts it to
+/// [`FORCED_MAX_STEPS`].
 pub const MAX_STEPS: u64 = 100_000_000;
 
-/// Most substeps per step (`integration.substeps`).
+/// Most substeps per step (`integration.substeps`). Not lifted by `--force`: more than
+/// this per step is a step that should be shorter.
 pub const MAX_SUBSTEPS: u32 = 10_000;
 
 /// Most substeps in a whole run (steps × substeps): about 20 minutes to hours of wall time
-/// for the 4-joint arm.
+/// for the 4-joint arm. `--force` lifts it to [`FORCED_MAX_TOTAL_SUBSTEPS`].
 pub const MAX_TOTAL_SUBSTEPS: u64 = 1_000_000_000;
 
 /// Most points of a `[sweep]` grid (the product of the axes' lengths). Each point is a
-/// whole run, and each is resolved, checked and held before the first one runs.
+/// whole run, and each is resolved, checked and held before the first one runs. `--force`
+/// lifts it to [`FORCED_MAX_GRID_POINTS`].
 pub const MAX_GRID_POINTS: u64 = 10_000;
+
+/// [`MAX_STEPS`] under `--force`: a thousand times more; still a count that the step
+/// arithmetic (times from `k · dt_s`, counts in `usize`) handles exactly.
+pub const FORCED_MAX_STEPS: u64 = 100_000_000_000;
+
+/// [`MAX_TOTAL_SUBSTEPS`] under `--force`.
+pub const FORCED_MAX_TOTAL_SUBSTEPS: u64 = 1_000_000_000_000;
+
+/// [`MAX_GRID_POINTS`] under `--force`: each point's resolved scenario is held until the
+/// sweep ends, so memory grows with it.
+pub const FORCED_MAX_GRID_POINTS: u64 = 1_000_000;
+
+/// What a step costs, for the message that states what `--force` would cost: the 4-joint
+/// exoskeleton with its patient (`exo4_hold`) on a 2-core machine, order-5 stepping, with
+/// nothing logged (docs/performance.md). Other arms cost more or less in proportion.
+const SECONDS_PER_STEP_ESTIMATE: f64 = 50e-6;
+
+static FORCED: AtomicBool = AtomicBool::new(false);
+
+/// Lifts the bounds on steps, substeps in a run and sweep points to their `FORCED_` values
+/// for the rest of the process (`--force` on the command line). Name, file-size and
+/// per-step substep bounds stay.
+pub fn force(on: bool) {
+    FORCED.store(on, Ordering::Relaxed);
+}
+
+/// Whether `--force` lifted the size bounds.
+pub fn forced() -> bool {
+    FORCED.load(Ordering::Relaxed)
+}
+
+/// The bound on steps in force.
+pub fn max_steps() -> u64 {
+    if forced() {
+        FORCED_MAX_STEPS
+    } else {
+        MAX_STEPS
+    }
+}
+
+fn max_total_substeps() -> u64 {
+    if forced() {
+        FORCED_MAX_TOTAL_SUBSTEPS
+    } else {
+        MAX_TOTAL_SUBSTEPS
+    }
+}
+
+fn max_grid_points() -> u64 {
+    if forced() {
+        FORCED_MAX_GRID_POINTS
+    } else {
+        MAX_GRID_POINTS
+    }
+}
+
+/// What going past a default bound would cost, for its message: nothing when `--force` is
+/// already in force (its bound is the last), else how far `--force` goes and the wall time
+/// of `substeps` substeps at [`SECONDS_PER_STEP_ESTIMATE`] each.
+fn force_hint(substeps: f64, forced_bound: u64) -> String {
+    if forced() {
+        return String::new();
+    }
+    format!(
+        "; `--force` allows up to {forced_bound:e}, at a cost of about {} of wall time for this run on the 4-joint arm, and 1 GB of CSV per million steps logged",
+        wall_time_text(substeps * SECONDS_PER_STEP_ESTIMATE)
+    )
+}
+
+fn wall_time_text(s: f64) -> String {
+    if s < 3600.0 {
+        format!("{:.0} min", s / 60.0)
+    } else if s < 86_400.0 * 3.0 {
+        format!("{:.1} h", s / 3600.0)
+    } else {
+        format!("{:.0} days", s / 86_400.0)
+    }
+}
+
+/// The default bounds that a resolved run exceeds (possible only under `--force`), as
+/// warnings that state the cost: empty for a run within them.
+pub fn over_default(duration_s: f64, dt_s: f64, substeps: u32, grid_points: u64) -> Vec<String> {
+    let mut w = Vec::new();
+    let steps = (duration_s / dt_s).round();
+    let total = steps * f64::from(substeps);
+    if steps > MAX_STEPS as f64 || total > MAX_TOTAL_SUBSTEPS as f64 {
+        w.push(format!(
+            "duration_s: {steps:e} steps of {substeps} substeps, over the default bounds ({MAX_STEPS:e} steps, {MAX_TOTAL_SUBSTEPS:e} substeps), allowed by --force: about {} of wall time on the 4-joint arm, and 1 GB of CSV per million steps logged",
+            wall_time_text(total * SECONDS_PER_STEP_ESTIMATE)
+        ));
+    }
+    if grid_points > MAX_GRID_POINTS {
+        w.push(format!(
+            "sweep.axis: {grid_points} grid points, over the default bound of {MAX_GRID_POINTS}, allowed by --force: every point is a whole run, and each resolved scenario is held in memory until the sweep ends"
+        ));
+    }
+    w
+}
 
 /// Most bytes of a name that ends up in file names, tables and messages: the run's name,
 /// a sweep key (URDF names have the same bound, in [`crate::model`]).
 pub const MAX_NAME_BYTES: usize = crate::model::MAX_NAME_BYTES;
-
-/// Most bytes of memory that a command which keeps its whole run in memory (`compare`,
-/// `drive`, `workprec`) may plan for before it starts.
-pub const MAX_IN_MEMORY_BYTES: u64 = 4 << 30;
 
 /// Most `[[environment]]` objects: the contact pairs grow with the objects times the
 /// other shapes, and every pair is culled once per substep.
@@ -69,22 +165,35 @@ pub fn check_run_size(
     }
     // In floating point first: the ratio of a hostile file may not fit any integer.
     let steps = (duration_s / dt_s).round();
-    if steps.is_nan() || steps > MAX_STEPS as f64 {
+    let max_steps = max_steps();
+    if steps.is_nan() || steps > max_steps as f64 {
+        let hint = if steps <= FORCED_MAX_STEPS as f64 {
+            force_hint(steps * f64::from(substeps), FORCED_MAX_STEPS)
+        } else {
+            String::new()
+        };
         return Err(err(
             path,
             "duration_s",
             format!(
-                "{duration_s} s at integration.dt_s = {dt_s} s is {steps:e} steps, over the bound of {MAX_STEPS:e} steps (shorten duration_s or lengthen dt_s)"
+                "{duration_s} s at integration.dt_s = {dt_s} s is {steps:e} steps, over the bound of {max_steps:e} steps (shorten duration_s or lengthen dt_s{hint})"
             ),
         ));
     }
     let total = (steps as u64).checked_mul(u64::from(substeps));
-    if total.is_none_or(|t| t > MAX_TOTAL_SUBSTEPS) {
+    let max_total = max_total_substeps();
+    if total.is_none_or(|t| t > max_total) {
+        let hint = match total {
+            Some(t) if t <= FORCED_MAX_TOTAL_SUBSTEPS => {
+                force_hint(t as f64, FORCED_MAX_TOTAL_SUBSTEPS)
+            }
+            _ => String::new(),
+        };
         return Err(err(
             path,
             "integration.substeps",
             format!(
-                "{substeps} substeps on each of {steps} steps is over the bound of {MAX_TOTAL_SUBSTEPS:e} substeps in a run"
+                "{substeps} substeps on each of {steps} steps is over the bound of {max_total:e} substeps in a run{hint}"
             ),
         ));
     }
@@ -126,15 +235,21 @@ pub fn check_sweep(path: &Path, sweep: Option<&SweepFile>) -> Result<u64, Scenar
                 ),
             ));
         }
+        let max = max_grid_points();
         points = points
             .checked_mul(axis.values.len() as u64)
-            .filter(|&p| p <= MAX_GRID_POINTS)
+            .filter(|&p| p <= max)
             .ok_or_else(|| {
+                let hint = if forced() {
+                    ""
+                } else {
+                    " or pass --force (up to 1e6 points; every point is a whole run, and each resolved scenario is held in memory until the sweep ends)"
+                };
                 err(
                     path,
                     "sweep.axis",
                     format!(
-                        "the grid has more than {MAX_GRID_POINTS} points (the bound) by axis {i} already; split the sweep into several files"
+                        "the grid has more than {max} points (the bound) by axis {i} already; split the sweep into several files{hint}"
                     ),
                 )
             })?;
@@ -180,29 +295,6 @@ pub fn check_tolerance(
     Ok(())
 }
 
-/// Refuses a run that a command would keep in memory whole when it would need more than
-/// [`MAX_IN_MEMORY_BYTES`]: `rows` rows of `bytes_per_row`, multiplied without wrapping.
-/// `command` names the command in the message.
-pub fn check_in_memory(
-    path: &Path,
-    command: &str,
-    rows: u64,
-    bytes_per_row: u64,
-) -> Result<(), ScenarioError> {
-    let need = rows.checked_mul(bytes_per_row);
-    if need.is_none_or(|n| n > MAX_IN_MEMORY_BYTES) {
-        return Err(err(
-            path,
-            "duration_s",
-            format!(
-                "`svasim {command}` keeps the run in memory: {rows} rows of {bytes_per_row} bytes is over its bound of {} GiB (shorten duration_s, lengthen integration.dt_s, or use `svasim run`, which streams)",
-                MAX_IN_MEMORY_BYTES >> 30
-            ),
-        ));
-    }
-    Ok(())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -231,13 +323,5 @@ mod tests {
         // 1e8 steps of 20 substeps: each count within its bound, the product not.
         let e = check_run_size(p, 1e5, 1e-3, 20).unwrap_err();
         assert!(e.reason.contains("substeps in a run"), "{e}");
-    }
-
-    #[test]
-    fn memory_plans_multiply_without_wrapping() {
-        let p = Path::new("s.toml");
-        assert!(check_in_memory(p, "compare", 1000, 1000).is_ok());
-        assert!(check_in_memory(p, "compare", u64::MAX, 2).is_err());
-        assert!(check_in_memory(p, "compare", 1 << 30, 8).is_err());
     }
 }

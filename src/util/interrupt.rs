@@ -9,12 +9,15 @@
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 /// The exit status after an interruption: 128 + SIGINT, as shells report it.
 pub const EXIT_INTERRUPTED: u8 = 130;
 
 static REQUESTED: AtomicBool = AtomicBool::new(false);
+
+/// Flags of other layers set with [`REQUESTED`] (the drivers' safety layer).
+static ALSO: Mutex<Vec<Arc<AtomicBool>>> = Mutex::new(Vec::new());
 
 /// Temporary files being written, removed by a second signal before it exits.
 static TEMPORARIES: Mutex<BTreeSet<PathBuf>> = Mutex::new(BTreeSet::new());
@@ -28,6 +31,22 @@ pub fn requested() -> bool {
 /// Asks every loop to stop, as a first signal does.
 pub fn request() {
     REQUESTED.store(true, Ordering::SeqCst);
+    if let Ok(also) = ALSO.lock() {
+        for f in also.iter() {
+            f.store(true, Ordering::SeqCst);
+        }
+    }
+}
+
+/// Has `flag` set too when a stop is requested (at once if one already was): for a layer
+/// that keeps its own flag, such as the drivers' safety layer.
+pub fn also_set(flag: Arc<AtomicBool>) {
+    if requested() {
+        flag.store(true, Ordering::SeqCst);
+    }
+    if let Ok(mut also) = ALSO.lock() {
+        also.push(flag);
+    }
 }
 
 /// `Err(Interrupted)` once a stop was requested.
@@ -71,18 +90,39 @@ pub fn install() -> std::io::Result<()> {
         .name("svasim_signals".into())
         .spawn(move || {
             for _ in signals.forever() {
-                if REQUESTED.swap(true, Ordering::SeqCst) {
+                if REQUESTED.load(Ordering::SeqCst) {
                     // The second signal: the user does not want to wait for the unwinding.
-                    // A poisoned or held lock must not keep the process alive.
-                    if let Ok(t) = TEMPORARIES.try_lock() {
-                        for p in t.iter() {
-                            let _ = std::fs::remove_file(p);
-                        }
-                    }
+                    remove_temporaries();
                     std::process::exit(i32::from(EXIT_INTERRUPTED));
                 }
+                request();
                 eprintln!("svasim: stopping at the next step (press Ctrl-C again to exit at once)");
             }
         })?;
     Ok(())
+}
+
+/// Removes every registered temporary. The lock is held for microseconds at a time by a
+/// writer that registers or forgets a file, so it is waited for, but only briefly: a
+/// poisoned lock, or one held by a thread that stopped, must not keep the process alive.
+fn remove_temporaries() {
+    for _ in 0..100 {
+        match TEMPORARIES.try_lock() {
+            Ok(t) => {
+                for p in t.iter() {
+                    let _ = std::fs::remove_file(p);
+                }
+                return;
+            }
+            Err(std::sync::TryLockError::Poisoned(e)) => {
+                for p in e.into_inner().iter() {
+                    let _ = std::fs::remove_file(p);
+                }
+                return;
+            }
+            Err(std::sync::TryLockError::WouldBlock) => {
+                std::thread::sleep(std::time::Duration::from_millis(2));
+            }
+        }
+    }
 }

@@ -306,6 +306,12 @@ fn compare_shows_the_sva_bounded_by_its_damper_and_below_the_stiff_actuator() {
             Some(rows.len()),
             "{key}"
         );
+        // Written from spooled rows after the variants ran: the same numbers as each CSV.
+        crate::common::assert_recording_holds_csv(
+            &out.join("thesis_compare_backdrive.rrd"),
+            &out.join(format!("thesis_compare_backdrive.{kind}.csv")),
+            &format!("{kind}/"),
+        );
     }
 }
 

@@ -174,3 +174,51 @@ pub const ENGINES: [svasim::physics::EngineKind; 2] = [
     svasim::physics::EngineKind::Articulated,
     svasim::physics::EngineKind::Rapier,
 ];
+
+/// Checks that the recording at `rrd` holds the CSV table at `csv` under `prefix` (`""`, or
+/// a comparison variant's `"sva/"`): every joint column `J.ch` as the series
+/// `/<prefix>joints/J/ch`, with the CSV's times and values bit for bit (NaN as NaN), and as
+/// many series under the prefix as the table has value columns. Returns the rows checked.
+pub fn assert_recording_holds_csv(rrd: &Path, csv: &Path, prefix: &str) -> usize {
+    let scalars = svasim::format::record::read_rrd_scalars(rrd).unwrap();
+    let rows = svasim::format::record::read_csv(csv).unwrap();
+    let header: Vec<String> = rows[0].iter().map(str::to_string).collect();
+    assert_eq!(header[0], "t_s");
+    let under: Vec<&String> = scalars
+        .keys()
+        .filter(|k| k.starts_with(&format!("/{prefix}")) && !k.starts_with("/events"))
+        .collect();
+    let values = header.len() - 1;
+    if prefix.is_empty() {
+        assert!(under.len() >= values, "{}: {under:?}", rrd.display());
+    } else {
+        assert_eq!(under.len(), values, "{}: {under:?}", rrd.display());
+    }
+    let num = |s: &str| s.parse::<f64>().unwrap();
+    let mut joint_columns = 0;
+    for (c, name) in header.iter().enumerate().skip(1) {
+        let Some((joint, ch)) = name.split_once('.') else {
+            continue;
+        };
+        let key = format!("/{prefix}joints/{joint}/{ch}");
+        let Some(series) = scalars.get(&key) else {
+            continue;
+        };
+        joint_columns += 1;
+        assert_eq!(series.len(), rows.len() - 1, "{key}");
+        for (r, &(t, v)) in rows[1..].iter().zip(series) {
+            let (t_csv, v_csv) = (num(r.get(0).unwrap()), num(r.get(c).unwrap()));
+            assert!((t - t_csv).abs() <= 1e-9, "{key}: t {t} vs {t_csv}");
+            assert!(
+                v.to_bits() == v_csv.to_bits() || (v.is_nan() && v_csv.is_nan()),
+                "{key} at {t}: {v} vs {v_csv}"
+            );
+        }
+    }
+    assert!(
+        joint_columns > 0,
+        "{}: no joint column recorded",
+        rrd.display()
+    );
+    rows.len() - 1
+}

@@ -442,15 +442,14 @@ fn drive_cli_writes_the_recording_and_refuses_bad_drivers_in_one_line() {
             .unwrap()
             > 0.0
     );
-    let recorded =
-        svasim::format::record::read_rrd_scalars(&out.join("bench_torque_step.drive-sim.rrd"))
-            .unwrap();
-    assert!(
-        recorded
-            .keys()
-            .any(|k| k.contains("output_shaft") && k.ends_with("tau_ref_nm")),
-        "{:?}",
-        recorded.keys()
+    // Streamed as the session runs, the recording holds what the CSV holds.
+    assert_eq!(
+        crate::common::assert_recording_holds_csv(
+            &out.join("bench_torque_step.drive-sim.rrd"),
+            &out.join("bench_torque_step.drive-sim.csv"),
+            ""
+        ),
+        1000
     );
 
     for (driver, needle) in [

@@ -124,8 +124,42 @@ fn step_substep_and_grid_bounds_are_checked_at_validation() {
     assert!(!ok);
     assert_one_line(
         &stderr,
-        &["over.toml", "duration_s:", "over the bound of 1e8 steps"],
+        &[
+            "over.toml",
+            "duration_s:",
+            "over the bound of 1e8 steps",
+            // What forcing would cost: 1e8 steps at 50 µs each is 1.4 h.
+            "`--force` allows up to 1e11, at a cost of about 1.4 h of wall time",
+        ],
     );
+    // Forced, the same file passes, with a warning restating the cost.
+    let (ok, stdout, stderr) = svasim(&["check", "--force", &over]);
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("scenario 'over'"), "{stdout}");
+    assert!(
+        stderr.starts_with("warning: ")
+            && stderr.contains("over.toml: duration_s: 1.00000001e8 steps")
+            && stderr.contains("allowed by --force: about 1.4 h of wall time"),
+        "{stderr}"
+    );
+    // The forced bound is the last: past it, no hint, whatever the flag.
+    let far = thesis_step(
+        &dir,
+        "far",
+        &[("duration_s = 1.0", "duration_s = 1.1e8")],
+        "",
+    );
+    for force in [false, true] {
+        let args: &[&str] = if force {
+            &["check", "--force", &far]
+        } else {
+            &["check", &far]
+        };
+        let (ok, _, stderr) = svasim(args);
+        assert!(!ok);
+        assert_one_line(&stderr, &["far.toml", "duration_s:", "1.1e11 steps"]);
+        assert!(!stderr.contains("--force"), "{stderr}");
+    }
     // Steps × substeps wraps nothing: 1e8 steps of 10 000 substeps.
     let product = thesis_step(
         &dir,
@@ -171,7 +205,27 @@ fn step_substep_and_grid_bounds_are_checked_at_validation() {
     );
     let (ok, _, stderr) = svasim(&["check", &grid3]);
     assert!(!ok);
-    assert_one_line(&stderr, &["grid3.toml", "more than 10000 points", "axis 2"]);
+    assert_one_line(
+        &stderr,
+        &["grid3.toml", "more than 10000 points", "axis 2", "--force"],
+    );
+    // Forced, a grid over a million points is still refused, before any point resolves.
+    let grid_far = thesis_step(
+        &dir,
+        "grid_far",
+        &[],
+        &(axis("duration_s")
+            + &axis("joints.output_shaft.actuator.drive.resistance_ohm")
+            + &axis("joints.output_shaft.actuator.drive.gear_ratio")
+            + "\n[[sweep.axis]]\nkey = \"gravity_m_s2\"\nvalues = [[0.0, 0.0, 0.0], [0.0, 0.0, -9.81]]\n"),
+    );
+    let (ok, _, stderr) = svasim(&["check", "--force", &grid_far]);
+    assert!(!ok);
+    assert_one_line(
+        &stderr,
+        &["grid_far.toml", "more than 1000000 points", "axis 3"],
+    );
+    assert!(!stderr.contains("pass --force"), "{stderr}");
 }
 
 #[test]
@@ -362,7 +416,8 @@ fn interrupt(
 
 fn assert_nothing_claims_completeness(out: &Path, what: &str) {
     for e in entries(out) {
-        assert!(!e.contains(".tmp-"), "{what}: a temporary is left: {e}");
+        // Temporaries (`.NAME.tmp-…`) and spools (`.NAME.spool-…`) are all hidden files.
+        assert!(!e.starts_with('.'), "{what}: a temporary is left: {e}");
         let text = std::fs::read_to_string(out.join(&e)).unwrap_or_default();
         assert!(
             !(e.ends_with(".json") && text.contains("\"complete\": true")),
@@ -372,7 +427,7 @@ fn assert_nothing_claims_completeness(out: &Path, what: &str) {
 }
 
 #[test]
-fn sigint_and_sigterm_stop_run_compare_and_sweep_leaving_nothing_that_claims_completion() {
+fn sigint_and_sigterm_stop_every_long_command_leaving_nothing_that_claims_completion() {
     let dir = scratch("sigint");
     // Long enough never to finish before the signal (1e6 steps, each logged).
     let long = thesis_step(
@@ -415,6 +470,35 @@ fn sigint_and_sigterm_stop_run_compare_and_sweep_leaving_nothing_that_claims_com
             libc::SIGINT,
             false,
             "long.compare.json",
+        ),
+        (
+            "compare SIGINT twice",
+            vec!["compare", long.as_str(), "--actuators", "sva,stiff"],
+            libc::SIGINT,
+            true,
+            "long.compare.json",
+        ),
+        (
+            "drive SIGINT",
+            vec!["drive", long.as_str(), "--driver", "sim"],
+            libc::SIGINT,
+            false,
+            "long.drive-sim.summary.json",
+        ),
+        // Interrupted in its reference integration (1e8 RK4 steps of 1e-5 s).
+        (
+            "workprec SIGTERM",
+            vec![
+                "workprec",
+                long.as_str(),
+                "--methods",
+                "euler",
+                "--dts",
+                "0.001",
+            ],
+            libc::SIGTERM,
+            false,
+            "long.workprec.json",
         ),
         (
             "sweep SIGINT",
