@@ -5,6 +5,7 @@ use std::process::ExitCode;
 
 fn main() -> ExitCode {
     keep_freed_memory();
+    end_quietly_on_a_closed_pipe();
     let cli = match svasim::cmd::Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => return usage_error(e),
@@ -66,5 +67,19 @@ fn keep_freed_memory() {
     unsafe {
         libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
         libc::mallopt(libc::M_TRIM_THRESHOLD, 128 << 20);
+    }
+}
+
+/// A reader that closes standard output early (`svasim check … | head -1`) ends the process
+/// as it ends `cat`: by SIGPIPE, exit status 141, silently. Rust ignores SIGPIPE, which
+/// makes every later `println!` panic ("failed printing to stdout"). Every command prints
+/// its results after its files are complete (renamed into place), so nothing half-written
+/// is left when the pipe closes.
+fn end_quietly_on_a_closed_pipe() {
+    #[cfg(unix)]
+    // SAFETY: restores the default disposition of one signal, first thing in `main`,
+    // before any other thread exists.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }

@@ -62,13 +62,20 @@ pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
         events.extend(report::verdict_events(&v.outcome, v.kind.name()));
         events.extend(report::protection_events(&scn, &v.outcome, v.kind.name()));
     }
-    write_combined_rrd(&rrd, &mut variants, events)?;
+    if scn.output.rrd {
+        write_combined_rrd(&rrd, &mut variants, events)?;
+    }
     record::write_json(&json_path, &CompareReport::new(&scn, &variants))?;
     print!("{}", compare::table(&scn, &variants));
-    for v in &variants {
-        println!("wrote {}", csv_path(v.kind).display());
+    if scn.output.csv {
+        for v in &variants {
+            println!("wrote {}", csv_path(v.kind).display());
+        }
     }
-    println!("wrote {}\nwrote {}", rrd.display(), json_path.display());
+    if scn.output.rrd {
+        println!("wrote {}", rrd.display());
+    }
+    println!("wrote {}", json_path.display());
     let outcomes: Vec<_> = variants.iter().map(|v| v.outcome.clone()).collect();
     Ok(common::exit_for(&scn, &outcomes))
 }
@@ -86,9 +93,12 @@ struct VariantFiles {
     spool_name: String,
     prefix: &'static str,
     chunk: RunLog,
+    /// Whether the scenario's `[output]` asks for the CSV, and for the recording (so the
+    /// spool).
+    want: (bool, bool),
     /// Opened at the first flush, when the columns are known (the patient's appear with
-    /// its first sample).
-    files: Option<(CsvStream, Spool)>,
+    /// its first sample); each `None` where `[output]` turns it off.
+    files: Option<(Option<CsvStream>, Option<Spool>)>,
     /// The recording's series of this variant (entity paths under its prefix).
     specs: Vec<record::SeriesSpec>,
     /// The rows to record, once the variant is done.
@@ -109,6 +119,7 @@ impl VariantFiles {
             spool_name: format!("{name}.{}", kind.name()),
             prefix: kind.name(),
             chunk: RunLog::for_scenario(scn),
+            want: (scn.output.csv, scn.output.rrd),
             files: None,
             specs: Vec::new(),
             spool: None,
@@ -129,8 +140,20 @@ impl VariantFiles {
             ),
             files @ None => {
                 let names: Vec<&str> = cols.series.iter().map(|s| s.csv_column.as_str()).collect();
-                let csv = CsvStream::create(&self.csv_path, &names)?;
-                let spool = Spool::create(&self.spool_dir, &self.spool_name, names.len())?;
+                let csv = if self.want.0 {
+                    Some(CsvStream::create(&self.csv_path, &names)?)
+                } else {
+                    None
+                };
+                let spool = if self.want.1 {
+                    Some(Spool::create(
+                        &self.spool_dir,
+                        &self.spool_name,
+                        names.len(),
+                    )?)
+                } else {
+                    None
+                };
                 self.specs = report::series_log_prefixed(&self.chunk, self.prefix)
                     .series
                     .into_iter()
@@ -147,8 +170,12 @@ impl VariantFiles {
             for (v, s) in row.iter_mut().zip(&cols.series) {
                 *v = s.values[k];
             }
-            csv.row(t, &row)?;
-            spool.row(t, &row)?;
+            if let Some(csv) = csv {
+                csv.row(t, &row)?;
+            }
+            if let Some(spool) = spool {
+                spool.row(t, &row)?;
+            }
         }
         self.chunk.times_s.clear();
         self.chunk.samples.clear();
@@ -161,21 +188,25 @@ impl VariantFiles {
     /// Writes what is left, renames the CSV over its target and makes the spool readable.
     fn finish(&mut self) -> Result<()> {
         self.flush()?;
-        let (csv, mut spool) = self
+        let (csv, spool) = self
             .files
             .take()
             .ok_or_else(|| anyhow!("{}: the variant logged nothing", self.csv_path.display()))?;
-        if spool.width() != self.specs.len() {
-            bail!(
-                "{}: {} recording series for {} columns",
-                self.csv_path.display(),
-                self.specs.len(),
-                spool.width()
-            );
+        if let Some(csv) = csv {
+            csv.finish()?;
         }
-        csv.finish()?;
-        spool.rewind()?;
-        self.spool = Some(spool);
+        if let Some(mut spool) = spool {
+            if spool.width() != self.specs.len() {
+                bail!(
+                    "{}: {} recording series for {} columns",
+                    self.csv_path.display(),
+                    self.specs.len(),
+                    spool.width()
+                );
+            }
+            spool.rewind()?;
+            self.spool = Some(spool);
+        }
         Ok(())
     }
 }
@@ -247,7 +278,7 @@ fn write_combined_rrd(
             stream.event(&e.entity_path, k as i64, e.t_s, e.level, &e.text)?;
         }
         stream.push(k as i64, t_s, &row, &[], &[])?;
-        if (k + 1) % ROWS_PER_FLUSH == 0 {
+        if (k + 1).is_multiple_of(ROWS_PER_FLUSH) {
             stream.flush()?;
         }
     }

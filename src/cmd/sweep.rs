@@ -34,12 +34,14 @@ pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
     let bar = progress.items("sweep", points.len(), "points");
     let result = sweep::run_with_progress(path, &|d, n| bar.done(d, n))?;
     drop(bar);
-    print!("{}", result.table());
     record::write_table(&csv, &result.csv())?;
     // The report last: on its failure the table of this sweep goes too.
     record::write_json(&json, &SweepReport::new(&result)).inspect_err(|_| {
         let _ = std::fs::remove_file(&csv);
     })?;
+    // Printed once the files are complete: a reader that closes the pipe early ends the
+    // process (SIGPIPE) without leaving a half-written output.
+    print!("{}", result.table());
     println!("wrote {}\nwrote {}", csv.display(), json.display());
     let outcomes: Vec<_> = result.points.iter().map(|p| p.outcome.clone()).collect();
     Ok(common::exit_for(&base, &outcomes))

@@ -124,13 +124,15 @@ pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
     }
     drop(bar);
     let report = report.expect("at least one engine");
-    print!("{}", report.table());
-    for p in report.write(out)? {
-        println!("wrote {}", p.display());
-    }
+    let mut written = report.write(out)?;
     if let Some(p) = &args.json {
         let text = serde_json::to_string_pretty(&report.json())?;
         record::write_text(p, &text)?;
+        written.push(p.clone());
+    }
+    // Printed once the files are complete (a closed pipe ends the process by SIGPIPE).
+    print!("{}", report.table());
+    for p in written {
         println!("wrote {}", p.display());
     }
     Ok(ExitCode::SUCCESS)

@@ -584,3 +584,42 @@ fn an_impedance_run_too_long_for_the_bounds_is_refused_before_any_point_runs() {
     );
     assert!(entries(&dir).is_empty());
 }
+
+#[test]
+fn a_closed_standard_output_ends_a_command_quietly_after_its_files_are_complete() {
+    use std::os::unix::process::ExitStatusExt;
+    let dir = scratch("closed_pipe");
+    let o = dir.to_str().unwrap();
+    for args in [
+        &["check", "scenarios/thesis_step.toml"][..],
+        &["run", "scenarios/thesis_step.toml", "--out", o],
+    ] {
+        // The reading end closed before the command starts: its first line hits a closed pipe.
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let done = Command::new(env!("CARGO_BIN_EXE_svasim"))
+            .args(args)
+            .current_dir(crate::common::root())
+            .stdout(writer)
+            .stderr(Stdio::piped())
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&done.stderr);
+        assert_eq!(
+            done.status.signal(),
+            Some(libc::SIGPIPE),
+            "{args:?}: {:?} {stderr}",
+            done.status
+        );
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+    }
+    // The run's files were complete before it printed anything.
+    let summary = std::fs::read_to_string(dir.join("thesis_step.summary.json")).unwrap();
+    assert!(summary.contains("\"complete\": true"), "{summary}");
+    assert!(dir.join("thesis_step.csv").exists());
+    assert!(
+        entries(&dir).iter().all(|e| !e.starts_with('.')),
+        "{:?}",
+        entries(&dir)
+    );
+}
