@@ -9,6 +9,7 @@ pub mod common;
 pub mod compare;
 pub mod drive;
 pub mod fake_drive;
+pub mod fit_friction;
 pub mod identify;
 pub mod impedance;
 pub mod progress;
@@ -62,6 +63,10 @@ pub enum Command {
     /// Identify a damper from a rig log (thesis section 3.2, Tables 2 and 3) with linear,
     /// Coulomb + viscous and power-law fits; writes DIR/<log>.identify.json and .png.
     Identify(identify::Args),
+    /// Fit drive and output-shaft friction and the damper law to measured steady states of
+    /// the bench (default: the thesis's Table 4) by simulating each one; prints measured vs
+    /// eq. 17 vs fitted, writes DIR/<data>.fit-friction.{json,png,svg}.
+    FitFriction(fit_friction::Args),
     /// Measure run time with recording off, at full rate, at 100 Hz, and with .rrd + .csv.
     Bench(bench::Args),
     /// Work–precision of the stepping methods on a free arm or one driven by open-loop SVAs
@@ -84,6 +89,7 @@ pub fn main(cli: Cli) -> Result<ExitCode> {
         Command::Drive(a) => drive::exec(a),
         Command::FakeDrive(a) => fake_drive::exec(a),
         Command::Identify(a) => identify::exec(a),
+        Command::FitFriction(a) => fit_friction::exec(a),
         Command::Bench(a) => bench::exec(a, progress),
         Command::Workprec(a) => workprec::exec(a, progress),
     };
@@ -109,6 +115,7 @@ impl Command {
             Command::Drive(a) => &a.scenario,
             Command::FakeDrive(a) => &a.scenario,
             Command::Identify(a) => &a.log,
+            Command::FitFriction(a) => fit_friction::input(a),
             Command::Bench(a) => a
                 .scenarios
                 .first()

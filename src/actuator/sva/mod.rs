@@ -26,6 +26,7 @@
 //! Sign convention: positive Vin drives ω1 positive; τ > 0 accelerates the joint positively.
 
 pub mod analytic;
+pub mod law;
 mod params;
 
 pub use params::{BenchLoad, DriveFriction, MotorGearbox, SvaParams};
