@@ -133,7 +133,11 @@ pub fn parse_cells(file: &str, text: &str) -> Result<Vec<SteadyCell>, DataError>
                 .parse()
                 .map_err(|_| bad(place.clone(), format!("'{}' is not a number", fields[i])))?;
             if !v.is_finite() || (positive && v <= 0.0) {
-                let want = if positive { "a positive number" } else { "finite" };
+                let want = if positive {
+                    "a positive number"
+                } else {
+                    "finite"
+                };
                 return Err(bad(place, format!("{v} must be {want}")));
             }
             Ok(v)
@@ -284,12 +288,15 @@ impl FrictionParams {
 
 /// The index of the parameter called `name`.
 pub fn param_index(name: &str) -> Result<usize, String> {
-    PARAM_NAMES.iter().position(|(n, _)| *n == name).ok_or_else(|| {
-        format!(
-            "unknown parameter '{name}' (known: {})",
-            PARAM_NAMES.map(|p| p.0).join(", ")
-        )
-    })
+    PARAM_NAMES
+        .iter()
+        .position(|(n, _)| *n == name)
+        .ok_or_else(|| {
+            format!(
+                "unknown parameter '{name}' (known: {})",
+                PARAM_NAMES.map(|p| p.0).join(", ")
+            )
+        })
 }
 
 /// The bench rig a fit simulates: the motor and gearbox, and the load inertia.
@@ -534,7 +541,10 @@ fn with(base: &FrictionParams, idx: &[usize], p: &[f64]) -> FrictionParams {
 
 fn residuals(setup: &FitSetup, cells: &[SteadyCell], params: &FrictionParams) -> DVector<f64> {
     let pred = predict(&setup.bench, params, cells);
-    DVector::from_iterator(cells.len(), pred.iter().zip(cells).map(|(p, c)| p - c.ratio))
+    DVector::from_iterator(
+        cells.len(),
+        pred.iter().zip(cells).map(|(p, c)| p - c.ratio),
+    )
 }
 
 /// Levenberg–Marquardt on the free parameters p; returns (params, iterations, converged).
@@ -923,13 +933,21 @@ impl FrictionFit {
                 },
                 Curve {
                     name: "linear, eq. 17".into(),
-                    points: self.cells.iter().map(|c| (c.cell.ratio, c.linear)).collect(),
+                    points: self
+                        .cells
+                        .iter()
+                        .map(|c| (c.cell.ratio, c.linear))
+                        .collect(),
                     style: Style::Markers,
                     color: 1,
                 },
                 Curve {
                     name: "fitted".into(),
-                    points: self.cells.iter().map(|c| (c.cell.ratio, c.fitted)).collect(),
+                    points: self
+                        .cells
+                        .iter()
+                        .map(|c| (c.cell.ratio, c.fitted))
+                        .collect(),
                     style: Style::Markers,
                     color: 2,
                 },

@@ -4,6 +4,7 @@
 //! [`crate::cmd`].
 
 pub mod compare;
+pub mod design;
 pub mod friction_fit;
 pub mod identify;
 pub mod impedance;

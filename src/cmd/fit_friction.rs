@@ -23,7 +23,11 @@ pub struct Args {
     /// The parameters to fit, comma-separated (load_coulomb_nm, load_static_excess_nm,
     /// drive_coulomb_nm, drive_static_excess_nm, drive_viscous_nms_per_rad,
     /// damper_exponent).
-    #[arg(long, value_delimiter = ',', default_value = "load_coulomb_nm,drive_coulomb_nm,damper_exponent")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "load_coulomb_nm,drive_coulomb_nm,damper_exponent"
+    )]
     pub fit: Vec<String>,
     /// NAME=VALUE: a held parameter's value, or a fitted one's start (repeatable).
     #[arg(long = "set", value_name = "NAME=VALUE")]
@@ -64,7 +68,10 @@ pub fn exec(args: &Args) -> Result<ExitCode> {
     let cells = friction_fit::parse_cells(&source, &text)?;
     let mut setup = FitSetup::default();
     if !(args.resistance_ohm.is_finite() && args.resistance_ohm > 0.0) {
-        bail!("--resistance-ohm: {} must be a positive number of Ω", args.resistance_ohm);
+        bail!(
+            "--resistance-ohm: {} must be a positive number of Ω",
+            args.resistance_ohm
+        );
     }
     setup.bench.drive.resistance_ohm = args.resistance_ohm;
     setup.fitted.clear();

@@ -7,6 +7,7 @@ pub mod bench;
 pub mod check;
 pub mod common;
 pub mod compare;
+pub mod design;
 pub mod drive;
 pub mod fake_drive;
 pub mod fit_friction;
@@ -63,6 +64,11 @@ pub enum Command {
     /// Identify a damper from a rig log (thesis section 3.2, Tables 2 and 3) with linear,
     /// Coulomb + viscous and power-law fits; writes DIR/<log>.identify.json and .png.
     Identify(identify::Args),
+    /// The thesis's section 5 design procedure: motor (from a catalogue), gear ratio and
+    /// damper B1 for torque, speed and backdrive-impedance targets; prints the Pareto front
+    /// and the best designs, each written as DIR/design_<rank>.toml and checked by running
+    /// it; writes DIR/design.{json,png,svg}.
+    Design(design::Args),
     /// Fit drive and output-shaft friction and the damper law to measured steady states of
     /// the bench (default: the thesis's Table 4) by simulating each one; prints measured vs
     /// eq. 17 vs fitted, writes DIR/<data>.fit-friction.{json,png,svg}.
@@ -90,6 +96,7 @@ pub fn main(cli: Cli) -> Result<ExitCode> {
         Command::FakeDrive(a) => fake_drive::exec(a),
         Command::Identify(a) => identify::exec(a),
         Command::FitFriction(a) => fit_friction::exec(a),
+        Command::Design(a) => design::exec(a),
         Command::Bench(a) => bench::exec(a, progress),
         Command::Workprec(a) => workprec::exec(a, progress),
     };
@@ -116,6 +123,7 @@ impl Command {
             Command::FakeDrive(a) => &a.scenario,
             Command::Identify(a) => &a.log,
             Command::FitFriction(a) => fit_friction::input(a),
+            Command::Design(a) => design::input(a),
             Command::Bench(a) => a
                 .scenarios
                 .first()

@@ -8,6 +8,7 @@ mod cli;
 mod common;
 mod contact;
 mod controllers;
+mod design;
 mod docs;
 mod drive;
 mod engines;
