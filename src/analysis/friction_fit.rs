@@ -43,6 +43,9 @@ pub const REFERENCE_SPEED_RAD_S: f64 = 2.0;
 /// Integration step of the bench stepper, s (backward Euler: its fixed point is the exact
 /// steady state whatever the step, and it is L-stable for the stiff coupling).
 const STEP_S: f64 = 2e-3;
+/// The change of the simulated residuals (ω2/ω1) below which a parameter is taken not to
+/// move them: the bench runs settle to 1e-12 relative, this leaves a margin.
+const RESIDUAL_RESOLUTION: f64 = 1e-10;
 /// The longest a bench run may take to settle, s.
 const MAX_TIME_S: f64 = 60.0;
 
@@ -555,7 +558,9 @@ fn levenberg_marquardt(
 ) -> (FrictionParams, usize, bool) {
     let idx = &setup.fitted;
     let sv = start.to_vec();
-    let mut p: Vec<f64> = idx.iter().map(|&i| to_free(i, sv[i])).collect();
+    // Off the bound p = 0: there the square's slope is zero and a parameter started at
+    // 0 (a static excess, the linear n = 1) could never move.
+    let mut p: Vec<f64> = idx.iter().map(|&i| to_free(i, sv[i]).max(0.01)).collect();
     let mut r = residuals(setup, cells, &with(start, idx, &p));
     let mut ssr = r.norm_squared();
     let mut lambda = 1e-2;
@@ -663,6 +668,19 @@ fn uncertainties(
                 / (2.0 * d)
         })
         .collect();
+    // A parameter whose step of 1e-4 of itself moves the residuals by less than the
+    // simulated ratios resolve ([`RESIDUAL_RESOLUTION`]) is not
+    // identified: a static excess when nothing sticks, gearbox friction alone (it leaves
+    // ω2/ω1 at eq. 17). The others' covariance is taken without it.
+    let (free, cols): (Vec<usize>, Vec<DVector<f64>>) = free
+        .into_iter()
+        .zip(cols)
+        .filter(|(i, c)| c.norm() * 1e-4 * v[*i].abs() > RESIDUAL_RESOLUTION)
+        .unzip();
+    let k = free.len();
+    if k == 0 || m <= k {
+        return out;
+    }
     let mut j = DMatrix::zeros(m, k);
     for (c, col) in cols.iter().enumerate() {
         j.set_column(c, col);
@@ -725,12 +743,8 @@ pub fn fit(source: &str, cells: &[SteadyCell], setup: &FitSetup) -> FrictionFit 
         (0..cells.len())
             .into_par_iter()
             .map(|i| {
-                let rest: Vec<SteadyCell> = cells
-                    .iter()
-                    .enumerate()
-                    .filter(|(k, _)| *k != i)
-                    .map(|(_, c)| c.clone())
-                    .collect();
+                let mut rest = cells.to_vec();
+                rest.remove(i);
                 // From the full fit's optimum: the same minimum basin, fewer iterations.
                 let (o, _, _) = levenberg_marquardt(setup, &rest, &opt);
                 Some(predict(&setup.bench, &o, std::slice::from_ref(&cells[i]))[0])
@@ -799,7 +813,11 @@ impl FrictionFit {
             "(each ratio simulated to steady state; damper law τ = B·ω_ref·(|ω|/ω_ref)^n, ω_ref = {} rad/s)",
             self.reference_speed_rad_s
         );
-        let _ = writeln!(s, "{:<28} {:>14} {:>12}  ", "parameter", "value", "± 1σ");
+        let _ = writeln!(
+            s,
+            "{:<28} {:>14} {:>14}  unit",
+            "parameter", "value", "± 1σ"
+        );
         for p in &self.params {
             let sigma = match (p.fitted, p.sigma, p.at_bound) {
                 (false, _, _) => "held".to_string(),

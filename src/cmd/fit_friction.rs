@@ -5,7 +5,7 @@ use super::common::prepare_out_dir;
 use crate::analysis::friction_fit::{self, FitSetup, FrictionParams};
 use crate::format::record;
 use crate::util::files::{read_text_bounded, MAX_SCENARIO_BYTES};
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -55,7 +55,8 @@ pub fn exec(args: &Args) -> Result<ExitCode> {
     let (source, text, stem) = match &args.data {
         Some(p) => (
             p.display().to_string(),
-            read_text_bounded(p, MAX_SCENARIO_BYTES, "measurement CSV")?,
+            read_text_bounded(p, MAX_SCENARIO_BYTES, "measurement CSV")
+                .with_context(|| format!("{}: (file)", p.display()))?,
             p.file_stem()
                 .map_or_else(|| "data".into(), |s| s.to_string_lossy().into_owned()),
         ),
