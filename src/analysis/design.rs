@@ -10,18 +10,20 @@
 //!
 //! ```text
 //! no-load output speed  ω0 = (g·KT/R)·V/Beff = V/(g·KT)        eq. 15 with B2 = 0
+//! rated output speed    ωL = B1·(g·KT/R)·V/(B1·BL + (B1 + BL)·Beff)   eq. 15, B2 = BL
 //! stall torque          τs = B1·(g·KT/R)·V/(Beff + B1)         eq. 16 with the output held
 //! backdrive impedance   |Z(j2πf)|, Z(s) = B1·(s·Jd + Beff)/(s·Jd + Beff + B1)   eq. 21
 //! efficiency            η = B1/(B1 + B_load)                   eq. 17
 //! reflected inertia     Jd = Jg + g²·Jm
 //! ```
 //!
-//! g is "picked from the speed wanted": a candidate's no-load speed must lie within a
-//! tolerance of the target (a gear ratio far below the one the speed asks for would spend
+//! g is "picked from the speed wanted": a candidate's no-load speed (or, if the target says
+//! so, its rated speed against the load damping BL) must lie within a tolerance of the target (a gear ratio far below the one the speed asks for would spend
 //! the motor's torque on speed nobody wants). The grids are geometric, 1 % apart, in g over
 //! [2, 2000] and in B1 over [1e-4, 1] N·m·s/rad; Jg is the thesis's 0.3 g·cm² at the motor
 //! shaft times g². The closed forms screen the grid; each listed design is then written as
-//! a bench scenario and run through the scenario loader and runner (no-load speed, stall
+//! a bench scenario and run through the scenario loader and runner (rated speed as written,
+//! no-load speed, stall
 //! torque with the output held by a stiff damper, impedance by back-driving it with a sine
 //! with the motor shorted), and only designs whose runs meet the targets are listed.
 
@@ -102,18 +104,19 @@ fn invalid(place: impl Into<String>, reason: impl Into<String>) -> DesignError {
     }
 }
 
-/// Parses a motor catalogue (TOML: `[[motor]]` tables of [`Motor`]).
+/// Parses a motor catalogue (TOML: `[[motor]]` tables of [`Motor`]); `file` names it in
+/// errors, which give the line and column of a syntax error or the key at fault.
 pub fn parse_catalogue(file: &str, text: &str) -> Result<Vec<Motor>, DesignError> {
-    let cat: CatalogueFile = toml::from_str(text).map_err(|e| {
-        invalid(
-            file,
-            e.to_string()
-                .lines()
-                .next()
-                .unwrap_or("not a catalogue")
-                .to_string(),
-        )
-    })?;
+    let table = scenario::parse_table(Path::new(file), text)
+        .map_err(|e| invalid(format!("{}: {}", e.file, e.key), e.reason))?;
+    let cat: CatalogueFile =
+        serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
+            let key = e.path().to_string();
+            invalid(
+                format!("{file}: {key}"),
+                e.inner().to_string().replace('\n', " "),
+            )
+        })?;
     for (i, m) in cat.motor.iter().enumerate() {
         for (key, v) in [
             ("torque_constant_nm_per_a", m.torque_constant_nm_per_a),
@@ -139,9 +142,12 @@ pub fn parse_catalogue(file: &str, text: &str) -> Result<Vec<Motor>, DesignError
 pub struct Targets {
     /// Least stall torque at the output (held still), N·m.
     pub peak_torque_nm: f64,
-    /// No-load output speed wanted, rad/s.
+    /// Output speed wanted, rad/s: the no-load speed, or with `rated` the rated speed.
     pub speed_rad_s: f64,
-    /// Allowed relative deviation of the no-load speed from `speed_rad_s`.
+    /// Whether `speed_rad_s` is the rated speed, the steady output speed against
+    /// `load_damping_nms_per_rad` (eq. 15), rather than the no-load speed (eq. 15, B2 = 0).
+    pub rated: bool,
+    /// Allowed relative deviation of the speed from `speed_rad_s`.
     pub speed_tolerance: f64,
     /// Largest backdrive impedance |Z| at `impedance_hz`, motor shorted, N·m·s/rad.
     pub impedance_nms_per_rad: f64,
@@ -149,11 +155,28 @@ pub struct Targets {
     pub impedance_hz: f64,
     /// Supply voltage, V.
     pub supply_v: f64,
-    /// The load's damping for the efficiency (eq. 17), N·m·s/rad.
+    /// The load's damping for the efficiency (eq. 17) and the rated speed, N·m·s/rad.
     pub load_damping_nms_per_rad: f64,
 }
 
 impl Targets {
+    /// Whether an output speed (no-load or rated, as the targets say) is within tolerance.
+    pub fn speed_ok(&self, omega_rad_s: f64) -> bool {
+        (omega_rad_s - self.speed_rad_s).abs() <= self.speed_tolerance * self.speed_rad_s
+    }
+
+    /// Which speed the target is, for messages.
+    pub fn speed_name(&self) -> String {
+        if self.rated {
+            format!(
+                "the rated speed (against {} N·m·s/rad)",
+                self.load_damping_nms_per_rad
+            )
+        } else {
+            "the no-load speed".into()
+        }
+    }
+
     /// Checks every target is a positive finite number (the tolerance below 1).
     pub fn validate(&self) -> Result<(), DesignError> {
         for (opt, v) in [
@@ -199,6 +222,11 @@ pub struct Design {
     pub stall_torque_nm: f64,
     /// No-load output speed, rad/s.
     pub no_load_speed_rad_s: f64,
+    /// Rated output speed: steady, against the target load damping (eq. 15), rad/s.
+    pub rated_speed_rad_s: f64,
+    /// The power the geared motor delivers at the rated point, τ·ω1 = BL·ωL²/η, W: the
+    /// thesis's "motor power by back-calculation from the efficiency" (eq. 17).
+    pub rated_drive_power_w: f64,
     /// |Z(j2πf)| at the target frequency, motor shorted, N·m·s/rad.
     pub impedance_nms_per_rad: f64,
     /// Eq. 17 at the target load damping.
@@ -219,6 +247,8 @@ impl Design {
             b1_nms_per_rad: b1,
             stall_torque_nm: 0.0,
             no_load_speed_rad_s: 0.0,
+            rated_speed_rad_s: 0.0,
+            rated_drive_power_w: 0.0,
             impedance_nms_per_rad: 0.0,
             efficiency: analytic::efficiency(b1, t.load_damping_nms_per_rad),
             reflected_inertia_kgm2: 0.0,
@@ -230,6 +260,9 @@ impl Design {
         );
         d.stall_torque_nm = b1 * kv * t.supply_v / (beff + b1);
         d.no_load_speed_rad_s = kv * t.supply_v / beff;
+        let bl = t.load_damping_nms_per_rad;
+        d.rated_speed_rad_s = b1 * kv * t.supply_v / (b1 * bl + (b1 + bl) * beff);
+        d.rated_drive_power_w = bl * d.rated_speed_rad_s.powi(2) / d.efficiency;
         d.impedance_nms_per_rad = d.impedance_at(t.impedance_hz);
         d.reflected_inertia_kgm2 = p.drive.jd_kgm2();
         d
@@ -266,7 +299,16 @@ impl Design {
     }
 
     fn meets_speed(&self, t: &Targets) -> bool {
-        (self.no_load_speed_rad_s - t.speed_rad_s).abs() <= t.speed_tolerance * t.speed_rad_s
+        t.speed_ok(self.speed(t))
+    }
+
+    /// The speed the targets name: rated or no-load, rad/s.
+    pub fn speed(&self, t: &Targets) -> f64 {
+        if t.rated {
+            self.rated_speed_rad_s
+        } else {
+            self.no_load_speed_rad_s
+        }
     }
 
     /// Whether `self` is at least as good as `o` in every objective and better in one.
@@ -292,6 +334,10 @@ impl Design {
 pub struct Verified {
     /// Steady ω2 with no load damping, rad/s.
     pub no_load_speed_rad_s: f64,
+    /// Steady ω2 against the target load damping (the scenario as written), rad/s.
+    pub rated_speed_rad_s: f64,
+    /// τ·ω1 there, W.
+    pub rated_drive_power_w: f64,
     /// Steady damper torque with the output held, N·m.
     pub stall_torque_nm: f64,
     /// |Z| measured by back-driving with a sine at the target frequency, motor shorted.
@@ -301,7 +347,12 @@ pub struct Verified {
 impl Verified {
     /// Whether the runs meet the targets.
     pub fn meets(&self, t: &Targets) -> bool {
-        (self.no_load_speed_rad_s - t.speed_rad_s).abs() <= t.speed_tolerance * t.speed_rad_s
+        let w = if t.rated {
+            self.rated_speed_rad_s
+        } else {
+            self.no_load_speed_rad_s
+        };
+        t.speed_ok(w)
             && self.stall_torque_nm >= t.peak_torque_nm
             && self.impedance_nms_per_rad <= t.impedance_nms_per_rad
     }
@@ -359,21 +410,33 @@ pub fn search(t: &Targets, motors: &[Motor]) -> Result<(usize, Vec<Design>), Des
     let b1s = geometric(B1_RANGE.0, B1_RANGE.1, GRID_RATIO);
     let mut candidates = 0;
     let mut feasible = Vec::new();
-    // For the explanation when nothing is feasible.
-    let mut any_speed = false;
+    // For the explanation when nothing is feasible: the range of the speeds the target
+    // names over every design evaluated, and the best of those within the speed band.
+    let mut speeds = (f64::INFINITY, 0.0f64);
     let mut best_torque: Option<Design> = None;
     let mut best_torque_within_z: Option<Design> = None;
     let mut lowest_z: Option<Design> = None;
+    let band = t.speed_tolerance * t.speed_rad_s;
     for m in motors {
         for &g in &gs {
+            // The no-load speed V/(g·KT) does not depend on B1 and bounds the rated speed:
+            // skip the gear ratios it rules out before the B1 loop.
             let w0 = t.supply_v / (g * m.torque_constant_nm_per_a);
-            if (w0 - t.speed_rad_s).abs() > t.speed_tolerance * t.speed_rad_s {
+            // The named speed rises with B1 (eq. 15) or does not depend on it: its range
+            // at this g is that at the ends of the B1 grid.
+            for b1 in [b1s[0], b1s[b1s.len() - 1]] {
+                let w = Design::new(m, g, b1, t).speed(t);
+                speeds = (speeds.0.min(w), speeds.1.max(w));
+            }
+            if w0 < t.speed_rad_s - band || (!t.rated && w0 > t.speed_rad_s + band) {
                 continue;
             }
-            any_speed = true;
             for &b1 in &b1s {
-                candidates += 1;
                 let d = Design::new(m, g, b1, t);
+                if !d.meets_speed(t) {
+                    continue;
+                }
+                candidates += 1;
                 let better = |cur: &Option<Design>, f: &dyn Fn(&Design) -> f64| {
                     cur.as_ref().is_none_or(|c| f(&d) > f(c))
                 };
@@ -397,8 +460,7 @@ pub fn search(t: &Targets, motors: &[Motor]) -> Result<(usize, Vec<Design>), Des
     if feasible.is_empty() {
         return Err(DesignError::Infeasible(explain(
             t,
-            motors,
-            any_speed,
+            speeds,
             best_torque,
             best_torque_within_z,
             lowest_z,
@@ -407,48 +469,46 @@ pub fn search(t: &Targets, motors: &[Motor]) -> Result<(usize, Vec<Design>), Des
     Ok((candidates, feasible))
 }
 
-/// Which target cannot be met, in one line.
+/// Which target cannot be met, in one line. `speeds` is the range of the named speed
+/// (no-load or rated) over the whole grid; the designs are the best within the speed band.
 fn explain(
     t: &Targets,
-    motors: &[Motor],
-    any_speed: bool,
+    speeds: (f64, f64),
     best_torque: Option<Design>,
     best_torque_within_z: Option<Design>,
     lowest_z: Option<Design>,
 ) -> String {
     let pct = 100.0 * t.speed_tolerance;
-    if !any_speed {
-        let (lo, hi) = motors.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), m| {
-            let w = |g: f64| t.supply_v / (g * m.torque_constant_nm_per_a);
-            (lo.min(w(G_RANGE.1)), hi.max(w(G_RANGE.0)))
-        });
-        return format!(
-            "--speed-rad-s: {} rad/s (±{pct} %) cannot be met at {} V: the catalogue's motors with g in [{}, {}] give no-load speeds of {lo:.4} to {hi:.4} rad/s",
-            t.speed_rad_s, t.supply_v, G_RANGE.0, G_RANGE.1
-        );
-    }
+    let speed = t.speed_name();
     let name = |d: &Design| {
         format!(
             "motor {}, g = {:.2}, B1 = {:.3e} N·m·s/rad",
             d.motor, d.gear_ratio, d.b1_nms_per_rad
         )
     };
-    if let Some(b) = best_torque.filter(|b| b.stall_torque_nm < t.peak_torque_nm) {
+    let Some(b) = best_torque else {
+        return format!(
+            "--speed-rad-s: {} rad/s (±{pct} %) as {speed} cannot be met at {} V: the catalogue's motors with g in [{}, {}] and B1 in [{:e}, {}] N·m·s/rad give {:.4} to {:.4} rad/s",
+            t.speed_rad_s, t.supply_v, G_RANGE.0, G_RANGE.1, B1_RANGE.0, B1_RANGE.1, speeds.0, speeds.1
+        );
+    };
+    if b.stall_torque_nm < t.peak_torque_nm {
         let stall = b.sva().drive.torque_per_volt_nm_per_v() * t.supply_v;
         return format!(
-            "--torque-nm: {} N·m cannot be met at {} V with the no-load speed within ±{pct} % of {} rad/s: the most any candidate gives is {:.4e} N·m ({}; its motor's own stall torque at the output, g·KT·V/R, is {:.4e} N·m)",
+            "--torque-nm: {} N·m cannot be met at {} V with {speed} within ±{pct} % of {} rad/s: the most any candidate gives is {:.4e} N·m ({}; its motor's own stall torque at the output, g·KT·V/R, is {:.4e} N·m)",
             t.peak_torque_nm, t.supply_v, t.speed_rad_s, b.stall_torque_nm, name(&b), stall
         );
     }
     match (best_torque_within_z, lowest_z) {
         (None, Some(z)) => format!(
-            "--impedance-nms-per-rad: {} N·m·s/rad at {} Hz cannot be met with the no-load speed within ±{pct} % of {} rad/s: the lowest any candidate gives is {:.4e} ({})",
+            "--impedance-nms-per-rad: {} N·m·s/rad at {} Hz cannot be met with {speed} within ±{pct} % of {} rad/s: the lowest any candidate gives is {:.4e} ({})",
             t.impedance_nms_per_rad, t.impedance_hz, t.speed_rad_s, z.impedance_nms_per_rad, name(&z)
         ),
         (Some(b), _) => format!(
             "--torque-nm {} N·m and --impedance-nms-per-rad {} N·m·s/rad at {} Hz cannot be met together: with |Z| within it, the most torque any candidate gives is {:.4e} N·m ({})",
             t.peak_torque_nm, t.impedance_nms_per_rad, t.impedance_hz, b.stall_torque_nm, name(&b)
         ),
+        // Unreachable: a design in the band sets lowest_z too.
         (None, None) => "no candidate to evaluate".into(),
     }
 }
@@ -493,6 +553,10 @@ pub fn scenario_toml(d: &Design, t: &Targets, rank: usize, robot: &Path) -> Stri
         t.supply_v, d.stall_torque_nm, d.no_load_speed_rad_s
     );
     s += &format!(
+        "# rated speed {:.5} rad/s against the load damping below (this scenario as written), drive power there {:.5e} W,\n",
+        d.rated_speed_rad_s, d.rated_drive_power_w
+    );
+    s += &format!(
         "# |Z(j2π·{} Hz)| = {:.5e} N·m·s/rad (motor shorted), efficiency {:.4} at B_load = {:e} N·m·s/rad (eq. 17),\n",
         t.impedance_hz, d.impedance_nms_per_rad, d.efficiency, t.load_damping_nms_per_rad
     );
@@ -534,9 +598,9 @@ pub fn scenario_toml(d: &Design, t: &Targets, rank: usize, robot: &Path) -> Stri
     s
 }
 
-/// Runs a design's scenario (`toml_text`, resolved as if at `path`) three ways through the
-/// scenario loader and runner: no load damping (no-load speed), the output held by a stiff
-/// damper (stall torque), and back-driven by a sine of 1 rad/s at `f_hz` with the motor
+/// Runs a design's scenario (`toml_text`, resolved as if at `path`) four ways through the
+/// scenario loader and runner: as written (rated speed), no load damping (no-load speed),
+/// the output held by a stiff damper (stall torque), and back-driven by a sine of 1 rad/s at `f_hz` with the motor
 /// shorted (|Z|).
 pub fn run_scenario(path: &Path, toml_text: &str, f_hz: f64) -> Result<Verified, String> {
     let table: toml::Table = toml::from_str(toml_text).map_err(|e| e.to_string())?;
@@ -550,18 +614,20 @@ pub fn run_scenario(path: &Path, toml_text: &str, f_hz: f64) -> Result<Verified,
         joint.insert("damping_nms_per_rad".into(), toml::Value::Float(b));
         scenario::resolve_table(path, t).map_err(|e| e.to_string())
     };
-    let last = |scn: &scenario::Scenario| -> Result<(f64, f64), String> {
+    // (ω2, τ, ω1) at the end of the run.
+    let last = |scn: &scenario::Scenario| -> Result<(f64, f64, f64), String> {
         let log = runner::run(scn, Logging::FinalOnly).map_err(|e| e.to_string())?;
         let s = log
             .samples
             .last()
             .and_then(|s| s.first())
             .ok_or("no sample")?;
-        Ok((s.omega2_rad_s, s.tau_nm))
+        Ok((s.omega2_rad_s, s.tau_nm, s.omega1_rad_s))
     };
-    let (w0, _) = last(&with_damping(0.0)?)?;
-    let (_, tau) = last(&with_damping(HOLDING_DAMPING_NMS_PER_RAD)?)?;
+    let (w0, _, _) = last(&with_damping(0.0)?)?;
+    let (_, tau, _) = last(&with_damping(HOLDING_DAMPING_NMS_PER_RAD)?)?;
     let scn = scenario::resolve_table(path, table).map_err(|e| e.to_string())?;
+    let (rated, rated_tau, rated_w1) = last(&scn)?;
     let setup = ImpedanceSetup {
         joint: 0,
         actuators: vec![ActuatorKind::Sva],
@@ -572,6 +638,8 @@ pub fn run_scenario(path: &Path, toml_text: &str, f_hz: f64) -> Result<Verified,
         .map_err(|e| e.to_string())?;
     Ok(Verified {
         no_load_speed_rad_s: w0,
+        rated_speed_rad_s: rated,
+        rated_drive_power_w: rated_tau * rated_w1,
         stall_torque_nm: tau,
         impedance_nms_per_rad: z.norm(),
     })
@@ -636,9 +704,10 @@ impl DesignResult {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "Targets at {} V: stall torque ≥ {} N·m, no-load speed {} rad/s ± {} %, |Z(j2π·{} Hz)| ≤ {} N·m·s/rad (motor shorted); efficiency at B_load = {} N·m·s/rad",
+            "Targets at {} V: stall torque ≥ {} N·m, {} {} rad/s ± {} %, |Z(j2π·{} Hz)| ≤ {} N·m·s/rad (motor shorted); efficiency at B_load = {} N·m·s/rad",
             t.supply_v,
             t.peak_torque_nm,
+            t.speed_name(),
             t.speed_rad_s,
             100.0 * t.speed_tolerance,
             t.impedance_hz,
@@ -653,24 +722,37 @@ impl DesignResult {
             self.front.len()
         );
         let head = format!(
-            "{:<4} {:<20} {:>8} {:>11} {:>11} {:>10} {:>11} {:>6} {:>10}",
-            "rank", "motor", "g", "B1", "stall N·m", "ω0 rad/s", "|Z| N·m·s", "η", "Jd kg·m²"
+            "{:<4} {:<20} {:>8} {:>11} {:>11} {:>10} {:>10} {:>11} {:>6} {:>10}",
+            "rank",
+            "motor",
+            "g",
+            "B1",
+            "stall N·m",
+            "ω0 rad/s",
+            "ωL rad/s",
+            "|Z| N·m·s",
+            "η",
+            "Jd kg·m²"
         );
         let row = |r: &str, d: &Design| {
             format!(
-                "{:<4} {:<20} {:>8.3} {:>11.4e} {:>11.4e} {:>10.4} {:>11.4e} {:>6.3} {:>10.3e}",
+                "{:<4} {:<20} {:>8.3} {:>11.4e} {:>11.4e} {:>10.4} {:>10.4} {:>11.4e} {:>6.3} {:>10.3e}",
                 r,
                 d.motor,
                 d.gear_ratio,
                 d.b1_nms_per_rad,
                 d.stall_torque_nm,
                 d.no_load_speed_rad_s,
+                d.rated_speed_rad_s,
                 d.impedance_nms_per_rad,
                 d.efficiency,
                 d.reflected_inertia_kgm2
             )
         };
-        let _ = writeln!(s, "\nPareto front (first 15, best first)\n{head}");
+        let _ = writeln!(
+            s,
+            "\nPareto front (first 15, best first; ω0 no-load, ωL rated against B_load)\n{head}"
+        );
         for (i, d) in self.front.iter().take(15).enumerate() {
             let _ = writeln!(s, "{}", row(&format!("{}", i + 1), d));
         }
@@ -679,7 +761,7 @@ impl DesignResult {
         }
         let _ = writeln!(
             s,
-            "\nBest design per motor, each run as a scenario (no-load, output held, back-driven at {} Hz)\n{head}",
+            "\nBest design per motor, each run as a scenario (as written, no-load, output held, back-driven at {} Hz)\n{head}",
             t.impedance_hz
         );
         for l in &self.listed {
@@ -687,8 +769,13 @@ impl DesignResult {
             let v = &l.verified;
             let _ = writeln!(
                 s,
-                "     run: stall {:.4e} N·m, ω0 {:.4} rad/s, |Z| {:.4e} N·m·s/rad: meets the targets",
-                v.stall_torque_nm, v.no_load_speed_rad_s, v.impedance_nms_per_rad
+                "     run: stall {:.4e} N·m, ω0 {:.4} rad/s, ωL {:.4} rad/s, |Z| {:.4e} N·m·s/rad: meets the targets; drive power at ωL {:.4e} W (claimed {:.4e})",
+                v.stall_torque_nm,
+                v.no_load_speed_rad_s,
+                v.rated_speed_rad_s,
+                v.impedance_nms_per_rad,
+                v.rated_drive_power_w,
+                l.design.rated_drive_power_w
             );
         }
         if self.rejected_by_runs > 0 {
@@ -743,7 +830,8 @@ impl DesignResult {
                 x_label: "frequency [Hz]".into(),
                 y_label: "|Z| [N·m·s/rad]".into(),
                 log_x: true,
-                log_y: true,
+                // Linear: the designs differ by a few per cent, which a log axis flattens.
+                log_y: false,
                 series,
             }],
         }

@@ -20,10 +20,14 @@ pub struct Args {
     /// Least stall torque at the output (output held), N·m.
     #[arg(long)]
     pub torque_nm: f64,
-    /// No-load output speed wanted, rad/s.
+    /// Output speed wanted, rad/s: no-load, or with --rated the rated speed.
     #[arg(long)]
     pub speed_rad_s: f64,
-    /// Allowed relative deviation of the no-load speed.
+    /// --speed-rad-s is the rated speed: the steady output speed against
+    /// --load-damping-nms-per-rad (eq. 15), not the no-load speed.
+    #[arg(long)]
+    pub rated: bool,
+    /// Allowed relative deviation of the speed.
     #[arg(long, default_value_t = 0.05)]
     pub speed_tolerance: f64,
     /// Largest backdrive impedance |Z| (motor shorted), N·m·s/rad, at --at-hz.
@@ -35,8 +39,8 @@ pub struct Args {
     /// Supply voltage, V.
     #[arg(long)]
     pub supply_v: f64,
-    /// The load's damping for the efficiency (eq. 17), N·m·s/rad (default: the thesis's
-    /// B2H, Table 3).
+    /// The load's damping for the efficiency (eq. 17) and the rated speed, N·m·s/rad
+    /// (default: the thesis's B2H, Table 3).
     #[arg(long, default_value_t = 5.40e-3)]
     pub load_damping_nms_per_rad: f64,
     /// A motor catalogue (TOML, as data/motors.toml) instead of the shipped one.
@@ -65,7 +69,8 @@ pub fn exec(args: &Args) -> Result<ExitCode> {
     let (name, text) = match &args.catalogue {
         Some(p) => (
             p.display().to_string(),
-            read_text_bounded(p, MAX_SCENARIO_BYTES, "motor catalogue")?,
+            read_text_bounded(p, MAX_SCENARIO_BYTES, "motor catalogue")
+                .with_context(|| format!("{}: (file)", p.display()))?,
         ),
         None => ("data/motors.toml".to_string(), MOTORS_TOML.to_string()),
     };
@@ -78,6 +83,7 @@ pub fn exec(args: &Args) -> Result<ExitCode> {
     let targets = Targets {
         peak_torque_nm: args.torque_nm,
         speed_rad_s: args.speed_rad_s,
+        rated: args.rated,
         speed_tolerance: args.speed_tolerance,
         impedance_nms_per_rad: args.impedance_nms_per_rad,
         impedance_hz: args.at_hz,

@@ -202,8 +202,14 @@ pub fn read_table(path: &Path) -> Result<toml::Table, ScenarioError> {
         "a scenario file",
     )
     .map_err(|e| err(path, "(file)", e.to_string()))?;
+    parse_table(path, &text)
+}
+
+/// Parses TOML text read from `path` (which names it in errors) into a table; a syntax
+/// error names its line and column.
+pub fn parse_table(path: &Path, text: &str) -> Result<toml::Table, ScenarioError> {
     text.parse::<toml::Table>().map_err(|e| {
-        let (line, col) = e.span().map(|s| line_col(&text, s.start)).unwrap_or((0, 0));
+        let (line, col) = e.span().map(|s| line_col(text, s.start)).unwrap_or((0, 0));
         err(
             path,
             format!("line {line}, column {col}"),
