@@ -4,6 +4,8 @@
 //! [`crate::cmd`].
 
 pub mod compare;
+pub mod design;
+pub mod friction_fit;
 pub mod identify;
 pub mod impedance;
 pub mod metrics;
