@@ -3,7 +3,7 @@
 //! consecutive row ids.
 
 use super::RrdStream;
-use crate::format::record::format::{ROWS_PER_CHUNK, SIM_TIME, STEP};
+use crate::format::record::format::{SIM_TIME, STEP};
 use crate::format::record::{one_line, RecordError};
 use rerun::components::{Position3D, RotationQuat, Translation3D, Vector3D};
 use rerun::external::arrow::array::{
@@ -109,7 +109,7 @@ impl RrdStream {
         }
         let rec = self.rec().clone();
         let timelines = self.time_columns()?;
-        let rows = ROWS_PER_CHUNK.max(n);
+        let rows = n;
         // Every column is built straight from its buffer (no copy, no per-value conversion),
         // and all entities share the list offsets: one value per row.
         let offsets = OffsetBuffer::<i32>::from_lengths(std::iter::repeat_n(1, n));
