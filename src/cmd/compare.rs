@@ -103,6 +103,12 @@ struct VariantFiles {
     specs: Vec<record::SeriesSpec>,
     /// The rows to record, once the variant is done.
     spool: Option<Spool>,
+    /// With contact: the body regions and each pair's region (the run's contact columns).
+    contact: Option<(Vec<String>, Vec<usize>)>,
+    /// Per buffered frame, the largest contact force of each region, N.
+    contact_rows: Vec<f64>,
+    /// One frame's region forces (reused).
+    contact_scratch: Vec<f64>,
 }
 
 impl VariantFiles {
@@ -123,6 +129,9 @@ impl VariantFiles {
             files: None,
             specs: Vec::new(),
             spool: None,
+            contact: scn.contact.as_ref().map(report::contact_regions),
+            contact_rows: Vec::new(),
+            contact_scratch: Vec::new(),
         }
     }
 
@@ -139,7 +148,18 @@ impl VariantFiles {
                 self.csv_path.display()
             ),
             files @ None => {
-                let names: Vec<&str> = cols.series.iter().map(|s| s.csv_column.as_str()).collect();
+                let contact_names: Vec<String> = self
+                    .contact
+                    .iter()
+                    .flat_map(|(regions, _)| regions.iter())
+                    .map(|r| format!("contact.{r}.force_n"))
+                    .collect();
+                let names: Vec<&str> = cols
+                    .series
+                    .iter()
+                    .map(|s| s.csv_column.as_str())
+                    .chain(contact_names.iter().map(String::as_str))
+                    .collect();
                 let csv = if self.want.0 {
                     Some(CsvStream::create(&self.csv_path, &names)?)
                 } else {
@@ -161,15 +181,31 @@ impl VariantFiles {
                         entity_path: s.entity_path,
                         label: s.csv_column,
                     })
+                    .chain(
+                        self.contact
+                            .iter()
+                            .flat_map(|(regions, _)| regions.iter())
+                            .map(|r| record::SeriesSpec {
+                                entity_path: format!(
+                                    "{}/{}/{r}/force_n",
+                                    self.prefix,
+                                    report::CONTACTS
+                                ),
+                                label: format!("{}.contact.{r}.force_n", self.prefix),
+                            }),
+                    )
                     .collect();
                 files.insert((csv, spool))
             }
         };
-        let mut row = vec![0.0; cols.series.len()];
+        let n_regions = self.contact.as_ref().map_or(0, |(r, _)| r.len());
+        let mut row = vec![0.0; cols.series.len() + n_regions];
         for (k, &t) in cols.times_s.iter().enumerate() {
             for (v, s) in row.iter_mut().zip(&cols.series) {
                 *v = s.values[k];
             }
+            row[cols.series.len()..]
+                .copy_from_slice(&self.contact_rows[k * n_regions..(k + 1) * n_regions]);
             if let Some(csv) = csv {
                 csv.row(t, &row)?;
             }
@@ -182,6 +218,7 @@ impl VariantFiles {
         self.chunk.cuffs.clear();
         self.chunk.patient.clear();
         self.chunk.hand_m.clear();
+        self.contact_rows.clear();
         Ok(())
     }
 
@@ -214,6 +251,15 @@ impl VariantFiles {
 impl Sink for VariantFiles {
     fn frame(&mut self, frame: &Frame) -> Result<(), SinkError> {
         self.chunk.frame(frame)?;
+        if let Some((regions, of_pair)) = &self.contact {
+            report::contact_region_forces(
+                of_pair,
+                regions.len(),
+                frame.contacts,
+                &mut self.contact_scratch,
+            );
+            self.contact_rows.extend_from_slice(&self.contact_scratch);
+        }
         if self.chunk.times_s.len() >= CHUNK_ROWS {
             self.flush()?;
         }

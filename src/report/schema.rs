@@ -867,6 +867,9 @@ pub struct CompareReport {
     pub metrics: ByName<ByName<ByName<Option<f64>>>>,
     /// With a patient, per kind.
     pub safety: Option<ByName<PatientJson>>,
+    /// With contact, per kind: the pairs that touched, as in a run's summary.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub contacts: Option<ByName<ByName<ContactJson>>>,
     /// Every variant ran to its end.
     pub complete: bool,
 }
@@ -918,6 +921,19 @@ impl CompareReport {
                 })
                 .collect()
         });
+        let contacts = scn.contact.as_ref().map(|_| {
+            variants
+                .iter()
+                .filter_map(|v| {
+                    let o = &v.outcome;
+                    let m = o
+                        .safety
+                        .as_ref()
+                        .map_or(&o.unjudged_contacts[..], |r| &r.contacts[..]);
+                    Some((name(v), ContactJson::all(scn, m)?))
+                })
+                .collect()
+        });
         CompareReport {
             schema_version: SCHEMA_VERSION,
             scenario: scn.name.clone(),
@@ -926,6 +942,7 @@ impl CompareReport {
             outcomes,
             metrics,
             safety,
+            contacts,
             complete: variants.iter().all(|v| v.outcome.complete()),
         }
     }

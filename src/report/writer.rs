@@ -61,6 +61,42 @@ struct ContactColumns {
     sign: Vec<f64>,
 }
 
+/// The body regions of a run's contact pairs, in output order (the order of their first
+/// pair; `no_region` for a pair without one), and each pair's index into them: the contact
+/// columns `contact.<region>.force_n` of a run's and a comparison's CSV and recording.
+pub fn contact_regions(c: &crate::scenario::contact::ContactSetup) -> (Vec<String>, Vec<usize>) {
+    let mut regions: Vec<String> = Vec::new();
+    let of_pair = c
+        .pairs
+        .iter()
+        .map(|p| {
+            let r = p.region.map_or("no_region", |r| r.name()).to_string();
+            match regions.iter().position(|x| *x == r) {
+                Some(i) => i,
+                None => {
+                    regions.push(r);
+                    regions.len() - 1
+                }
+            }
+        })
+        .collect();
+    (regions, of_pair)
+}
+
+/// Per region, the largest |F| of the frame's contact pairs, N, into `out` (resized).
+pub fn contact_region_forces(
+    of_pair: &[usize],
+    n_regions: usize,
+    contacts: &[crate::physics::contact::ContactSample],
+    out: &mut Vec<f64>,
+) {
+    out.clear();
+    out.resize(n_regions, 0.0);
+    for (s, &r) in contacts.iter().zip(of_pair) {
+        out[r] = out[r].max(s.force_n.norm());
+    }
+}
+
 /// A world-fixed contact shape as a static body of the scene.
 fn static_body(s: &crate::physics::contact::ContactShape) -> record::Body {
     use crate::physics::contact::ShapeKind as K;
@@ -206,21 +242,7 @@ impl RunWriter {
         // Contact: one force series per body region (the largest |F| of its pairs) and
         // one arrow per pair.
         let contact = scn.contact.as_ref().map(|c| {
-            let mut regions: Vec<String> = Vec::new();
-            let of_pair: Vec<usize> = c
-                .pairs
-                .iter()
-                .map(|p| {
-                    let r = p.region.map_or("no_region", |r| r.name()).to_string();
-                    match regions.iter().position(|x| *x == r) {
-                        Some(i) => i,
-                        None => {
-                            regions.push(r);
-                            regions.len() - 1
-                        }
-                    }
-                })
-                .collect();
+            let (regions, of_pair) = contact_regions(c);
             for r in &regions {
                 series.push(SeriesSpec {
                     entity_path: format!("{CONTACTS}/{r}/force_n"),
@@ -390,12 +412,12 @@ impl Sink for RunWriter {
             }
         }
         if let Some(c) = &mut self.contact {
-            c.per_region.clear();
-            c.per_region.resize(c.regions.len(), 0.0);
-            for (i, s) in frame.contacts.iter().enumerate() {
-                let r = c.of_pair[i];
-                c.per_region[r] = c.per_region[r].max(s.force_n.norm());
-            }
+            contact_region_forces(
+                &c.of_pair,
+                c.regions.len(),
+                frame.contacts,
+                &mut c.per_region,
+            );
             let sign = &c.sign;
             self.scalars.extend_from_slice(&c.per_region);
             self.csv_row.extend_from_slice(&c.per_region);

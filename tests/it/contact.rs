@@ -337,3 +337,55 @@ fn the_recording_and_the_csv_hold_the_contact_force_its_arrow_and_the_table() {
         .iter()
         .any(|(_, name)| name == "Contact force per region (N)"));
 }
+
+#[test]
+fn compare_writes_each_variants_contact_forces_to_its_csv_recording_and_report() {
+    let out = scratch("compare_contacts");
+    let o = out.to_str().unwrap();
+    let (_, stdout, stderr) = svasim(&[
+        "compare",
+        "scenarios/runaway_strike.toml",
+        "--actuators",
+        "sva,stiff",
+        "--out",
+        o,
+    ]);
+    assert!(stdout.contains("runaway_strike.compare.json"), "{stderr}");
+    let report: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("runaway_strike.compare.json")).unwrap(),
+    )
+    .unwrap();
+    let scalars =
+        svasim::format::record::read_rrd_scalars(&out.join("runaway_strike.rrd")).unwrap();
+    for kind in ["sva", "stiff"] {
+        let rows =
+            svasim::format::record::read_csv(&out.join(format!("runaway_strike.{kind}.csv")))
+                .unwrap();
+        let header: Vec<String> = rows[0].iter().map(str::to_string).collect();
+        let c = header
+            .iter()
+            .position(|h| h == "contact.chest.force_n")
+            .unwrap_or_else(|| panic!("{kind}: no chest column in {header:?}"));
+        let column: Vec<f64> = rows[1..]
+            .iter()
+            .map(|r| r.get(c).unwrap().parse().unwrap())
+            .collect();
+        // The recording holds the same numbers, bit for bit, under the variant's prefix.
+        let series = &scalars[&format!("/{kind}/contacts/chest/force_n")];
+        assert_eq!(series.len(), column.len(), "{kind}");
+        for (&(_, v), &x) in series.iter().zip(&column) {
+            assert_eq!(v.to_bits(), x.to_bits(), "{kind}");
+        }
+        // The report's peak is taken at every substep, the CSV at every logged step: it is
+        // at least the CSV's largest sample, and the strike is seen by both.
+        let pair = &report["contacts"][kind]["robot.fore_link--patient.chest"];
+        let peak = pair["peak_force_n"].as_f64().unwrap();
+        let logged = column.iter().copied().fold(0.0, f64::max);
+        assert!(logged > 10.0, "{kind}: {logged} N logged");
+        assert!(
+            peak >= logged && peak <= 1.5 * logged,
+            "{kind}: report {peak} N, logged {logged} N"
+        );
+        assert_eq!(pair["region"], "chest");
+    }
+}
