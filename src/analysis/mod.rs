@@ -10,6 +10,7 @@ pub mod identify;
 pub mod impedance;
 pub mod metrics;
 pub mod outcome;
+pub mod population;
 pub mod summary;
 pub mod sweep;
 pub mod workprec;

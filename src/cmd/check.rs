@@ -90,5 +90,15 @@ fn check_scenario(path: &Path, meshes: &MeshArgs) -> Result<String> {
         })?;
         s.push_str(&format!("  sweep: {points} grid points, all valid\n"));
     }
+    if scn.population.is_some() {
+        let plan = crate::analysis::population::Plan::new(path)?;
+        plan.validate(crate::analysis::population::Shard::WHOLE)?;
+        s.push_str(&format!(
+            "  population: {} patients × {} cells = {} runs, all valid\n",
+            plan.spec.size,
+            plan.cells.len(),
+            plan.runs()
+        ));
+    }
     Ok(s)
 }

@@ -13,6 +13,8 @@ pub mod fake_drive;
 pub mod fit_friction;
 pub mod identify;
 pub mod impedance;
+pub mod merge;
+pub mod population;
 pub mod progress;
 pub mod run;
 pub mod sweep;
@@ -48,6 +50,13 @@ pub enum Command {
     /// Run the parameter grid declared in a scenario's [sweep]; writes
     /// DIR/<name>.sweep.csv and DIR/<name>.sweep.json.
     Sweep(sweep::Args),
+    /// Run the sampled population declared in a scenario's [population] (Latin hypercube,
+    /// crossed with its actuators and grid); prints pass rates with 95 % Wilson intervals
+    /// and the worst cases, writes DIR/<name>.population.csv and .json.
+    Population(population::Args),
+    /// Join shard tables of `population --shard K/N` into the table (and summary) one run
+    /// writes; refuses missing, repeated or foreign shards.
+    Merge(merge::Args),
     /// Run a scenario once per actuator kind (every actuated joint swapped, all else
     /// equal); writes DIR/<name>.rrd (variants under <actuator>/…), DIR/<name>.<actuator>.csv
     /// and DIR/<name>.compare.json, and prints the metrics side by side.
@@ -94,6 +103,8 @@ pub fn main(cli: Cli) -> Result<ExitCode> {
     let result = match &cli.command {
         Command::Run(a) => run::exec(a, progress),
         Command::Sweep(a) => sweep::exec(a, progress),
+        Command::Population(a) => population::exec(a, progress),
+        Command::Merge(a) => merge::exec(a),
         Command::Compare(a) => compare::exec(a, progress),
         Command::Impedance(a) => impedance::exec(a, progress),
         Command::Check(a) => Ok(check::exec(a)),
@@ -121,6 +132,8 @@ impl Command {
         match self {
             Command::Run(a) => &a.scenario,
             Command::Sweep(a) => &a.scenario,
+            Command::Population(a) => &a.scenario,
+            Command::Merge(a) => &a.out,
             Command::Compare(a) => &a.scenario,
             Command::Impedance(a) => &a.scenario,
             Command::Check(a) => a.files.first().map_or(std::path::Path::new("check"), |p| p),

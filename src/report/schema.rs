@@ -1650,3 +1650,142 @@ impl ProtectiveStopJson {
         }
     }
 }
+
+/// `<name>.population.json` (and a shard's `<name>.population.shard-K-of-N.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PopulationReport {
+    /// [`SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// The scenario's name.
+    pub population: String,
+    /// `population.seed`.
+    pub seed: u64,
+    /// `population.size`: patients.
+    pub size: usize,
+    /// Runs of the whole study: size × cells.
+    pub runs: usize,
+    /// The sampled keys, in file order.
+    pub parameters: Vec<String>,
+    /// The grid keys, in file order.
+    pub grid: Vec<String>,
+    /// A shard's place (absent for the whole study, run at once or merged).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shard: Option<ShardJson>,
+    /// Runs in this table: `runs`, or a shard's share.
+    pub rows: usize,
+    /// Every run in the table ran to its end.
+    pub complete: bool,
+    /// Per grid cell.
+    pub cells: Vec<PopulationCellJson>,
+    /// The worst runs, worst first (diverged, FAIL, then the cuff force ratio).
+    pub worst: Vec<WorstCaseJson>,
+}
+
+/// A shard: runs `r` with `r % count == index - 1`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShardJson {
+    /// 1 to `count`.
+    pub index: usize,
+    /// Shards in all.
+    pub count: usize,
+}
+
+/// The pass rate of one grid cell.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PopulationCellJson {
+    /// The actuator, then `key=value` of each grid axis.
+    pub cell: String,
+    /// Runs in the cell.
+    pub cell_runs: usize,
+    /// PASS verdicts.
+    pub passes: usize,
+    /// passes / cell_runs.
+    pub pass_rate: f64,
+    /// The 95 % Wilson score interval of the pass rate, [low, high].
+    pub wilson_95: [f64; 2],
+    /// Runs that diverged (FAIL).
+    pub diverged: usize,
+    /// Runs that did their task (`task_achieved`).
+    pub task_achieved: usize,
+    /// The first violation's check of each FAIL, counted.
+    pub failed_checks: BTreeMap<String, usize>,
+}
+
+/// One of the worst runs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorstCaseJson {
+    /// Its run index (its row's `run`).
+    pub run: usize,
+    /// Its cell.
+    pub worst_cell: String,
+    /// Each sampled key's value, as in the table.
+    pub sample: BTreeMap<String, String>,
+    /// PASS or FAIL.
+    pub worst_verdict: String,
+    /// The first violation's check ("" when none).
+    pub first_violation: String,
+    /// Its time, s, as in the table ("" when none).
+    pub first_violation_t_s: String,
+    /// The worst cuff's peak force over its transient limit, as in the table.
+    pub cuff_force_over_transient_limit: String,
+}
+
+impl PopulationReport {
+    /// The report of a summarised table.
+    pub fn new(
+        plan: &crate::analysis::population::Plan,
+        shard: Option<ShardJson>,
+        rows: usize,
+        s: &crate::analysis::population::Summary,
+    ) -> Self {
+        PopulationReport {
+            schema_version: SCHEMA_VERSION,
+            population: plan.base.name.clone(),
+            seed: plan.spec.seed,
+            size: plan.spec.size,
+            runs: plan.runs(),
+            parameters: plan.spec.parameters.iter().map(|p| p.key.clone()).collect(),
+            grid: plan.spec.grid.iter().map(|a| a.key.clone()).collect(),
+            shard,
+            rows,
+            complete: s.complete,
+            cells: s.cells.iter().map(PopulationCellJson::new).collect(),
+            worst: s.worst.iter().map(WorstCaseJson::new).collect(),
+        }
+    }
+}
+
+impl PopulationCellJson {
+    /// One cell's JSON.
+    pub fn new(c: &crate::analysis::population::CellSummary) -> Self {
+        PopulationCellJson {
+            cell: c.label.clone(),
+            cell_runs: c.runs,
+            passes: c.passes,
+            pass_rate: c.passes as f64 / c.runs.max(1) as f64,
+            wilson_95: [c.wilson_95.0, c.wilson_95.1],
+            diverged: c.diverged,
+            task_achieved: c.task_achieved,
+            failed_checks: c.failed_checks.clone(),
+        }
+    }
+}
+
+impl WorstCaseJson {
+    /// One worst case's JSON.
+    pub fn new(w: &crate::analysis::population::WorstCase) -> Self {
+        WorstCaseJson {
+            run: w.run,
+            worst_cell: w.cell.clone(),
+            sample: w.sample.iter().cloned().collect(),
+            worst_verdict: w.verdict.clone(),
+            first_violation: w.first_violation.clone(),
+            first_violation_t_s: w.first_violation_t_s.clone(),
+            cuff_force_over_transient_limit: w.cuff_force_over_transient_limit.clone(),
+        }
+    }
+}

@@ -313,6 +313,65 @@ pub struct SweepFile {
     pub reference: Option<String>,
 }
 
+/// `distribution` of a `[[population.parameter]]`.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum DistributionKind {
+    /// Uniform on `[low, high]`.
+    Uniform,
+    /// Normal of `mean` and `sd`, truncated to `[low, high]`.
+    Normal,
+    /// One of `values`, with `weights` (default equal).
+    Choice,
+    /// Always `value`.
+    Fixed,
+}
+
+/// `[[population.parameter]]`: one sampled key. The keys a distribution does not use are
+/// refused when the scenario is resolved (`scenario::population`).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PopulationParameterFile {
+    /// Dotted key into this scenario file, as in `[[sweep.axis]]`; an array entry by its
+    /// index, e.g. `patient.behaviours[0].peak_nm`.
+    pub key: String,
+    /// `"uniform"`, `"normal"`, `"choice"` or `"fixed"`.
+    pub distribution: DistributionKind,
+    /// Uniform, normal: the lower bound.
+    pub low: Option<f64>,
+    /// Uniform, normal: the upper bound.
+    pub high: Option<f64>,
+    /// Normal: the mean.
+    pub mean: Option<f64>,
+    /// Normal: the standard deviation (before truncation).
+    pub sd: Option<f64>,
+    /// Choice: the values (strings or numbers, as the key expects).
+    pub values: Option<Vec<toml::Value>>,
+    /// Choice: a weight per value (default equal).
+    pub weights: Option<Vec<f64>>,
+    /// Fixed: the value.
+    pub value: Option<toml::Value>,
+}
+
+/// `[population]`: a sampled population of runs for `svasim population`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PopulationFile {
+    /// The seed of the Latin hypercube (0 to 2^63 − 1).
+    pub seed: i64,
+    /// Patients sampled (each run once per grid cell).
+    pub size: i64,
+    /// The sampled keys.
+    #[serde(default)]
+    pub parameter: Vec<PopulationParameterFile>,
+    /// Actuator kinds every patient is run with (every actuated joint swapped, as
+    /// `svasim compare` does; default: the scenario's own).
+    pub actuators: Option<Vec<String>>,
+    /// Grid axes crossed with the population (as `[[sweep.axis]]`).
+    #[serde(default)]
+    pub grid: Vec<SweepAxisFile>,
+}
+
 /// A scenario file as written.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -340,6 +399,8 @@ pub struct ScenarioFile {
     pub joints: BTreeMap<String, JointFile>,
     /// An optional parameter grid for `svasim sweep`.
     pub sweep: Option<SweepFile>,
+    /// An optional sampled population for `svasim population`.
+    pub population: Option<PopulationFile>,
     /// Settings of `svasim drive`.
     #[serde(default)]
     pub drive: DriveSettingsFile,

@@ -18,17 +18,18 @@ pub mod integration;
 mod joint;
 pub mod limits;
 pub mod patient;
+pub mod population;
 mod resolve;
 mod set_key;
 mod validate;
 
 pub use file::{
-    BackdriveFile, CommandFile, ControllerKind, CouplingFile, DriveSettingsFile, IntegrationFile,
-    JointControllerFile, JointFile, LimitsFile, MethodFile, OutputFile, ScenarioFile,
-    SweepAxisFile, SweepFile, TaskFile,
+    BackdriveFile, CommandFile, ControllerKind, CouplingFile, DistributionKind, DriveSettingsFile,
+    IntegrationFile, JointControllerFile, JointFile, LimitsFile, MethodFile, OutputFile,
+    PopulationFile, PopulationParameterFile, ScenarioFile, SweepAxisFile, SweepFile, TaskFile,
 };
 pub use resolve::resolve;
-pub use set_key::set_key;
+pub use set_key::{set_key, set_key_at};
 
 use crate::actuator::{ActuatorModel, CouplingScheme};
 use crate::control::ControllerSpec;
@@ -131,6 +132,8 @@ pub struct Scenario {
     pub joints: Vec<JointSetup>,
     /// The sweep grid, if declared.
     pub sweep: Option<SweepFile>,
+    /// The sampled population of `svasim population`, if declared.
+    pub population: Option<population::PopulationSpec>,
     /// Settings of `svasim drive`.
     pub drive: DriveSettingsFile,
     /// The patient and the cuffs, if any.

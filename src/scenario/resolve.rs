@@ -24,6 +24,7 @@ pub fn resolve(path: &Path, file: ScenarioFile) -> Result<Scenario, ScenarioErro
     let (duration_s, dt_s) = resolve_timing(path, &file)?;
     super::bounds::check_run_size(path, duration_s, dt_s, file.integration.substeps)?;
     super::bounds::check_sweep(path, file.sweep.as_ref())?;
+    let population = super::population::resolve_population(path, file.population.as_ref())?;
     check_output(path, &file.output)?;
     let (coupling, stepping) = resolve_stepping(path, &file.integration)?;
     let robot = resolve_robot(path, &file)?;
@@ -85,6 +86,7 @@ pub fn resolve(path: &Path, file: ScenarioFile) -> Result<Scenario, ScenarioErro
         output: file.output,
         joints,
         sweep: file.sweep,
+        population,
         drive: file.drive,
     })
 }

@@ -4,3 +4,4 @@ pub mod files;
 pub mod interrupt;
 pub mod jobs;
 pub mod prng;
+pub mod stats;

@@ -23,6 +23,7 @@ mod joint_torque;
 mod joints;
 mod multibody;
 mod patient;
+mod population;
 mod recording;
 mod reference;
 mod registration;
