@@ -163,8 +163,23 @@ pub fn run_with_progress(
     path: &Path,
     on_done: crate::util::jobs::OnDone,
 ) -> Result<SweepResult, SweepError> {
+    run_shard(path, crate::analysis::population::Shard::WHOLE, on_done)
+}
+
+/// [`run_with_progress`] on the points of one shard alone: points `i` with
+/// `i % count == index - 1`, in grid order.
+pub fn run_shard(
+    path: &Path,
+    shard: crate::analysis::population::Shard,
+    on_done: crate::util::jobs::OnDone,
+) -> Result<SweepResult, SweepError> {
     use rayon::prelude::*;
-    let (base, points) = expand(path)?;
+    let (base, mut points) = expand(path)?;
+    let mut i = 0;
+    points.retain(|_| {
+        i += 1;
+        shard.holds(i - 1)
+    });
     let sweep = base
         .sweep
         .clone()

@@ -82,6 +82,162 @@ fn read_shard(csv: &Path) -> Result<ShardTable> {
     })
 }
 
+/// Whether the summary beside `csv` is a sweep's (it names its `"sweep"`).
+fn is_sweep_shard(csv: &Path) -> bool {
+    std::fs::read_to_string(csv.with_extension("json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .is_some_and(|v| v.get("sweep").is_some())
+}
+
+/// The table of `csv`: header and rows as text.
+fn read_table(csv: &Path) -> Result<(Vec<String>, Vec<Vec<String>>)> {
+    let mut records = record::read_csv(csv)?.into_iter();
+    let Some(head) = records.next() else {
+        bail!("{}: empty table", csv.display());
+    };
+    let header: Vec<String> = head.iter().map(str::to_string).collect();
+    let rows = records
+        .map(|r| r.iter().map(str::to_string).collect())
+        .collect();
+    Ok((header, rows))
+}
+
+fn text_cell(c: &str) -> Cell {
+    if c.is_empty() {
+        Cell::Empty
+    } else {
+        Cell::Text(c.to_string())
+    }
+}
+
+/// `svasim sweep --shard` tables: point `i` is row `i / N` of shard `i % N + 1`.
+fn merge_sweep(args: &Args) -> Result<ExitCode> {
+    use crate::report::schema::SweepReport;
+    struct Part {
+        path: PathBuf,
+        report: SweepReport,
+        header: Vec<String>,
+        rows: Vec<Vec<String>>,
+    }
+    let mut parts = Vec::new();
+    for csv in &args.files {
+        let json = csv.with_extension("json");
+        let text = std::fs::read_to_string(&json).map_err(|e| {
+            anyhow::anyhow!(
+                "{}: no readable summary beside it ({}: {e}): the shard did not finish",
+                csv.display(),
+                json.display()
+            )
+        })?;
+        let report: SweepReport = serde_json::from_str(&text).map_err(|e| {
+            anyhow::anyhow!(
+                "{}: not a sweep shard summary: {}",
+                json.display(),
+                e.to_string().replace('\n', " ")
+            )
+        })?;
+        if report.shard.is_none() || report.grid_points.is_none() {
+            bail!("{}: a whole sweep's summary, not a shard's", json.display());
+        }
+        let (header, rows) = read_table(csv)?;
+        parts.push(Part {
+            path: csv.clone(),
+            report,
+            header,
+            rows,
+        });
+    }
+    let first = &parts[0];
+    let (count, total) = (
+        first.report.shard.map_or(1, |s| s.count),
+        first.report.grid_points.unwrap_or(0),
+    );
+    let mut slots: Vec<Option<&Part>> = vec![None; count];
+    for p in &parts {
+        let s = p
+            .report
+            .shard
+            .unwrap_or(crate::report::schema::ShardJson { index: 0, count: 0 });
+        if p.report.sweep != first.report.sweep
+            || p.report.keys != first.report.keys
+            || s.count != count
+            || p.report.grid_points != Some(total)
+            || s.index == 0
+            || s.index > count
+        {
+            bail!(
+                "{}: shard {}/{} of another sweep than {}: name, keys, grid and shard count must agree",
+                p.path.display(),
+                s.index,
+                s.count,
+                first.path.display()
+            );
+        }
+        if p.header != first.header {
+            bail!(
+                "{}: its columns differ from those of {}",
+                p.path.display(),
+                first.path.display()
+            );
+        }
+        let expected = (s.index - 1..total).step_by(count).count();
+        if p.rows.len() != expected || p.report.points.len() != expected {
+            bail!(
+                "{}: {} rows where shard {}/{count} holds {expected} points",
+                p.path.display(),
+                p.rows.len(),
+                s.index
+            );
+        }
+        let slot = &mut slots[s.index - 1];
+        if let Some(other) = slot {
+            bail!(
+                "{}: shard {}/{count} given twice (also {}): its points would be duplicated",
+                p.path.display(),
+                s.index,
+                other.path.display()
+            );
+        }
+        *slot = Some(p);
+    }
+    if let Some(k) = slots.iter().position(Option::is_none) {
+        bail!(
+            "{}: shard {}/{count} is missing: its points would be missing from the table",
+            args.out.display(),
+            k + 1
+        );
+    }
+    let slots: Vec<&Part> = slots.into_iter().flatten().collect();
+    let mut table = CsvTable::new(first.header.clone());
+    let mut points = Vec::with_capacity(total);
+    for i in 0..total {
+        let p = slots[i % count];
+        table.push(p.rows[i / count].iter().map(|c| text_cell(c)).collect());
+        points.push(p.report.points[i / count].clone());
+    }
+    let report = SweepReport {
+        complete: points.iter().all(|p| p.complete),
+        points,
+        shard: None,
+        grid_points: None,
+        ..first.report.clone()
+    };
+    let csv = args.out.clone();
+    let json = csv.with_extension("json");
+    crate::cmd::common::remove_previous(&[&json, &csv])?;
+    record::write_table(&csv, &table)?;
+    record::write_json(&json, &report).inspect_err(|_| {
+        let _ = std::fs::remove_file(&csv);
+    })?;
+    println!(
+        "merged {count} shards, {total} points\nwrote {}\nwrote {}",
+        csv.display(),
+        json.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
 /// Runs the command.
 pub fn exec(args: &Args) -> Result<ExitCode> {
     if args.out.extension().and_then(|e| e.to_str()) != Some("csv") {
@@ -89,6 +245,9 @@ pub fn exec(args: &Args) -> Result<ExitCode> {
             "{}: the merged table's name must end in .csv (its summary is written beside it as .json)",
             args.out.display()
         );
+    }
+    if is_sweep_shard(&args.files[0]) {
+        return merge_sweep(args);
     }
     let shards = args
         .files

@@ -1052,6 +1052,12 @@ pub struct SweepReport {
     /// With `reference = "thesis_table4"`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub thesis_comparison: Option<ThesisComparisonJson>,
+    /// A shard's place (`sweep --shard K/N`; absent for a whole sweep).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shard: Option<ShardJson>,
+    /// A shard's: the points of the whole grid.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grid_points: Option<usize>,
 }
 
 impl SweepReport {
@@ -1073,6 +1079,8 @@ impl SweepReport {
                 measured_over_simulated: finite(t.measured_over_simulated()),
                 table6_measured_over_expected: thesis::TABLE6_MEASURED_OVER_EXPECTED,
             }),
+            shard: None,
+            grid_points: None,
         }
     }
 }

@@ -295,3 +295,100 @@ fn population_refuses_bad_input_on_one_line_in_check_and_population() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn sweep_shards_merge_into_the_whole_sweep_and_a_reference_is_not_sharded() {
+    let dir = scratch("sweep_shards");
+    // The thesis damper grid (9 points) at 0.3 s, without its reference table.
+    let scn = scenario_copy(
+        &dir,
+        "scenarios/thesis_damper_grid.toml",
+        &[
+            ("duration_s = 2.0", "duration_s = 0.3"),
+            ("reference = \"thesis_table4\"\n", ""),
+        ],
+    );
+    let s = scn.to_str().unwrap();
+    let o = |d: &str| dir.join(d).to_str().unwrap().to_string();
+    let (ok, _, e) = svasim(&["sweep", s, "--out", &o("whole")]);
+    assert!(ok, "{e}");
+    let mut shards = Vec::new();
+    for k in [2, 1] {
+        let (ok, _, e) = svasim(&[
+            "sweep",
+            s,
+            "--shard",
+            &format!("{k}/2"),
+            "--out",
+            &o("parts"),
+        ]);
+        assert!(ok, "{e}");
+        shards.push(o(&format!(
+            "parts/thesis_damper_grid.sweep.shard-{k}-of-2.csv"
+        )));
+    }
+    let merged = o("merged/thesis_damper_grid.sweep.csv");
+    let (ok, stdout, e) = svasim(&["merge", &merged, &shards[0], &shards[1]]);
+    assert!(ok, "{e}");
+    assert!(stdout.contains("merged 2 shards, 9 points"), "{stdout}");
+    // The table byte for byte.
+    let f = "thesis_damper_grid.sweep.csv";
+    assert!(
+        std::fs::read(dir.join("whole").join(f)).unwrap()
+            == std::fs::read(dir.join("merged").join(f)).unwrap(),
+        "{f} differs"
+    );
+    // The summary's numbers went through serde_json's parser, which may round the last
+    // digit (without its float_roundtrip feature): equal to 2 ulp.
+    let json = |d: &str| -> serde_json::Value {
+        serde_json::from_slice(
+            &std::fs::read(dir.join(d).join("thesis_damper_grid.sweep.json")).unwrap(),
+        )
+        .unwrap()
+    };
+    assert_close(&json("whole"), &json("merged"), "");
+    let (ok, _, e) = svasim(&["merge", &merged, &shards[0]]);
+    assert!(!ok && e.contains("shard 1/2 is missing"), "{e}");
+    // With its reference, the grid is one table: not sharded.
+    let (ok, _, e) = svasim(&[
+        "sweep",
+        "scenarios/thesis_damper_grid.toml",
+        "--shard",
+        "1/2",
+        "--out",
+        &o("ref"),
+    ]);
+    assert!(!ok && e.contains("sweep.reference: --shard"), "{e}");
+    assert_eq!(e.lines().count(), 1, "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn assert_close(a: &serde_json::Value, b: &serde_json::Value, at: &str) {
+    use serde_json::Value;
+    match (a, b) {
+        (Value::Object(x), Value::Object(y)) => {
+            assert_eq!(
+                x.keys().collect::<Vec<_>>(),
+                y.keys().collect::<Vec<_>>(),
+                "{at}"
+            );
+            for (k, v) in x {
+                assert_close(v, &y[k], &format!("{at}.{k}"));
+            }
+        }
+        (Value::Array(x), Value::Array(y)) => {
+            assert_eq!(x.len(), y.len(), "{at}");
+            for (i, (v, w)) in x.iter().zip(y).enumerate() {
+                assert_close(v, w, &format!("{at}[{i}]"));
+            }
+        }
+        (Value::Number(x), Value::Number(y)) => {
+            let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+            assert!(
+                (x - y).abs() <= 2.0 * f64::EPSILON * x.abs().max(y.abs()),
+                "{at}: {x} vs {y}"
+            );
+        }
+        _ => assert_eq!(a, b, "{at}"),
+    }
+}
