@@ -4,6 +4,7 @@
 //! [`crate::physics`] and [`crate::actuator`] state types. This module (with its
 //! `urdf` submodule) is the only reader of `urdf-rs` types.
 
+pub mod mesh;
 mod urdf;
 mod visual;
 

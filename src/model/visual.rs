@@ -5,10 +5,13 @@
 //! turns the URIs into files once, at the edge, against a [`PackagePath`], so that loading a
 //! robot for simulation never depends on where its meshes are.
 
+use super::mesh::{load_mesh, TriMesh};
 use super::{ArmModel, Inertial};
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use std::collections::HashMap;
 use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// One `<visual>` of a link.
 #[derive(Debug, Clone, PartialEq)]
@@ -63,13 +66,16 @@ pub enum Geometry {
     },
 }
 
-/// Mesh formats svasim can hand to the viewer as they are.
+/// Mesh formats svasim draws: STL, OBJ and COLLADA are read into triangles
+/// ([`crate::model::mesh`]); glTF and GLB go to the viewer as they are.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MeshFormat {
     /// STL, ASCII or binary.
     Stl,
     /// Wavefront OBJ.
     Obj,
+    /// COLLADA (`.dae`), the format of most ROS description packages.
+    Dae,
     /// glTF (JSON).
     Gltf,
     /// Binary glTF.
@@ -83,10 +89,16 @@ impl MeshFormat {
         match ext.as_str() {
             "stl" => Some(Self::Stl),
             "obj" => Some(Self::Obj),
+            "dae" => Some(Self::Dae),
             "gltf" => Some(Self::Gltf),
             "glb" => Some(Self::Glb),
             _ => None,
         }
+    }
+
+    /// Whether svasim reads the file into triangles (else the viewer gets its bytes).
+    pub fn is_read(self) -> bool {
+        matches!(self, Self::Stl | Self::Obj | Self::Dae)
     }
 
     /// The IANA media type of the format.
@@ -94,6 +106,7 @@ impl MeshFormat {
         match self {
             Self::Stl => "model/stl",
             Self::Obj => "model/obj",
+            Self::Dae => "model/vnd.collada+xml",
             Self::Gltf => "model/gltf+json",
             Self::Glb => "model/gltf-binary",
         }
@@ -330,7 +343,7 @@ pub struct DrawnVisual {
 pub enum DrawnShape {
     /// A primitive (never [`Geometry::Mesh`]).
     Primitive(Geometry),
-    /// A mesh file that exists, in a format the viewer reads.
+    /// A mesh file that exists and could be read.
     Mesh {
         /// The file.
         path: PathBuf,
@@ -338,6 +351,9 @@ pub enum DrawnShape {
         format: MeshFormat,
         /// Scale per axis.
         scale: Vector3<f64>,
+        /// Its triangles (STL, OBJ, DAE), shared by every visual using the same file;
+        /// `None` for glTF and GLB, which the viewer reads itself.
+        triangles: Option<Arc<TriMesh>>,
     },
 }
 
@@ -375,6 +391,43 @@ impl std::fmt::Display for MeshWarning {
     }
 }
 
+/// Meshes read so far, by file: each file is read once however many visuals use it.
+type MeshCache = HashMap<PathBuf, Result<Arc<TriMesh>, String>>;
+
+/// The format of the resolved mesh file `path` and, for the formats svasim reads, its
+/// triangles; a problem naming the file if it is in no known format or cannot be read.
+fn read_mesh(
+    uri: &str,
+    path: PathBuf,
+    cache: &mut MeshCache,
+) -> Result<(PathBuf, MeshFormat, Option<Arc<TriMesh>>), MeshProblem> {
+    let problem = |reason: String| MeshProblem {
+        uri: uri.to_string(),
+        reason,
+    };
+    let Some(format) = MeshFormat::from_path(&path) else {
+        return Err(problem(format!(
+            "at {} is in a format svasim cannot show (it reads STL, OBJ, COLLADA .dae, glTF \
+             and GLB)",
+            path.display()
+        )));
+    };
+    if !format.is_read() {
+        return Ok((path, format, None));
+    }
+    let read = cache
+        .entry(path.clone())
+        .or_insert_with(|| load_mesh(&path).map(Arc::new))
+        .clone();
+    match read {
+        Ok(m) => Ok((path, format, Some(m))),
+        Err(reason) => Err(problem(format!(
+            "at {} cannot be read: {reason}",
+            path.display()
+        ))),
+    }
+}
+
 impl ArmModel {
     /// The visuals of every link (by `LinkId` index) with meshes resolved against `packages`,
     /// and a warning for each mesh that cannot be used. A link with such a mesh is drawn,
@@ -384,6 +437,7 @@ impl ArmModel {
         packages: &PackagePath,
     ) -> (Vec<Vec<DrawnVisual>>, Vec<MeshWarning>) {
         let mut warnings = Vec::new();
+        let mut cache = HashMap::new();
         let drawn = self
             .links
             .iter()
@@ -393,24 +447,14 @@ impl ArmModel {
                 for (k, v) in link.visuals.iter().enumerate() {
                     let shape = match &v.geometry {
                         Geometry::Mesh { uri, scale } => {
-                            match resolve_mesh_uri(uri, &self.source, packages).and_then(|p| {
-                                match MeshFormat::from_path(&p) {
-                                    Some(format) => Ok((p, format)),
-                                    None => Err(MeshProblem {
-                                        uri: uri.clone(),
-                                        reason: format!(
-                                            "at {} is in a format svasim cannot show (it \
-                                             reads STL, OBJ, glTF and GLB; COLLADA .dae is \
-                                             not supported)",
-                                            p.display()
-                                        ),
-                                    }),
-                                }
-                            }) {
-                                Ok((path, format)) => DrawnShape::Mesh {
+                            match resolve_mesh_uri(uri, &self.source, packages)
+                                .and_then(|p| read_mesh(uri, p, &mut cache))
+                            {
+                                Ok((path, format, triangles)) => DrawnShape::Mesh {
                                     path,
                                     format,
                                     scale: *scale,
+                                    triangles,
                                 },
                                 Err(problem) => {
                                     warnings.push(MeshWarning {
@@ -566,7 +610,11 @@ mod tests {
             MeshFormat::from_path(Path::new("b.obj")),
             Some(MeshFormat::Obj)
         );
-        assert_eq!(MeshFormat::from_path(Path::new("c.dae")), None);
+        assert_eq!(
+            MeshFormat::from_path(Path::new("c.DAE")),
+            Some(MeshFormat::Dae)
+        );
+        assert_eq!(MeshFormat::from_path(Path::new("c.ply")), None);
         assert_eq!(MeshFormat::Glb.media_type(), "model/gltf-binary");
     }
 }

@@ -1,7 +1,7 @@
 //! The viewer layout (blueprint) of a recording: which panels show which entities.
 
 use super::columns::entity_path;
-use super::{CONTACTS, CUFFS, EVENTS, IMPEDANCE, SAFETY, WORLD};
+use super::{CONTACTS, CUFFS, EVENTS, SAFETY, WORLD};
 use crate::format::record::{Layout, View, ViewKind};
 
 /// Titles of the panels of the layout, for tests and the README.
@@ -12,14 +12,12 @@ pub mod panels {
     pub const TORQUE: &str = "Actuator torque τ (N·m)";
     /// Gearbox output and joint speeds.
     pub const SPEEDS: &str = "Speeds ω1 (gearbox), ω2 (joint) (rad/s)";
-    /// Interaction force per cuff (empty until a run has cuffs).
+    /// Interaction force per cuff (runs with cuffs).
     pub const CUFF_FORCE: &str = "Interaction force per cuff (N)";
     /// Contact force per body region (runs with contact).
     pub const CONTACT_FORCE: &str = "Contact force per region (N)";
     /// The patient's joint angles (runs with a patient).
     pub const PATIENT_ANGLES: &str = "Patient joint angles (rad)";
-    /// Impedance where a run measures it (empty otherwise).
-    pub const IMPEDANCE: &str = "Impedance";
     /// Motor voltage and current.
     pub const MOTOR: &str = "Motor: Vin (V), current (A)";
     /// Angles.
@@ -28,13 +26,28 @@ pub mod panels {
     pub const EVENTS: &str = "Events";
 }
 
-/// The layout a run's recording opens with: the arm in 3-D above the event log on the left;
-/// on the right actuator torque and ω1/ω2 plots, and tabs for the cuff forces, impedance,
-/// motor voltage and current, and angles. With a patient (`cuffs` and `patient_joints` not
-/// empty) the interaction force |F| of every cuff gets a panel of its own below ω1/ω2, the
-/// tabs gain the patient's joint angles, and the event log shows the safety verdict too.
-/// With contact (`contact_regions` not empty) the contact force per body region gets a
-/// panel below ω1/ω2.
+/// At most this many joints share one plot: a plot's legend lists every series, and with
+/// six joints and two series each it covered most of the plot. Above this, a panel becomes
+/// tabs of groups of joints (titled with their names).
+pub const JOINTS_PER_PLOT: usize = 3;
+
+/// The title of a panel for `group` of joints: the panel's own title when it holds every
+/// joint, else the title followed by the group's joint names.
+pub fn group_title(title: &str, group: &[String], all: usize) -> String {
+    if group.len() == all {
+        title.to_string()
+    } else {
+        format!("{title} — {}", group.join(", "))
+    }
+}
+
+/// The layout a run's recording opens with, holding only what the run logs: the arm in 3-D
+/// above the event log on the left; on the right the actuator torque and ω1/ω2 plots, the
+/// contact force per body region (with contact), the interaction force |F| per cuff (with
+/// cuffs), and tabs for the patient's joint angles (with a patient), motor voltage and
+/// current, and angles. A joint plot holds at most [`JOINTS_PER_PLOT`] joints; more make it
+/// tabs of groups. The event log shows the safety verdict where there is one (a patient or
+/// contact).
 pub fn layout(
     joints: &[String],
     cuffs: &[String],
@@ -42,27 +55,6 @@ pub fn layout(
     contact_regions: &[String],
 ) -> Layout {
     let with_patient = !cuffs.is_empty() || !patient_joints.is_empty();
-    let contact_panel = (!contact_regions.is_empty()).then(|| {
-        Layout::View(View {
-            kind: ViewKind::TimeSeries,
-            name: panels::CONTACT_FORCE.into(),
-            origin: "/".into(),
-            contents: contact_regions
-                .iter()
-                .map(|r| format!("/{CONTACTS}/{r}/force_n"))
-                .collect(),
-        })
-    });
-    let series = |channels: &[&str]| -> Vec<String> {
-        joints
-            .iter()
-            .flat_map(|j| {
-                channels
-                    .iter()
-                    .map(move |c| format!("/{}", entity_path(j, c)))
-            })
-            .collect()
-    };
     let plot = |name: &str, contents: Vec<String>| {
         Layout::View(View {
             kind: ViewKind::TimeSeries,
@@ -70,6 +62,27 @@ pub fn layout(
             origin: "/".into(),
             contents,
         })
+    };
+    // One plot of `channels` per group of joints; tabs if there is more than one group.
+    let per_joints = |title: &str, channels: &[&str]| -> Layout {
+        let groups: Vec<Layout> = joints
+            .chunks(JOINTS_PER_PLOT)
+            .map(|group| {
+                let contents = group
+                    .iter()
+                    .flat_map(|j| {
+                        channels
+                            .iter()
+                            .map(move |c| format!("/{}", entity_path(j, c)))
+                    })
+                    .collect();
+                plot(&group_title(title, group, joints.len()), contents)
+            })
+            .collect();
+        match <[Layout; 1]>::try_from(groups) {
+            Ok([one]) => one,
+            Err(groups) => Layout::Tabs(groups),
+        }
     };
     let left = Layout::Vertical(vec![
         (
@@ -86,7 +99,7 @@ pub fn layout(
                 kind: ViewKind::TextLog,
                 name: panels::EVENTS.into(),
                 origin: "/".into(),
-                contents: if with_patient || contact_panel.is_some() {
+                contents: if with_patient || !contact_regions.is_empty() {
                     vec![format!("/{EVENTS}"), format!("/{SAFETY}")]
                 } else {
                     vec![format!("/{EVENTS}")]
@@ -95,51 +108,65 @@ pub fn layout(
             1.0,
         ),
     ]);
-    let torque = (plot(panels::TORQUE, series(&["tau_nm"])), 1.0);
-    let speeds = (
-        plot(panels::SPEEDS, series(&["omega1_rad_s", "omega2_rad_s"])),
-        1.0,
-    );
-    let impedance = plot(panels::IMPEDANCE, vec![format!("/{IMPEDANCE}")]);
-    let motor = plot(panels::MOTOR, series(&["vin_v", "current_a"]));
-    let angles = plot(panels::ANGLES, series(&["theta1_rad", "theta2_rad"]));
-    let right = if with_patient {
+    let mut column = vec![
+        (per_joints(panels::TORQUE, &["tau_nm"]), 1.0),
+        (
+            per_joints(panels::SPEEDS, &["omega1_rad_s", "omega2_rad_s"]),
+            1.0,
+        ),
+    ];
+    if !contact_regions.is_empty() {
+        let contents = contact_regions
+            .iter()
+            .map(|r| format!("/{CONTACTS}/{r}/force_n"))
+            .collect();
+        column.push((plot(panels::CONTACT_FORCE, contents), 1.0));
+    }
+    if !cuffs.is_empty() {
         let forces = cuffs
             .iter()
             .map(|c| format!("/{CUFFS}/{c}/force_n"))
             .collect();
-        let patient_angles = patient_joints
+        column.push((plot(panels::CUFF_FORCE, forces), 1.0));
+    }
+    let mut tabs = Vec::new();
+    if !patient_joints.is_empty() {
+        let angles = patient_joints
             .iter()
             .map(|j| format!("/patient/{j}/q_rad"))
             .collect();
-        let mut column = vec![torque, speeds];
-        column.extend(contact_panel.map(|p| (p, 1.0)));
-        column.extend([
-            (plot(panels::CUFF_FORCE, forces), 1.0),
-            (
-                Layout::Tabs(vec![
-                    plot(panels::PATIENT_ANGLES, patient_angles),
-                    motor,
-                    angles,
-                    impedance,
-                ]),
-                1.0,
-            ),
-        ]);
-        Layout::Vertical(column)
-    } else {
-        let mut column = vec![torque, speeds];
-        column.extend(contact_panel.map(|p| (p, 1.0)));
-        column.push((
-            Layout::Tabs(vec![
-                plot(panels::CUFF_FORCE, vec![format!("/{CUFFS}")]),
-                impedance,
-                motor,
-                angles,
-            ]),
-            1.0,
-        ));
-        Layout::Vertical(column)
-    };
-    Layout::Horizontal(vec![(left, 1.2), (right, 1.0)])
+        tabs.push(plot(panels::PATIENT_ANGLES, angles));
+    }
+    for (title, channels) in [
+        (panels::MOTOR, ["vin_v", "current_a"]),
+        (panels::ANGLES, ["theta1_rad", "theta2_rad"]),
+    ] {
+        match per_joints(title, &channels) {
+            Layout::Tabs(groups) => tabs.extend(groups),
+            one => tabs.push(one),
+        }
+    }
+    column.push((Layout::Tabs(tabs), 1.0));
+    Layout::Horizontal(vec![(left, 1.2), (Layout::Vertical(column), 1.0)])
+}
+
+/// The colour of joint `k` in every plot and panel (Tableau 10, which stays apart for
+/// common colour-vision deficiencies): ω2, θ2, τ and Vin in it, ω1, θ1 and the current in
+/// a lighter shade of it, so a joint keeps its colour across panels.
+pub fn joint_rgba(k: usize, lighter: bool) -> [u8; 4] {
+    const TABLEAU10: [[u8; 3]; 10] = [
+        [31, 119, 180],
+        [255, 127, 14],
+        [44, 160, 44],
+        [214, 39, 40],
+        [148, 103, 189],
+        [140, 86, 75],
+        [227, 119, 194],
+        [127, 127, 127],
+        [188, 189, 34],
+        [23, 190, 207],
+    ];
+    let [r, g, b] = TABLEAU10[k % TABLEAU10.len()];
+    let light = |c: u8| if lighter { c + (255 - c) / 2 } else { c };
+    [light(r), light(g), light(b), 255]
 }

@@ -3,9 +3,11 @@
 
 use super::columns::link_entity_path;
 use super::{PATIENT_RGBA, WORLD};
-use crate::format::record::{self, Body, Pose, Scene, Shape, ShapeKind};
+use crate::format::record::{self, Body, MeshData, Pose, Scene, Shape, ShapeKind};
+use crate::model::mesh::TriMesh;
 use crate::model::{ArmModel, DrawnShape, DrawnVisual, Geometry};
 use nalgebra::Isometry3;
+use std::sync::Arc;
 
 pub(super) fn pose(iso: &Isometry3<f64>) -> Pose {
     let t = iso.translation.vector;
@@ -37,6 +39,7 @@ pub fn scene(model: &ArmModel, drawn: &[Vec<DrawnVisual>]) -> Scene {
     for j in &model.joints {
         at_zero[j.child.0] = at_zero[j.parent.0] * j.origin;
     }
+    let mut converted = Vec::new();
     let bodies = model
         .links
         .iter()
@@ -55,8 +58,20 @@ pub fn scene(model: &ArmModel, drawn: &[Vec<DrawnVisual>]) -> Scene {
                     let kind = match &v.shape {
                         DrawnShape::Mesh {
                             path,
+                            scale,
+                            triangles: Some(mesh),
+                            ..
+                        } => ShapeKind::TriMesh {
+                            file: path.clone(),
+                            mesh: mesh_data(mesh, &mut converted),
+                            scale: [scale.x, scale.y, scale.z],
+                            vertex_colors: v.rgba.is_none() && mesh.colors.is_some(),
+                        },
+                        DrawnShape::Mesh {
+                            path,
                             format,
                             scale,
+                            triangles: None,
                         } => ShapeKind::Mesh {
                             path: path.clone(),
                             media_type: format.media_type(),
@@ -64,10 +79,18 @@ pub fn scene(model: &ArmModel, drawn: &[Vec<DrawnVisual>]) -> Scene {
                         },
                         DrawnShape::Primitive(g) => primitive(g)?,
                     };
-                    let rgba = match (v.stand_in, v.rgba) {
-                        (true, _) => STAND_IN_RGBA,
-                        (false, Some(c)) => rgba8(c),
-                        (false, None) => DEFAULT_RGBA,
+                    let rgba = match (v.stand_in, v.rgba, &kind) {
+                        (true, _, _) => STAND_IN_RGBA,
+                        (false, Some(c), _) => rgba8(c),
+                        (
+                            false,
+                            None,
+                            ShapeKind::TriMesh {
+                                vertex_colors: true,
+                                ..
+                            },
+                        ) => [255; 4],
+                        (false, None, _) => DEFAULT_RGBA,
                     };
                     Some(Shape {
                         name,
@@ -90,6 +113,28 @@ pub fn scene(model: &ArmModel, drawn: &[Vec<DrawnVisual>]) -> Scene {
         bodies,
         arrows: Vec::new(),
     }
+}
+
+/// The recorder's form of a mesh's triangles, converted once per file (`converted` holds
+/// those done so far, by the model's shared mesh).
+fn mesh_data(
+    mesh: &Arc<TriMesh>,
+    converted: &mut Vec<(Arc<TriMesh>, Arc<MeshData>)>,
+) -> Arc<MeshData> {
+    if let Some((_, done)) = converted.iter().find(|(m, _)| Arc::ptr_eq(m, mesh)) {
+        return done.clone();
+    }
+    let data = Arc::new(MeshData {
+        positions: mesh.positions.clone(),
+        normals: mesh.normals.clone(),
+        triangles: mesh.triangles.clone(),
+        colors: mesh
+            .colors
+            .as_ref()
+            .map(|c| c.iter().map(|&x| rgba8(x.map(f64::from))).collect()),
+    });
+    converted.push((mesh.clone(), data.clone()));
+    data
 }
 
 /// The recorder's form of a primitive; `None` for a mesh URI, which

@@ -162,11 +162,14 @@ impl RunWriter {
         let names: Vec<String> = scn.joints.iter().map(|j| j.name.clone()).collect();
         let mut series = Vec::new();
         let mut csv_columns = Vec::new();
-        for name in &names {
+        for (k, name) in names.iter().enumerate() {
             for (ch, _) in JOINT_CHANNELS.iter().chain(&RECORDING_ONLY_CHANNELS) {
+                // The gearbox side (ω1, θ1) and the current in the lighter shade.
+                let lighter = matches!(*ch, "omega1_rad_s" | "theta1_rad" | "current_a");
                 series.push(SeriesSpec {
                     entity_path: entity_path(name, ch),
                     label: format!("{name}.{ch}"),
+                    rgba: Some(super::blueprint::joint_rgba(k, lighter)),
                 });
             }
             csv_columns.extend(JOINT_CHANNELS.iter().map(|(c, _)| format!("{name}.{c}")));
@@ -186,6 +189,7 @@ impl RunWriter {
                 series.push(SeriesSpec {
                     entity_path: entity.clone(),
                     label: column.clone(),
+                    rgba: None,
                 });
                 csv_columns.push(column.clone());
             }
@@ -225,6 +229,7 @@ impl RunWriter {
                 series.push(SeriesSpec {
                     entity_path: format!("{CONTACTS}/{r}/force_n"),
                     label: format!("contact.{r}.force_n"),
+                    rgba: None,
                 });
                 csv_columns.push(format!("contact.{r}.force_n"));
             }

@@ -35,7 +35,8 @@ pub use self::rrd::{
     canonical_entity_path, entity_path_of, write_rrd, write_rrd_indexed, SIM_TIME, STEP,
 };
 pub use self::scene::{
-    Arrow, ArrowSpec, Body, Layout, Pose, Scene, Shape, ShapeKind, View, ViewKind,
+    framing_eye, Arrow, ArrowSpec, Body, Eye, Layout, MeshData, Pose, Scene, Shape, ShapeKind,
+    View, ViewKind,
 };
 pub use self::stream::{
     viewer_on_path, RecordingLayout, RrdStream, RrdTarget, SeriesSpec, Viewer, VIEWER_INSTALL,

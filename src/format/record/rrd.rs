@@ -72,6 +72,7 @@ fn write_rrd_on(
             .map(|s| SeriesSpec {
                 entity_path: s.entity_path.clone(),
                 label: s.csv_column.clone(),
+                rgba: None,
             })
             .collect(),
         sequence_timeline: timeline.map(str::to_string),

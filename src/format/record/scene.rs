@@ -19,6 +19,127 @@ impl Pose {
         translation_m: [0.0; 3],
         rotation_xyzw: [0.0, 0.0, 0.0, 1.0],
     };
+
+    /// The point `p` of this pose's frame in the parent frame.
+    pub fn apply(&self, p: [f64; 3]) -> [f64; 3] {
+        let r = self.rotate(p);
+        [0, 1, 2].map(|k| r[k] + self.translation_m[k])
+    }
+
+    /// The vector `v` of this pose's frame rotated into the parent frame.
+    pub fn rotate(&self, v: [f64; 3]) -> [f64; 3] {
+        let [x, y, z, w] = self.rotation_xyzw;
+        // v + 2w(q × v) + 2q × (q × v), for the unit quaternion q = (x, y, z; w).
+        let cross = |a: [f64; 3], b: [f64; 3]| {
+            [
+                a[1] * b[2] - a[2] * b[1],
+                a[2] * b[0] - a[0] * b[2],
+                a[0] * b[1] - a[1] * b[0],
+            ]
+        };
+        let q = [x, y, z];
+        let t = cross(q, v).map(|c| 2.0 * c);
+        let u = cross(q, t);
+        [0, 1, 2].map(|k| v[k] + w * t[k] + u[k])
+    }
+
+    /// The pose of `child` (given in this pose's frame) in the parent frame.
+    pub fn then(&self, child: &Pose) -> Pose {
+        let [x1, y1, z1, w1] = self.rotation_xyzw;
+        let [x2, y2, z2, w2] = child.rotation_xyzw;
+        Pose {
+            translation_m: self.apply(child.translation_m),
+            rotation_xyzw: [
+                w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+                w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+                w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            ],
+        }
+    }
+}
+
+impl ShapeKind {
+    /// The corners of the smallest box around the shape in its own frame (meshes scaled);
+    /// the frame's origin alone for a mesh the viewer reads itself (glTF, GLB).
+    pub fn corners(&self) -> Vec<[f64; 3]> {
+        let half = match self {
+            ShapeKind::Box { half_size_m } => *half_size_m,
+            ShapeKind::Cylinder { radius_m, length_m } => [*radius_m, *radius_m, length_m / 2.0],
+            ShapeKind::Capsule { radius_m, length_m } => {
+                [*radius_m, *radius_m, length_m / 2.0 + radius_m]
+            }
+            ShapeKind::Sphere { radius_m } => [*radius_m; 3],
+            ShapeKind::TriMesh { mesh, scale, .. } => {
+                let Some((lo, hi)) = mesh.bounds() else {
+                    return vec![[0.0; 3]];
+                };
+                return (0..8)
+                    .map(|c| {
+                        [0, 1, 2].map(|k| {
+                            let v = if c >> k & 1 == 0 { lo[k] } else { hi[k] };
+                            f64::from(v) * scale[k]
+                        })
+                    })
+                    .collect();
+            }
+            ShapeKind::Mesh { .. } => return vec![[0.0; 3]],
+        };
+        (0..8)
+            .map(|c| [0, 1, 2].map(|k| if c >> k & 1 == 0 { -half[k] } else { half[k] }))
+            .collect()
+    }
+}
+
+/// Where a 3-D view's camera starts: its position, the point it looks at and its up
+/// direction, in the scene's frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Eye {
+    /// Camera position, m.
+    pub position_m: [f64; 3],
+    /// The point looked at, m.
+    pub target_m: [f64; 3],
+    /// Up direction.
+    pub up: [f64; 3],
+}
+
+/// Direction from the scene to the camera: in front (+x, where a URDF arm faces), to its
+/// right side (−y) and above, so that the arm, a patient beside it and the floor plane all
+/// show without one hiding the others.
+const EYE_DIRECTION: [f64; 3] = [1.0, -0.9, 0.55];
+
+/// Half the vertical field of view of the viewer's default camera (rerun's eye: 55°).
+const HALF_FOV_RAD: f64 = 27.5 * std::f64::consts::PI / 180.0;
+
+/// The camera that frames `points` (e.g. every shape corner at the first pose): looking at
+/// the centre of their bounding box from [`EYE_DIRECTION`], far enough for the sphere
+/// around the box to fit the view's height, z up. `None` without points.
+pub fn framing_eye(points: &[[f64; 3]]) -> Option<Eye> {
+    let finite: Vec<&[f64; 3]> = points
+        .iter()
+        .filter(|p| p.iter().all(|x| x.is_finite()))
+        .collect();
+    let first = **finite.first()?;
+    let (lo, hi) = finite.iter().fold((first, first), |(lo, hi), p| {
+        (
+            [0, 1, 2].map(|k| lo[k].min(p[k])),
+            [0, 1, 2].map(|k| hi[k].max(p[k])),
+        )
+    });
+    let centre = [0, 1, 2].map(|k| 0.5 * (lo[k] + hi[k]));
+    let radius = (0..3)
+        .map(|k| (hi[k] - lo[k]).powi(2))
+        .sum::<f64>()
+        .sqrt()
+        .mul_add(0.5, 0.0)
+        .max(0.05);
+    let norm = EYE_DIRECTION.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let distance = 1.1 * radius / HALF_FOV_RAD.sin();
+    Some(Eye {
+        position_m: [0, 1, 2].map(|k| centre[k] + EYE_DIRECTION[k] / norm * distance),
+        target_m: centre,
+        up: [0.0, 0.0, 1.0],
+    })
 }
 
 /// A shape, centred on its frame unless said otherwise.
@@ -48,7 +169,19 @@ pub enum ShapeKind {
         /// Radius, m.
         radius_m: f64,
     },
-    /// A mesh file, logged as its bytes (rerun's `Asset3D`).
+    /// A mesh read into triangles (rerun's `Mesh3D`), logged once per file and colour at
+    /// `world/meshes/<file>` with one instance pose per shape drawing it.
+    TriMesh {
+        /// The file (what shapes sharing one logged mesh have in common).
+        file: PathBuf,
+        /// Its triangles.
+        mesh: std::sync::Arc<MeshData>,
+        /// Scale per axis (the URDF `<mesh scale>`).
+        scale: [f64; 3],
+        /// Whether the file's vertex colours are drawn (else the shape's colour).
+        vertex_colors: bool,
+    },
+    /// A mesh file, logged as its bytes (rerun's `Asset3D`; glTF and GLB).
     Mesh {
         /// The file.
         path: PathBuf,
@@ -57,6 +190,33 @@ pub enum ShapeKind {
         /// Scale per axis.
         scale: [f64; 3],
     },
+}
+
+/// The triangles of a mesh file, read once and shared (behind an `Arc`) by every shape
+/// that draws that file: the recording logs each file once and instances it.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct MeshData {
+    /// Vertex positions in the file's frame, m (z up).
+    pub positions: Vec<[f32; 3]>,
+    /// Unit vertex normals, one per position.
+    pub normals: Vec<[f32; 3]>,
+    /// Triangles, as indices into `positions`.
+    pub triangles: Vec<[u32; 3]>,
+    /// Vertex colours from the file, one per position, if it has any.
+    pub colors: Option<Vec<[u8; 4]>>,
+}
+
+impl MeshData {
+    /// The smallest axis-aligned box holding every vertex, (min, max); `None` if empty.
+    pub fn bounds(&self) -> Option<([f32; 3], [f32; 3])> {
+        let first = *self.positions.first()?;
+        Some(self.positions.iter().fold((first, first), |(lo, hi), p| {
+            (
+                [lo[0].min(p[0]), lo[1].min(p[1]), lo[2].min(p[2])],
+                [hi[0].max(p[0]), hi[1].max(p[1]), hi[2].max(p[2])],
+            )
+        }))
+    }
 }
 
 /// A shape attached to a body.

@@ -14,7 +14,8 @@ use rerun::external::arrow::datatypes::{DataType, Field};
 use rerun::external::nohash_hasher::IntMap;
 use rerun::log::{Chunk, ChunkComponents, ChunkId, RowId};
 use rerun::{
-    Arrows3D, EntityPath, RecordingStream, Scalars, TimeColumn, TimelineName, Transform3D,
+    Arrows3D, EntityPath, InstancePoses3D, RecordingStream, Scalars, TimeColumn, TimelineName,
+    Transform3D,
 };
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -116,12 +117,48 @@ impl RrdStream {
         let mut chunks = Chunks {
             rec,
             timelines,
-            row_ids: RowIds::new(n, self.series.len() + self.moving.len() + self.arrows.len()),
+            row_ids: RowIds::new(
+                n,
+                self.series.len()
+                    + self.moving.len()
+                    + self.arrows.len()
+                    + self.mesh_translations.len(),
+            ),
             name: self.name.clone(),
         };
         self.send_scalars(&mut chunks, &offsets, rows)?;
         self.send_transforms(&mut chunks, &offsets, rows)?;
-        self.send_arrows(&mut chunks, &offsets, rows)
+        self.send_arrows(&mut chunks, &offsets, rows)?;
+        self.send_mesh_instances(&mut chunks, n)
+    }
+
+    /// One chunk per moving mesh group: each row's instance translations and rotations.
+    fn send_mesh_instances(&mut self, chunks: &mut Chunks, n: usize) -> Result<(), RecordError> {
+        let (translations, quaternions) = (
+            InstancePoses3D::descriptor_translations(),
+            InstancePoses3D::descriptor_quaternions(),
+        );
+        let moving = self.meshes.iter().filter(|g| g.moves());
+        for ((g, t), q) in moving
+            .zip(&mut self.mesh_translations)
+            .zip(&mut self.mesh_rotations)
+        {
+            let per_row = g.instances.len();
+            let offsets = OffsetBuffer::<i32>::from_lengths(std::iter::repeat_n(per_row, n));
+            let (t, q) = (std::mem::take(t), std::mem::take(q));
+            let components = [
+                (
+                    translations.clone(),
+                    fixed_list_column::<Translation3D>(t, &offsets),
+                ),
+                (
+                    quaternions.clone(),
+                    fixed_list_column::<RotationQuat>(q, &offsets),
+                ),
+            ];
+            chunks.send(&g.entity, components.into_iter().collect())?;
+        }
+        Ok(())
     }
 
     /// One chunk per series; its buffer is replaced by an empty one of `rows` capacity.

@@ -12,6 +12,7 @@
 
 mod blueprint;
 mod columns;
+mod meshes;
 mod open;
 mod statics;
 
@@ -62,6 +63,8 @@ pub struct SeriesSpec {
     pub entity_path: String,
     /// The label the viewer shows for it.
     pub label: String,
+    /// Its line colour (8-bit RGBA), if not the viewer's pick.
+    pub rgba: Option<[u8; 4]>,
 }
 
 /// What a recording holds besides its rows: the series (in row order), the scene (its
@@ -134,6 +137,17 @@ pub struct RrdStream {
     arrow_origins: Vec<Vec<f32>>,
     /// Per arrow, x, y, z of each row's vector.
     arrow_vectors: Vec<Vec<f32>>,
+    /// The meshes logged once per file, and their instances.
+    meshes: Vec<meshes::MeshGroup>,
+    /// Per mesh group that moves, x, y, z of each instance of each row.
+    mesh_translations: Vec<Vec<f32>>,
+    /// Per mesh group that moves, x, y, z, w of each instance of each row.
+    mesh_rotations: Vec<Vec<f32>>,
+    /// The layout and application, until the blueprint is sent with the first row (its
+    /// camera framed on the scene as that row places it).
+    pending_blueprint: Option<(rerun::ApplicationId, Layout)>,
+    /// The scene's shape corners, for that framing.
+    scene_points: meshes::ScenePoints,
 }
 
 fn f32x3(v: [f64; 3]) -> [f32; 3] {
@@ -220,6 +234,16 @@ impl RrdStream {
             self.arrow_origins[k].extend(f32x3(a.origin_m));
             self.arrow_vectors[k].extend(f32x3(a.vector_m));
         }
+        let moving_groups = self.meshes.iter().filter(|g| g.moves());
+        for ((g, t), r) in moving_groups
+            .zip(&mut self.mesh_translations)
+            .zip(&mut self.mesh_rotations)
+        {
+            g.push_row(poses, t, r);
+        }
+        if self.pushed == 0 {
+            self.send_blueprint(poses)?;
+        }
         self.pushed += 1;
         if self.chunk_is_due() {
             self.send()?;
@@ -276,6 +300,7 @@ impl RrdStream {
     /// the file is complete and renames it over its target. Returns a warning if a viewer
     /// did not take all the data (the file is complete all the same).
     pub fn finish(mut self) -> Result<Option<String>, RecordError> {
+        self.send_blueprint(&[])?;
         self.send()?;
         let rec = self.rec.take().expect("open until finish");
         let mut warning = None;

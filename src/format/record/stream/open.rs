@@ -2,7 +2,6 @@
 //! the file and viewer sinks attached to a rerun stream with the blueprint, and the static
 //! data logged.
 
-use super::blueprint::blueprint;
 use super::{strict, RecordingLayout, RrdStream, RrdTarget, Viewer, VIEWER_INSTALL};
 use crate::format::record::format::ROWS_PER_CHUNK;
 use crate::format::record::sink::{ErrorSlot, RrdFileSink};
@@ -42,6 +41,8 @@ impl RrdStream {
             message,
         };
         let app_id = ApplicationId::try_new(app_id).map_err(|e| invalid(e.to_string()))?;
+        let meshes = super::meshes::mesh_groups(&layout.scene).map_err(&invalid)?;
+        let moving_meshes = meshes.iter().filter(|g| g.moves()).count();
         let Entities {
             series,
             moving,
@@ -51,9 +52,8 @@ impl RrdStream {
         let grpc = grpc_sink(viewer_url.as_deref(), &invalid)?;
         let file = target.file.as_deref().map(TempFile::new).transpose()?;
         let (rec, writer_error) = open_recording(
-            app_id,
+            app_id.clone(),
             recording_name,
-            layout,
             file.as_ref(),
             grpc,
             &invalid,
@@ -70,6 +70,11 @@ impl RrdStream {
             rotations: vec![Vec::with_capacity(4 * ROWS_PER_CHUNK); moving.len()],
             arrow_origins: vec![Vec::with_capacity(3 * ROWS_PER_CHUNK); arrows.len()],
             arrow_vectors: vec![Vec::with_capacity(3 * ROWS_PER_CHUNK); arrows.len()],
+            mesh_translations: vec![Vec::new(); moving_meshes],
+            mesh_rotations: vec![Vec::new(); moving_meshes],
+            meshes,
+            pending_blueprint: layout.blueprint.clone().map(|l| (app_id, l)),
+            scene_points: super::meshes::ScenePoints::new(&layout.scene),
             series,
             moving,
             arrows,
@@ -167,11 +172,10 @@ fn grpc_sink(url: Option<&str>, invalid: MakeError) -> Result<Option<GrpcSink>, 
 }
 
 /// The rerun stream writing to `file` (through [`RrdFileSink`], whose first error lands in
-/// the returned slot) and to the viewer, with the layout's blueprint.
+/// the returned slot) and to the viewer (the blueprint follows with the first row).
 fn open_recording(
     app_id: ApplicationId,
     recording_name: &str,
-    layout: &RecordingLayout,
     file: Option<&TempFile>,
     grpc: Option<GrpcSink>,
     invalid: MakeError,
@@ -179,12 +183,9 @@ fn open_recording(
 ) -> Result<(RecordingStream, Option<ErrorSlot>), RecordError> {
     // `enabled(true)`: the `RERUN=off` environment variable must not turn a requested
     // recording into an empty file.
-    let mut builder = RecordingStreamBuilder::new(app_id)
+    let builder = RecordingStreamBuilder::new(app_id)
         .enabled(true)
         .recording_name(recording_name);
-    if let Some(l) = &layout.blueprint {
-        builder = builder.with_blueprint(blueprint(l));
-    }
     let (sink, writer_error) = match file {
         Some(f) => {
             let (sink, slot) = RrdFileSink::create(&f.tmp).map_err(|e| rerun_error(one_line(e)))?;

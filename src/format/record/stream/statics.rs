@@ -19,6 +19,9 @@ impl RrdStream {
         for body in &layout.scene.bodies {
             self.log_body(&rec, body)?;
         }
+        for group in &self.meshes {
+            group.log_static(&rec).map_err(|e| self.rerun_error(e))?;
+        }
         Ok(())
     }
 
@@ -36,11 +39,12 @@ impl RrdStream {
         layout: &RecordingLayout,
     ) -> Result<(), RecordError> {
         for (s, entity) in layout.series.iter().zip(&self.series) {
-            rec.log_static(
-                entity.clone(),
-                &SeriesLines::new().with_names([s.label.as_str()]),
-            )
-            .map_err(|e| self.rerun_error(e))?;
+            let mut lines = SeriesLines::new().with_names([s.label.as_str()]);
+            if let Some([r, g, b, a]) = s.rgba {
+                lines = lines.with_colors([Color::from_unmultiplied_rgba(r, g, b, a)]);
+            }
+            rec.log_static(entity.clone(), &lines)
+                .map_err(|e| self.rerun_error(e))?;
         }
         Ok(())
     }
@@ -74,7 +78,12 @@ impl RrdStream {
             rec.log_static(body_path.clone(), &transform(&body.pose))
                 .map_err(|e| self.rerun_error(e))?;
         }
-        for shape in &body.shapes {
+        // Meshes read into triangles are logged once per file (`meshes`).
+        for shape in body
+            .shapes
+            .iter()
+            .filter(|s| !matches!(s.kind, ShapeKind::TriMesh { .. }))
+        {
             self.log_shape(rec, body, shape)?;
         }
         Ok(())
@@ -120,6 +129,8 @@ impl RrdStream {
                     .with_colors([colour])
                     .with_fill_mode(FillMode::Solid),
             ),
+            // Logged once per file, with the other shapes drawing it (`meshes`).
+            ShapeKind::TriMesh { .. } => return Ok(()),
             ShapeKind::Mesh {
                 path: file,
                 media_type,
