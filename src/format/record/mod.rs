@@ -28,8 +28,8 @@ pub use self::csv::{
     CsvWriter,
 };
 pub use self::read::{
-    read_rrd, read_rrd_scalars, read_rrd_scalars_indexed, ArrowRow, RrdContents, StaticShape,
-    TextEntry, TransformRow,
+    read_rrd, read_rrd_scalars, read_rrd_scalars_indexed, ArrowRow, InstancesRow, PlotLayout,
+    RrdContents, StaticShape, TextEntry, TransformRow,
 };
 pub use self::rrd::{
     canonical_entity_path, entity_path_of, write_rrd, write_rrd_indexed, SIM_TIME, STEP,

@@ -6,12 +6,16 @@ use std::fs::File;
 use std::io::BufReader;
 use std::path::Path;
 
+use rerun::blueprint::components::Corner2D;
 use rerun::external::re_log_encoding::DecoderApp;
-use rerun::external::re_sdk_types::blueprint::archetypes::ViewBlueprint;
+use rerun::external::re_sdk_types::blueprint::archetypes::{
+    EyeControls3D, PlotLegend, TimeAxis, ViewBlueprint,
+};
+use rerun::external::re_sdk_types::datatypes::TimeRangeBoundary;
 use rerun::log::{Chunk, LogMsg};
 use rerun::{
     Arrows3D, Asset3D, Boxes3D, Capsules3D, ComponentIdentifier, Cylinders3D, Ellipsoids3D,
-    Scalars, TextLog, TimelineName, Transform3D,
+    InstancePoses3D, Mesh3D, Scalars, TextLog, TimelineName, Transform3D,
 };
 
 use super::format::{check_footer, SIM_TIME, STEP};
@@ -72,6 +76,17 @@ pub enum StaticShape {
         /// Half sizes, m.
         half_size: [f32; 3],
     },
+    /// `Mesh3D`: vertex positions, triangles, and how many normals and vertex colours.
+    Mesh {
+        /// Vertex positions, m.
+        positions: Vec<[f32; 3]>,
+        /// Triangles as vertex indices.
+        triangles: Vec<[u32; 3]>,
+        /// Number of vertex normals.
+        normals: usize,
+        /// Number of vertex colours.
+        colors: usize,
+    },
     /// `Asset3D`: the embedded file and its media type.
     Asset {
         /// The file's bytes.
@@ -79,6 +94,19 @@ pub enum StaticShape {
         /// Media type, if logged.
         media_type: Option<String>,
     },
+}
+
+/// One row of `InstancePoses3D` (where the instances of a mesh are).
+#[derive(Debug, Clone, PartialEq)]
+pub struct InstancesRow {
+    /// [`SIM_TIME`] in seconds; `None` for static data.
+    pub t_s: Option<f64>,
+    /// Translation of each instance, if the row has them.
+    pub translations: Vec<[f32; 3]>,
+    /// Rotation of each instance (x, y, z, w), if the row has them.
+    pub quaternions: Vec<[f32; 4]>,
+    /// Scale of each instance, if the row has them.
+    pub scales: Vec<[f32; 3]>,
 }
 
 /// One text log entry.
@@ -105,11 +133,29 @@ pub struct RrdContents {
     pub arrows: BTreeMap<String, Vec<ArrowRow>>,
     /// Static geometry.
     pub shapes: BTreeMap<String, Vec<StaticShape>>,
+    /// Every `InstancePoses3D` row, static first, then by time (stably).
+    pub instances: BTreeMap<String, Vec<InstancesRow>>,
     /// Text log entries, in recorded order.
     pub texts: Vec<TextEntry>,
     /// The blueprint's views, as (view class, display name), in recorded order; empty if
     /// the file has no blueprint.
     pub views: Vec<(String, String)>,
+    /// The blueprint's 3-D view cameras (`EyeControls3D`), as (position, look target).
+    pub eyes: Vec<([f32; 3], [f32; 3])>,
+    /// The blueprint's time-series views that set their time axis or legend, in recorded
+    /// order.
+    pub plots: Vec<PlotLayout>,
+}
+
+/// How the blueprint lays out one plot: its time axis and legend.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PlotLayout {
+    /// The view's title.
+    pub title: String,
+    /// The range of its time axis, s (`TimeAxis` view range with absolute bounds).
+    pub time_range_s: Option<[f64; 2]>,
+    /// The corner of its legend (`PlotLegend`), as rerun names it (`RightTop`, …).
+    pub legend_corner: Option<String>,
 }
 
 /// Calls `f` with each chunk of the file (recording and blueprint stores alike, with a flag
@@ -233,10 +279,48 @@ pub fn read_rrd(path: &Path) -> Result<RrdContents, RecordError> {
     let level = TextLog::descriptor_level().component;
     let view_class = ViewBlueprint::descriptor_class_identifier().component;
     let view_name = ViewBlueprint::descriptor_display_name().component;
+    // Blueprint views by entity (title), and the plot properties logged below them.
+    let mut view_titles: Vec<(String, String)> = Vec::new();
+    let mut plot_props: BTreeMap<String, PlotLayout> = BTreeMap::new();
     for_each_chunk(path, |is_recording, chunk| {
         let entity = chunk.entity_path().to_string();
         let has = |c: ComponentIdentifier| chunk.components().contains_component(c);
         if !is_recording {
+            let (range, corner) = (
+                TimeAxis::descriptor_view_range().component,
+                PlotLegend::descriptor_corner().component,
+            );
+            if let Some(view) = entity.strip_suffix("/TimeAxis").filter(|_| has(range)) {
+                let bounds = chunk
+                    .iter_component::<rerun::blueprint::components::TimeRange>(range)
+                    .find_map(|b| b.first().map(|r| r.0));
+                if let Some(r) = bounds {
+                    let at = |b: TimeRangeBoundary| match b {
+                        TimeRangeBoundary::Absolute(t) => Some(t.0 as f64 / 1e9),
+                        _ => None,
+                    };
+                    plot_props.entry(view.to_string()).or_default().time_range_s =
+                        at(r.start).zip(at(r.end)).map(|(a, b)| [a, b]);
+                }
+            }
+            if let Some(view) = entity.strip_suffix("/PlotLegend").filter(|_| has(corner)) {
+                let c = chunk
+                    .iter_component::<Corner2D>(corner)
+                    .find_map(|b| b.first().map(|c| c.to_string()));
+                plot_props
+                    .entry(view.to_string())
+                    .or_default()
+                    .legend_corner = c;
+            }
+            let (eye_at, eye_target) = (
+                EyeControls3D::descriptor_position().component,
+                EyeControls3D::descriptor_look_target().component,
+            );
+            if has(eye_at) && has(eye_target) {
+                let at: Vec<[f32; 3]> = column(chunk, eye_at).into_iter().flatten().collect();
+                let to: Vec<[f32; 3]> = column(chunk, eye_target).into_iter().flatten().collect();
+                out.eyes.extend(at.into_iter().zip(to));
+            }
             if has(view_class) {
                 let classes: Vec<String> = chunk
                     .iter_slices::<String>(view_class)
@@ -249,8 +333,9 @@ pub fn read_rrd(path: &Path) -> Result<RrdContents, RecordError> {
                     .map(|s| s.to_string())
                     .collect();
                 for (k, c) in classes.into_iter().enumerate() {
-                    out.views
-                        .push((c, names.get(k).cloned().unwrap_or_default()));
+                    let title = names.get(k).cloned().unwrap_or_default();
+                    view_titles.push((entity.clone(), title.clone()));
+                    out.views.push((c, title));
                 }
             }
             return Ok(());
@@ -289,6 +374,43 @@ pub fn read_rrd(path: &Path) -> Result<RrdContents, RecordError> {
                 });
             }
         }
+        let inst = [
+            InstancePoses3D::descriptor_translations().component,
+            InstancePoses3D::descriptor_quaternions().component,
+            InstancePoses3D::descriptor_scales().component,
+        ];
+        if let Some(&any) = inst.iter().find(|&&c| has(c)) {
+            let t = times_of(chunk, SIM_TIME, any);
+            let lists3 = |c: ComponentIdentifier| -> Vec<Vec<[f32; 3]>> {
+                if !has(c) {
+                    return Vec::new();
+                }
+                chunk
+                    .iter_slices::<[f32; 3]>(c)
+                    .map(|b| b.to_vec())
+                    .collect()
+            };
+            let tr = lists3(inst[0]);
+            let sc = lists3(inst[2]);
+            let q: Vec<Vec<[f32; 4]>> = if has(inst[1]) {
+                chunk
+                    .iter_slices::<[f32; 4]>(inst[1])
+                    .map(|b| b.to_vec())
+                    .collect()
+            } else {
+                Vec::new()
+            };
+            let n = tr.len().max(q.len()).max(sc.len());
+            let rows = out.instances.entry(entity.clone()).or_default();
+            for r in 0..n {
+                rows.push(InstancesRow {
+                    t_s: t.get(r).copied().flatten().map(|ns| ns as f64 / 1e9),
+                    translations: tr.get(r).cloned().unwrap_or_default(),
+                    quaternions: q.get(r).cloned().unwrap_or_default(),
+                    scales: sc.get(r).cloned().unwrap_or_default(),
+                });
+            }
+        }
         if has(text) {
             let t = times_of(chunk, SIM_TIME, text);
             let texts: Vec<String> = chunk
@@ -322,6 +444,18 @@ pub fn read_rrd(path: &Path) -> Result<RrdContents, RecordError> {
     for rows in out.transforms.values_mut() {
         rows.sort_by(|a, b| {
             let key = |r: &TransformRow| r.t_s.unwrap_or(f64::NEG_INFINITY);
+            key(a).total_cmp(&key(b))
+        });
+    }
+    for (view, title) in view_titles {
+        if let Some(mut p) = plot_props.remove(&view) {
+            p.title = title;
+            out.plots.push(p);
+        }
+    }
+    for rows in out.instances.values_mut() {
+        rows.sort_by(|a, b| {
+            let key = |r: &InstancesRow| r.t_s.unwrap_or(f64::NEG_INFINITY);
             key(a).total_cmp(&key(b))
         });
     }
@@ -392,6 +526,36 @@ fn static_shapes(chunk: &Chunk) -> Vec<StaticShape> {
                 .into_iter()
                 .map(|h| StaticShape::Ellipsoid { half_size: h }),
         );
+    }
+    let positions = Mesh3D::descriptor_vertex_positions().component;
+    if has(positions) {
+        let triangles = Mesh3D::descriptor_triangle_indices().component;
+        let count = |c: ComponentIdentifier| {
+            if has(c) {
+                vec3s(c).len()
+            } else {
+                0
+            }
+        };
+        let colors = Mesh3D::descriptor_vertex_colors().component;
+        out.push(StaticShape::Mesh {
+            positions: vec3s(positions),
+            triangles: if has(triangles) {
+                chunk
+                    .iter_slices::<[u32; 3]>(triangles)
+                    .flatten()
+                    .copied()
+                    .collect()
+            } else {
+                Vec::new()
+            },
+            normals: count(Mesh3D::descriptor_vertex_normals().component),
+            colors: if has(colors) {
+                chunk.iter_slices::<u32>(colors).flatten().count()
+            } else {
+                0
+            },
+        });
     }
     let (blob, media) = (
         Asset3D::descriptor_blob().component,
