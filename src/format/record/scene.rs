@@ -103,17 +103,25 @@ pub struct Eye {
     pub up: [f64; 3],
 }
 
-/// Direction from the scene to the camera: in front (+x, where a URDF arm faces), to its
-/// right side (−y) and above, so that the arm, a patient beside it and the floor plane all
-/// show without one hiding the others.
-const EYE_DIRECTION: [f64; 3] = [1.0, -0.9, 0.55];
+/// Azimuth of the camera about the scene's centre, from +x (in front of a URDF arm, which
+/// faces +x) towards its right side (−y): 42°.
+const EYE_AZIMUTH_RAD: f64 = -42.0 * std::f64::consts::PI / 180.0;
+
+/// Elevation of the camera above the scene's centre: low for a scene that stands up (a
+/// vertical arm, seen from the front and a little above, so its links do not hide one
+/// another), steep for a flat one (a planar arm moving in the horizontal plane, which seen
+/// from low down is a line, its links foreshortened). In between, by how tall the scene's
+/// box is for its width: [`EYE_ELEVATION_LOW_RAD`] from a height of half the width up.
+const EYE_ELEVATION_LOW_RAD: f64 = 28.0 * std::f64::consts::PI / 180.0;
+const EYE_ELEVATION_FLAT_RAD: f64 = 60.0 * std::f64::consts::PI / 180.0;
 
 /// Half the vertical field of view of the viewer's default camera (rerun's eye: 55°).
 const HALF_FOV_RAD: f64 = 27.5 * std::f64::consts::PI / 180.0;
 
 /// The camera that frames `points` (e.g. every shape corner at the first pose): looking at
-/// the centre of their bounding box from [`EYE_DIRECTION`], far enough for the sphere
-/// around the box to fit the view's height, z up. `None` without points.
+/// the centre of their bounding box from the front right ([`EYE_AZIMUTH_RAD`]) and above
+/// (steeper the flatter the box), far enough for the sphere around the box to fit the
+/// view's height with a tenth to spare, z up. `None` without points.
 pub fn framing_eye(points: &[[f64; 3]]) -> Option<Eye> {
     let finite: Vec<&[f64; 3]> = points
         .iter()
@@ -127,16 +135,24 @@ pub fn framing_eye(points: &[[f64; 3]]) -> Option<Eye> {
         )
     });
     let centre = [0, 1, 2].map(|k| 0.5 * (lo[k] + hi[k]));
-    let radius = (0..3)
-        .map(|k| (hi[k] - lo[k]).powi(2))
-        .sum::<f64>()
-        .sqrt()
-        .mul_add(0.5, 0.0)
-        .max(0.05);
-    let norm = EYE_DIRECTION.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let size = [0, 1, 2].map(|k| hi[k] - lo[k]);
+    let radius = (0.5 * size.iter().map(|d| d * d).sum::<f64>().sqrt()).max(0.05);
+    let width = size[0].max(size[1]);
+    let tallness = if width > 0.0 {
+        (2.0 * size[2] / width).min(1.0)
+    } else {
+        1.0
+    };
+    let elevation =
+        EYE_ELEVATION_FLAT_RAD + (EYE_ELEVATION_LOW_RAD - EYE_ELEVATION_FLAT_RAD) * tallness;
+    let direction = [
+        elevation.cos() * EYE_AZIMUTH_RAD.cos(),
+        elevation.cos() * EYE_AZIMUTH_RAD.sin(),
+        elevation.sin(),
+    ];
     let distance = 1.1 * radius / HALF_FOV_RAD.sin();
     Some(Eye {
-        position_m: [0, 1, 2].map(|k| centre[k] + EYE_DIRECTION[k] / norm * distance),
+        position_m: [0, 1, 2].map(|k| centre[k] + direction[k] * distance),
         target_m: centre,
         up: [0.0, 0.0, 1.0],
     })
