@@ -272,6 +272,7 @@ impl RunWriter {
                 )),
                 sequence_timeline: None,
                 expected_rows: Some(frames),
+                duration_s: Some(scn.duration_s),
             };
             Some(RrdStream::create(&target, "svasim", &scn.name, &layout)?)
         } else {

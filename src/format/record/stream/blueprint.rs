@@ -2,18 +2,21 @@
 //! views.
 
 use crate::format::record::format::SIM_TIME;
-use crate::format::record::scene::{framing_eye, Eye, Layout, Pose, ViewKind};
+use crate::format::record::scene::{Eye, Layout, ViewKind};
 use crate::format::record::{one_line, RecordError};
-use rerun::blueprint::components::Eye3DKind;
+use rerun::blueprint::components::{Corner2D, Eye3DKind, PanelState};
 use rerun::blueprint::{
-    Blueprint, BlueprintActivation, ContainerLike, Horizontal, Spatial3DView, Tabs, TextLogView,
-    TimePanel, TimeSeriesView, Vertical,
+    Blueprint, BlueprintActivation, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel,
+    Spatial3DView, Tabs, TextLogView, TimePanel, TimeSeriesView, Vertical,
 };
 use rerun::external::re_log_types::BlueprintActivationCommand;
-use rerun::external::re_sdk_types::blueprint::archetypes::{EyeControls3D, ViewBlueprint};
+use rerun::external::re_sdk_types::blueprint::archetypes::{
+    EyeControls3D, PlotLegend, TimeAxis, ViewBlueprint,
+};
+use rerun::external::re_sdk_types::datatypes::{TimeInt, TimeRange, TimeRangeBoundary};
 use rerun::log::{Chunk, LogMsg, RowId};
 use rerun::time::{TimePoint, Timeline};
-use rerun::{ApplicationId, EntityPath, RecordingStreamBuilder};
+use rerun::{ApplicationId, AsComponents, EntityPath, RecordingStreamBuilder};
 
 /// The class rerun gives its 3-D views in a blueprint.
 const SPATIAL_3D_CLASS: &str = "3D";
@@ -56,39 +59,58 @@ pub(super) fn blueprint(layout: &Layout) -> Blueprint {
         }
     }
     // The viewer would otherwise pick the `step` timeline; plots read better in seconds.
+    // The blueprint and selection panels and the time panel's stream tree are for finding
+    // things in a recording whose layout one makes oneself; collapsed, they leave the
+    // window's width and height to the 3-D view and the plots (a click opens them).
     Blueprint::new(container(layout))
         .with_auto_layout(false)
         .with_auto_views(false)
-        .with_time_panel(TimePanel::new().with_timeline(SIM_TIME))
+        .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
+        .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
+        .with_time_panel(
+            TimePanel::new()
+                .with_timeline(SIM_TIME)
+                .with_state(PanelState::Collapsed),
+        )
 }
 
 impl super::RrdStream {
-    /// Sends the blueprint if it has not been sent yet, its 3-D views' cameras framing the
-    /// scene with the moving bodies at `moving` (the first row's poses; empty when the
-    /// recording closes without rows, which frames the still bodies alone).
-    pub(super) fn send_blueprint(&mut self, moving: &[Pose]) -> Result<(), RecordError> {
+    /// Sends the blueprint if it has not been sent yet, its 3-D views' cameras at the
+    /// framing found at the first row and, if `span_s` (the time the rows cover) is known,
+    /// each plot's time axis made long enough for its legend to sit right of the data.
+    pub(super) fn send_blueprint(&mut self, span_s: Option<[f64; 2]>) -> Result<(), RecordError> {
         let Some((app_id, layout)) = self.pending_blueprint.take() else {
             return Ok(());
         };
-        let eye = framing_eye(&self.scene_points.placed(moving));
-        let (msgs, activation) =
-            blueprint_messages(app_id, &layout, eye).map_err(|e| self.rerun_error(e))?;
+        let axes: Vec<(String, [f64; 2])> = match span_s {
+            Some([t0, t1]) if t1 > t0 && self.sequence_timeline.is_none() => self
+                .legends
+                .iter()
+                .map(|l| (l.title.clone(), [t0, l.axis_end_s(t0, t1)]))
+                .collect(),
+            _ => Vec::new(),
+        };
+        let (msgs, activation) = blueprint_messages(app_id, &layout, self.eye, &axes)
+            .map_err(|e| self.rerun_error(e))?;
         self.rec().send_blueprint(msgs, activation);
         Ok(())
     }
 }
 
 /// The blueprint store's messages for `layout`, with an `EyeControls3D` property on each
-/// 3-D view when `eye` is given, and the command that activates it.
+/// 3-D view when `eye` is given, and on each time-series view named in `axes` its time
+/// axis over that range (s) and its legend top right; and the command that activates it.
 ///
 /// rerun 0.36's Rust blueprint API has no setter for a view's properties (its
-/// `add_property` is crate-private), so the blueprint is rendered into memory, its 3-D
-/// views found by their class, and the camera logged into the same store at
-/// `view/<id>/EyeControls3D`, where the viewer reads a view's eye from.
+/// `add_property` is crate-private), so the blueprint is rendered into memory, its views
+/// found by their class and title, and the properties logged into the same store at
+/// `view/<id>/EyeControls3D`, `view/<id>/TimeAxis` and `view/<id>/PlotLegend`, where the
+/// viewer reads them.
 fn blueprint_messages(
     app_id: ApplicationId,
     layout: &Layout,
     eye: Option<Eye>,
+    axes: &[(String, [f64; 2])],
 ) -> Result<(Vec<LogMsg>, BlueprintActivationCommand), String> {
     let err = |e: &dyn std::fmt::Display| one_line(e);
     let (mem, storage) = RecordingStreamBuilder::new(app_id)
@@ -117,11 +139,12 @@ fn blueprint_messages(
         .into_iter()
         .filter(|m| !matches!(m, LogMsg::BlueprintActivationCommand(_)) && *m.store_id() == store)
         .collect();
-    let Some(eye) = eye else {
-        return Ok((msgs, activation));
-    };
-    let class = ViewBlueprint::descriptor_class_identifier().component;
-    let mut views_3d = Vec::new();
+    let (class, name) = (
+        ViewBlueprint::descriptor_class_identifier().component,
+        ViewBlueprint::descriptor_display_name().component,
+    );
+    // Each view's blueprint entity, class and title.
+    let mut views = Vec::new();
     for m in &msgs {
         let LogMsg::ArrowMsg(_, arrow) = m else {
             continue;
@@ -130,26 +153,22 @@ fn blueprint_messages(
         if !chunk.components().contains_component(class) {
             continue;
         }
-        if chunk
-            .iter_slices::<String>(class)
-            .flatten()
-            .any(|c| c.as_str() == SPATIAL_3D_CLASS)
-        {
-            views_3d.push(chunk.entity_path().clone());
-        }
+        let first = |c| {
+            chunk
+                .iter_slices::<String>(c)
+                .flatten()
+                .next()
+                .map(|s| s.to_string())
+                .unwrap_or_default()
+        };
+        views.push((chunk.entity_path().clone(), first(class), first(name)));
     }
-    let f = |v: [f64; 3]| v.map(|x| x as f32);
-    for view in views_3d {
-        let controls = EyeControls3D::new()
-            .with_kind(Eye3DKind::Orbital)
-            .with_position(f(eye.position_m))
-            .with_look_target(f(eye.target_m))
-            .with_eye_up(f(eye.up));
-        let chunk = Chunk::builder(view.join(&EntityPath::from_single_string("EyeControls3D")))
+    let mut property = |view: &EntityPath, what: &str, archetype: &dyn AsComponents| {
+        let chunk = Chunk::builder(view.join(&EntityPath::from_single_string(what)))
             .with_archetype(
                 RowId::new(),
                 TimePoint::default().with(Timeline::new_sequence("blueprint"), 0),
-                &controls,
+                archetype,
             )
             .build()
             .map_err(|e| err(&e))?;
@@ -157,6 +176,31 @@ fn blueprint_messages(
             store.clone(),
             chunk.to_arrow_msg().map_err(|e| err(&e))?,
         ));
+        Ok::<(), String>(())
+    };
+    let f = |v: [f64; 3]| v.map(|x| x as f32);
+    for (view, class, title) in &views {
+        if let (Some(eye), SPATIAL_3D_CLASS) = (eye, class.as_str()) {
+            let controls = EyeControls3D::new()
+                .with_kind(Eye3DKind::Orbital)
+                .with_position(f(eye.position_m))
+                .with_look_target(f(eye.target_m))
+                .with_eye_up(f(eye.up));
+            property(view, "EyeControls3D", &controls)?;
+        }
+        if let Some((_, [t0, t1])) = axes.iter().find(|(t, _)| t == title) {
+            let ns = |t: f64| TimeRangeBoundary::Absolute(TimeInt((t * 1e9).round() as i64));
+            let range = TimeRange {
+                start: ns(*t0),
+                end: ns(*t1),
+            };
+            property(view, "TimeAxis", &TimeAxis::new().with_view_range(range))?;
+            property(
+                view,
+                "PlotLegend",
+                &PlotLegend::new().with_corner(Corner2D::RightTop),
+            )?;
+        }
     }
     Ok((msgs, activation))
 }

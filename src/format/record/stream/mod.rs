@@ -12,6 +12,7 @@
 
 mod blueprint;
 mod columns;
+mod legend;
 mod meshes;
 mod open;
 mod statics;
@@ -84,6 +85,9 @@ pub struct RecordingLayout {
     /// smaller, so that finishing waits for the encoding of a few hundred rows rather than
     /// of a whole chunk.
     pub expected_rows: Option<usize>,
+    /// How long the rows will span, s, if known (a run's duration): a live viewer's plots
+    /// are laid out for it (a file's for the rows it holds).
+    pub duration_s: Option<f64>,
 }
 
 /// The `rerun` executable on `PATH`, if there is one.
@@ -148,6 +152,14 @@ pub struct RrdStream {
     pending_blueprint: Option<(rerun::ApplicationId, Layout)>,
     /// The scene's shape corners, for that framing.
     scene_points: meshes::ScenePoints,
+    /// The 3-D views' camera, framed at the first row.
+    eye: Option<super::scene::Eye>,
+    /// Each plot's legend, for the room its time axis makes for it.
+    legends: Vec<legend::Legend>,
+    /// The times of the first and the last row pushed.
+    span_s: Option<[f64; 2]>,
+    /// How long the rows will span, if known (the layout's `duration_s`).
+    duration_s: Option<f64>,
 }
 
 fn f32x3(v: [f64; 3]) -> [f32; 3] {
@@ -241,8 +253,16 @@ impl RrdStream {
         {
             g.push_row(poses, t, r);
         }
+        let t0 = self.span_s.map_or(t_s, |s| s[0]);
+        self.span_s = Some([t0, t_s]);
         if self.pushed == 0 {
-            self.send_blueprint(poses)?;
+            self.eye = super::scene::framing_eye(&self.scene_points.placed(poses));
+            // A live viewer gets the layout now, its plots laid out for the run's duration
+            // if known; a file gets it at the end, laid out for the rows it holds.
+            if self.has_viewer {
+                let span = self.duration_s.map(|d| [t_s, t_s + d]);
+                self.send_blueprint(span)?;
+            }
         }
         self.pushed += 1;
         if self.chunk_is_due() {
@@ -300,7 +320,10 @@ impl RrdStream {
     /// the file is complete and renames it over its target. Returns a warning if a viewer
     /// did not take all the data (the file is complete all the same).
     pub fn finish(mut self) -> Result<Option<String>, RecordError> {
-        self.send_blueprint(&[])?;
+        if self.pushed == 0 {
+            self.eye = super::scene::framing_eye(&self.scene_points.placed(&[]));
+        }
+        self.send_blueprint(self.span_s)?;
         self.send()?;
         let rec = self.rec.take().expect("open until finish");
         let mut warning = None;

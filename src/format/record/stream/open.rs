@@ -75,6 +75,17 @@ impl RrdStream {
             meshes,
             pending_blueprint: layout.blueprint.clone().map(|l| (app_id, l)),
             scene_points: super::meshes::ScenePoints::new(&layout.scene),
+            eye: None,
+            legends: layout.blueprint.as_ref().map_or_else(Vec::new, |b| {
+                let labels: Vec<(String, String)> = series
+                    .iter()
+                    .zip(&layout.series)
+                    .map(|(e, s)| (e.to_string(), s.label.clone()))
+                    .collect();
+                super::legend::legends(b, &labels)
+            }),
+            span_s: None,
+            duration_s: layout.duration_s,
             series,
             moving,
             arrows,
