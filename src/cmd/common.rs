@@ -98,9 +98,10 @@ impl MeshArgs {
         let (drawn, warnings) = model.resolve_visuals(&PackagePath::from_env(&self.package_path));
         if let (true, Some(w)) = (self.strict, warnings.first()) {
             bail!(
-                "{}: link '{}' visual {}: mesh '{}' {} (--strict)",
+                "{}: link '{}' {} {}: mesh '{}' {} (--strict)",
                 w.urdf.display(),
                 w.link,
+                w.element,
                 w.visual,
                 w.problem.uri,
                 w.problem.reason

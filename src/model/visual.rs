@@ -364,7 +364,9 @@ pub struct MeshWarning {
     pub urdf: PathBuf,
     /// Link name.
     pub link: String,
-    /// Index of the visual in the link.
+    /// What the mesh is drawn for: `visual`, or `collision` for a link without visuals.
+    pub element: &'static str,
+    /// Index of that element in the link.
     pub visual: usize,
     /// The problem.
     pub problem: MeshProblem,
@@ -376,9 +378,10 @@ impl std::fmt::Display for MeshWarning {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "{}: link '{}' visual {}: mesh '{}' {}; {}",
+            "{}: link '{}' {} {}: mesh '{}' {}; {}",
             self.urdf.display(),
             self.link,
+            self.element,
             self.visual,
             self.problem.uri,
             self.problem.reason,
@@ -430,8 +433,9 @@ fn read_mesh(
 
 impl ArmModel {
     /// The visuals of every link (by `LinkId` index) with meshes resolved against `packages`,
-    /// and a warning for each mesh that cannot be used. A link with such a mesh is drawn,
-    /// in its place, as the equivalent-inertia box of its `<inertial>` (once per link).
+    /// and a warning for each mesh that cannot be used. A link without `<visual>` is drawn
+    /// by its `<collision>` shapes. A link with a mesh that cannot be used is drawn, in its
+    /// place, as the equivalent-inertia box of its `<inertial>` (once per link).
     pub fn resolve_visuals(
         &self,
         packages: &PackagePath,
@@ -444,7 +448,15 @@ impl ArmModel {
             .map(|link| {
                 let mut out = Vec::new();
                 let mut boxed = false;
-                for (k, v) in link.visuals.iter().enumerate() {
+                // A link with no visual is drawn by its collision shapes (as RViz shows
+                // them when asked): a URDF written for simulation alone, such as the
+                // shipped exoskeletons', would otherwise draw nothing of the robot.
+                let (element, shapes) = if link.visuals.is_empty() {
+                    ("collision", &link.collisions)
+                } else {
+                    ("visual", &link.visuals)
+                };
+                for (k, v) in shapes.iter().enumerate() {
                     let shape = match &v.geometry {
                         Geometry::Mesh { uri, scale } => {
                             match resolve_mesh_uri(uri, &self.source, packages)
@@ -460,6 +472,7 @@ impl ArmModel {
                                     warnings.push(MeshWarning {
                                         urdf: self.source.clone(),
                                         link: link.name.clone(),
+                                        element,
                                         visual: k,
                                         problem,
                                         stand_in: link.inertial.is_some(),

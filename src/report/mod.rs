@@ -53,9 +53,10 @@ pub const CUFF_ARROWS: &str = "world/cuffs";
 /// of the shipped patient scenarios as 1–16 cm beside 0.3 m segments (a 150 N ISO limit
 /// would be 1.5 m, which is as it should look).
 pub const CUFF_ARROW_M_PER_N: f64 = 0.01;
-/// Colour of the patient's segments: a skin tone, a little translucent so the exoskeleton's
-/// links and cuffs around them stay visible.
-pub const PATIENT_RGBA: [u8; 4] = [225, 180, 150, 215];
+/// Colour of the patient's segments: a skin tone, half translucent, so that an
+/// exoskeleton's links, which run inside the segments, show through them (at 84 % opacity
+/// the planar arms' links were hidden).
+pub const PATIENT_RGBA: [u8; 4] = [225, 180, 150, 128];
 /// Colour of the cuff force arrows.
 pub const CUFF_ARROW_RGBA: [u8; 4] = [215, 40, 40, 255];
 /// Contact force series per body region: `contacts/<region>/force_n` (the largest |F| of
