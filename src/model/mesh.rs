@@ -22,19 +22,6 @@ pub struct TriMesh {
     pub colors: Option<Vec<[f32; 4]>>,
 }
 
-impl TriMesh {
-    /// The smallest axis-aligned box holding every vertex, (min, max); `None` if empty.
-    pub fn bounds(&self) -> Option<([f32; 3], [f32; 3])> {
-        let first = *self.positions.first()?;
-        Some(self.positions.iter().fold((first, first), |(lo, hi), p| {
-            (
-                [lo[0].min(p[0]), lo[1].min(p[1]), lo[2].min(p[2])],
-                [hi[0].max(p[0]), hi[1].max(p[1]), hi[2].max(p[2])],
-            )
-        }))
-    }
-}
-
 /// Which axis of a COLLADA file points up (`<asset><up_axis>`; the COLLADA 1.4 default is
 /// `Y_UP`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -115,19 +115,18 @@ pub fn layout(
             1.0,
         ),
     ];
-    if !contact_regions.is_empty() {
-        let contents = contact_regions
-            .iter()
-            .map(|r| format!("/{CONTACTS}/{r}/force_n"))
-            .collect();
-        column.push((plot(panels::CONTACT_FORCE, contents), 1.0));
-    }
-    if !cuffs.is_empty() {
-        let forces = cuffs
-            .iter()
-            .map(|c| format!("/{CUFFS}/{c}/force_n"))
-            .collect();
-        column.push((plot(panels::CUFF_FORCE, forces), 1.0));
+    // The force |F| of each contact region and each cuff, a panel each if there are any.
+    for (title, root, names) in [
+        (panels::CONTACT_FORCE, CONTACTS, contact_regions),
+        (panels::CUFF_FORCE, CUFFS, cuffs),
+    ] {
+        if !names.is_empty() {
+            let forces = names
+                .iter()
+                .map(|n| format!("/{root}/{n}/force_n"))
+                .collect();
+            column.push((plot(title, forces), 1.0));
+        }
     }
     let mut tabs = Vec::new();
     if !patient_joints.is_empty() {
