@@ -30,4 +30,5 @@ mod stepping;
 mod table5;
 mod udp;
 mod verdict;
+mod viewer;
 mod visuals;

@@ -247,24 +247,31 @@ fn the_arm_recording_holds_geometry_poses_scalars_events_and_the_blueprint() {
         );
     }
 
-    // The blueprint: the 3-D view, the plots (placeholders included) and the event log.
+    // The blueprint: the 3-D view, the plots and the event log, and nothing the run does
+    // not log. arm4 has four joints: its joint plots are tabs of at most three joints.
     use svasim::report::panels;
     for (class, name) in [
         ("3D", panels::ARM),
         ("TimeSeries", panels::TORQUE),
         ("TimeSeries", panels::SPEEDS),
-        ("TimeSeries", panels::CUFF_FORCE),
-        ("TimeSeries", panels::IMPEDANCE),
         ("TimeSeries", panels::MOTOR),
         ("TimeSeries", panels::ANGLES),
         ("TextLog", panels::EVENTS),
     ] {
-        assert!(
-            rec.views.iter().any(|v| v.0 == class && v.1 == name),
-            "no {class} view {name:?} in {:?}",
-            rec.views
-        );
+        let groups: Vec<&String> = rec
+            .views
+            .iter()
+            .filter(|v| v.0 == class && v.1.starts_with(name))
+            .map(|v| &v.1)
+            .collect();
+        let want = if class == "TimeSeries" { 2 } else { 1 };
+        assert_eq!(groups.len(), want, "{class} {name:?} in {:?}", rec.views);
     }
+    assert!(
+        rec.views.iter().all(|v| v.1 != panels::CUFF_FORCE),
+        "{:?}",
+        rec.views
+    );
 }
 
 /// Runs a shipped patient scenario logged at `log_hz` into a scratch folder named after

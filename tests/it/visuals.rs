@@ -36,6 +36,11 @@ fn assert_every_visual_logged(rec: &RrdContents) {
     for link in &model.links {
         for (k, v) in link.visuals.iter().enumerate() {
             let path = format!("{}/visual/{k}", link_entity_path(&link.name));
+            if let Geometry::Mesh { uri, scale } = &v.geometry {
+                assert_mesh_logged(rec, uri, [scale.x, scale.y, scale.z]);
+                checked += 1;
+                continue;
+            }
             let shapes = rec
                 .shapes
                 .get(&path)
@@ -57,21 +62,7 @@ fn assert_every_visual_logged(rec: &RrdContents) {
                 Geometry::Sphere { radius_m } => StaticShape::Ellipsoid {
                     half_size: [f(*radius_m); 3],
                 },
-                Geometry::Mesh { uri, .. } => {
-                    let rel = uri.strip_prefix("package://svasim_test_meshes/").unwrap();
-                    let bytes =
-                        std::fs::read(at("tests/data/packages/svasim_test_meshes").join(rel))
-                            .unwrap();
-                    let media = if rel.ends_with(".stl") {
-                        "model/stl"
-                    } else {
-                        "model/obj"
-                    };
-                    StaticShape::Asset {
-                        bytes,
-                        media_type: Some(media.into()),
-                    }
-                }
+                Geometry::Mesh { .. } => unreachable!("checked above"),
             };
             assert_eq!(shapes[0], expect, "{path}");
             // The visual's origin (and a mesh's scale) is the shape entity's static transform.
@@ -85,17 +76,47 @@ fn assert_every_visual_logged(rec: &RrdContents) {
                 Some([f(q.x), f(q.y), f(q.z), f(q.w)]),
                 "{path}"
             );
-            if let Geometry::Mesh { scale, .. } = &v.geometry {
-                assert_eq!(
-                    t[0].scale,
-                    Some([f(scale.x), f(scale.y), f(scale.z)]),
-                    "{path}"
-                );
-            }
             checked += 1;
         }
     }
     assert_eq!(checked, 6, "the test URDF has six visuals");
+}
+
+/// Asserts that the STL or OBJ file of `uri` (in the test package) is logged once as a
+/// `Mesh3D` at `world/meshes/<file stem>` holding the file's own vertices (read here from
+/// its text: `vertex x y z` in STL, `v x y z` in OBJ), with an instance of `scale`.
+fn assert_mesh_logged(rec: &RrdContents, uri: &str, scale: [f64; 3]) {
+    let rel = uri.strip_prefix("package://svasim_test_meshes/").unwrap();
+    let text =
+        std::fs::read_to_string(at("tests/data/packages/svasim_test_meshes").join(rel)).unwrap();
+    let key = if rel.ends_with(".stl") { "vertex" } else { "v" };
+    let mut want: Vec<[f32; 3]> = text
+        .lines()
+        .filter_map(|l| {
+            let mut w = l.split_whitespace();
+            (w.next() == Some(key)).then(|| {
+                let v: Vec<f32> = w.map(|x| x.parse().unwrap()).collect();
+                [v[0], v[1], v[2]]
+            })
+        })
+        .collect();
+    let stem = rel.rsplit('/').next().unwrap().split('.').next().unwrap();
+    let entity = format!("/world/meshes/{stem}");
+    let shapes = rec
+        .shapes
+        .get(&entity)
+        .unwrap_or_else(|| panic!("{entity} missing; have {:?}", rec.shapes.keys()));
+    let [StaticShape::Mesh { positions, .. }] = &shapes[..] else {
+        panic!("{entity}: {shapes:?}")
+    };
+    let mut got = positions.clone();
+    for v in [&mut want, &mut got] {
+        v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        v.dedup();
+    }
+    assert_eq!(got, want, "{entity}: the file's vertices");
+    let scales = &rec.instances[&entity][0].scales;
+    assert_eq!(scales, &[scale.map(|x| x as f32)], "{entity}");
 }
 
 #[test]
