@@ -149,9 +149,10 @@ pub fn layout(
     Layout::Horizontal(vec![(left, 1.2), (Layout::Vertical(column), 1.0)])
 }
 
-/// The colour of joint `k` in every plot and panel (Tableau 10, which stays apart for
-/// common colour-vision deficiencies): ω2, θ2, τ and Vin in it, ω1, θ1 and the current in
-/// a lighter shade of it, so a joint keeps its colour across panels.
+/// The colour of joint `k` in every plot and panel (the Tableau 10 palette, matplotlib's
+/// default cycle, so the first joints are blue, orange, green, red): ω2, θ2, τ and Vin in
+/// it, ω1, θ1 and the current in a lighter shade of it, so a joint keeps its colour across
+/// panels.
 pub fn joint_rgba(k: usize, lighter: bool) -> [u8; 4] {
     const TABLEAU10: [[u8; 3]; 10] = [
         [31, 119, 180],
