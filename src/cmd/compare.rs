@@ -180,6 +180,9 @@ impl VariantFiles {
                     .map(|s| record::SeriesSpec {
                         entity_path: s.entity_path,
                         label: s.csv_column,
+                        // The viewer's pick, stable per entity path: each variant's
+                        // joint keeps its colour in every panel.
+                        rgba: None,
                     })
                     .chain(
                         self.contact
@@ -192,6 +195,7 @@ impl VariantFiles {
                                     report::CONTACTS
                                 ),
                                 label: format!("{}.contact.{r}.force_n", self.prefix),
+                                rgba: None,
                             }),
                     )
                     .collect();

@@ -146,6 +146,7 @@ impl DriveFiles {
                 .map(|s| record::SeriesSpec {
                     entity_path: s.entity_path.clone(),
                     label: s.csv_column.clone(),
+                    rgba: None,
                 })
                 .collect(),
             ..Default::default()

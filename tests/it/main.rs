@@ -32,4 +32,5 @@ mod stepping;
 mod table5;
 mod udp;
 mod verdict;
+mod viewer;
 mod visuals;
