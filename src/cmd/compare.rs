@@ -180,9 +180,9 @@ impl VariantFiles {
                     .map(|s| record::SeriesSpec {
                         entity_path: s.entity_path,
                         label: s.csv_column,
-                        // The viewer's pick, stable per entity path: each variant's
-                        // joint keeps its colour in every panel.
-                        rgba: None,
+                        // One colour per variant: each compare plot overlays the
+                        // variants of one quantity.
+                        rgba: Some(report::actuator_rgba(self.prefix)),
                     })
                     .chain(
                         self.contact
@@ -195,7 +195,7 @@ impl VariantFiles {
                                     report::CONTACTS
                                 ),
                                 label: format!("{}.contact.{r}.force_n", self.prefix),
-                                rgba: None,
+                                rgba: Some(report::actuator_rgba(self.prefix)),
                             }),
                     )
                     .collect();
@@ -284,7 +284,17 @@ fn write_combined_rrd(
     mut events: Vec<record::TextEvent>,
 ) -> Result<()> {
     let widths: Vec<usize> = variants.iter().map(|v| v.log.specs.len()).collect();
+    let prefixes: Vec<&str> = variants.iter().map(|v| v.log.prefix).collect();
+    let quantities: Vec<String> = variants.first().map_or(Vec::new(), |v| {
+        v.log
+            .specs
+            .iter()
+            .filter_map(|s| s.entity_path.strip_prefix(&format!("{}/", v.log.prefix)))
+            .map(str::to_string)
+            .collect()
+    });
     let layout = record::RecordingLayout {
+        blueprint: Some(report::compare_layout(&prefixes, &quantities)),
         series: variants
             .iter()
             .flat_map(|v| v.log.specs.iter().cloned())

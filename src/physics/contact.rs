@@ -2,8 +2,12 @@
 //! compliant Hunt–Crossley contact force between any pair of them.
 //!
 //! **Geometry.** Every shape is a parry3d-f64 shape (rapier's geometry crate) fixed to a link
-//! of an arm (the robot's URDF `<collision>` primitives, the patient's body capsules) or to
-//! the world (the scenario's environment). Each substep the shapes are posed from the link
+//! of an arm (the robot's URDF `<collision>` shapes, the patient's body capsules) or to
+//! the world (the scenario's environment). A mesh (a URDF `<collision><mesh>`, an
+//! environment `mesh`) is taken as the convex hull of its scaled vertices (parry's
+//! quickhull): the narrow phase below takes convex shapes only, and a link's collision
+//! mesh in a ROS package is usually convex already or drawn to be hulled. A concave object
+//! is declared as several convex ones. Each substep the shapes are posed from the link
 //! poses the engine reports and every candidate pair that their world-aligned bounding boxes do not
 //! separate is handed to parry's contact query, which returns the penetration depth δ, the
 //! normal n (from the pair's first shape to its second) and a point on each surface. A
@@ -41,10 +45,13 @@
 
 use super::rapier::pose;
 use super::{ArmId, LinkWrench, Physics};
+use crate::model::mesh::TriMesh;
 use crate::model::{ArmModel, Geometry, JointKind};
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use rapier3d_f64::parry::query;
 use rapier3d_f64::parry::shape::SharedShape;
+use std::path::PathBuf;
+use std::sync::Arc;
 
 /// What a contact shape is fixed to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -61,8 +68,94 @@ pub enum Owner {
     World,
 }
 
-/// A primitive contact shape, centred on its frame (cylinders and capsules along its z).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// The convex hull of a mesh file's vertices, scaled, in the shape's frame.
+#[derive(Clone)]
+pub struct MeshHull {
+    /// The mesh file.
+    pub file: PathBuf,
+    /// The scale applied to its vertices per axis (the URDF `<mesh scale>`, or the
+    /// environment object's `scale`).
+    pub scale: [f64; 3],
+    /// The file's triangles, unscaled (for drawing the object as the user gave it).
+    pub mesh: Arc<TriMesh>,
+    /// Vertices of the hull.
+    pub hull_vertices: usize,
+    /// Largest distance of a hull vertex from the frame origin, m (the culling box's
+    /// half-extent).
+    pub bound_radius_m: f64,
+    shape: SharedShape,
+}
+
+impl std::fmt::Debug for MeshHull {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("MeshHull")
+            .field("file", &self.file)
+            .field("scale", &self.scale)
+            .field("hull_vertices", &self.hull_vertices)
+            .finish()
+    }
+}
+
+impl PartialEq for MeshHull {
+    fn eq(&self, other: &Self) -> bool {
+        self.file == other.file && self.scale == other.scale
+    }
+}
+
+impl MeshHull {
+    /// The hull of `mesh` (read from `file`) scaled by `scale`; a one-line reason if the
+    /// scaled vertices span no volume (a flat or empty mesh), or if a vertex is not finite.
+    pub fn new(file: PathBuf, scale: [f64; 3], mesh: Arc<TriMesh>) -> Result<Self, String> {
+        let points: Vec<rapier3d_f64::glamx::DVec3> = mesh
+            .positions
+            .iter()
+            .map(|p| {
+                rapier3d_f64::glamx::DVec3::new(
+                    f64::from(p[0]) * scale[0],
+                    f64::from(p[1]) * scale[1],
+                    f64::from(p[2]) * scale[2],
+                )
+            })
+            .collect();
+        if points.iter().any(|p| !p.is_finite()) {
+            return Err("has a vertex that is not a finite number".into());
+        }
+        let flat = || {
+            format!(
+                "spans no volume (its {} vertices, scaled, lie in a plane or a line): a                  contact shape needs a solid",
+                points.len()
+            )
+        };
+        if points.len() < 4 {
+            return Err(flat());
+        }
+        // Quickhull on a flat point set can still return a sliver; a hull whose volume is
+        // below 1e-12 of its bounding box's is flat for contact.
+        let shape = SharedShape::convex_hull(&points).ok_or_else(flat)?;
+        let hull = shape.as_convex_polyhedron().ok_or_else(flat)?;
+        let mp = shape.mass_properties(1.0);
+        let (lo, hi) = points.iter().fold((points[0], points[0]), |(lo, hi), p| {
+            (lo.min(*p), hi.max(*p))
+        });
+        let extent = hi - lo;
+        let box_volume = extent.x * extent.y * extent.z;
+        if !(mp.mass() > 1e-12 * box_volume) || box_volume <= 0.0 {
+            return Err(flat());
+        }
+        let bound_radius_m = hull.points().iter().map(|p| p.length()).fold(0.0, f64::max);
+        Ok(MeshHull {
+            file,
+            scale,
+            mesh,
+            hull_vertices: hull.points().len(),
+            bound_radius_m,
+            shape,
+        })
+    }
+}
+
+/// A contact shape, centred on its frame (cylinders and capsules along its z).
+#[derive(Debug, Clone, PartialEq)]
 pub enum ShapeKind {
     /// Full side lengths, m.
     Box([f64; 3]),
@@ -72,10 +165,12 @@ pub enum ShapeKind {
     Capsule(f64, f64),
     /// Radius and length, m.
     Cylinder(f64, f64),
+    /// A mesh, as its convex hull.
+    Hull(Arc<MeshHull>),
 }
 
 impl ShapeKind {
-    /// The shape of a URDF geometry; `None` for a mesh.
+    /// The shape of a URDF primitive; `None` for a mesh (see [`MeshHull`]).
     pub fn from_geometry(g: &Geometry) -> Option<Self> {
         Some(match g {
             Geometry::Box { size_m } => ShapeKind::Box([size_m.x, size_m.y, size_m.z]),
@@ -87,10 +182,10 @@ impl ShapeKind {
     }
 
     /// Radius of curvature of the surface for the contact patch, m (infinite for a box's
-    /// faces; a box's edges are treated as its faces).
-    pub fn curvature_radius_m(self) -> f64 {
-        match self {
-            ShapeKind::Box(_) => f64::INFINITY,
+    /// faces, and a hull's; their edges are treated as their faces).
+    pub fn curvature_radius_m(&self) -> f64 {
+        match *self {
+            ShapeKind::Box(_) | ShapeKind::Hull(_) => f64::INFINITY,
             ShapeKind::Sphere(r) | ShapeKind::Capsule(r, _) | ShapeKind::Cylinder(r, _) => r,
         }
     }
@@ -98,23 +193,24 @@ impl ShapeKind {
     /// Half-extents of the world-axis-aligned box that holds the shape posed at `pose`
     /// (about its frame origin), m: a capsule's or cylinder's is its axis segment's extent
     /// plus the radius (tight for a capsule, a little loose for a tilted cylinder).
-    fn half_extents_m(self, pose: &Isometry3<f64>) -> Vector3<f64> {
+    fn half_extents_m(&self, pose: &Isometry3<f64>) -> Vector3<f64> {
         let r = pose.rotation.to_rotation_matrix();
         let m = r.matrix();
-        match self {
+        match *self {
             ShapeKind::Box([x, y, z]) => m.abs() * Vector3::new(0.5 * x, 0.5 * y, 0.5 * z),
             ShapeKind::Sphere(rad) => Vector3::repeat(rad),
             ShapeKind::Capsule(rad, l) | ShapeKind::Cylinder(rad, l) => {
                 m.column(2).abs() * (0.5 * l) + Vector3::repeat(rad)
             }
+            ShapeKind::Hull(ref h) => Vector3::repeat(h.bound_radius_m),
         }
     }
 
     /// The parry shape and the rotation that puts it in the frame (parry's cylinder lies
     /// along y, URDF's along z).
-    fn parry(self) -> (SharedShape, UnitQuaternion<f64>) {
+    fn parry(&self) -> (SharedShape, UnitQuaternion<f64>) {
         let id = UnitQuaternion::identity();
-        match self {
+        match *self {
             ShapeKind::Box([x, y, z]) => (SharedShape::cuboid(0.5 * x, 0.5 * y, 0.5 * z), id),
             ShapeKind::Sphere(r) => (SharedShape::ball(r), id),
             ShapeKind::Capsule(r, l) => (SharedShape::capsule_z(0.5 * l, r), id),
@@ -122,6 +218,7 @@ impl ShapeKind {
                 SharedShape::cylinder(0.5 * l, r),
                 UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
             ),
+            ShapeKind::Hull(ref h) => (h.shape.clone(), id),
         }
     }
 }

@@ -170,3 +170,83 @@ pub fn joint_rgba(k: usize, lighter: bool) -> [u8; 4] {
     let light = |c: u8| if lighter { c + (255 - c) / 2 } else { c };
     [light(r), light(g), light(b), 255]
 }
+
+/// The layout a comparison's recording opens with: one plot per joint and quantity (θ2, τ,
+/// ω2) with every variant in it, in tabs over the joints; the contact force per body region
+/// and the force per cuff the same way; the event log of every variant. `actuators` are the
+/// variants' prefixes, `quantities` the entity paths of one variant below its prefix
+/// (`joints/<joint>/<channel>`, `contacts/<region>/force_n`, `cuffs/<cuff>/force_n`, …):
+/// every variant logs the same ones.
+pub fn compare_layout(actuators: &[&str], quantities: &[String]) -> Layout {
+    let plot = |name: String, rest: &str| {
+        Layout::View(View {
+            kind: ViewKind::TimeSeries,
+            name,
+            origin: "/".into(),
+            contents: actuators.iter().map(|a| format!("/{a}/{rest}")).collect(),
+        })
+    };
+    // Tabs of one plot per `<root>/<name>/<leaf>` quantity, titled `<title> — <name>`.
+    let tabs = |title: &str, root: &str, leaf: &str| -> Option<Layout> {
+        let plots: Vec<Layout> = quantities
+            .iter()
+            .filter_map(|q| {
+                let name = q
+                    .strip_prefix(root)?
+                    .strip_prefix('/')?
+                    .strip_suffix(leaf)?;
+                let name = name.strip_suffix('/')?;
+                (!name.contains('/')).then(|| plot(format!("{title} — {name}"), q))
+            })
+            .collect();
+        match plots.len() {
+            0 => None,
+            1 => plots.into_iter().next(),
+            _ => Some(Layout::Tabs(plots)),
+        }
+    };
+    let events = Layout::View(View {
+        kind: ViewKind::TextLog,
+        name: panels::EVENTS.into(),
+        origin: "/".into(),
+        contents: vec!["/".into()],
+    });
+    let mut left: Vec<(Layout, f32)> = [
+        tabs("Joint angle θ2 (rad)", "joints", "theta2_rad"),
+        tabs(panels::TORQUE, "joints", "tau_nm"),
+    ]
+    .into_iter()
+    .flatten()
+    .map(|l| (l, 1.0))
+    .collect();
+    left.push((events, 0.7));
+    let mut right: Vec<(Layout, f32)> = [
+        tabs("Joint speed ω2 (rad/s)", "joints", "omega2_rad_s"),
+        tabs("Contact force (N)", CONTACTS, "force_n"),
+        tabs("Interaction force (N)", CUFFS, "force_n"),
+    ]
+    .into_iter()
+    .flatten()
+    .map(|l| (l, 1.0))
+    .collect();
+    if right.len() < 3 {
+        right.extend(tabs("Motor voltage Vin (V)", "joints", "vin_v").map(|l| (l, 1.0)));
+    }
+    Layout::Horizontal(vec![
+        (Layout::Vertical(left), 1.0),
+        (Layout::Vertical(right), 1.0),
+    ])
+}
+
+/// The colour of a comparison's variant in every plot (by actuator name: `sva` blue, `stiff`
+/// red, `sea` green, `ideal` grey, anything else purple), so that one actuator keeps its
+/// colour across the panels and the three or four lines of a plot stay apart.
+pub fn actuator_rgba(name: &str) -> [u8; 4] {
+    match name {
+        "sva" => joint_rgba(0, false),
+        "stiff" => joint_rgba(3, false),
+        "sea" => joint_rgba(2, false),
+        "ideal" => joint_rgba(7, false),
+        _ => joint_rgba(4, false),
+    }
+}

@@ -117,7 +117,7 @@ pub fn scene(model: &ArmModel, drawn: &[Vec<DrawnVisual>]) -> Scene {
 
 /// The recorder's form of a mesh's triangles, converted once per file (`converted` holds
 /// those done so far, by the model's shared mesh).
-fn mesh_data(
+pub(super) fn mesh_data(
     mesh: &Arc<TriMesh>,
     converted: &mut Vec<(Arc<TriMesh>, Arc<MeshData>)>,
 ) -> Arc<MeshData> {

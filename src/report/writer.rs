@@ -113,6 +113,13 @@ fn static_body(s: &crate::physics::contact::ContactShape) -> record::Body {
             radius_m: r,
             length_m: l,
         },
+        // Drawn as the file the scenario names (its hull is what touches).
+        K::Hull(ref h) => record::ShapeKind::TriMesh {
+            file: h.file.clone(),
+            mesh: super::scene::mesh_data(&h.mesh, &mut Vec::new()),
+            scale: h.scale,
+            vertex_colors: false,
+        },
     };
     let (path, rgba) = match s.name.split_once('.') {
         Some(("patient", part)) => (
@@ -221,11 +228,21 @@ impl RunWriter {
         let log = RunLog::for_scenario(scn);
         let patient = scn.patient.as_ref().map(|p| {
             let quantities = patient_quantities(&log.cuff_names, &log.patient_joint_names);
-            for (entity, column, _) in &quantities {
+            for (entity, column, q) in &quantities {
+                // Cuff c and patient joint i in the palette's c-th and i-th colours: the
+                // patient's shoulder in the robot shoulder's, and two cuffs never in the
+                // near-identical shades the viewer picks from their paths.
+                let rgba = match *q {
+                    PatientQuantity::Force(c, _)
+                    | PatientQuantity::ForceMagnitude(c)
+                    | PatientQuantity::Torque(c, _) => Some(super::blueprint::joint_rgba(c, false)),
+                    PatientQuantity::Joint(i, _) => Some(super::blueprint::joint_rgba(i, false)),
+                    PatientQuantity::Hand(_) => None,
+                };
                 series.push(SeriesSpec {
                     entity_path: entity.clone(),
                     label: column.clone(),
-                    rgba: None,
+                    rgba,
                 });
                 csv_columns.push(column.clone());
             }

@@ -2,11 +2,16 @@
 //! [`ContactModel`] with each pair's law and the ISO/TS 15066 body region it is judged by.
 //!
 //! Contact is on when a scenario has a `[contact]` table or an `[[environment]]` object.
-//! Shapes: the robot's URDF `<collision>` primitives (one per element), the patient's body
+//! Shapes: the robot's URDF `<collision>` elements (one shape per element; a mesh as the
+//! convex hull of its vertices, read with the same reader as the recording's meshes, its
+//! `package://` found as for drawing but from `ROS_PACKAGE_PATH` and the folders above the
+//! URDF only), the patient's body
 //! ([`crate::patient::body`], unless `patient_body = false`) and the environment objects
 //! (fixed to the world). Pairs: robot–patient (except a robot link and the patient segment
 //! a cuff straps to it: the cuff is that interface), robot–environment, patient–environment,
-//! the patient's arm segments against its trunk and head, and robot self-contact between
+//! the patient's arm segments against its trunk and head and against each other where
+//! they are not neighbours (the hand against the upper arm: the pinch of a forearm driven
+//! into full flexion), and robot self-contact between
 //! links that are not parent and child when `robot_self = true`; minus `exclude`.
 //!
 //! Laws: a pair with a patient part (or an environment object declared as a body `region`,
@@ -17,15 +22,20 @@
 
 use super::validate::{err, finite, non_negative, positive};
 use super::ScenarioError;
-use crate::model::ArmModel;
+use crate::model::mesh::{load_mesh, TriMesh};
+use crate::model::{resolve_mesh_uri, ArmModel, Geometry, PackagePath};
 use crate::patient::body::{body_parts, BodyAnchor};
 use crate::patient::cuff::{BodyRegion, CuffModel};
 use crate::patient::PatientModel;
+use crate::physics::contact::MeshHull;
 use crate::physics::contact::{ContactModel, ContactPair, ContactShape, Owner, PairLaw, ShapeKind};
 use crate::physics::ArmId;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use serde::Deserialize;
+use std::collections::HashMap;
 use std::path::Path;
+use std::path::PathBuf;
+use std::sync::Arc;
 
 /// `[contact]`.
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -55,8 +65,13 @@ pub struct ContactFile {
 pub struct EnvironmentFile {
     /// Name (unique), for outputs: `env.<name>`.
     pub name: String,
-    /// `box`, `sphere`, `capsule` or `cylinder` (capsules and cylinders along the object's z).
+    /// `box`, `sphere`, `capsule`, `cylinder` (capsules and cylinders along the object's z)
+    /// or `mesh` (its convex hull).
     pub shape: String,
+    /// Mesh: the file (STL, OBJ or COLLADA), relative to the scenario's folder.
+    pub file: Option<String>,
+    /// Mesh: scale per axis (default 1 1 1).
+    pub scale: Option<[f64; 3]>,
     /// Box: full side lengths, m.
     pub size_m: Option<[f64; 3]>,
     /// Sphere, capsule, cylinder: radius, m.
@@ -137,6 +152,7 @@ fn environment_shape(
     path: &Path,
     i: usize,
     e: &EnvironmentFile,
+    meshes: &mut MeshFiles,
 ) -> Result<(ContactShape, Option<BodyRegion>, f64), ScenarioError> {
     let k = |s: &str| format!("environment[{i}].{s}");
     if e.fixed == Some(false) {
@@ -163,11 +179,30 @@ fn environment_shape(
         "cylinder" => {
             ShapeKind::Cylinder(need(e.radius_m, "radius_m")?, need(e.length_m, "length_m")?)
         }
+        "mesh" => {
+            let file = e
+                .file
+                .as_deref()
+                .filter(|f| !f.trim().is_empty())
+                .ok_or_else(|| err(path, k("file"), "a mesh needs file = \"PATH\""))?;
+            let scale = e.scale.unwrap_or([1.0; 3]);
+            for (a, x) in scale.iter().enumerate() {
+                positive(path, &k(&format!("scale[{a}]")), *x)?;
+            }
+            let dir = path.parent().unwrap_or(Path::new("."));
+            let full = dir.join(file);
+            let mesh = meshes
+                .read(&full)
+                .map_err(|r| err(path, k("file"), format!("{}: {r}", full.display())))?;
+            let hull = MeshHull::new(full.clone(), scale, mesh)
+                .map_err(|r| err(path, k("file"), format!("{}: {r}", full.display())))?;
+            ShapeKind::Hull(Arc::new(hull))
+        }
         other => {
             return Err(err(
                 path,
                 k("shape"),
-                format!("'{other}' is not one of box, sphere, capsule, cylinder"),
+                format!("'{other}' is not one of box, sphere, capsule, cylinder, mesh"),
             ))
         }
     };
@@ -210,6 +245,43 @@ fn environment_shape(
     ))
 }
 
+/// Mesh files read so far (each once, however many shapes use it).
+#[derive(Default)]
+struct MeshFiles(HashMap<PathBuf, Result<Arc<TriMesh>, String>>);
+
+impl MeshFiles {
+    fn read(&mut self, file: &Path) -> Result<Arc<TriMesh>, String> {
+        self.0
+            .entry(file.to_path_buf())
+            .or_insert_with(|| load_mesh(file).map(Arc::new))
+            .clone()
+    }
+}
+
+/// The convex hull of a robot link's `<collision>` mesh; a one-line reason naming the URDF,
+/// the link and the file if it cannot be found, read, or spans no volume.
+fn robot_mesh_hull(
+    robot: &ArmModel,
+    link: &str,
+    n: usize,
+    uri: &str,
+    scale: [f64; 3],
+    meshes: &mut MeshFiles,
+) -> Result<ShapeKind, String> {
+    let at = format!(
+        "{}: link '{link}' <collision> {n}: mesh '{uri}'",
+        robot.source.display()
+    );
+    let file = resolve_mesh_uri(uri, &robot.source, &PackagePath::from_env(&[]))
+        .map_err(|p| format!("{at} {}", p.reason))?;
+    let mesh = meshes
+        .read(&file)
+        .map_err(|r| format!("{at} at {} cannot be read: {r}", file.display()))?;
+    let hull = MeshHull::new(file.clone(), scale, mesh)
+        .map_err(|r| format!("{at} at {} {r}", file.display()))?;
+    Ok(ShapeKind::Hull(Arc::new(hull)))
+}
+
 /// One shape with what the pairs need to know of it.
 struct Entry {
     shape: ContactShape,
@@ -222,7 +294,9 @@ struct Entry {
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Side {
     Robot(usize),
-    PatientSegment(usize),
+    /// The patient link, and the segment's place along the arm (upper arm 0, forearm 1,
+    /// hand 2).
+    PatientSegment(usize, usize),
     PatientTrunk,
     Environment,
 }
@@ -261,20 +335,17 @@ pub fn resolve_contact(
         c.friction_speed_m_s.unwrap_or(DEFAULT_FRICTION_SPEED_M_S),
     )?;
     let mut entries: Vec<Entry> = Vec::new();
+    let mut meshes = MeshFiles::default();
     for (l, link) in robot.links.iter().enumerate() {
         let mass = link.inertial.as_ref().map_or(f64::INFINITY, |i| i.mass_kg);
         for (n, col) in link.collisions.iter().enumerate() {
-            let kind = ShapeKind::from_geometry(&col.geometry).ok_or_else(|| {
-                err(
-                    path,
-                    "contact",
-                    format!(
-                        "{}: link '{}' <collision> {n} is a mesh; contact takes primitives only (box, sphere, cylinder, capsule)",
-                        robot.source.display(),
-                        link.name
-                    ),
-                )
-            })?;
+            let kind = match &col.geometry {
+                Geometry::Mesh { uri, scale } => {
+                    robot_mesh_hull(robot, &link.name, n, uri, (*scale).into(), &mut meshes)
+                        .map_err(|r| err(path, "contact", r))?
+                }
+                g => ShapeKind::from_geometry(g).expect("a primitive"),
+            };
             let name = if link.collisions.len() > 1 {
                 format!("robot.{}#{n}", link.name)
             } else {
@@ -298,6 +369,7 @@ pub fn resolve_contact(
         }
     }
     if let Some((pm, _)) = patient.filter(|_| c.patient_body.unwrap_or(true)) {
+        let mut segment = 0;
         for part in body_parts(pm) {
             let kind = if part.length_m > 0.0 {
                 ShapeKind::Capsule(part.radius_m, part.length_m)
@@ -311,7 +383,10 @@ pub fn resolve_contact(
                         link: l,
                     },
                     Some(&pm.arm),
-                    Side::PatientSegment(l),
+                    Side::PatientSegment(l, {
+                        segment += 1;
+                        segment - 1
+                    }),
                 ),
                 BodyAnchor::World => (Owner::World, None, Side::PatientTrunk),
             };
@@ -338,7 +413,7 @@ pub fn resolve_contact(
                 format!("'{}' given twice", e.name),
             ));
         }
-        let (shape, region, stiffness) = environment_shape(path, i, e)?;
+        let (shape, region, stiffness) = environment_shape(path, i, e, &mut meshes)?;
         entries.push(Entry {
             shape,
             side: Side::Environment,
@@ -380,9 +455,10 @@ pub fn resolve_contact(
             let (ea, eb) = (&entries[ia], &entries[ib]);
             let candidate = match (ea.side, eb.side) {
                 (Side::Robot(a), Side::Robot(b)) => robot_self && a != b && !adjacent(a, b),
-                (Side::Robot(r), Side::PatientSegment(p)) => !cuffed(r, p),
+                (Side::Robot(r), Side::PatientSegment(p, _)) => !cuffed(r, p),
                 (Side::Robot(_), _) => true,
-                (Side::PatientSegment(_), Side::PatientTrunk | Side::Environment) => true,
+                (Side::PatientSegment(..), Side::PatientTrunk | Side::Environment) => true,
+                (Side::PatientSegment(_, sa), Side::PatientSegment(_, sb)) => sa.abs_diff(sb) >= 2,
                 (Side::PatientTrunk, Side::Environment) => true,
                 _ => false,
             };
@@ -393,13 +469,43 @@ pub fn resolve_contact(
             if !candidate || excluded {
                 continue;
             }
+            // Two of the patient's own segments: both are loaded by the one force, so the
+            // pair is judged by the stricter region (the lower Table A.2 force limit), and
+            // the two tissues are springs in series (Table A.3's constants are each region
+            // against a rigid surface).
+            if let (Side::PatientSegment(..), Side::PatientSegment(..), Some(ra), Some(rb)) =
+                (ea.side, eb.side, ea.region, eb.region)
+            {
+                let (body, region) = if ra.iso_force_limit_n() <= rb.iso_force_limit_n() {
+                    (ia, ra)
+                } else {
+                    (ib, rb)
+                };
+                pairs.push(ContactPair {
+                    a: ia,
+                    b: ib,
+                    law: PairLaw {
+                        stiffness_n_per_m: 1.0
+                            / (1.0 / ra.iso_stiffness_n_per_m() + 1.0 / rb.iso_stiffness_n_per_m()),
+                        damping_s_per_m: d,
+                        friction: mu,
+                        mass_kg: ea.mass_kg.min(eb.mass_kg),
+                    },
+                });
+                infos.push(PairInfo {
+                    name: format!("{}--{}", ea.shape.name, eb.shape.name),
+                    region: Some(region),
+                    body_shape: Some(body),
+                });
+                continue;
+            }
             // The body part's region, else a region object's.
             let body = [ia, ib]
                 .into_iter()
                 .find(|&s| {
                     matches!(
                         entries[s].side,
-                        Side::PatientSegment(_) | Side::PatientTrunk
+                        Side::PatientSegment(..) | Side::PatientTrunk
                     )
                 })
                 .or_else(|| [ia, ib].into_iter().find(|&s| entries[s].region.is_some()));

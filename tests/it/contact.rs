@@ -131,6 +131,18 @@ fn a_robot_link_on_each_patient_region_is_judged_by_that_region() {
             region.iso_stiffness_n_per_m()
         );
     }
+    // The patient's hand against its own upper arm: judged by the stricter region (Table
+    // A.2 quasi-static: hand 140 N, upper arm 150 N), the two tissues in series (Table A.3:
+    // 75 and 30 N/mm).
+    let i = pair(&scn, "patient.upper_arm--patient.hand");
+    assert_eq!(c.pairs[i].region, Some(BodyRegion::Hand));
+    let k = c.model.pairs[i].law.stiffness_n_per_m;
+    assert!((k - 1.0 / (1.0 / 30e3 + 1.0 / 75e3)).abs() < 1e-9, "{k}");
+    assert!(c
+        .pairs
+        .iter()
+        .all(|p| p.name != "patient.upper_arm--patient.forearm"
+            && p.name != "patient.forearm--patient.hand"));
     // And in a run: the strike lands on the chest, judged against 2 × 140 N (transient).
     let (_, outcome) = simulate_in_memory(&scn, Logging::FinalOnly, None).unwrap();
     let r = outcome.safety.unwrap();
@@ -188,7 +200,11 @@ fn bad_environment_and_contact_input_is_a_one_line_error_naming_file_and_key() {
         dir.join("pendulum.urdf"),
     )
     .unwrap();
+    for f in ["flat_square.obj", "unit_cube.obj"] {
+        std::fs::copy(at(&format!("tests/data/contact/{f}")), dir.join(f)).unwrap();
+    }
     let base = "robot = \"pendulum.urdf\"\nduration_s = 0.01\n";
+    let mesh = |rest: &str| format!("[[environment]]\nname = \"t\"\nshape = \"mesh\"\n{rest}");
     for (name, body, key, reason) in [
         (
             "size",
@@ -206,7 +222,7 @@ fn bad_environment_and_contact_input_is_a_one_line_error_naming_file_and_key() {
             "shape",
             "[[environment]]\nname = \"t\"\nshape = \"cone\"\n",
             "environment[0].shape",
-            "not one of box, sphere, capsule, cylinder",
+            "not one of box, sphere, capsule, cylinder, mesh",
         ),
         (
             "radius",
@@ -244,6 +260,30 @@ fn bad_environment_and_contact_input_is_a_one_line_error_naming_file_and_key() {
             "environment",
             "257 objects, more than the 256 allowed",
         ),
+        (
+            "mesh_file",
+            &mesh("scale = [1.0, 1.0, 1.0]\n"),
+            "environment[0].file",
+            "a mesh needs file",
+        ),
+        (
+            "mesh_missing",
+            &mesh("file = \"nowhere.stl\"\n"),
+            "environment[0].file",
+            "nowhere.stl",
+        ),
+        (
+            "mesh_flat",
+            &mesh("file = \"flat_square.obj\"\n"),
+            "environment[0].file",
+            "spans no volume",
+        ),
+        (
+            "mesh_scale",
+            &mesh("file = \"unit_cube.obj\"\nscale = [1.0, 0.0, 1.0]\n"),
+            "environment[0].scale[1]",
+            "must be a positive finite number",
+        ),
     ] {
         let file = write(&dir, &format!("{name}.toml"), &format!("{base}{body}"));
         let (ok, _, err) = svasim(&["check", file.to_str().unwrap()]);
@@ -253,6 +293,94 @@ fn bad_environment_and_contact_input_is_a_one_line_error_naming_file_and_key() {
         assert!(line.contains(&format!("{name}.toml")), "{name}: {line}");
         assert!(line.contains(key), "{name}: {line}");
         assert!(line.contains(reason), "{name}: {line}");
+    }
+}
+
+#[test]
+fn meshes_touch_as_their_convex_hulls_a_mesh_cube_rests_on_a_mesh_table_as_the_ball_does() {
+    let scn = load("tests/data/contact/cube_drop_mesh.toml");
+    let c = scn.contact.as_ref().unwrap();
+    for name in ["robot.cube", "env.table"] {
+        let shape = c.model.shapes.iter().find(|s| s.name == name).unwrap();
+        let svasim::physics::contact::ShapeKind::Hull(h) = &shape.kind else {
+            panic!("{name} is not a hull: {:?}", shape.kind);
+        };
+        // The hull of a cube's 8 corners is the cube; its farthest corner is √3 half-sides
+        // from the centre.
+        assert_eq!(h.hull_vertices, 8, "{name}");
+        let half = [0.5 * h.scale[0], 0.5 * h.scale[1], 0.5 * h.scale[2]];
+        let corner = (half[0] * half[0] + half[1] * half[1] + half[2] * half[2]).sqrt();
+        assert!((h.bound_radius_m - corner).abs() < 1e-9, "{name}: {h:?}");
+    }
+    for engine in ENGINES {
+        let mut cube = scn.clone();
+        cube.engine = engine;
+        let mut ball = load("tests/data/contact/sphere_drop.toml");
+        ball.engine = engine;
+        let rest = |s: &Scenario| {
+            let (log, outcome) = simulate_in_memory(s, Logging::Every(1), None).unwrap();
+            assert!(outcome.complete());
+            let last = log.samples.last().unwrap()[0];
+            assert!(last.omega2_rad_s.abs() < 1e-3, "{engine:?}: still moving");
+            last.theta2_rad
+        };
+        // Half-height 50 mm for both; k = series(1e5, 1e5) N/m; m = 1 kg.
+        let expected = 9.81 / (1.0 / (1.0 / 1e5 + 1.0 / 1e5));
+        let (zc, zb) = (rest(&cube), rest(&ball));
+        let depth = 0.05 - zc;
+        assert!(
+            (depth / expected - 1.0).abs() < 0.02,
+            "{engine:?}: mesh cube rests {depth:.6e} m deep, m.g/k = {expected:.6e} m"
+        );
+        // Face on face (hull against hull) and ball on box (primitives) are different
+        // narrow-phase cases of one law: the same rest height.
+        assert!(
+            (zc - zb).abs() < 1e-9,
+            "{engine:?}: mesh cube at {zc:.12} m, primitive ball at {zb:.12} m"
+        );
+    }
+}
+
+#[test]
+fn a_robot_collision_mesh_that_cannot_be_hulled_is_a_one_line_error_naming_link_and_file() {
+    let dir = scratch("contact-mesh-errors");
+    std::fs::copy(
+        at("tests/data/contact/flat_square.obj"),
+        dir.join("flat.obj"),
+    )
+    .unwrap();
+    let urdf = std::fs::read_to_string(at("tests/data/contact/slider_cube_mesh.urdf")).unwrap();
+    for (name, uri, reason) in [
+        (
+            "missing",
+            "package://no_such_pkg/meshes/cube.stl",
+            "no package 'no_such_pkg'",
+        ),
+        ("flat", "flat.obj", "spans no volume"),
+    ] {
+        let text = urdf.replace(
+            "<collision><geometry><mesh filename=\"unit_cube.obj\"",
+            &format!("<collision><geometry><mesh filename=\"{uri}\""),
+        );
+        write(&dir, &format!("{name}.urdf"), &text);
+        let file = write(
+            &dir,
+            &format!("{name}.toml"),
+            &format!("robot = \"{name}.urdf\"\nduration_s = 0.01\n[contact]\n"),
+        );
+        let (ok, _, err) = svasim(&["check", file.to_str().unwrap()]);
+        assert!(!ok, "{name}: accepted");
+        let line = err.trim();
+        assert_eq!(line.lines().count(), 1, "{name}: {err}");
+        for want in [
+            &format!("{name}.toml"),
+            "contact",
+            "link 'cube'",
+            uri,
+            reason,
+        ] {
+            assert!(line.contains(want), "{name}: no '{want}' in {line}");
+        }
     }
 }
 
