@@ -26,7 +26,7 @@
 
 use crate::actuator::ActuatorKind;
 use crate::analysis::outcome::RunOutcome;
-use crate::format::record::{Cell, CsvFloat, CsvTable};
+use crate::format::record::{Cell, ColumnType, CsvFloat, CsvTable};
 use crate::scenario::population::{Distribution, PopulationSpec};
 use crate::scenario::{self, Scenario, ScenarioError};
 use crate::sim::runner::{Logging, RunError};
@@ -548,6 +548,32 @@ pub fn text_rows(t: &CsvTable) -> Vec<Vec<String>> {
                     Cell::Empty => String::new(),
                 })
                 .collect()
+        })
+        .collect()
+}
+
+/// The Parquet type of each column of a population table (`header`, `rows` as text): run
+/// and patient INT64, complete and task_achieved BOOLEAN, actuator, verdict and
+/// first_violation text, the sampled and grid keys the narrowest type their values fit
+/// (text when every cell is empty), every other column (times, forces, ratios) DOUBLE. The
+/// types come from the columns and the text, so a merged table gets the single run's.
+pub fn column_types(
+    header: &[String],
+    rows: &[Vec<String>],
+    parameters: &[String],
+    grid: &[String],
+) -> Vec<ColumnType> {
+    header
+        .iter()
+        .enumerate()
+        .map(|(c, h)| match h.as_str() {
+            "run" | "patient" => ColumnType::Int64,
+            "complete" | "task_achieved" => ColumnType::Boolean,
+            "actuator" | "verdict" | "first_violation" => ColumnType::Text,
+            k if parameters.iter().chain(grid).any(|p| p == k) => {
+                ColumnType::infer(rows.iter().map(|r| r[c].as_str())).unwrap_or(ColumnType::Text)
+            }
+            _ => ColumnType::Float64,
         })
         .collect()
 }

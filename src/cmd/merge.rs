@@ -388,9 +388,10 @@ pub fn exec(args: &Args) -> Result<ExitCode> {
     )?;
     print!("{}", summary.render());
     println!(
-        "merged {} shards, {total} runs\nwrote {}\nwrote {}",
+        "merged {} shards, {total} runs\nwrote {}\nwrote {}\nwrote {}",
         count,
         csv.display(),
+        super::population::parquet_path(&csv).display(),
         json.display()
     );
     Ok(ExitCode::SUCCESS)

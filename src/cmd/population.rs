@@ -52,7 +52,12 @@ pub fn output_paths(out: &Path, name: &str, shard: Option<Shard>) -> (PathBuf, P
     )
 }
 
-/// Writes the table and then its summary (the summary last: on its failure the table goes
+/// The Parquet table beside the CSV one: the same name with `.parquet`.
+pub fn parquet_path(csv: &Path) -> PathBuf {
+    csv.with_extension("parquet")
+}
+
+/// Writes the table (CSV, then the same as Parquet) and then its summary (the summary last: on its failure the table goes
 /// too), the summary computed from the table's text as `svasim merge` computes it.
 pub fn write_outputs(
     csv: &Path,
@@ -62,17 +67,20 @@ pub fn write_outputs(
     parameters: &[String],
     grid: &[String],
 ) -> Result<population::Summary> {
-    let summary = population::summarise(
-        &table.header,
-        &population::text_rows(table),
-        parameters,
-        grid,
-    )
-    .map_err(|e| anyhow::anyhow!("{}: {e}", csv.display()))?;
+    let rows = population::text_rows(table);
+    let summary = population::summarise(&table.header, &rows, parameters, grid)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", csv.display()))?;
+    let parquet = parquet_path(csv);
+    common::remove_previous(&[&parquet])?;
     record::write_table(csv, table)?;
-    record::write_json(json, &report(&summary)).inspect_err(|_| {
-        let _ = std::fs::remove_file(csv);
-    })?;
+    let types = population::column_types(&table.header, &rows, parameters, grid);
+    record::write_parquet(&parquet, &table.header, &types, &rows)
+        .map_err(anyhow::Error::from)
+        .and_then(|()| record::write_json(json, &report(&summary)).map_err(Into::into))
+        .inspect_err(|_| {
+            let _ = std::fs::remove_file(csv);
+            let _ = std::fs::remove_file(&parquet);
+        })?;
     Ok(summary)
 }
 
@@ -130,7 +138,12 @@ pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
         n as f64 / wall_s,
         n as f64 / wall_s / threads as f64
     );
-    println!("wrote {}\nwrote {}", csv.display(), json.display());
+    println!(
+        "wrote {}\nwrote {}\nwrote {}",
+        csv.display(),
+        parquet_path(&csv).display(),
+        json.display()
+    );
     let diverged = summary.cells.iter().map(|c| c.diverged).sum::<usize>();
     if diverged > 0 {
         eprintln!(

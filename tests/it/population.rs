@@ -59,7 +59,11 @@ fn population_is_the_same_table_serially_on_two_workers_and_in_four_merged_shard
     assert!(stdout.contains("merged 4 shards, 200 runs"), "{stdout}");
 
     let read = |p: &str| std::fs::read(dir.join(p)).unwrap();
-    for file in ["spasm_elbow.population.csv", "spasm_elbow.population.json"] {
+    for file in [
+        "spasm_elbow.population.csv",
+        "spasm_elbow.population.parquet",
+        "spasm_elbow.population.json",
+    ] {
         let serial = read(&format!("serial/{file}"));
         assert_eq!(
             serial,
@@ -112,6 +116,11 @@ fn population_is_the_same_table_serially_on_two_workers_and_in_four_merged_shard
         let m: f64 = m.parse().unwrap();
         assert!((45.0..=120.0).contains(&m), "{m}");
     }
+    parquet_holds_the_csv(
+        &dir.join("serial/spasm_elbow.population.parquet"),
+        &header,
+        &rows,
+    );
     // The summary's interval is Wilson's for the PASS rows counted here (the formula
     // written out again: centre and half-width of Wilson 1927).
     let passes = count("verdict", "PASS");
@@ -133,6 +142,51 @@ fn population_is_the_same_table_serially_on_two_workers_and_in_four_merged_shard
     assert_eq!(shard["shard"]["index"], 2);
     assert_eq!(shard["rows"], 50);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The Parquet table read back with the parquet crate's record reader (not the writer's
+/// code): the CSV's columns in order, every cell equal to the CSV's (numbers to the bit,
+/// integers and booleans typed, an empty cell a null).
+fn parquet_holds_the_csv(path: &Path, header: &[&str], rows: &[Vec<&str>]) {
+    use parquet::file::reader::{FileReader, SerializedFileReader};
+    use parquet::record::Field;
+    let reader = SerializedFileReader::new(std::fs::File::open(path).unwrap()).unwrap();
+    let meta = reader.metadata().file_metadata();
+    assert_eq!(meta.created_by(), Some("svasim"));
+    assert_eq!(meta.num_rows() as usize, rows.len());
+    let mut typed = [0usize; 4];
+    for (r, row) in reader.get_row_iter(None).unwrap().enumerate() {
+        let row = row.unwrap();
+        let cells: Vec<(&String, &Field)> = row.get_column_iter().collect();
+        assert_eq!(cells.len(), header.len());
+        for (c, (name, field)) in cells.into_iter().enumerate() {
+            assert_eq!(name, header[c]);
+            let csv = rows[r][c];
+            match field {
+                Field::Null => assert_eq!(csv, "", "{name} row {r}"),
+                Field::Long(v) => {
+                    typed[0] += 1;
+                    assert_eq!(v.to_string(), csv, "{name} row {r}");
+                }
+                Field::Double(v) => {
+                    typed[1] += 1;
+                    assert_eq!(v.to_bits(), csv.parse::<f64>().unwrap().to_bits(), "{name}");
+                }
+                Field::Bool(v) => {
+                    typed[2] += 1;
+                    assert_eq!(v.to_string(), csv, "{name} row {r}");
+                }
+                Field::Str(v) => {
+                    typed[3] += 1;
+                    assert_eq!(v, csv, "{name} row {r}");
+                }
+                other => panic!("{name}: unexpected {other:?}"),
+            }
+        }
+    }
+    // run and patient as integers, complete and task_achieved as booleans, the verdict and
+    // the sex and actuator as text, the measured columns as numbers.
+    assert!(typed.iter().all(|&n| n >= 2 * rows.len()), "{typed:?}");
 }
 
 #[test]

@@ -11,6 +11,7 @@
 
 mod csv;
 mod format;
+mod parquet;
 mod read;
 mod rrd;
 mod scene;
@@ -27,6 +28,7 @@ pub use self::csv::{
     read_csv, write_csv, write_table, Cell, CsvFloat, CsvReadError, CsvRecord, CsvStream, CsvTable,
     CsvWriter,
 };
+pub use self::parquet::{write_parquet, ColumnType, CREATED_BY};
 pub use self::read::{
     read_rrd, read_rrd_scalars, read_rrd_scalars_indexed, ArrowRow, RrdContents, StaticShape,
     TextEntry, TransformRow,
