@@ -203,7 +203,13 @@ pub fn quantile(dist: &Distribution, u: f64) -> toml::Value {
 impl Plan {
     /// Reads the scenario at `path` and lays out its population (errors without one).
     pub fn new(path: &Path) -> Result<Plan, PopulationError> {
-        let mut table = scenario::read_table(path)?;
+        Plan::from_table(path, scenario::read_table(path)?)
+    }
+
+    /// Lays out the population of a scenario table read from `path` (or built elsewhere
+    /// and named by it, as the Python package does): the same study as [`Plan::new`] of a
+    /// file holding that table.
+    pub fn from_table(path: &Path, mut table: toml::Table) -> Result<Plan, PopulationError> {
         let base = scenario::resolve_table(path, table.clone())?;
         let Some(spec) = base.population.clone() else {
             return Err(ScenarioError {
@@ -365,8 +371,14 @@ impl Plan {
     /// Resolves every run of `shard` (without running it), in parallel; the first bad one
     /// in run order is the error.
     pub fn validate(&self, shard: Shard) -> Result<(), PopulationError> {
-        use rayon::prelude::*;
         let runs: Vec<usize> = shard.runs(self.runs()).collect();
+        self.validate_runs(&runs)
+    }
+
+    /// [`Plan::validate`] of the given runs (each below [`Plan::runs`]).
+    pub fn validate_runs(&self, runs: &[usize]) -> Result<(), PopulationError> {
+        use rayon::prelude::*;
+        self.check_indices(runs)?;
         let results: Vec<Result<(), PopulationError>> = runs
             .par_iter()
             .map(|&r| self.scenario(r).map(drop))
@@ -381,8 +393,32 @@ impl Plan {
         shard: Shard,
         on_done: crate::util::jobs::OnDone,
     ) -> Result<Vec<RunRow>, PopulationError> {
-        use rayon::prelude::*;
         let runs: Vec<usize> = shard.runs(self.runs()).collect();
+        self.run_runs(&runs, on_done)
+    }
+
+    /// A run index at or past [`Plan::runs`] is an error naming it.
+    fn check_indices(&self, runs: &[usize]) -> Result<(), PopulationError> {
+        match runs.iter().find(|&&r| r >= self.runs()) {
+            Some(r) => Err(ScenarioError {
+                file: self.path.display().to_string(),
+                key: "population".into(),
+                reason: format!("run {r} is past the study's {} runs", self.runs()),
+            }
+            .into()),
+            None => Ok(()),
+        }
+    }
+
+    /// [`Plan::run`] of the given runs (a chunk of the study, as one task of a cluster
+    /// runs it): the rows in the order given, each the same whatever runs it and where.
+    pub fn run_runs(
+        &self,
+        runs: &[usize],
+        on_done: crate::util::jobs::OnDone,
+    ) -> Result<Vec<RunRow>, PopulationError> {
+        use rayon::prelude::*;
+        self.check_indices(runs)?;
         let done = std::sync::atomic::AtomicUsize::new(0);
         let results: Vec<Result<RunRow, PopulationError>> = runs
             .par_iter()

@@ -407,7 +407,7 @@ pub fn exec(req: &Args, progress: super::progress::Progress) -> Result<ExitCode>
 }
 
 /// The measurement as its JSON schema type.
-fn report(
+pub fn report(
     req: &Args,
     scn: &Scenario,
     setup: &ImpedanceSetup,

@@ -84,6 +84,31 @@ pub fn write_outputs(
     Ok(summary)
 }
 
+/// Writes the table of `plan` (or of its `shard`) to `csv`, the same as Parquet beside it,
+/// and its summary to `json`; the summary.
+pub fn write_study(
+    plan: &Plan,
+    shard: Option<Shard>,
+    csv: &Path,
+    json: &Path,
+    table: &record::CsvTable,
+) -> Result<population::Summary> {
+    let parameters: Vec<String> = plan.spec.parameters.iter().map(|p| p.key.clone()).collect();
+    let grid: Vec<String> = plan.spec.grid.iter().map(|a| a.key.clone()).collect();
+    let shard_json = shard.map(|s| ShardJson {
+        index: s.index,
+        count: s.count,
+    });
+    write_outputs(
+        csv,
+        json,
+        table,
+        |s| PopulationReport::new(plan, shard_json, table.rows.len(), s),
+        &parameters,
+        &grid,
+    )
+}
+
 /// Runs the command.
 pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
     let path = args.scenario.as_path();
@@ -116,20 +141,7 @@ pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
     let wall_s = started.elapsed().as_secs_f64();
     drop(bar);
     let table = population::table(path, &rows)?;
-    let parameters: Vec<String> = plan.spec.parameters.iter().map(|p| p.key.clone()).collect();
-    let grid: Vec<String> = plan.spec.grid.iter().map(|a| a.key.clone()).collect();
-    let shard_json = args.shard.map(|s| ShardJson {
-        index: s.index,
-        count: s.count,
-    });
-    let summary = write_outputs(
-        &csv,
-        &json,
-        &table,
-        |s| PopulationReport::new(&plan, shard_json, rows.len(), s),
-        &parameters,
-        &grid,
-    )?;
+    let summary = write_study(&plan, args.shard, &csv, &json, &table)?;
     // Printed once the files are complete (a closed pipe ends the process by SIGPIPE).
     print!("{}", summary.render());
     let threads = pool.current_num_threads();

@@ -169,6 +169,89 @@ pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
     Ok(common::exit_for(&scn, std::slice::from_ref(&outcome)))
 }
 
+/// A run that diverged, as an error (of [`run_to_dir`], and of the population written by
+/// the Python package): its one-line message.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct Diverged(pub String);
+
+/// What [`run_to_dir`] wrote and found.
+#[derive(Debug)]
+pub struct DirRun {
+    /// The files written.
+    pub files: RunFiles,
+    /// The summary (as written to `files.summary`).
+    pub summary: RunSummary,
+    /// The outcome.
+    pub outcome: RunOutcome,
+}
+
+/// Runs `scn` into `out` as `svasim run` does (the scenario's logging, recording if `rrd`,
+/// always the CSV, the summary), printing nothing: the library's run (the Python
+/// package's). A run that diverges is an error here, and leaves no file behind.
+pub fn run_to_dir(scn: &Scenario, out: &std::path::Path, rrd: bool) -> Result<DirRun> {
+    common::refuse_closed_loop(scn, "run")?;
+    let every = scn.output.log_every_n_steps as usize;
+    let drawn = MeshArgs {
+        package_path: Vec::new(),
+        strict: false,
+    }
+    .visuals(&scn.robot)?;
+    prepare_out_dir(out)?;
+    let files = RunFiles::new(out, &scn.name, rrd, true);
+    common::remove_previous(&[&files.summary])?;
+    let reference = outcome::reference_hand_path(scn)
+        .context("the unassisted reference run (the patient without cuffs)")?;
+    let started = Instant::now();
+    let (written, outcome) = run_to_files(
+        scn,
+        &files,
+        &drawn,
+        Viewer::None,
+        every,
+        reference.as_deref(),
+        &|_| {},
+    )?;
+    let wall = started.elapsed().as_secs_f64();
+    if let Some(d) = &outcome.divergence {
+        common::remove_run_files(&files);
+        return Err(Diverged(format!(
+            "{}: the simulation diverged at t = {} s ({} = {}); no file is kept: try a smaller integration.dt_s",
+            scn.source.display(),
+            d.t_s,
+            d.what,
+            d.value
+        ))
+        .into());
+    }
+    let cmp = if scn.is_bench() {
+        summary::steady_comparisons(scn, &written.summary_log)
+    } else {
+        Vec::new()
+    };
+    let logged = Logged {
+        samples: written.samples,
+        every,
+        events_total: written.events_total,
+        events: written
+            .events
+            .iter()
+            .map(|e| EventJson {
+                t_s: e.t_s,
+                level: e.level.as_str().into(),
+                text: e.text.clone(),
+            })
+            .collect(),
+    };
+    let summary = RunSummary::new(scn, &outcome, logged, &cmp, wall);
+    write_summary(&files, &summary).inspect_err(|_| common::remove_run_files(&files))?;
+    Ok(DirRun {
+        files,
+        summary,
+        outcome,
+    })
+}
+
 /// The one-line account of a finished run.
 fn print_run_line(scn: &Scenario, wall_s: f64, samples: usize) {
     println!(
