@@ -210,9 +210,15 @@ def _progress(progress: ProgressArg) -> Optional[Callable[[int, int], None]]:
     if not progress:
         return None
 
+    tty = sys.stderr.isatty()
+
     def show(done: int, total: int) -> None:
-        end = "\n" if done == total else ""
-        sys.stderr.write(f"\rpopulation: {done}/{total} runs{end}")
+        # On a terminal one line redrawn; elsewhere (a log) a line per report.
+        if tty:
+            end = "\n" if done == total else ""
+            sys.stderr.write(f"\rpopulation: {done}/{total} runs{end}")
+        else:
+            sys.stderr.write(f"population: {done}/{total} runs\n")
         sys.stderr.flush()
 
     return show
