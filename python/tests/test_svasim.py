@@ -299,6 +299,16 @@ def test_population_through_ray_on_a_local_cluster_is_the_serial_study(serial_st
             out=tmp_path,
             progress=lambda done, total: seen.append((done, total)),
         )
+        # Through Ray too, a divergence raises and writes no table.
+        diverging = (
+            svasim.load(scn)
+            .set("population.size", 2)
+            .set("population.parameter[6].high", 401.0)
+            .set("population.parameter[6].low", 400.0)
+        )
+        with pytest.raises(svasim.SvasimDiverged, match=r"2 run\(s\) diverged"):
+            svasim.population(diverging, executor="ray", out=tmp_path / "div", progress=False)
+        assert not (tmp_path / "div").exists() or list((tmp_path / "div").iterdir()) == []
     finally:
         ray.shutdown()
     assert_same_study(serial, tmp_path)
