@@ -21,6 +21,8 @@ from pathlib import Path
 
 import svasim
 
+# A local cluster: no usage statistics sent over the network.
+os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
 ROOT = Path(__file__).resolve().parents[1]
 
 

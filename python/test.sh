@@ -18,5 +18,7 @@ rm -rf "$CARGO_TARGET_DIR/wheels"
 # The command line the tests compare with: the release build of this checkout.
 cargo build --release --quiet --bin svasim
 export SVASIM_BIN="$CARGO_TARGET_DIR/release/svasim"
+# Ray's local cluster must not report usage statistics over the network.
+export RAY_USAGE_STATS_ENABLED=0
 # Run from outside python/ so that `import svasim` is the installed wheel, not the source.
 exec "$venv/bin/python" -m pytest -q -p no:cacheprovider python/tests "$@"

@@ -21,9 +21,12 @@ import sys
 import time
 from pathlib import Path
 
-import ray
+# Ray reports usage statistics unless told not to (set before ray is imported).
+os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
 
-import svasim
+import ray  # noqa: E402
+
+import svasim  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 os.chdir(ROOT)
