@@ -285,11 +285,30 @@ fn write_combined_rrd(
 ) -> Result<()> {
     let widths: Vec<usize> = variants.iter().map(|v| v.log.specs.len()).collect();
     let prefixes: Vec<&str> = variants.iter().map(|v| v.log.prefix).collect();
+    // A contact region gets a plot only if some variant touched it: runaway_strike has
+    // seven regions and one strike, on the chest.
+    let touched: Vec<&str> = variants
+        .iter()
+        .filter_map(|v| Some((v.outcome.safety.as_ref()?, v.log.contact.as_ref()?)))
+        .flat_map(|(safety, (regions, of_pair))| {
+            safety
+                .contacts
+                .iter()
+                .zip(of_pair)
+                .filter(|(m, _)| m.first_t_s.is_some())
+                .map(|(_, &r)| regions[r].as_str())
+        })
+        .collect();
     let quantities: Vec<String> = variants.first().map_or(Vec::new(), |v| {
         v.log
             .specs
             .iter()
             .filter_map(|s| s.entity_path.strip_prefix(&format!("{}/", v.log.prefix)))
+            .filter(|q| {
+                q.strip_prefix(&format!("{}/", report::CONTACTS))
+                    .and_then(|r| r.strip_suffix("/force_n"))
+                    .is_none_or(|r| touched.contains(&r))
+            })
             .map(str::to_string)
             .collect()
     });
