@@ -176,7 +176,8 @@ pub fn joint_rgba(k: usize, lighter: bool) -> [u8; 4] {
 /// and the force per cuff the same way; the event log of every variant. `actuators` are the
 /// variants' prefixes, `quantities` the entity paths of one variant below its prefix
 /// (`joints/<joint>/<channel>`, `contacts/<region>/force_n`, `cuffs/<cuff>/force_n`, …):
-/// every variant logs the same ones.
+/// every variant logs the same ones; a quantity left out gets no plot (compare leaves out
+/// the contact regions no variant touched).
 pub fn compare_layout(actuators: &[&str], quantities: &[String]) -> Layout {
     let plot = |name: String, rest: &str| {
         Layout::View(View {
