@@ -452,3 +452,62 @@ fn the_camera_sees_every_segment_of_a_planar_arm_at_length() {
     // Two robot links and three patient segments.
     assert_eq!(seen, 5, "{:?}", rec.shapes.keys());
 }
+
+#[test]
+fn a_comparison_opens_on_each_joints_quantities_with_the_variants_overlaid() {
+    let out = scratch("viewer-bp-compare");
+    let (ok, stdout, stderr) = svasim(&[
+        "compare",
+        "scenarios/runaway_strike.toml",
+        "--actuators",
+        "sva,stiff",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{stdout}\n{stderr}");
+    let rec = record::read_rrd(&out.join("runaway_strike.rrd")).unwrap();
+    let mut want = vec![("TextLog", panels::EVENTS.to_string())];
+    for j in ["shoulder", "elbow"] {
+        for t in [
+            "Joint angle θ2 (rad)",
+            panels::TORQUE,
+            "Joint speed ω2 (rad/s)",
+            "Motor voltage Vin (V)",
+        ] {
+            want.push(("TimeSeries", format!("{t} — {j}")));
+        }
+    }
+    // Of the seven body regions the strike touches only the chest: one contact plot.
+    want.push(("TimeSeries", "Contact force (N) — chest".to_string()));
+    let want: Vec<(&str, &str)> = want.iter().map(|(c, t)| (*c, t.as_str())).collect();
+    assert_eq!(panel_set(&rec), expected(&want));
+    for a in ["sva", "stiff"] {
+        for q in ["joints/elbow/theta2_rad", "contacts/chest/force_n"] {
+            assert!(rec.scalars.contains_key(&format!("/{a}/{q}")), "{a}/{q}");
+        }
+    }
+    // The stiff drive fails on the chest (an error), the SVA passes (information).
+    let level = |a: &str, verdict: &str| {
+        rec.texts
+            .iter()
+            .filter(|t| t.entity_path == format!("/{a}/safety/violations"))
+            .map(|t| {
+                (
+                    t.text.split(':').next().unwrap().to_string(),
+                    t.level.clone(),
+                )
+            })
+            .any(|(v, l)| {
+                v == verdict
+                    && l.as_deref()
+                        == Some(if verdict == "VERDICT PASS" {
+                            "INFO"
+                        } else {
+                            "ERROR"
+                        })
+            })
+    };
+    assert!(level("sva", "VERDICT PASS"));
+    assert!(level("stiff", "VERDICT FAIL"));
+}
