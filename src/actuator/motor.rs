@@ -337,8 +337,31 @@ pub fn prepare(
 
     // The closed-form 3×3 inverse (nalgebra's cofactor formula): the matrix is I − θh·A with
     // one row possibly pinned, far from singular, and an LU with pivoting cost twice as much
-    // in this, the hottest actuator call (once or twice per actuator per substep).
-    let inverse = |m: &Matrix3<f64>| m.try_inverse().unwrap_or_else(Matrix3::identity);
+    // in this, the hottest actuator call (once or twice per actuator per substep). Without
+    // inductance the current's row is pinned to (0, 0, 1), so the matrix is block
+    // triangular, [M₂ m; 0 1], and its inverse [M₂⁻¹ −M₂⁻¹·m; 0 1] needs only the 2×2
+    // block's.
+    let inverse = |m: &Matrix3<f64>| {
+        if m[(I, TH)] == 0.0 && m[(I, W)] == 0.0 && m[(I, I)] == 1.0 {
+            let (a, b, c, d) = (m[(TH, TH)], m[(TH, W)], m[(W, TH)], m[(W, W)]);
+            let det = a * d - b * c;
+            if det == 0.0 {
+                return Matrix3::identity();
+            }
+            let (ia, ib, ic, id) = (d / det, -b / det, -c / det, a / det);
+            let (e, f) = (m[(TH, I)], m[(W, I)]);
+            let mut inv = Matrix3::identity();
+            inv[(TH, TH)] = ia;
+            inv[(TH, W)] = ib;
+            inv[(TH, I)] = -(ia * e + ib * f);
+            inv[(W, TH)] = ic;
+            inv[(W, W)] = id;
+            inv[(W, I)] = -(ic * e + id * f);
+            inv
+        } else {
+            m.try_inverse().unwrap_or_else(Matrix3::identity)
+        }
+    };
     let solve = |m: &Matrix3<f64>, r: &Vector3<f64>| inverse(m) * r;
     let mut friction_nm = 0.0;
     if braked {

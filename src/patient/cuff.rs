@@ -21,7 +21,7 @@
 //! ω·h ≈ 0.2; see docs/models/patient-and-safety.md for the measured limits.
 
 use crate::physics::{ArmId, LinkWrench, Physics};
-use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Rotation3, UnitQuaternion, Vector3};
 
 /// An ISO/TS 15066 body region (Annex A, Tables A.2 and A.3): where a cuff sits or a
 /// contact lands.
@@ -231,20 +231,28 @@ impl CuffState {
         }
     }
 
-    /// The stretch (x_r − x_p, φ) and the two attachment points in the world now.
-    fn stretch(&self, m: &CuffModel, phys: &Physics, patient: ArmId) -> [Vector3<f64>; 4] {
-        let (r, p) = poses(phys, m, patient);
-        let xr = (r * nalgebra::Point3::from(m.robot_point_m)).coords;
-        let xp = (p * nalgebra::Point3::from(self.patient_point_m)).coords;
+    /// The stretch (x_r − x_p, φ) and the patient attachment point in the world now.
+    ///
+    /// From the links' frames as rotation matrices ([`Physics::arm_link_frame`]): the
+    /// relative rotation is one matrix product and one conversion to a quaternion for its
+    /// logarithm (whose `atan2` keeps small angles exact, where the matrix's `acos` of the
+    /// trace would not), instead of a quaternion per link.
+    fn stretch(&self, m: &CuffModel, phys: &Physics, patient: ArmId) -> [Vector3<f64>; 3] {
+        let (rr, tr) = phys.arm_link_frame(ArmId::ROBOT, m.robot_link);
+        let (rp, tp) = phys.arm_link_frame(patient, m.patient_link);
+        let xr = rr * Vector3::from(m.robot_point_m) + tr;
+        let xp = rp * self.patient_point_m + tp;
         // Q maps the patient's cuff frame onto the robot's: R_r·(R_p·rest)⁻¹, in the world.
-        let q = r.rotation * (p.rotation * self.rest_rel).inverse();
-        [xr - xp, q.scaled_axis(), xr, xp]
+        let rest = self.rest_rel.to_rotation_matrix().into_inner();
+        let q = rr * (rp * rest).transpose();
+        let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(q));
+        [xr - xp, q.scaled_axis(), xp]
     }
 
     /// Updates the stretch and its rate after a substep of length `h` (`h = 0`: only the
     /// stretch, e.g. right after strapping or in a static check).
     pub fn update(&mut self, m: &CuffModel, phys: &Physics, patient: ArmId, h: f64) {
-        let [dx, phi, _, xp] = self.stretch(m, phys, patient);
+        let [dx, phi, xp] = self.stretch(m, phys, patient);
         if h > 0.0 {
             self.dv_m_s = (dx - self.dx_m) / h;
             self.dphi_rad_s = (phi - self.phi_rad) / h;
@@ -255,17 +263,18 @@ impl CuffState {
         self.phi_rad = phi;
     }
 
-    /// The cuff's wrench for the next substep.
-    pub fn wrench(&self, m: &CuffModel, phys: &Physics, patient: ArmId) -> CuffWrench {
-        let [_, _, xr, xp] = self.stretch(m, phys, patient);
+    /// The cuff's wrench for the next substep, from the state of the last
+    /// [`CuffState::update`] (or [`CuffState::strap`]), which holds the attachment points
+    /// at the current pose (x_p, and x_r = x_p + Δx): the poses are not computed again.
+    pub fn wrench(&self, m: &CuffModel) -> CuffWrench {
         let force = self.dx_m * m.stiffness_n_per_m + self.dv_m_s * m.damping_ns_per_m;
         let torque =
             self.phi_rad * m.rot_stiffness_nm_per_rad + self.dphi_rad_s * m.rot_damping_nms_per_rad;
         CuffWrench {
             force_n: force,
             torque_nm: torque,
-            patient_point_m: xp,
-            robot_point_m: xr,
+            patient_point_m: self.xp_m,
+            robot_point_m: self.xp_m + self.dx_m,
             patient_velocity_m_s: self.vp_m_s,
         }
     }

@@ -24,7 +24,7 @@ pub mod rapier;
 pub mod reference;
 
 use crate::model::{ArmModel, JointId};
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, Matrix3, Vector3};
 
 /// Errors building the multibody.
 #[derive(Debug, thiserror::Error)]
@@ -157,6 +157,16 @@ pub trait Engine: Send {
     fn take_stop_penetrations(&mut self) -> u64;
     /// World pose of a link of `arm` (by `LinkId` index of its model).
     fn arm_link_pose(&self, arm: ArmId, link: usize) -> Isometry3<f64>;
+    /// The same pose as a rotation matrix (link to world) and a translation (the link
+    /// origin in the world, m): what the cuffs and the patient's interaction torques use
+    /// every substep, so an engine that keeps matrices need not build a quaternion.
+    fn arm_link_frame(&self, arm: ArmId, link: usize) -> (Matrix3<f64>, Vector3<f64>) {
+        let p = self.arm_link_pose(arm, link);
+        (
+            p.rotation.to_rotation_matrix().into_inner(),
+            p.translation.vector,
+        )
+    }
     /// Dry (Coulomb) friction on each robot DoF, N·m or N: a bounded impulse per substep
     /// that holds the joint when it can (MuJoCo's `frictionloss`).
     fn set_dry_friction(&mut self, friction: &[f64]);
@@ -280,6 +290,11 @@ impl Physics {
     /// World pose of a link of `arm` (by `LinkId` index of its model).
     pub fn arm_link_pose(&self, arm: ArmId, link: usize) -> Isometry3<f64> {
         self.engine.arm_link_pose(arm, link)
+    }
+
+    /// World frame of a link of `arm`: see [`Engine::arm_link_frame`].
+    pub fn arm_link_frame(&self, arm: ArmId, link: usize) -> (Matrix3<f64>, Vector3<f64>) {
+        self.engine.arm_link_frame(arm, link)
     }
 
     /// Dry friction on each robot DoF: see [`Engine::set_dry_friction`].

@@ -277,7 +277,7 @@ impl SimState {
         let model = &setup.model;
         ps.link_wrenches.clear();
         for (c, cm) in setup.cuffs.iter().enumerate() {
-            let w = ps.cuffs[c].wrench(cm, &self.physics, ps.arm);
+            let w = ps.cuffs[c].wrench(cm);
             ps.wrenches[c] = w;
             ps.link_wrenches.extend(w.link_wrenches(cm, ps.arm));
         }
@@ -293,9 +293,8 @@ impl SimState {
             // link order: joint i moves its child link and every later one).
             let mj = &model.arm.joints[model.arm.moving_joints().nth(i).map_or(0, |j| j.0)];
             let child = mj.child.0;
-            let frame = self.physics.arm_link_pose(ps.arm, child);
-            let axis = frame.rotation * mj.axis.into_inner();
-            let origin = frame.translation.vector;
+            let (rotation, origin) = self.physics.arm_link_frame(ps.arm, child);
+            let axis = rotation * mj.axis.into_inner();
             ps.interaction_nm[i] = setup
                 .cuffs
                 .iter()

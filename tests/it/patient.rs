@@ -181,7 +181,7 @@ fn a_cuff_reports_k_times_its_stretch_equal_and_opposite_on_the_two_bodies() {
         let d = 0.01;
         ph.set_state(&[q0[0], q0[1] + d], &[0.0; 2]);
         st.update(cuff, &ph, arm, 0.0);
-        let w = st.wrench(cuff, &ph, arm);
+        let w = st.wrench(cuff);
         let (a0, a1) = (q0[0] + q0[1], q0[0] + q0[1] + d);
         let r = 0.1352;
         let dx = [r * (a1.cos() - a0.cos()), r * (a1.sin() - a0.sin()), 0.0];

@@ -138,10 +138,7 @@ fn place_links(
         return Err(bad("root".into(), "the root link does not exist"));
     }
     let mut placed: Vec<Option<LinkPlacement>> = vec![None; nl];
-    placed[model.root.0] = Some(LinkPlacement {
-        body: None,
-        offset: Isometry3::identity(),
-    });
+    placed[model.root.0] = Some(LinkPlacement::new(None, Isometry3::identity()));
     let mut bodies = Vec::new();
     for (ji, j) in model.joints.iter().enumerate() {
         let el = || format!("joint '{}'", j.name);
@@ -171,10 +168,7 @@ fn place_links(
         let tree = parent.offset * j.origin;
         let kind = match j.kind {
             JointKind::Fixed => {
-                placed[j.child.0] = Some(LinkPlacement {
-                    body: parent.body,
-                    offset: tree,
-                });
+                placed[j.child.0] = Some(LinkPlacement::new(parent.body, tree));
                 continue;
             }
             JointKind::Revolute | JointKind::Continuous => DofKind::Revolute,
@@ -184,13 +178,16 @@ fn place_links(
             DofKind::Revolute => Motion::new(axis, Vector3::zeros()),
             DofKind::Prismatic => Motion::new(Vector3::zeros(), axis),
         };
-        placed[j.child.0] = Some(LinkPlacement {
-            body: Some(bodies.len()),
-            offset: Isometry3::identity(),
-        });
+        placed[j.child.0] = Some(LinkPlacement::new(
+            Some(bodies.len()),
+            Isometry3::identity(),
+        ));
+        let tree = Transform::from_pose(&tree);
         bodies.push(Body {
             parent: parent.body,
-            tree: Transform::from_pose(&tree),
+            tree,
+            rot_skew: super::spatial::skew(&axis) * tree.e,
+            rot_axial: axis * axis.transpose() * tree.e,
             axis,
             kind,
             s,

@@ -1,16 +1,9 @@
 //! The forward passes every algorithm shares: body poses, velocities, and the external
 //! wrenches brought into body coordinates; plus the link poses and the energy.
 
-use super::spatial::{skew, Force, Motion, Transform};
+use super::spatial::{Force, Motion, Transform};
 use super::{ArticulatedData, ArticulatedModel, DofKind, ExternalWrench};
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
-
-/// `Rot(a, q)ᵀ` from sin q and cos q by Rodrigues' formula: the coordinate rotation from a
-/// joint frame to its child frame (the transpose of the child's active rotation
-/// `cos·1 + sin·[a]× + (1 − cos)·a·aᵀ`).
-fn joint_rotation_t(a: &Vector3<f64>, sin: f64, cos: f64) -> Matrix3<f64> {
-    Matrix3::identity() * cos - skew(a) * sin + a * a.transpose() * (1.0 - cos)
-}
 
 impl ArticulatedModel {
     /// Each body's transform from its parent at `q`, `ⁱX_λ = X_J(q)·ᴶX_λ`: the joint motion
@@ -30,7 +23,7 @@ impl ArticulatedModel {
                 DofKind::Revolute => {
                     let (s, c) = q[i].sin_cos();
                     Transform {
-                        e: joint_rotation_t(&b.axis, s, c) * b.tree.e,
+                        e: b.tree.e * c - b.rot_skew * s + b.rot_axial * (1.0 - c),
                         r: b.tree.r,
                     }
                 }
@@ -142,6 +135,32 @@ impl ArticulatedModel {
                 data.link_poses[link]
             }
             None => p.offset,
+        }
+    }
+
+    /// The world frame of one URDF link at `q`: its rotation (link to world coordinates)
+    /// and its origin in the world, m — [`Self::link_pose`] without the quaternion, which
+    /// the cuffs do not need every substep.
+    pub fn link_frame(
+        &self,
+        data: &mut ArticulatedData,
+        q: &[f64],
+        link: usize,
+    ) -> (Matrix3<f64>, Vector3<f64>) {
+        let p = &self.links[link];
+        match p.body {
+            Some(b) => {
+                self.positions(data, q);
+                self.world_frames(data);
+                // `world.e` maps world to body coordinates, so body to world is its
+                // transpose; the offset is the link's fixed pose in the body frame.
+                let w = &data.world[b];
+                (
+                    w.e.tr_mul(&p.offset_rot),
+                    w.r + w.e.tr_mul(&p.offset.translation.vector),
+                )
+            }
+            None => (p.offset_rot, p.offset.translation.vector),
         }
     }
 

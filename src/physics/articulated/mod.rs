@@ -174,6 +174,12 @@ struct Body {
     /// Plücker transform `ᴶX_λ`: the URDF origin with the offsets of any fixed links in
     /// between folded in.
     tree: Transform,
+    /// `[a]×·ᴶE_λ` and `a·aᵀ·ᴶE_λ` (a the axis, ᴶE_λ the rotation of `tree`): with them a
+    /// revolute joint's rotation `ⁱE_λ = Rot(a, q)ᵀ·ᴶE_λ` is `cos q·E − sin q·[a]×E +
+    /// (1 − cos q)·a·aᵀE` by Rodrigues' formula, 27 multiply–adds instead of forming
+    /// `Rot(a, q)ᵀ` and a 3×3 product (the forward kinematics run every substep).
+    rot_skew: Matrix3<f64>,
+    rot_axial: Matrix3<f64>,
     /// Unit joint axis in the joint (= body) frame.
     axis: Vector3<f64>,
     kind: DofKind,
@@ -195,6 +201,18 @@ struct LinkPlacement {
     /// `None`: welded to the root, i.e. to the world.
     body: Option<usize>,
     offset: Isometry3<f64>,
+    /// `offset`'s rotation as a matrix (for [`ArticulatedModel::link_frame`]).
+    offset_rot: Matrix3<f64>,
+}
+
+impl LinkPlacement {
+    fn new(body: Option<usize>, offset: Isometry3<f64>) -> Self {
+        LinkPlacement {
+            body,
+            offset,
+            offset_rot: offset.rotation.to_rotation_matrix().into_inner(),
+        }
+    }
 }
 
 /// The immutable articulated model of one arm (a tree whose root is fixed to the world):

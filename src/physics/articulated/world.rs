@@ -22,7 +22,7 @@
 use super::{ArticulatedData, ArticulatedModel, ExternalWrench};
 use crate::model::{ArmModel, JointId};
 use crate::physics::{ArmId, DofLoad, Engine, LinkWrench, PhysicsError, STOP_CONTACT_BAND};
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, Matrix3, Vector3};
 use std::cell::RefCell;
 
 /// Most projected Gauss–Seidel sweeps over the impulse rows of one substep.
@@ -280,6 +280,11 @@ impl Engine for ArticulatedWorld {
     fn arm_link_pose(&self, arm: ArmId, link: usize) -> Isometry3<f64> {
         let t = &self.arms[arm.0];
         t.model.link_pose(&mut t.data.borrow_mut(), &t.q, link)
+    }
+
+    fn arm_link_frame(&self, arm: ArmId, link: usize) -> (Matrix3<f64>, Vector3<f64>) {
+        let t = &self.arms[arm.0];
+        t.model.link_frame(&mut t.data.borrow_mut(), &t.q, link)
     }
 
     fn set_dry_friction(&mut self, friction: &[f64]) {
