@@ -1,8 +1,10 @@
 //! Forward dynamics by the articulated-body algorithm (Featherstone, *Rigid Body Dynamics
 //! Algorithms*, 2008, ch. 7, Table 7.1), explicit and with implicit joint damping.
 
-use super::{spatial, ArticulatedData, ArticulatedModel, ExternalWrench};
+use super::spatial::{self, Inertia, Motion};
+use super::{ArticulatedData, ArticulatedModel, DofKind, ExternalWrench};
 use crate::physics::DofLoad;
+use nalgebra::Vector3;
 
 impl ArticulatedModel {
     /// Joint accelerations `qdd` (rad/s² or m/s²) at (q, q̇) under applied generalised
@@ -64,12 +66,25 @@ impl ArticulatedModel {
     }
 
     /// The three passes of Table 7.1 with `data.tau` the generalised force and `data.diag`
-    /// the joint-space diagonal added to each pivot.
+    /// the joint-space diagonal added to each pivot, in world coordinates.
     ///
     /// Why a diagonal term is exact: joint i's equation is `τᵢ − diagᵢ·q̈ᵢ = Sᵢᵀ·fᵢ` with
     /// `fᵢ = Iᴬᵢ·aᵢ + pᴬᵢ` and `aᵢ = a'ᵢ + Sᵢ·q̈ᵢ`, so
     /// `q̈ᵢ = (τᵢ − Sᵢᵀ·(Iᴬᵢ·a'ᵢ + pᴬᵢ)) / (Sᵢᵀ·Iᴬᵢ·Sᵢ + diagᵢ)`; the rest of the
     /// derivation (eqs. 7.19–7.26) is unchanged with Dᵢ in place of `Sᵢᵀ·Iᴬᵢ·Sᵢ`.
+    ///
+    /// Why world coordinates (Featherstone §7.3 states the algorithm in any coordinates;
+    /// MuJoCo runs its recursions in the world too): every spatial quantity is expressed
+    /// about the world origin in world axes, so the backward pass adds a child's
+    /// articulated inertia to its parent's as it is, where body coordinates need the
+    /// congruence `ᴮX_Aᵀ·I·ᴮX_A` of a full articulated inertia per body (the costliest
+    /// call of the body-frame form). What replaces it is cheaper: each body's *rigid*
+    /// inertia in the world from its mass, centre of mass and `R·I_c·Rᵀ` (the
+    /// translational block stays m·1), and each joint's S in the world (`[a; o × a]` for
+    /// a revolute axis a through o, `[0; a]` for a prismatic one). The world frames are
+    /// needed every substep anyway (the cuffs' link poses, the wrenches). The other
+    /// algorithms (RNEA, CRBA, the energy) keep body coordinates, so the two forms check
+    /// each other in the tests.
     fn aba(
         &self,
         data: &mut ArticulatedData,
@@ -78,37 +93,61 @@ impl ArticulatedModel {
         wrenches: &[ExternalWrench],
         qdd: &mut [f64],
     ) {
-        assert_eq!(qdd.len(), self.bodies.len(), "one q̈ per DoF");
+        assert_eq!(qdd.len(), self.bodies.len(), "one q̇ per DoF");
+        assert_eq!(qd.len(), self.bodies.len(), "one q̇ per DoF");
         self.positions(data, q);
-        self.velocities(data, qd);
-        self.external(data, wrenches);
-        // Pass 1 (the velocities above) ends with each body's own inertia and bias force.
+        self.world_frames(data);
+        self.external_world(data, wrenches);
+        // Pass 1, root to leaves: S, velocities, velocity products, rigid inertias and
+        // bias forces, all in the world.
         for (i, b) in self.bodies.iter().enumerate() {
-            data.ia[i] = b.inertia;
-            let v = data.v[i];
-            data.pa[i] = v.cross_force(&b.inertia.mul_motion(&v)) - data.fext[i];
+            let w = data.world[i];
+            // Body to world rotation R = ⁱE₀ᵀ; the body origin in the world is w.r.
+            let axis = w.e.tr_mul(&b.axis);
+            let s = match b.kind {
+                DofKind::Revolute => Motion::new(axis, w.r.cross(&axis)),
+                DofKind::Prismatic => Motion::new(Vector3::zeros(), axis),
+            };
+            data.sw[i] = s;
+            let vj = s * qd[i];
+            let v = match b.parent {
+                Some(p) => data.v[p] + vj,
+                None => vj,
+            };
+            data.v[i] = v;
+            data.c[i] = v.cross_motion(&vj);
+            let com = w.r + w.e.tr_mul(&b.mass.com_m);
+            let ic = spatial::rotate_symmetric(&w.e, &b.mass.inertia_com_kgm2);
+            let inertia = Inertia::rigid(b.mass.mass_kg, &com, &ic);
+            data.ia[i] = inertia;
+            data.pa[i] = v.cross_force(&inertia.mul_motion(&v)) - data.fext[i];
         }
         // Pass 2, leaves to root: articulated inertias and bias forces.
         for (i, b) in self.bodies.iter().enumerate().rev() {
-            let u = data.ia[i].mul_motion(&b.s);
-            let d = b.s.dot(&u) + data.diag[i];
-            let uu = data.tau[i] - b.s.dot(&data.pa[i]);
+            let s = data.sw[i];
+            let u = data.ia[i].mul_motion(&s);
+            let d = s.dot(&u) + data.diag[i];
+            let uu = data.tau[i] - s.dot(&data.pa[i]);
             data.u[i] = u;
             data.d[i] = d;
             data.uu[i] = uu;
             if let Some(p) = b.parent {
                 let ia = data.ia[i].minus_rank_one(&u, d);
                 let pa = data.pa[i] + ia.mul_motion(&data.c[i]) + u * (uu / d);
-                let x = data.x[i];
-                data.ia[p] += x.inertia_to_parent(&ia);
-                data.pa[p] += x.inv_apply_force(&pa);
+                data.ia[p] += ia;
+                data.pa[p] += pa;
             }
         }
-        // Pass 3, root to leaves: accelerations.
+        // Pass 3, root to leaves: accelerations; the root accelerates at −g, which puts
+        // gravity on every body without a separate force (Featherstone §5.3).
+        let base = Motion::new(Vector3::zeros(), -self.gravity);
         for (i, b) in self.bodies.iter().enumerate() {
-            let a = self.parent_acceleration(data, i) + data.c[i];
+            let a = match b.parent {
+                Some(p) => data.a[p],
+                None => base,
+            } + data.c[i];
             qdd[i] = (data.uu[i] - a.dot(&data.u[i])) / data.d[i];
-            data.a[i] = a + b.s * qdd[i];
+            data.a[i] = a + data.sw[i] * qdd[i];
         }
     }
 
@@ -128,22 +167,22 @@ impl ArticulatedModel {
         let n = self.bodies.len();
         assert!(rhs.len() == n && x.len() == n, "one entry per DoF");
         data.sb.fill(spatial::Force::zero());
+        // World coordinates, as the last `aba` left U, D and S: no transforms.
         for (i, b) in self.bodies.iter().enumerate().rev() {
-            let uu = rhs[i] - b.s.dot(&data.sb[i]);
+            let uu = rhs[i] - data.sw[i].dot(&data.sb[i]);
             data.su[i] = uu;
             if let Some(p) = b.parent {
                 let pa = data.sb[i] + data.u[i] * (uu / data.d[i]);
-                let f = data.x[i].inv_apply_force(&pa);
-                data.sb[p] += f;
+                data.sb[p] += pa;
             }
         }
         for (i, b) in self.bodies.iter().enumerate() {
             let a = match b.parent {
-                Some(p) => data.x[i].apply_motion(&data.sa[p]),
+                Some(p) => data.sa[p],
                 None => spatial::Motion::zero(),
             };
             x[i] = (data.su[i] - a.dot(&data.u[i])) / data.d[i];
-            data.sa[i] = a + b.s * x[i];
+            data.sa[i] = a + data.sw[i] * x[i];
         }
     }
 }

@@ -120,6 +120,24 @@ impl ArticulatedModel {
         }
     }
 
+    /// Sums the external wrenches per body in world coordinates about the world origin
+    /// (the world-frame ABA's form): the force f at p with couple τ is `[τ + p × f; f]`.
+    /// Needs [`Self::world_frames`] first.
+    ///
+    /// # Panics
+    /// If a wrench names a link the model does not have.
+    pub(super) fn external_world(&self, data: &mut ArticulatedData, wrenches: &[ExternalWrench]) {
+        data.fext.fill(Force::zero());
+        for w in wrenches {
+            let Some(b) = self.links[w.link].body else {
+                continue;
+            };
+            let f = Vector3::from(w.force_n);
+            let n = Vector3::from(w.torque_nm) + Vector3::from(w.point_m).cross(&f);
+            data.fext[b] += Force::new(n, f);
+        }
+    }
+
     /// The world pose of one URDF link (by `LinkId` index) at `q`: what the cuffs need
     /// after every substep, without the poses of every other link.
     pub fn link_pose(&self, data: &mut ArticulatedData, q: &[f64], link: usize) -> Isometry3<f64> {

@@ -277,8 +277,11 @@ pub struct ArticulatedData {
     /// Which entries of `link_poses` are up to date with `world` (the cuffs ask for the
     /// same two links several times per substep).
     link_valid: Vec<bool>,
-    /// Body velocities, body coordinates.
+    /// Body velocities: body coordinates (RNEA, energy), world coordinates after the ABA.
     v: Vec<Motion>,
+    /// Motion subspaces S in world coordinates (the ABA's, reused by
+    /// [`ArticulatedModel::solve_factored`]).
+    sw: Vec<Motion>,
     /// Velocity-product accelerations `v × S·q̇`.
     c: Vec<Motion>,
     /// Body accelerations (gravity included as a base acceleration −g).
@@ -325,6 +328,7 @@ impl ArticulatedData {
             world_valid: false,
             link_valid: vec![false; model.links.len()],
             v: vec![Motion::zero(); n],
+            sw: vec![Motion::zero(); n],
             c: vec![Motion::zero(); n],
             a: vec![Motion::zero(); n],
             ia: vec![Inertia::zero(); n],

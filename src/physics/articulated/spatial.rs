@@ -229,6 +229,17 @@ impl Transform {
     }
 }
 
+/// `Eᵀ·S·E` for a symmetric S (a rotational inertia into other axes), from the upper
+/// triangle of the product: the lower is its mirror, so the result is exactly symmetric.
+pub fn rotate_symmetric(e: &Matrix3<f64>, s: &Matrix3<f64>) -> Matrix3<f64> {
+    let t = s * e;
+    let entry =
+        |i: usize, j: usize| e[(0, i)] * t[(0, j)] + e[(1, i)] * t[(1, j)] + e[(2, i)] * t[(2, j)];
+    let (m00, m01, m02) = (entry(0, 0), entry(0, 1), entry(0, 2));
+    let (m11, m12, m22) = (entry(1, 1), entry(1, 2), entry(2, 2));
+    Matrix3::new(m00, m01, m02, m01, m11, m12, m02, m12, m22)
+}
+
 /// `m·[r]×`: row i of the product is row i of m crossed with r.
 fn mul_skew(m: &Matrix3<f64>, r: &Vector3<f64>) -> Matrix3<f64> {
     let row = |i: usize| {
