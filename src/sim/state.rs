@@ -62,6 +62,9 @@ pub struct PatientSim {
     pub interaction_nm: Vec<f64>,
     loads: Vec<DofLoad>,
     link_wrenches: Vec<LinkWrench>,
+    /// Per patient DoF: its joint's child link (`LinkId` index) and unit axis in that
+    /// link's frame, looked up once (the interaction torques need them every substep).
+    dof_frames: Vec<(usize, Vector3<f64>)>,
     /// The joint angles and speeds a substep hands the delay line (reused, not allocated
     /// per substep).
     q: Vec<f64>,
@@ -79,6 +82,8 @@ pub struct SimState {
     pub t_s: f64,
     loads: Vec<DofLoad>,
     pending: Vec<Pending>,
+    /// Each joint's limited terminal voltage at the end of the current substep, V.
+    vin_end: Vec<f64>,
     env_tau: Vec<f64>,
     base_friction: Vec<f64>,
     friction: Vec<f64>,
@@ -176,6 +181,15 @@ impl SimState {
                     interaction_nm: vec![0.0; nj],
                     loads: vec![DofLoad::default(); nj],
                     link_wrenches: Vec::with_capacity(2 * p.cuffs.len()),
+                    dof_frames: p
+                        .model
+                        .arm
+                        .moving_joints()
+                        .map(|j| {
+                            let mj = &p.model.arm.joints[j.0];
+                            (mj.child.0, mj.axis.into_inner())
+                        })
+                        .collect(),
                     q: Vec::with_capacity(nj),
                     qd: Vec::with_capacity(nj),
                 })
@@ -187,6 +201,7 @@ impl SimState {
             t_s: 0.0,
             loads: vec![DofLoad::default(); n],
             pending: vec![Pending::None; n],
+            vin_end: vec![0.0; n],
             env_tau: vec![0.0; n],
             base_friction: friction.clone(),
             friction,
@@ -291,10 +306,9 @@ impl SimState {
             // Jᵀ of the cuff wrenches: joint i (about its axis, at its origin = its child
             // link's frame) carries every cuff on a link distal of it (a serial chain in
             // link order: joint i moves its child link and every later one).
-            let mj = &model.arm.joints[model.arm.moving_joints().nth(i).map_or(0, |j| j.0)];
-            let child = mj.child.0;
+            let (child, axis_local) = ps.dof_frames[i];
             let (rotation, origin) = self.physics.arm_link_frame(ps.arm, child);
-            let axis = rotation * mj.axis.into_inner();
+            let axis = rotation * axis_local;
             ps.interaction_nm[i] = setup
                 .cuffs
                 .iter()
@@ -598,6 +612,7 @@ impl SimState {
             let omega2 = self.physics.qd(j);
             let act = &js.actuator;
             let v = (act.saturate(vin(j, t0)), act.saturate(vin(j, t1)));
+            self.vin_end[j] = v.1;
             let (load, pending): (JointLoad, Pending) =
                 act.prepare(&self.actuators[j], v, omega2, h, coupling);
             // The joint's own viscous damping, weighted like the actuator coupling.
@@ -673,7 +688,8 @@ impl SimState {
         }
         for (j, js) in scn.joints.iter().enumerate() {
             let omega2 = self.physics.qd(j);
-            let v1 = js.actuator.saturate(vin(j, t1));
+            // The limited voltage at t1, as the prepare loop computed it.
+            let v1 = self.vin_end[j];
             let theta2 = self.physics.q(j);
             js.actuator.finish(
                 &mut self.actuators[j],

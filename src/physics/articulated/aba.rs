@@ -1,7 +1,7 @@
 //! Forward dynamics by the articulated-body algorithm (Featherstone, *Rigid Body Dynamics
 //! Algorithms*, 2008, ch. 7, Table 7.1), explicit and with implicit joint damping.
 
-use super::spatial::{self, Inertia, Motion};
+use super::spatial::{self, Force, Inertia, Motion};
 use super::{ArticulatedData, ArticulatedModel, DofKind, ExternalWrench};
 use crate::physics::DofLoad;
 use nalgebra::Vector3;
@@ -98,8 +98,41 @@ impl ArticulatedModel {
         self.positions(data, q);
         self.world_frames(data);
         self.external_world(data, wrenches);
-        // Pass 1, root to leaves: S, velocities, velocity products, rigid inertias and
-        // bias forces, all in the world.
+        let pinned = data.pin.valid
+            && data.pin.q[..] == q[..]
+            && data.pin.qd[..] == qd[..]
+            && data.pin.wrenches[..] == wrenches[..];
+        if pinned {
+            data.sw.copy_from_slice(&data.pin.sw);
+            data.v.copy_from_slice(&data.pin.v);
+            data.c.copy_from_slice(&data.pin.c);
+            data.ia.copy_from_slice(&data.pin.ia);
+            data.pa.copy_from_slice(&data.pin.pa);
+        } else {
+            self.first_pass(data, qd);
+            if data.pin_next {
+                let pin = &mut data.pin;
+                pin.q.copy_from_slice(q);
+                pin.qd.copy_from_slice(qd);
+                pin.wrenches.clear();
+                pin.wrenches.extend_from_slice(wrenches);
+                pin.x.copy_from_slice(&data.x);
+                pin.world.copy_from_slice(&data.world);
+                pin.sw.copy_from_slice(&data.sw);
+                pin.v.copy_from_slice(&data.v);
+                pin.c.copy_from_slice(&data.c);
+                pin.ia.copy_from_slice(&data.ia);
+                pin.pa.copy_from_slice(&data.pa);
+                pin.valid = true;
+            }
+        }
+        data.pin_next = false;
+        self.later_passes(data, qdd);
+    }
+
+    /// Pass 1, root to leaves: S, velocities, velocity products, rigid inertias and bias
+    /// forces, all in the world. Needs the world frames and the wrenches first.
+    fn first_pass(&self, data: &mut ArticulatedData, qd: &[f64]) {
         for (i, b) in self.bodies.iter().enumerate() {
             let w = data.world[i];
             // Body to world rotation R = ⁱE₀ᵀ; the body origin in the world is w.r.
@@ -118,10 +151,19 @@ impl ArticulatedModel {
             data.c[i] = v.cross_motion(&vj);
             let com = w.r + w.e.tr_mul(&b.mass.com_m);
             let ic = spatial::rotate_symmetric(&w.e, &b.mass.inertia_com_kgm2);
-            let inertia = Inertia::rigid(b.mass.mass_kg, &com, &ic);
-            data.ia[i] = inertia;
-            data.pa[i] = v.cross_force(&inertia.mul_motion(&v)) - data.fext[i];
+            let m = b.mass.mass_kg;
+            data.ia[i] = Inertia::rigid_symmetric(m, &com, &ic);
+            // The body's momentum from its centre of mass: m·v_c with v_c = v + ω × c, and
+            // about the origin I_c·ω + c × m·v_c (the rigid form of I·v, fewer products).
+            let p = (v.lin + v.ang.cross(&com)) * m;
+            let momentum = Force::new(ic * v.ang + com.cross(&p), p);
+            data.pa[i] = v.cross_force(&momentum) - data.fext[i];
         }
+    }
+
+    /// Passes 2 and 3 of the world-frame ABA on the first pass's results, with `data.tau`
+    /// and `data.diag`.
+    fn later_passes(&self, data: &mut ArticulatedData, qdd: &mut [f64]) {
         // Pass 2, leaves to root: articulated inertias and bias forces.
         for (i, b) in self.bodies.iter().enumerate().rev() {
             let s = data.sw[i];

@@ -17,6 +17,13 @@ impl ArticulatedModel {
         }
         data.x_q.copy_from_slice(q);
         data.x_valid = true;
+        if data.pin.valid && data.pin.q[..] == q[..] {
+            data.x.copy_from_slice(&data.pin.x);
+            data.world.copy_from_slice(&data.pin.world);
+            data.world_valid = true;
+            data.link_valid.fill(false);
+            return;
+        }
         data.world_valid = false;
         for (i, b) in self.bodies.iter().enumerate() {
             data.x[i] = match b.kind {

@@ -313,6 +313,31 @@ pub struct ArticulatedData {
     rk_a: [Vec<f64>; 5],
     rk_q: Vec<f64>,
     rk_v: Vec<f64>,
+    /// The ABA's first pass kept for one state (see [`ArticulatedData::pin_next_pass`]).
+    pin: Pinned,
+    pin_next: bool,
+}
+
+/// What the ABA's first pass computes from (q, q̇, wrenches) alone — the joint transforms,
+/// the world frames, S, the velocities, the velocity products, the rigid inertias and the
+/// bias forces — with the inputs it was computed from. An extrapolated step starts each
+/// of its K runs from the same state, so the runs after the first take these instead of
+/// computing them again (with the implicit damping h·d folded into the pivots, the later
+/// passes depend on the run's substep and are always computed). The key is the inputs
+/// themselves, compared exactly, so a reuse returns what the computation would.
+#[derive(Debug, Clone, Default)]
+struct Pinned {
+    valid: bool,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    wrenches: Vec<ExternalWrench>,
+    x: Vec<Transform>,
+    world: Vec<Transform>,
+    sw: Vec<Motion>,
+    v: Vec<Motion>,
+    c: Vec<Motion>,
+    ia: Vec<Inertia>,
+    pa: Vec<Force>,
 }
 
 impl ArticulatedData {
@@ -346,7 +371,31 @@ impl ArticulatedData {
             rk_a: [zeros(), zeros(), zeros(), zeros(), zeros()],
             rk_q: zeros(),
             rk_v: zeros(),
+            pin: Pinned {
+                valid: false,
+                q: zeros(),
+                qd: zeros(),
+                // Two per cuff and contact pair: grown (once) if a run has more.
+                wrenches: Vec::with_capacity(8),
+                x: vec![Transform::identity(); n],
+                world: vec![Transform::identity(); n],
+                sw: vec![Motion::zero(); n],
+                v: vec![Motion::zero(); n],
+                c: vec![Motion::zero(); n],
+                ia: vec![Inertia::zero(); n],
+                pa: vec![Force::zero(); n],
+            },
+            pin_next: false,
         }
+    }
+
+    /// Asks the next forward-dynamics call to keep its first pass for reuse: the run loop
+    /// calls this when it sets a state from outside (a stepper restoring the start of a
+    /// step), which the following runs will start from again. A later call at the same
+    /// (q, q̇, wrenches) then skips the first pass, and a call at the same q the joint
+    /// transforms and world frames; anything else computes as usual.
+    pub fn pin_next_pass(&mut self) {
+        self.pin_next = true;
     }
 
     /// The world pose of every URDF link (by `LinkId` index) as of the last

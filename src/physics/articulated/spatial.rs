@@ -296,6 +296,30 @@ impl Inertia {
         }
     }
 
+    /// [`Inertia::rigid`] written out by entries (the ABA forms one per body per
+    /// evaluation): `a = I_c + m·(|c|²·1 − c·cᵀ)`, `b = m·[c]×`, `c = m·1`, each symmetric
+    /// block from its six distinct entries, so it is exactly symmetric.
+    pub fn rigid_symmetric(
+        mass_kg: f64,
+        com_m: &Vector3<f64>,
+        inertia_com_kgm2: &Matrix3<f64>,
+    ) -> Self {
+        let (m, c, ic) = (mass_kg, com_m, inertia_com_kgm2);
+        let (x, y, z) = (c.x, c.y, c.z);
+        let (mx, my, mz) = (m * x, m * y, m * z);
+        let a00 = ic[(0, 0)] + my * y + mz * z;
+        let a11 = ic[(1, 1)] + mx * x + mz * z;
+        let a22 = ic[(2, 2)] + mx * x + my * y;
+        let a01 = ic[(0, 1)] - mx * y;
+        let a02 = ic[(0, 2)] - mx * z;
+        let a12 = ic[(1, 2)] - my * z;
+        Inertia {
+            a: Matrix3::new(a00, a01, a02, a01, a11, a12, a02, a12, a22),
+            b: Matrix3::new(0.0, -mz, my, mz, 0.0, -mx, -my, mx, 0.0),
+            c: Matrix3::from_diagonal_element(m),
+        }
+    }
+
     /// `I · m`: the momentum of a motion (a force vector).
     pub fn mul_motion(&self, m: &Motion) -> Force {
         Force {

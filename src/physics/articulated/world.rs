@@ -259,6 +259,8 @@ impl Engine for ArticulatedWorld {
         let t = &mut self.arms[arm.0];
         t.q.copy_from_slice(q);
         t.qd.copy_from_slice(qd);
+        // A state set from outside is a step's start that a stepper may run from again.
+        t.data.get_mut().pin_next_pass();
     }
 
     fn arm_q(&self, arm: ArmId, i: usize) -> f64 {
