@@ -184,7 +184,25 @@ pub trait Engine: Send {
 /// The arms of a run, integrated by the engine the scenario chose.
 pub struct Physics {
     kind: EngineKind,
-    engine: Box<dyn Engine>,
+    engine: AnyEngine,
+}
+
+/// The engines by value, dispatched by `match` rather than through a `dyn Engine`: the run
+/// loop reads q and q̇ of every joint several times per substep, and a match on the
+/// variant lets those reads inline where a virtual call cannot.
+enum AnyEngine {
+    Articulated(articulated::ArticulatedWorld),
+    Rapier(Box<rapier::RapierWorld>),
+}
+
+/// `on_engine!(&self.engine, e => e.method(…))`: calls the method on whichever engine it is.
+macro_rules! on_engine {
+    ($engine:expr, $e:ident => $body:expr) => {
+        match $engine {
+            AnyEngine::Articulated($e) => $body,
+            AnyEngine::Rapier($e) => $body,
+        }
+    };
 }
 
 impl Physics {
@@ -198,12 +216,16 @@ impl Physics {
         q0: &[f64],
         qd0: &[f64],
     ) -> Result<Self, PhysicsError> {
-        let engine: Box<dyn Engine> = match kind {
-            EngineKind::Articulated => Box::new(articulated::ArticulatedWorld::new(gravity_m_s2)),
-            EngineKind::Rapier => Box::new(rapier::RapierWorld::new(gravity_m_s2)),
+        let engine = match kind {
+            EngineKind::Articulated => {
+                AnyEngine::Articulated(articulated::ArticulatedWorld::new(gravity_m_s2))
+            }
+            EngineKind::Rapier => {
+                AnyEngine::Rapier(Box::new(rapier::RapierWorld::new(gravity_m_s2)))
+            }
         };
         let mut physics = Physics { kind, engine };
-        physics.engine.add_arm(model, q0, qd0)?;
+        on_engine!(&mut physics.engine, e => e.add_arm(model, q0, qd0))?;
         Ok(physics)
     }
 
@@ -219,102 +241,102 @@ impl Physics {
         q0: &[f64],
         qd0: &[f64],
     ) -> Result<ArmId, PhysicsError> {
-        self.engine.add_arm(model, q0, qd0)
+        on_engine!(&mut self.engine, e => e.add_arm(model, q0, qd0))
     }
 
     /// Number of degrees of freedom (moving joints) of the robot.
     pub fn ndofs(&self) -> usize {
-        self.engine.arm_ndofs(ArmId::ROBOT)
+        on_engine!(&self.engine, e => e.arm_ndofs(ArmId::ROBOT))
     }
 
     /// Number of degrees of freedom of `arm`.
     pub fn arm_ndofs(&self, arm: ArmId) -> usize {
-        self.engine.arm_ndofs(arm)
+        on_engine!(&self.engine, e => e.arm_ndofs(arm))
     }
 
     /// The model joint of each degree of freedom of the robot, in order.
     pub fn dof_joints(&self) -> impl Iterator<Item = JointId> + '_ {
-        (0..self.ndofs()).map(|i| self.engine.dof_joint(ArmId::ROBOT, i))
+        (0..self.ndofs()).map(|i| on_engine!(&self.engine, e => e.dof_joint(ArmId::ROBOT, i)))
     }
 
     /// Sets the robot's joint positions and velocities, one per DoF.
     pub fn set_state(&mut self, q: &[f64], qd: &[f64]) {
-        self.engine.set_arm_state(ArmId::ROBOT, q, qd);
+        on_engine!(&mut self.engine, e => e.set_arm_state(ArmId::ROBOT, q, qd));
     }
 
     /// Sets the joint positions and velocities of `arm`: see [`Engine::set_arm_state`].
     pub fn set_arm_state(&mut self, arm: ArmId, q: &[f64], qd: &[f64]) {
-        self.engine.set_arm_state(arm, q, qd);
+        on_engine!(&mut self.engine, e => e.set_arm_state(arm, q, qd));
     }
 
     /// Number of arms (the robot first).
     pub fn n_arms(&self) -> usize {
-        self.engine.n_arms()
+        on_engine!(&self.engine, e => e.n_arms())
     }
 
     /// Joint coordinate of the robot's DoF `i`: rad (revolute) or m (prismatic).
     pub fn q(&self, i: usize) -> f64 {
-        self.engine.arm_q(ArmId::ROBOT, i)
+        on_engine!(&self.engine, e => e.arm_q(ArmId::ROBOT, i))
     }
 
     /// Joint velocity of the robot's DoF `i`: rad/s or m/s.
     pub fn qd(&self, i: usize) -> f64 {
-        self.engine.arm_qd(ArmId::ROBOT, i)
+        on_engine!(&self.engine, e => e.arm_qd(ArmId::ROBOT, i))
     }
 
     /// Joint coordinate of DoF `i` of `arm`.
     pub fn arm_q(&self, arm: ArmId, i: usize) -> f64 {
-        self.engine.arm_q(arm, i)
+        on_engine!(&self.engine, e => e.arm_q(arm, i))
     }
 
     /// Joint velocity of DoF `i` of `arm`.
     pub fn arm_qd(&self, arm: ArmId, i: usize) -> f64 {
-        self.engine.arm_qd(arm, i)
+        on_engine!(&self.engine, e => e.arm_qd(arm, i))
     }
 
     /// The end stops of the robot's DoF `i`: see [`Engine::limits`].
     pub fn limits(&self, i: usize) -> Option<[f64; 2]> {
-        self.engine.limits(i)
+        on_engine!(&self.engine, e => e.limits(i))
     }
 
     /// See [`Engine::take_stop_penetrations`].
     pub fn take_stop_penetrations(&mut self) -> u64 {
-        self.engine.take_stop_penetrations()
+        on_engine!(&mut self.engine, e => e.take_stop_penetrations())
     }
 
     /// World pose of a robot link (by `LinkId` index).
     pub fn link_pose(&self, link: usize) -> Isometry3<f64> {
-        self.engine.arm_link_pose(ArmId::ROBOT, link)
+        on_engine!(&self.engine, e => e.arm_link_pose(ArmId::ROBOT, link))
     }
 
     /// World pose of a link of `arm` (by `LinkId` index of its model).
     pub fn arm_link_pose(&self, arm: ArmId, link: usize) -> Isometry3<f64> {
-        self.engine.arm_link_pose(arm, link)
+        on_engine!(&self.engine, e => e.arm_link_pose(arm, link))
     }
 
     /// World frame of a link of `arm`: see [`Engine::arm_link_frame`].
     pub fn arm_link_frame(&self, arm: ArmId, link: usize) -> (Matrix3<f64>, Vector3<f64>) {
-        self.engine.arm_link_frame(arm, link)
+        on_engine!(&self.engine, e => e.arm_link_frame(arm, link))
     }
 
     /// Dry friction on each robot DoF: see [`Engine::set_dry_friction`].
     pub fn set_dry_friction(&mut self, friction: &[f64]) {
-        self.engine.set_dry_friction(friction);
+        on_engine!(&mut self.engine, e => e.set_dry_friction(friction));
     }
 
     /// Armature on each robot DoF: see [`Engine::set_armature`].
     pub fn set_armature(&mut self, armature: &[f64]) -> Result<(), PhysicsError> {
-        self.engine.set_armature(armature)
+        on_engine!(&mut self.engine, e => e.set_armature(armature))
     }
 
     /// Advances the robot alone by `h` seconds with `loads[i]` acting on DoF `i` (every
     /// other arm gets no load).
     pub fn step(&mut self, h: f64, loads: &[DofLoad]) {
-        self.engine.step_arms(h, &[loads], &[]);
+        on_engine!(&mut self.engine, e => e.step_arms(h, &[loads], &[]));
     }
 
     /// One base substep of the whole world: see [`Engine::step_arms`].
     pub fn step_arms(&mut self, h: f64, loads: &[&[DofLoad]], wrenches: &[LinkWrench]) {
-        self.engine.step_arms(h, loads, wrenches);
+        on_engine!(&mut self.engine, e => e.step_arms(h, loads, wrenches));
     }
 }
