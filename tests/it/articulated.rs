@@ -199,6 +199,73 @@ fn aba_matches_the_reference_forward_dynamics_at_random_states() {
     }
 }
 
+/// The first pass kept by `pin_next_pass` and reused at the same (q, q̇, wrenches) gives
+/// the accelerations the full computation gives, bit for bit, for each of the substeps an
+/// extrapolated step's runs take from one state; a different q̇ or wrench is not reused.
+/// The implicit solve of each run is checked against the reference's augmented system, so
+/// a stale reuse could not pass as agreement with itself.
+#[test]
+fn a_reused_first_pass_gives_what_the_computation_gives() {
+    let mut rng = SplitMix64::new(31);
+    for c in shipped_cases() {
+        let (m, mut pinned) = engine(&c);
+        let n = m.ndofs();
+        let q = random_vec(&mut rng, n, 2.0);
+        let qd = random_vec(&mut rng, n, 3.0);
+        let loads: Vec<DofLoad> = (0..n)
+            .map(|_| DofLoad {
+                force: sym(&mut rng, 2.0),
+                damping: sym(&mut rng, 0.5).abs(),
+            })
+            .collect();
+        let link = m.dof_link(n - 1).0;
+        let wrench = ExternalWrench {
+            link,
+            point_m: [0.1, -0.2, 0.3],
+            force_n: [1.0, 2.0, -3.0],
+            torque_nm: [0.2, -0.1, 0.05],
+        };
+        let mut other = qd.clone();
+        other[0] += 1e-3;
+        let cases: [(&[f64], &[ExternalWrench]); 3] =
+            [(&qd, &[wrench]), (&other, &[wrench]), (&qd, &[])];
+        for (qd, wrenches) in cases {
+            // What an extrapolated step does: the state is set, then runs of 1, 2, … 5
+            // substeps each start with a substep of h/n from it.
+            pinned.pin_next_pass();
+            for k in 1..=5 {
+                let h = 1e-3 / k as f64;
+                let mut a = vec![0.0; n];
+                m.forward_implicit(&mut pinned, h, &q, qd, &loads, wrenches, &mut a);
+                let (_, mut fresh) = engine(&c);
+                let mut b = vec![0.0; n];
+                m.forward_implicit(&mut fresh, h, &q, qd, &loads, wrenches, &mut b);
+                assert_eq!(a, b, "{}: run {k}: the reused pass differs", c.name);
+                if wrenches.is_empty() {
+                    // (M + diag(h·d))·q̈ = f − d·q̇ − C, d = the load's damping + the
+                    // model's: the reference's mass matrix and bias, solved densely.
+                    let mm = reference_mass_matrix(&c, &q);
+                    let bias = reference_bias(&c, &q, qd, &mm);
+                    let mut aug = mm.clone();
+                    let mut rhs = DVector::zeros(n);
+                    for i in 0..n {
+                        let d = loads[i].damping + c.damping[i];
+                        aug[(i, i)] += h * d;
+                        rhs[i] = loads[i].force - d * qd[i] - bias[i];
+                    }
+                    let x = aug.lu().solve(&rhs).unwrap();
+                    let err = rel_err(&a, x.as_slice());
+                    assert!(
+                        err <= 1e-9,
+                        "{}: run {k}: {err} against the reference",
+                        c.name
+                    );
+                }
+            }
+        }
+    }
+}
+
 #[test]
 fn crba_matches_the_reference_mass_matrix() {
     let mut rng = SplitMix64::new(6);

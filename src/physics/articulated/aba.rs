@@ -93,7 +93,7 @@ impl ArticulatedModel {
         wrenches: &[ExternalWrench],
         qdd: &mut [f64],
     ) {
-        assert_eq!(qdd.len(), self.bodies.len(), "one q̇ per DoF");
+        assert_eq!(qdd.len(), self.bodies.len(), "one q̈ per DoF");
         assert_eq!(qd.len(), self.bodies.len(), "one q̇ per DoF");
         self.positions(data, q);
         self.world_frames(data);

@@ -180,6 +180,9 @@ impl ArticulatedModel {
                 // `world.e` maps world to body coordinates, so body to world is its
                 // transpose; the offset is the link's fixed pose in the body frame.
                 let w = &data.world[b];
+                if p.offset_identity {
+                    return (w.e.transpose(), w.r);
+                }
                 (
                     w.e.tr_mul(&p.offset_rot),
                     w.r + w.e.tr_mul(&p.offset.translation.vector),

@@ -203,6 +203,8 @@ struct LinkPlacement {
     offset: Isometry3<f64>,
     /// `offset`'s rotation as a matrix (for [`ArticulatedModel::link_frame`]).
     offset_rot: Matrix3<f64>,
+    /// Whether `offset` is the identity (the body's own link), so its frame is the body's.
+    offset_identity: bool,
 }
 
 impl LinkPlacement {
@@ -211,6 +213,7 @@ impl LinkPlacement {
             body,
             offset,
             offset_rot: offset.rotation.to_rotation_matrix().into_inner(),
+            offset_identity: offset == Isometry3::identity(),
         }
     }
 }

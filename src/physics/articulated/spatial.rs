@@ -450,6 +450,21 @@ mod tests {
     }
 
     #[test]
+    fn the_entrywise_rigid_inertia_and_rotation_equal_the_matrix_forms() {
+        let (x, _, _, _) = sample();
+        let c = Vector3::new(0.1, 0.05, -0.02);
+        let ic = Matrix3::new(3e-3, 2e-4, -1e-4, 2e-4, 5e-3, 3e-4, -1e-4, 3e-4, 4e-3);
+        let (a, b) = (
+            Inertia::rigid(1.3, &c, &ic),
+            Inertia::rigid_symmetric(1.3, &c, &ic),
+        );
+        assert!(close(&m6(&a), &m6(&b)));
+        let r = rotate_symmetric(&x.e, &ic);
+        assert!((r - x.e.transpose() * ic * x.e).abs().max() <= 1e-18);
+        assert_eq!(r, r.transpose(), "exactly symmetric");
+    }
+
+    #[test]
     fn the_rigid_inertia_gives_the_kinetic_energy_of_the_body() {
         // ½·vᵀ·I·v against ½·m·|v_c|² + ½·ωᵀ·I_c·ω with v_c = v + ω × c.
         let (_, _, m, _) = sample();
