@@ -180,9 +180,9 @@ impl VariantFiles {
                     .map(|s| record::SeriesSpec {
                         entity_path: s.entity_path,
                         label: s.csv_column,
-                        // The viewer's pick, stable per entity path: each variant's
-                        // joint keeps its colour in every panel.
-                        rgba: None,
+                        // One colour per variant: each compare plot overlays the
+                        // variants of one quantity.
+                        rgba: Some(report::actuator_rgba(self.prefix)),
                     })
                     .chain(
                         self.contact
@@ -195,7 +195,7 @@ impl VariantFiles {
                                     report::CONTACTS
                                 ),
                                 label: format!("{}.contact.{r}.force_n", self.prefix),
-                                rgba: None,
+                                rgba: Some(report::actuator_rgba(self.prefix)),
                             }),
                     )
                     .collect();
@@ -284,7 +284,36 @@ fn write_combined_rrd(
     mut events: Vec<record::TextEvent>,
 ) -> Result<()> {
     let widths: Vec<usize> = variants.iter().map(|v| v.log.specs.len()).collect();
+    let prefixes: Vec<&str> = variants.iter().map(|v| v.log.prefix).collect();
+    // A contact region gets a plot only if some variant touched it: runaway_strike has
+    // seven regions and one strike, on the chest.
+    let touched: Vec<&str> = variants
+        .iter()
+        .filter_map(|v| Some((v.outcome.safety.as_ref()?, v.log.contact.as_ref()?)))
+        .flat_map(|(safety, (regions, of_pair))| {
+            safety
+                .contacts
+                .iter()
+                .zip(of_pair)
+                .filter(|(m, _)| m.first_t_s.is_some())
+                .map(|(_, &r)| regions[r].as_str())
+        })
+        .collect();
+    let quantities: Vec<String> = variants.first().map_or(Vec::new(), |v| {
+        v.log
+            .specs
+            .iter()
+            .filter_map(|s| s.entity_path.strip_prefix(&format!("{}/", v.log.prefix)))
+            .filter(|q| {
+                q.strip_prefix(&format!("{}/", report::CONTACTS))
+                    .and_then(|r| r.strip_suffix("/force_n"))
+                    .is_none_or(|r| touched.contains(&r))
+            })
+            .map(str::to_string)
+            .collect()
+    });
     let layout = record::RecordingLayout {
+        blueprint: Some(report::compare_layout(&prefixes, &quantities)),
         series: variants
             .iter()
             .flat_map(|v| v.log.specs.iter().cloned())

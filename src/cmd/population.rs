@@ -52,7 +52,12 @@ pub fn output_paths(out: &Path, name: &str, shard: Option<Shard>) -> (PathBuf, P
     )
 }
 
-/// Writes the table and then its summary (the summary last: on its failure the table goes
+/// The Parquet table beside the CSV one: the same name with `.parquet`.
+pub fn parquet_path(csv: &Path) -> PathBuf {
+    csv.with_extension("parquet")
+}
+
+/// Writes the table (CSV, then the same as Parquet) and then its summary (the summary last: on its failure the table goes
 /// too), the summary computed from the table's text as `svasim merge` computes it.
 pub fn write_outputs(
     csv: &Path,
@@ -62,18 +67,46 @@ pub fn write_outputs(
     parameters: &[String],
     grid: &[String],
 ) -> Result<population::Summary> {
-    let summary = population::summarise(
-        &table.header,
-        &population::text_rows(table),
-        parameters,
-        grid,
-    )
-    .map_err(|e| anyhow::anyhow!("{}: {e}", csv.display()))?;
+    let rows = population::text_rows(table);
+    let summary = population::summarise(&table.header, &rows, parameters, grid)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", csv.display()))?;
+    let parquet = parquet_path(csv);
+    common::remove_previous(&[&parquet])?;
     record::write_table(csv, table)?;
-    record::write_json(json, &report(&summary)).inspect_err(|_| {
-        let _ = std::fs::remove_file(csv);
-    })?;
+    let types = population::column_types(&table.header, &rows, parameters, grid);
+    record::write_parquet(&parquet, &table.header, &types, &rows)
+        .map_err(anyhow::Error::from)
+        .and_then(|()| record::write_json(json, &report(&summary)).map_err(Into::into))
+        .inspect_err(|_| {
+            let _ = std::fs::remove_file(csv);
+            let _ = std::fs::remove_file(&parquet);
+        })?;
     Ok(summary)
+}
+
+/// Writes the table of `plan` (or of its `shard`) to `csv`, the same as Parquet beside it,
+/// and its summary to `json`; the summary.
+pub fn write_study(
+    plan: &Plan,
+    shard: Option<Shard>,
+    csv: &Path,
+    json: &Path,
+    table: &record::CsvTable,
+) -> Result<population::Summary> {
+    let parameters: Vec<String> = plan.spec.parameters.iter().map(|p| p.key.clone()).collect();
+    let grid: Vec<String> = plan.spec.grid.iter().map(|a| a.key.clone()).collect();
+    let shard_json = shard.map(|s| ShardJson {
+        index: s.index,
+        count: s.count,
+    });
+    write_outputs(
+        csv,
+        json,
+        table,
+        |s| PopulationReport::new(plan, shard_json, table.rows.len(), s),
+        &parameters,
+        &grid,
+    )
 }
 
 /// Runs the command.
@@ -108,20 +141,7 @@ pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
     let wall_s = started.elapsed().as_secs_f64();
     drop(bar);
     let table = population::table(path, &rows)?;
-    let parameters: Vec<String> = plan.spec.parameters.iter().map(|p| p.key.clone()).collect();
-    let grid: Vec<String> = plan.spec.grid.iter().map(|a| a.key.clone()).collect();
-    let shard_json = args.shard.map(|s| ShardJson {
-        index: s.index,
-        count: s.count,
-    });
-    let summary = write_outputs(
-        &csv,
-        &json,
-        &table,
-        |s| PopulationReport::new(&plan, shard_json, rows.len(), s),
-        &parameters,
-        &grid,
-    )?;
+    let summary = write_study(&plan, args.shard, &csv, &json, &table)?;
     // Printed once the files are complete (a closed pipe ends the process by SIGPIPE).
     print!("{}", summary.render());
     let threads = pool.current_num_threads();
@@ -130,7 +150,12 @@ pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
         n as f64 / wall_s,
         n as f64 / wall_s / threads as f64
     );
-    println!("wrote {}\nwrote {}", csv.display(), json.display());
+    println!(
+        "wrote {}\nwrote {}\nwrote {}",
+        csv.display(),
+        parquet_path(&csv).display(),
+        json.display()
+    );
     let diverged = summary.cells.iter().map(|c| c.diverged).sum::<usize>();
     if diverged > 0 {
         eprintln!(
