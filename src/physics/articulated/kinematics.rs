@@ -1,16 +1,9 @@
 //! The forward passes every algorithm shares: body poses, velocities, and the external
 //! wrenches brought into body coordinates; plus the link poses and the energy.
 
-use super::spatial::{skew, Force, Motion, Transform};
+use super::spatial::{Force, Motion, Transform};
 use super::{ArticulatedData, ArticulatedModel, DofKind, ExternalWrench};
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
-
-/// `Rot(a, q)ᵀ` from sin q and cos q by Rodrigues' formula: the coordinate rotation from a
-/// joint frame to its child frame (the transpose of the child's active rotation
-/// `cos·1 + sin·[a]× + (1 − cos)·a·aᵀ`).
-fn joint_rotation_t(a: &Vector3<f64>, sin: f64, cos: f64) -> Matrix3<f64> {
-    Matrix3::identity() * cos - skew(a) * sin + a * a.transpose() * (1.0 - cos)
-}
 
 impl ArticulatedModel {
     /// Each body's transform from its parent at `q`, `ⁱX_λ = X_J(q)·ᴶX_λ`: the joint motion
@@ -24,13 +17,20 @@ impl ArticulatedModel {
         }
         data.x_q.copy_from_slice(q);
         data.x_valid = true;
+        if data.pin.valid && data.pin.q[..] == q[..] {
+            data.x.copy_from_slice(&data.pin.x);
+            data.world.copy_from_slice(&data.pin.world);
+            data.world_valid = true;
+            data.link_valid.fill(false);
+            return;
+        }
         data.world_valid = false;
         for (i, b) in self.bodies.iter().enumerate() {
             data.x[i] = match b.kind {
                 DofKind::Revolute => {
                     let (s, c) = q[i].sin_cos();
                     Transform {
-                        e: joint_rotation_t(&b.axis, s, c) * b.tree.e,
+                        e: b.tree.e * c - b.rot_skew * s + b.rot_axial * (1.0 - c),
                         r: b.tree.r,
                     }
                 }
@@ -127,6 +127,24 @@ impl ArticulatedModel {
         }
     }
 
+    /// Sums the external wrenches per body in world coordinates about the world origin
+    /// (the world-frame ABA's form): the force f at p with couple τ is `[τ + p × f; f]`.
+    /// Needs [`Self::world_frames`] first.
+    ///
+    /// # Panics
+    /// If a wrench names a link the model does not have.
+    pub(super) fn external_world(&self, data: &mut ArticulatedData, wrenches: &[ExternalWrench]) {
+        data.fext.fill(Force::zero());
+        for w in wrenches {
+            let Some(b) = self.links[w.link].body else {
+                continue;
+            };
+            let f = Vector3::from(w.force_n);
+            let n = Vector3::from(w.torque_nm) + Vector3::from(w.point_m).cross(&f);
+            data.fext[b] += Force::new(n, f);
+        }
+    }
+
     /// The world pose of one URDF link (by `LinkId` index) at `q`: what the cuffs need
     /// after every substep, without the poses of every other link.
     pub fn link_pose(&self, data: &mut ArticulatedData, q: &[f64], link: usize) -> Isometry3<f64> {
@@ -142,6 +160,35 @@ impl ArticulatedModel {
                 data.link_poses[link]
             }
             None => p.offset,
+        }
+    }
+
+    /// The world frame of one URDF link at `q`: its rotation (link to world coordinates)
+    /// and its origin in the world, m — [`Self::link_pose`] without the quaternion, which
+    /// the cuffs do not need every substep.
+    pub fn link_frame(
+        &self,
+        data: &mut ArticulatedData,
+        q: &[f64],
+        link: usize,
+    ) -> (Matrix3<f64>, Vector3<f64>) {
+        let p = &self.links[link];
+        match p.body {
+            Some(b) => {
+                self.positions(data, q);
+                self.world_frames(data);
+                // `world.e` maps world to body coordinates, so body to world is its
+                // transpose; the offset is the link's fixed pose in the body frame.
+                let w = &data.world[b];
+                if p.offset_identity {
+                    return (w.e.transpose(), w.r);
+                }
+                (
+                    w.e.tr_mul(&p.offset_rot),
+                    w.r + w.e.tr_mul(&p.offset.translation.vector),
+                )
+            }
+            None => (p.offset_rot, p.offset.translation.vector),
         }
     }
 

@@ -174,6 +174,12 @@ struct Body {
     /// Plücker transform `ᴶX_λ`: the URDF origin with the offsets of any fixed links in
     /// between folded in.
     tree: Transform,
+    /// `[a]×·ᴶE_λ` and `a·aᵀ·ᴶE_λ` (a the axis, ᴶE_λ the rotation of `tree`): with them a
+    /// revolute joint's rotation `ⁱE_λ = Rot(a, q)ᵀ·ᴶE_λ` is `cos q·E − sin q·[a]×E +
+    /// (1 − cos q)·a·aᵀE` by Rodrigues' formula, 27 multiply–adds instead of forming
+    /// `Rot(a, q)ᵀ` and a 3×3 product (the forward kinematics run every substep).
+    rot_skew: Matrix3<f64>,
+    rot_axial: Matrix3<f64>,
     /// Unit joint axis in the joint (= body) frame.
     axis: Vector3<f64>,
     kind: DofKind,
@@ -195,6 +201,21 @@ struct LinkPlacement {
     /// `None`: welded to the root, i.e. to the world.
     body: Option<usize>,
     offset: Isometry3<f64>,
+    /// `offset`'s rotation as a matrix (for [`ArticulatedModel::link_frame`]).
+    offset_rot: Matrix3<f64>,
+    /// Whether `offset` is the identity (the body's own link), so its frame is the body's.
+    offset_identity: bool,
+}
+
+impl LinkPlacement {
+    fn new(body: Option<usize>, offset: Isometry3<f64>) -> Self {
+        LinkPlacement {
+            body,
+            offset,
+            offset_rot: offset.rotation.to_rotation_matrix().into_inner(),
+            offset_identity: offset == Isometry3::identity(),
+        }
+    }
 }
 
 /// The immutable articulated model of one arm (a tree whose root is fixed to the world):
@@ -259,8 +280,11 @@ pub struct ArticulatedData {
     /// Which entries of `link_poses` are up to date with `world` (the cuffs ask for the
     /// same two links several times per substep).
     link_valid: Vec<bool>,
-    /// Body velocities, body coordinates.
+    /// Body velocities: body coordinates (RNEA, energy), world coordinates after the ABA.
     v: Vec<Motion>,
+    /// Motion subspaces S in world coordinates (the ABA's, reused by
+    /// [`ArticulatedModel::solve_factored`]).
+    sw: Vec<Motion>,
     /// Velocity-product accelerations `v × S·q̇`.
     c: Vec<Motion>,
     /// Body accelerations (gravity included as a base acceleration −g).
@@ -292,6 +316,31 @@ pub struct ArticulatedData {
     rk_a: [Vec<f64>; 5],
     rk_q: Vec<f64>,
     rk_v: Vec<f64>,
+    /// The ABA's first pass kept for one state (see [`ArticulatedData::pin_next_pass`]).
+    pin: Pinned,
+    pin_next: bool,
+}
+
+/// What the ABA's first pass computes from (q, q̇, wrenches) alone — the joint transforms,
+/// the world frames, S, the velocities, the velocity products, the rigid inertias and the
+/// bias forces — with the inputs it was computed from. An extrapolated step starts each
+/// of its K runs from the same state, so the runs after the first take these instead of
+/// computing them again (with the implicit damping h·d folded into the pivots, the later
+/// passes depend on the run's substep and are always computed). The key is the inputs
+/// themselves, compared exactly, so a reuse returns what the computation would.
+#[derive(Debug, Clone, Default)]
+struct Pinned {
+    valid: bool,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    wrenches: Vec<ExternalWrench>,
+    x: Vec<Transform>,
+    world: Vec<Transform>,
+    sw: Vec<Motion>,
+    v: Vec<Motion>,
+    c: Vec<Motion>,
+    ia: Vec<Inertia>,
+    pa: Vec<Force>,
 }
 
 impl ArticulatedData {
@@ -307,6 +356,7 @@ impl ArticulatedData {
             world_valid: false,
             link_valid: vec![false; model.links.len()],
             v: vec![Motion::zero(); n],
+            sw: vec![Motion::zero(); n],
             c: vec![Motion::zero(); n],
             a: vec![Motion::zero(); n],
             ia: vec![Inertia::zero(); n],
@@ -324,7 +374,31 @@ impl ArticulatedData {
             rk_a: [zeros(), zeros(), zeros(), zeros(), zeros()],
             rk_q: zeros(),
             rk_v: zeros(),
+            pin: Pinned {
+                valid: false,
+                q: zeros(),
+                qd: zeros(),
+                // Two per cuff and contact pair: grown (once) if a run has more.
+                wrenches: Vec::with_capacity(8),
+                x: vec![Transform::identity(); n],
+                world: vec![Transform::identity(); n],
+                sw: vec![Motion::zero(); n],
+                v: vec![Motion::zero(); n],
+                c: vec![Motion::zero(); n],
+                ia: vec![Inertia::zero(); n],
+                pa: vec![Force::zero(); n],
+            },
+            pin_next: false,
         }
+    }
+
+    /// Asks the next forward-dynamics call to keep its first pass for reuse: the run loop
+    /// calls this when it sets a state from outside (a stepper restoring the start of a
+    /// step), which the following runs will start from again. A later call at the same
+    /// (q, q̇, wrenches) then skips the first pass, and a call at the same q the joint
+    /// transforms and world frames; anything else computes as usual.
+    pub fn pin_next_pass(&mut self) {
+        self.pin_next = true;
     }
 
     /// The world pose of every URDF link (by `LinkId` index) as of the last

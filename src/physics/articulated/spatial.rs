@@ -229,6 +229,17 @@ impl Transform {
     }
 }
 
+/// `Eᵀ·S·E` for a symmetric S (a rotational inertia into other axes), from the upper
+/// triangle of the product: the lower is its mirror, so the result is exactly symmetric.
+pub fn rotate_symmetric(e: &Matrix3<f64>, s: &Matrix3<f64>) -> Matrix3<f64> {
+    let t = s * e;
+    let entry =
+        |i: usize, j: usize| e[(0, i)] * t[(0, j)] + e[(1, i)] * t[(1, j)] + e[(2, i)] * t[(2, j)];
+    let (m00, m01, m02) = (entry(0, 0), entry(0, 1), entry(0, 2));
+    let (m11, m12, m22) = (entry(1, 1), entry(1, 2), entry(2, 2));
+    Matrix3::new(m00, m01, m02, m01, m11, m12, m02, m12, m22)
+}
+
 /// `m·[r]×`: row i of the product is row i of m crossed with r.
 fn mul_skew(m: &Matrix3<f64>, r: &Vector3<f64>) -> Matrix3<f64> {
     let row = |i: usize| {
@@ -282,6 +293,30 @@ impl Inertia {
             a: inertia_com_kgm2 - mass_kg * cx * cx,
             b: mass_kg * cx,
             c: Matrix3::identity() * mass_kg,
+        }
+    }
+
+    /// [`Inertia::rigid`] written out by entries (the ABA forms one per body per
+    /// evaluation): `a = I_c + m·(|c|²·1 − c·cᵀ)`, `b = m·[c]×`, `c = m·1`, each symmetric
+    /// block from its six distinct entries, so it is exactly symmetric.
+    pub fn rigid_symmetric(
+        mass_kg: f64,
+        com_m: &Vector3<f64>,
+        inertia_com_kgm2: &Matrix3<f64>,
+    ) -> Self {
+        let (m, c, ic) = (mass_kg, com_m, inertia_com_kgm2);
+        let (x, y, z) = (c.x, c.y, c.z);
+        let (mx, my, mz) = (m * x, m * y, m * z);
+        let a00 = ic[(0, 0)] + my * y + mz * z;
+        let a11 = ic[(1, 1)] + mx * x + mz * z;
+        let a22 = ic[(2, 2)] + mx * x + my * y;
+        let a01 = ic[(0, 1)] - mx * y;
+        let a02 = ic[(0, 2)] - mx * z;
+        let a12 = ic[(1, 2)] - my * z;
+        Inertia {
+            a: Matrix3::new(a00, a01, a02, a01, a11, a12, a02, a12, a22),
+            b: Matrix3::new(0.0, -mz, my, mz, 0.0, -mx, -my, mx, 0.0),
+            c: Matrix3::from_diagonal_element(m),
         }
     }
 
@@ -412,6 +447,21 @@ mod tests {
             &m6(&i.minus_rank_one(&u, 2.5)),
             &(id - uv * uv.transpose() / 2.5)
         ));
+    }
+
+    #[test]
+    fn the_entrywise_rigid_inertia_and_rotation_equal_the_matrix_forms() {
+        let (x, _, _, _) = sample();
+        let c = Vector3::new(0.1, 0.05, -0.02);
+        let ic = Matrix3::new(3e-3, 2e-4, -1e-4, 2e-4, 5e-3, 3e-4, -1e-4, 3e-4, 4e-3);
+        let (a, b) = (
+            Inertia::rigid(1.3, &c, &ic),
+            Inertia::rigid_symmetric(1.3, &c, &ic),
+        );
+        assert!(close(&m6(&a), &m6(&b)));
+        let r = rotate_symmetric(&x.e, &ic);
+        assert!((r - x.e.transpose() * ic * x.e).abs().max() <= 1e-18);
+        assert_eq!(r, r.transpose(), "exactly symmetric");
     }
 
     #[test]
