@@ -139,7 +139,8 @@ impl MeshHull {
         });
         let extent = hi - lo;
         let box_volume = extent.x * extent.y * extent.z;
-        if !(mp.mass() > 1e-12 * box_volume) || box_volume <= 0.0 {
+        let volume = mp.mass();
+        if volume.is_nan() || volume <= 1e-12 * box_volume || box_volume <= 0.0 {
             return Err(flat());
         }
         let bound_radius_m = hull.points().iter().map(|p| p.length()).fold(0.0, f64::max);
