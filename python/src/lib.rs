@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use svasim::actuator::sva::analytic::{self, Complex64};
 use svasim::actuator::sva::{BenchLoad, SvaParams};
 use svasim::analysis::population::{self, Plan};
-use svasim::format::record::{self, Cell, CsvTable};
+use svasim::format::record::{self, CsvTable};
 
 create_exception!(
     svasim,
@@ -521,20 +521,7 @@ fn population_write(
             ))
             .into());
         }
-        let mut table = CsvTable::new(header.clone());
-        for r in &rows {
-            table.push(
-                r.iter()
-                    .map(|c| {
-                        if c.is_empty() {
-                            Cell::Empty
-                        } else {
-                            Cell::Text(c.clone())
-                        }
-                    })
-                    .collect(),
-            );
-        }
+        let table = CsvTable::from_text_rows(header.clone(), &rows);
         svasim::cmd::common::prepare_out_dir(&out)?;
         let (csv, json) = svasim::cmd::population::output_paths(&out, &plan.base.name, None);
         svasim::cmd::common::remove_previous(&[&json, &csv])?;

@@ -344,20 +344,7 @@ pub fn exec(args: &Args) -> Result<ExitCode> {
             );
         }
     }
-    let mut table = CsvTable::new(first.header.clone());
-    for row in merged.iter().flatten() {
-        table.push(
-            row.iter()
-                .map(|c| {
-                    if c.is_empty() {
-                        Cell::Empty
-                    } else {
-                        Cell::Text(c.clone())
-                    }
-                })
-                .collect(),
-        );
-    }
+    let table = CsvTable::from_text_rows(first.header.clone(), merged.iter().flatten().copied());
     let csv = args.out.clone();
     let json = csv.with_extension("json");
     crate::cmd::common::remove_previous(&[&json, &csv])?;

@@ -113,20 +113,7 @@ pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
     } else {
         Vec::new()
     };
-    let logged = Logged {
-        samples: written.samples,
-        every,
-        events_total: written.events_total,
-        events: written
-            .events
-            .iter()
-            .map(|e| EventJson {
-                t_s: e.t_s,
-                level: e.level.as_str().into(),
-                text: e.text.clone(),
-            })
-            .collect(),
-    };
+    let logged = logged(&written, every);
     let summary = RunSummary::new(&scn, &outcome, logged, &cmp, wall);
     write_summary(&files, &summary).inspect_err(|_| common::remove_run_files(&files))?;
     if let Some(w) = &written.viewer_warning {
@@ -229,20 +216,7 @@ pub fn run_to_dir(scn: &Scenario, out: &std::path::Path, rrd: bool) -> Result<Di
     } else {
         Vec::new()
     };
-    let logged = Logged {
-        samples: written.samples,
-        every,
-        events_total: written.events_total,
-        events: written
-            .events
-            .iter()
-            .map(|e| EventJson {
-                t_s: e.t_s,
-                level: e.level.as_str().into(),
-                text: e.text.clone(),
-            })
-            .collect(),
-    };
+    let logged = logged(&written, every);
     let summary = RunSummary::new(scn, &outcome, logged, &cmp, wall);
     write_summary(&files, &summary).inspect_err(|_| common::remove_run_files(&files))?;
     Ok(DirRun {
@@ -336,5 +310,24 @@ fn protective_stop_line(p: &crate::report::schema::ProtectiveStopJson) -> String
             "protective stop: never tripped ({} control periods checked against [joints.NAME.limits])",
             p.periods_checked
         ),
+    }
+}
+
+/// What the summary says of the frames and events a run's writer wrote (logged every
+/// `every`-th step).
+fn logged(written: &Written, every: usize) -> Logged {
+    Logged {
+        samples: written.samples,
+        every,
+        events_total: written.events_total,
+        events: written
+            .events
+            .iter()
+            .map(|e| EventJson {
+                t_s: e.t_s,
+                level: e.level.as_str().into(),
+                text: e.text.clone(),
+            })
+            .collect(),
     }
 }

@@ -107,6 +107,29 @@ pub struct CsvTable {
 }
 
 impl CsvTable {
+    /// A table of text cells as read back from a CSV file (an empty string is an empty
+    /// cell), under `header`.
+    pub fn from_text_rows<'a>(
+        header: Vec<String>,
+        rows: impl IntoIterator<Item = &'a Vec<String>>,
+    ) -> Self {
+        let mut table = CsvTable::new(header);
+        for r in rows {
+            table.push(
+                r.iter()
+                    .map(|c| {
+                        if c.is_empty() {
+                            Cell::Empty
+                        } else {
+                            Cell::Text(c.clone())
+                        }
+                    })
+                    .collect(),
+            );
+        }
+        table
+    }
+
     /// A table with these column names and no rows yet.
     pub fn new<S: Into<String>>(header: impl IntoIterator<Item = S>) -> Self {
         CsvTable {
