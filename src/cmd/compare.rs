@@ -299,13 +299,15 @@ fn write_combined_rrd(
                 .map(|(_, &r)| regions[r].as_str())
         })
         .collect();
+    let contact_root = format!("{}/", report::CONTACTS);
     let quantities: Vec<String> = variants.first().map_or(Vec::new(), |v| {
+        let prefix = format!("{}/", v.log.prefix);
         v.log
             .specs
             .iter()
-            .filter_map(|s| s.entity_path.strip_prefix(&format!("{}/", v.log.prefix)))
+            .filter_map(|s| s.entity_path.strip_prefix(&prefix))
             .filter(|q| {
-                q.strip_prefix(&format!("{}/", report::CONTACTS))
+                q.strip_prefix(&contact_root)
                     .and_then(|r| r.strip_suffix("/force_n"))
                     .is_none_or(|r| touched.contains(&r))
             })

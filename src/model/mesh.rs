@@ -7,7 +7,9 @@
 //! The URDF `<mesh scale>` is not applied: a file is read once however many links use it,
 //! each with its own scale.
 
-use std::path::Path;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// A triangle mesh: vertices in metres in the mesh file's frame, z up.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -55,6 +57,21 @@ fn to_z_up(up: UpAxis, [x, y, z]: [f32; 3]) -> [f32; 3] {
         UpAxis::Z => [x, y, z],
         UpAxis::Y => [x, -z, y],
         UpAxis::X => [-z, y, x],
+    }
+}
+
+/// Mesh files read so far, by path: each file is read once however many visuals or
+/// contact shapes use it (a failure too, with its reason).
+#[derive(Debug, Default)]
+pub struct MeshCache(HashMap<PathBuf, Result<Arc<TriMesh>, String>>);
+
+impl MeshCache {
+    /// The triangles of `file` ([`load_mesh`], the first time it is asked for).
+    pub fn read(&mut self, file: &Path) -> Result<Arc<TriMesh>, String> {
+        self.0
+            .entry(file.to_path_buf())
+            .or_insert_with(|| load_mesh(file).map(Arc::new))
+            .clone()
     }
 }
 

@@ -5,10 +5,9 @@
 //! turns the URIs into files once, at the edge, against a [`PackagePath`], so that loading a
 //! robot for simulation never depends on where its meshes are.
 
-use super::mesh::{load_mesh, TriMesh};
+use super::mesh::{MeshCache, TriMesh};
 use super::{ArmModel, Inertial};
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
-use std::collections::HashMap;
 use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -394,9 +393,6 @@ impl std::fmt::Display for MeshWarning {
     }
 }
 
-/// Meshes read so far, by file: each file is read once however many visuals use it.
-type MeshCache = HashMap<PathBuf, Result<Arc<TriMesh>, String>>;
-
 /// The format of the resolved mesh file `path` and, for the formats svasim reads, its
 /// triangles; a problem naming the file if it is in no known format or cannot be read.
 fn read_mesh(
@@ -418,10 +414,7 @@ fn read_mesh(
     if !format.is_read() {
         return Ok((path, format, None));
     }
-    let read = cache
-        .entry(path.clone())
-        .or_insert_with(|| load_mesh(&path).map(Arc::new))
-        .clone();
+    let read = cache.read(&path);
     match read {
         Ok(m) => Ok((path, format, Some(m))),
         Err(reason) => Err(problem(format!(
@@ -441,7 +434,7 @@ impl ArmModel {
         packages: &PackagePath,
     ) -> (Vec<Vec<DrawnVisual>>, Vec<MeshWarning>) {
         let mut warnings = Vec::new();
-        let mut cache = HashMap::new();
+        let mut cache = MeshCache::default();
         let drawn = self
             .links
             .iter()

@@ -327,6 +327,10 @@ impl ContactShape {
     }
 }
 
+/// An overlap of two shapes: depth δ > 0 (m), the unit normal from the first to the
+/// second, and the contact point (world, m).
+type Overlap = (f64, Vector3<f64>, Vector3<f64>);
+
 /// The contact of two shapes posed at `pa` and `pb` by parry's narrow phase (GJK/EPA for
 /// two convex shapes): depth δ > 0, the unit normal from the first to the second, and the
 /// midpoint of the two surface points; `None` when they do not overlap.
@@ -335,7 +339,7 @@ fn parry_contact(
     pa: &Isometry3<f64>,
     sb: &ContactShape,
     pb: &Isometry3<f64>,
-) -> Option<(f64, Vector3<f64>, Vector3<f64>)> {
+) -> Option<Overlap> {
     let rot = |p: &Isometry3<f64>, r: &UnitQuaternion<f64>| {
         Isometry3::from_parts(p.translation, p.rotation * r)
     };
@@ -365,13 +369,12 @@ fn swept_sphere(kind: &ShapeKind, p: &Isometry3<f64>) -> Option<([Vector3<f64>; 
 /// contact detection on the flagship exoskeleton scenario 39 % of the step; `Some(None)`
 /// when they do not overlap, `None` when the pair is not of this kind or the segments
 /// cross (no normal there: parry decides).
-#[allow(clippy::type_complexity)]
 fn swept_sphere_contact(
     ka: &ShapeKind,
     pa: &Isometry3<f64>,
     kb: &ShapeKind,
     pb: &Isometry3<f64>,
-) -> Option<Option<(f64, Vector3<f64>, Vector3<f64>)>> {
+) -> Option<Option<Overlap>> {
     let (sa, ra) = swept_sphere(ka, pa)?;
     let (sb, rb) = swept_sphere(kb, pb)?;
     let (ca, cb) = closest_points_of_segments(sa, sb);

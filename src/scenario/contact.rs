@@ -22,7 +22,7 @@
 
 use super::validate::{err, finite, non_negative, positive};
 use super::ScenarioError;
-use crate::model::mesh::{load_mesh, TriMesh};
+use crate::model::mesh::MeshCache;
 use crate::model::{resolve_mesh_uri, ArmModel, Geometry, PackagePath};
 use crate::patient::body::{body_parts, BodyAnchor};
 use crate::patient::cuff::{BodyRegion, CuffModel};
@@ -32,9 +32,7 @@ use crate::physics::contact::{ContactModel, ContactPair, ContactShape, Owner, Pa
 use crate::physics::ArmId;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use serde::Deserialize;
-use std::collections::HashMap;
 use std::path::Path;
-use std::path::PathBuf;
 use std::sync::Arc;
 
 /// `[contact]`.
@@ -152,7 +150,7 @@ fn environment_shape(
     path: &Path,
     i: usize,
     e: &EnvironmentFile,
-    meshes: &mut MeshFiles,
+    meshes: &mut MeshCache,
 ) -> Result<(ContactShape, Option<BodyRegion>, f64), ScenarioError> {
     let k = |s: &str| format!("environment[{i}].{s}");
     if e.fixed == Some(false) {
@@ -245,19 +243,6 @@ fn environment_shape(
     ))
 }
 
-/// Mesh files read so far (each once, however many shapes use it).
-#[derive(Default)]
-struct MeshFiles(HashMap<PathBuf, Result<Arc<TriMesh>, String>>);
-
-impl MeshFiles {
-    fn read(&mut self, file: &Path) -> Result<Arc<TriMesh>, String> {
-        self.0
-            .entry(file.to_path_buf())
-            .or_insert_with(|| load_mesh(file).map(Arc::new))
-            .clone()
-    }
-}
-
 /// The convex hull of a robot link's `<collision>` mesh; a one-line reason naming the URDF,
 /// the link and the file if it cannot be found, read, or spans no volume.
 fn robot_mesh_hull(
@@ -266,7 +251,7 @@ fn robot_mesh_hull(
     n: usize,
     uri: &str,
     scale: [f64; 3],
-    meshes: &mut MeshFiles,
+    meshes: &mut MeshCache,
 ) -> Result<ShapeKind, String> {
     let at = format!(
         "{}: link '{link}' <collision> {n}: mesh '{uri}'",
@@ -335,7 +320,7 @@ pub fn resolve_contact(
         c.friction_speed_m_s.unwrap_or(DEFAULT_FRICTION_SPEED_M_S),
     )?;
     let mut entries: Vec<Entry> = Vec::new();
-    let mut meshes = MeshFiles::default();
+    let mut meshes = MeshCache::default();
     for (l, link) in robot.links.iter().enumerate() {
         let mass = link.inertial.as_ref().map_or(f64::INFINITY, |i| i.mass_kg);
         for (n, col) in link.collisions.iter().enumerate() {
@@ -369,8 +354,8 @@ pub fn resolve_contact(
         }
     }
     if let Some((pm, _)) = patient.filter(|_| c.patient_body.unwrap_or(true)) {
-        let mut segment = 0;
-        for part in body_parts(pm) {
+        // body_parts lists the arm's segments first, from the shoulder.
+        for (segment, part) in body_parts(pm).into_iter().enumerate() {
             let kind = if part.length_m > 0.0 {
                 ShapeKind::Capsule(part.radius_m, part.length_m)
             } else {
@@ -383,10 +368,7 @@ pub fn resolve_contact(
                         link: l,
                     },
                     Some(&pm.arm),
-                    Side::PatientSegment(l, {
-                        segment += 1;
-                        segment - 1
-                    }),
+                    Side::PatientSegment(l, segment),
                 ),
                 BodyAnchor::World => (Owner::World, None, Side::PatientTrunk),
             };
@@ -472,48 +454,37 @@ pub fn resolve_contact(
             // Two of the patient's own segments: both are loaded by the one force, so the
             // pair is judged by the stricter region (the lower Table A.2 force limit), and
             // the two tissues are springs in series (Table A.3's constants are each region
-            // against a rigid surface).
-            if let (Side::PatientSegment(..), Side::PatientSegment(..), Some(ra), Some(rb)) =
-                (ea.side, eb.side, ea.region, eb.region)
-            {
-                let (body, region) = if ra.iso_force_limit_n() <= rb.iso_force_limit_n() {
-                    (ia, ra)
+            // against a rigid surface). Otherwise the body part's region, else a region
+            // object's.
+            let (body, region, stiffness) =
+                if let (Side::PatientSegment(..), Side::PatientSegment(..), Some(ra), Some(rb)) =
+                    (ea.side, eb.side, ea.region, eb.region)
+                {
+                    let (body, region) = if ra.iso_force_limit_n() <= rb.iso_force_limit_n() {
+                        (ia, ra)
+                    } else {
+                        (ib, rb)
+                    };
+                    let series =
+                        1.0 / (1.0 / ra.iso_stiffness_n_per_m() + 1.0 / rb.iso_stiffness_n_per_m());
+                    (Some(body), Some(region), series)
                 } else {
-                    (ib, rb)
+                    let body = [ia, ib]
+                        .into_iter()
+                        .find(|&s| {
+                            matches!(
+                                entries[s].side,
+                                Side::PatientSegment(..) | Side::PatientTrunk
+                            )
+                        })
+                        .or_else(|| [ia, ib].into_iter().find(|&s| entries[s].region.is_some()));
+                    let region = body.and_then(|s| entries[s].region);
+                    let stiffness = match region {
+                        Some(r) => r.iso_stiffness_n_per_m(),
+                        None => 1.0 / (1.0 / ea.stiffness_n_per_m + 1.0 / eb.stiffness_n_per_m),
+                    };
+                    (body, region, stiffness)
                 };
-                pairs.push(ContactPair {
-                    a: ia,
-                    b: ib,
-                    law: PairLaw {
-                        stiffness_n_per_m: 1.0
-                            / (1.0 / ra.iso_stiffness_n_per_m() + 1.0 / rb.iso_stiffness_n_per_m()),
-                        damping_s_per_m: d,
-                        friction: mu,
-                        mass_kg: ea.mass_kg.min(eb.mass_kg),
-                    },
-                });
-                infos.push(PairInfo {
-                    name: format!("{}--{}", ea.shape.name, eb.shape.name),
-                    region: Some(region),
-                    body_shape: Some(body),
-                });
-                continue;
-            }
-            // The body part's region, else a region object's.
-            let body = [ia, ib]
-                .into_iter()
-                .find(|&s| {
-                    matches!(
-                        entries[s].side,
-                        Side::PatientSegment(..) | Side::PatientTrunk
-                    )
-                })
-                .or_else(|| [ia, ib].into_iter().find(|&s| entries[s].region.is_some()));
-            let region = body.and_then(|s| entries[s].region);
-            let stiffness = match region {
-                Some(r) => r.iso_stiffness_n_per_m(),
-                None => 1.0 / (1.0 / ea.stiffness_n_per_m + 1.0 / eb.stiffness_n_per_m),
-            };
             pairs.push(ContactPair {
                 a: ia,
                 b: ib,
