@@ -264,6 +264,19 @@ pub fn prepare(
     s: &RotorState,
     u: &RotorInputs,
 ) -> (AffineTorque, RotorPending) {
+    prepare_with(drive, friction, series, s, u, true)
+}
+
+/// [`prepare`], with the scalar damper path allowed or not (`fast`; the tests compare the
+/// two).
+fn prepare_with(
+    drive: &MotorGearbox,
+    friction: &DriveFriction,
+    series: &SeriesElement,
+    s: &RotorState,
+    u: &RotorInputs,
+    fast: bool,
+) -> (AffineTorque, RotorPending) {
     let (h, th) = (u.h, u.theta);
     let jd = drive.jd_kgm2();
     let gk = drive.gk();
@@ -293,6 +306,11 @@ pub fn prepare(
         Some(imax) if !inductive && i_now.abs() > imax => Some(imax.copysign(i_now)),
         _ => None,
     };
+    if let SeriesElement::Damper { b1 } = *series {
+        if fast && !inductive && !open && !braked && saturated.is_none() && !friction.has_dry() {
+            return prepare_damper(drive, friction, b1, s, u, e, v_theta);
+        }
+    }
 
     let mut a = Matrix3::zeros();
     let mut g0 = Vector3::zeros();
@@ -407,6 +425,52 @@ pub fn prepare(
     )
 }
 
+/// [`prepare`] for the common SVA case — a damper, no inductance, driven terminals, no
+/// current saturation and no dry friction — in scalars. Why: there the 3×3 system is
+/// block triangular with one non-trivial entry, and the general matrix path was the
+/// costliest call of the substep (about 500 instructions per actuator). Every operation
+/// is the general path's, in the same order, without the products with its structural
+/// zeros, so the two agree to the bit (`damper_fast_path_equals_the_general_solve`).
+fn prepare_damper(
+    drive: &MotorGearbox,
+    friction: &DriveFriction,
+    b1: f64,
+    s: &RotorState,
+    u: &RotorInputs,
+    e: f64,
+    v_theta: f64,
+) -> (AffineTorque, RotorPending) {
+    let (h, th) = (u.h, u.theta);
+    let jd = drive.jd_kgm2();
+    let mut a_ww = -e * drive.beff_nms_per_rad() / jd;
+    a_ww -= friction.viscous_nms_per_rad / jd;
+    a_ww -= b1 / jd;
+    let g0_w = e * drive.torque_per_volt_nm_per_v() * v_theta / jd;
+    let ez_w = b1 / jd;
+    let z0 = u.omega2;
+    let s1 = (1.0 - th) * h;
+    let r0_th = s.theta1_rad + s1 * s.omega1_rad_s;
+    let r0_w = (1.0 + a_ww * s1) * s.omega1_rad_s + g0_w * h + ez_w * ((1.0 - th) * z0 * h);
+    let qv_w = ez_w * (h * th);
+    // I − θh·A is [[1, −θh], [0, d]] on (θ1, ω1).
+    let d = 1.0 - a_ww * (th * h);
+    let (ib, id) = (th * h / d, 1.0 / d);
+    let p = Vector3::new(r0_th + ib * r0_w, id * r0_w, 0.0);
+    let q = Vector3::new(ib * qv_w, id * qv_w, 0.0);
+    let force = b1 * (s.omega1_rad_s * (1.0 - th) + p[W] * th) + -b1 * (1.0 - th) * z0;
+    let damping = -(th * (b1 * q[W]) + th * -b1);
+    (
+        AffineTorque { force, damping },
+        RotorPending {
+            p,
+            q,
+            friction_nm: 0.0,
+            efficiency_factor: e,
+            current_saturated: None,
+        },
+    )
+}
+
 /// Finishes the substep once the joint speed at its end is known; `vin_end_v` is the
 /// limited voltage at the end (for the quasi-static current).
 pub fn finish(
@@ -493,4 +557,79 @@ pub fn series_impedance(
 ) -> nalgebra::Complex<f64> {
     let rotor = s * drive.jd_kgm2() + drive.beff_nms_per_rad() + viscous_nms_per_rad;
     ke * rotor / (rotor + ke)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A small deterministic generator (SplitMix64), so the test needs no crate.
+    fn uniform(state: &mut u64, lo: f64, hi: f64) -> f64 {
+        *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = *state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        lo + (hi - lo) * (z >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    #[test]
+    fn damper_fast_path_equals_the_general_solve() {
+        let mut rng = 7_u64;
+        let mut scalar = 0;
+        for _ in 0..20_000 {
+            let drive = MotorGearbox {
+                gear_ratio: uniform(&mut rng, 1.0, 300.0),
+                torque_constant_nm_per_a: uniform(&mut rng, 0.005, 0.2),
+                resistance_ohm: uniform(&mut rng, 0.3, 150.0),
+                inductance_h: 0.0,
+                rotor_inertia_kgm2: uniform(&mut rng, 1e-8, 1e-4),
+                gearbox_inertia_kgm2: uniform(&mut rng, 0.0, 1e-3),
+                supply_voltage_v: None,
+                current_limit_a: if uniform(&mut rng, 0.0, 1.0) < 0.5 {
+                    None
+                } else {
+                    Some(uniform(&mut rng, 1.0, 100.0))
+                },
+                gearbox_efficiency: uniform(&mut rng, 0.5, 1.0),
+            };
+            let friction = DriveFriction {
+                viscous_nms_per_rad: uniform(&mut rng, 0.0, 0.5),
+                ..DriveFriction::NONE
+            };
+            let series = SeriesElement::Damper {
+                b1: uniform(&mut rng, 0.01, 20.0),
+            };
+            let s = RotorState {
+                theta1_rad: uniform(&mut rng, -3.0, 3.0),
+                omega1_rad_s: uniform(&mut rng, -20.0, 20.0),
+                ..RotorState::default()
+            };
+            let u = RotorInputs {
+                vin_v: (
+                    uniform(&mut rng, -48.0, 48.0),
+                    uniform(&mut rng, -48.0, 48.0),
+                ),
+                omega2: uniform(&mut rng, -20.0, 20.0),
+                h: uniform(&mut rng, 1e-5, 4e-3),
+                theta: if uniform(&mut rng, 0.0, 1.0) < 0.5 {
+                    0.5
+                } else {
+                    1.0
+                },
+            };
+            let fast = prepare_with(&drive, &friction, &series, &s, &u, true);
+            let general = prepare_with(&drive, &friction, &series, &s, &u, false);
+            let bits = |v: &Vector3<f64>| v.map(|x| (x + 0.0).to_bits());
+            assert_eq!(fast.0.force.to_bits(), general.0.force.to_bits());
+            assert_eq!(fast.0.damping.to_bits(), general.0.damping.to_bits());
+            assert_eq!(bits(&fast.1.p), bits(&general.1.p));
+            assert_eq!(bits(&fast.1.q), bits(&general.1.q));
+            assert_eq!(fast.1.efficiency_factor, general.1.efficiency_factor);
+            assert_eq!(fast.1.current_saturated, general.1.current_saturated);
+            scalar += usize::from(general.1.current_saturated.is_none());
+        }
+        // Most draws are below the current limit, so they took the scalar path.
+        assert!(scalar > 15_000, "{scalar} of 20000 on the scalar path");
+    }
 }

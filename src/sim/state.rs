@@ -84,6 +84,10 @@ pub struct SimState {
     pending: Vec<Pending>,
     /// Each joint's limited terminal voltage at the end of the current substep, V.
     vin_end: Vec<f64>,
+    /// The time `vin_end` holds, while it may stand for the next substep's start (within
+    /// one step the command is one function of t; a new step may hold another):
+    /// `None` from each step's start.
+    vin_end_t_s: Option<f64>,
     env_tau: Vec<f64>,
     base_friction: Vec<f64>,
     friction: Vec<f64>,
@@ -202,6 +206,7 @@ impl SimState {
             loads: vec![DofLoad::default(); n],
             pending: vec![Pending::None; n],
             vin_end: vec![0.0; n],
+            vin_end_t_s: None,
             env_tau: vec![0.0; n],
             base_friction: friction.clone(),
             friction,
@@ -451,8 +456,16 @@ impl SimState {
         }
     }
 
+    /// Forgets the command values of the last substep: the command may change between
+    /// steps (a controller's new hold, a fault, a driver's next command), so each step
+    /// evaluates it afresh at its start.
+    pub fn new_step(&mut self) {
+        self.vin_end_t_s = None;
+    }
+
     /// Puts the state saved in `snap` back.
     pub fn restore(&mut self, snap: &SimSnapshot) {
+        self.vin_end_t_s = None;
         self.t_s = snap.t_s;
         self.set_arm_states(&snap.q, &snap.qd);
         self.actuators.clone_from(&snap.actuators);
@@ -608,10 +621,18 @@ impl SimState {
         let t0 = self.t_s;
         let t1 = t0 + h;
         let mut friction_changed = false;
+        // The command at this substep's start is the last one's end value when the two
+        // instants are the same double (a sine per joint is a tenth of a 7-DoF substep).
+        let start_known = self.vin_end_t_s == Some(t0);
         for (j, js) in scn.joints.iter().enumerate() {
             let omega2 = self.physics.qd(j);
             let act = &js.actuator;
-            let v = (act.saturate(vin(j, t0)), act.saturate(vin(j, t1)));
+            let v0 = if start_known {
+                self.vin_end[j]
+            } else {
+                act.saturate(vin(j, t0))
+            };
+            let v = (v0, act.saturate(vin(j, t1)));
             self.vin_end[j] = v.1;
             let (load, pending): (JointLoad, Pending) =
                 act.prepare(&self.actuators[j], v, omega2, h, coupling);
@@ -643,6 +664,7 @@ impl SimState {
                 friction_changed = true;
             }
         }
+        self.vin_end_t_s = Some(t1);
         if friction_changed {
             self.physics.set_dry_friction(&self.friction);
         }

@@ -234,6 +234,7 @@ impl Stepper {
         vin: &impl Fn(usize, f64) -> f64,
     ) -> Result<(), RunError> {
         let t_end = sim.t_s + h;
+        sim.new_step();
         self.report.steps += 1;
         let free = free_dofs(sim);
         if free == 0 {
