@@ -733,7 +733,36 @@ impl SimState {
         self.check_finite(scn)
     }
 
+    /// Whether every checked state is finite and within its bound: the common case, in one
+    /// pass without the error's bookkeeping ([`Self::check_finite`] then names the first
+    /// state that is not). `x.abs() <= bound` is false for NaN, as is `x <= bound`.
+    fn within_bounds(&self) -> bool {
+        let ok = |x: f64| x.abs() <= DIVERGENCE_BOUND;
+        let strapped = |stretch: f64| stretch <= CUFF_STRETCH_BOUND;
+        if let Some(ps) = self.patient.as_ref() {
+            if !ps.cuffs.iter().all(|c| strapped(c.dx_m.norm())) {
+                return false;
+            }
+            for i in 0..ps.behaviour_nm.len() {
+                if !(ok(self.physics.arm_q(ps.arm, i)) && ok(self.physics.arm_qd(ps.arm, i))) {
+                    return false;
+                }
+            }
+        }
+        self.actuators.iter().enumerate().all(|(j, a)| {
+            ok(self.physics.q(j))
+                && ok(self.physics.qd(j))
+                && match a {
+                    ActuatorState::Rotor(r) => ok(r.omega1_rad_s),
+                    _ => true,
+                }
+        })
+    }
+
     fn check_finite(&self, scn: &Scenario) -> Result<(), RunError> {
+        if self.within_bounds() {
+            return Ok(());
+        }
         if let (Some(ps), Some(setup)) = (self.patient.as_ref(), scn.patient.as_ref()) {
             // A cuff stretched past CUFF_STRETCH_BOUND is no strap any more: the explicit
             // spring–damper has gone unstable (too long a step for its stiffness).
