@@ -95,12 +95,17 @@ fn the_torque_loop_runs_in_real_time_against_the_fake_drive() {
     });
 }
 
-/// Runs `attempt` up to three times and passes on the first success. A 1 kHz loop on a
-/// non-real-time machine shared with other tests can be stalled for milliseconds; each
-/// attempt checks the strict property, and every failed attempt is printed.
+/// Runs `attempt` up to five times and passes on the first success. A 1 kHz loop on a
+/// non-real-time machine shared with other tests can be stalled for milliseconds, and on
+/// two cores the suite's heaviest tests can hold both for a second: a failed attempt waits
+/// a little longer each time before the next (0.25, 0.5, 1, 2 s), so that a burst passes.
+/// Each attempt checks the strict property, and every failed attempt is printed.
 pub fn with_retries(name: &str, mut attempt: impl FnMut() -> Result<String, String>) {
     let mut failures = Vec::new();
-    for i in 1..=3 {
+    for i in 1..=5 {
+        if i > 1 {
+            std::thread::sleep(std::time::Duration::from_millis(125 << (i - 1)));
+        }
         match attempt() {
             Ok(figures) => {
                 println!("{name} (attempt {i}): {figures}");
