@@ -1300,14 +1300,16 @@ def toml_dumps(d, prefix=()):
 
 
 def svasim_method_table(method):
-    """`[integration]` keys for a method name of `svasim workprec` (euler, extrapolated-K, adaptive-TOL)."""
+    """`[integration]` keys for a method name of `svasim workprec` (euler, extrapolated-K, adaptive-TOL, dopri5)."""
     if method == "euler":
         return {"method": "euler", "estimate_every_n_steps": 0}  # no error estimate in the timing
     if method.startswith("extrapolated-"):
         return {"method": "extrapolated", "order": int(method.split("-", 1)[1])}
     if method.startswith("adaptive-"):
         return {"method": "adaptive", "tolerance_rad": float(method.split("-", 1)[1])}
-    sys.exit(f"unknown svasim method {method!r} (euler, extrapolated-K, adaptive-TOL)")
+    if method == "dopri5":
+        return {"method": "dopri5"}
+    sys.exit(f"unknown svasim method {method!r} (euler, extrapolated-K, adaptive-TOL, dopri5)")
 
 
 def svasim_variant(scn, tmp, method, dt, log_every):
@@ -1810,7 +1812,7 @@ def parse_args():
                          "stages included (default), or V(step start) held over each step, or both")
     sv.add_argument("--engines", default="articulated,rapier", help="svasim engines")
     sv.add_argument("--svasim-dts", default=SVA_DEFAULTS["svasim_dts"], help="svasim's time steps (s)")
-    sv.add_argument("--svasim-methods", help="svasim methods (euler, extrapolated-K, adaptive-TOL; "
+    sv.add_argument("--svasim-methods", help="svasim methods (euler, extrapolated-K, adaptive-TOL, dopri5; "
                                              "default: the scenario's own)")
     sv.add_argument("--svasim-repeat", type=int, default=5, help="svasim bench --repeat")
     sv.add_argument("--rounds", type=int, default=3,

@@ -212,6 +212,22 @@ fn count_run(label: &str, scn: &svasim::scenario::Scenario) -> Counted {
     counted
 }
 
+/// The explicit method's run loop (`method = "dopri5"`: its stages, the reuse of the last
+/// stage, the rotors' state written back) allocates nothing per step after the warm-up, on
+/// the 7-SVA chain and the bench rig.
+#[test]
+fn the_dopri5_run_loop_allocates_nothing_per_step() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    for rel in ["scenarios/chain7_sva.toml", "scenarios/thesis_step.toml"] {
+        let mut scn = svasim::scenario::load(&root.join(rel)).unwrap();
+        scn.stepping.method = Method::Dopri5;
+        let label = format!("{rel} (dopri5)");
+        let c = count_run(&label, &scn);
+        assert_eq!(c.steps, 0, "{label}: allocations in the counted steps");
+        assert!(c.last <= 3, "{label}: {} on the final step", c.last);
+    }
+}
+
 /// The run loop of shipped patient scenarios, stepped exactly as
 /// `runner::run(scn, Logging::FinalOnly)` steps it, allocates nothing per step after the
 /// warm-up: spasm, cuffs and the 4-DoF exoskeleton with its patient (`exo4_hold`), the

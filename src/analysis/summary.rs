@@ -231,8 +231,12 @@ pub fn accuracy_lines(
         );
     };
     let est = a.accumulated_rad();
+    let unit = match st.method {
+        crate::sim::stepping::Method::Dopri5 => "right-hand-side evaluations",
+        _ => "base substeps",
+    };
     let mut line = format!(
-        "stepping: {} (order {}), {:.1} base substeps per step; error estimate: accumulated {} (largest local {:.2e} rad, {} of {} steps estimated)",
+        "stepping: {} (order {}), {:.1} {unit} per step; error estimate: accumulated {} (largest local {:.2e} rad, {} of {} steps estimated)",
         st.method.name(),
         st.method.order(),
         a.base_substeps as f64 / a.steps.max(1) as f64,
@@ -257,6 +261,7 @@ pub fn accuracy_lines(
                     String::new()
                 }
             ),
+            Method::Dopri5 => "use a smaller integration.dt_s, or method = \"extrapolated\"".to_string(),
             Method::Adaptive { tolerance_rad, .. } => {
                 if est.is_some_and(|e| e > st.warn_error_rad) {
                     format!("use a smaller integration.tolerance_rad (now {tolerance_rad:e} rad) or integration.dt_s")

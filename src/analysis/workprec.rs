@@ -62,6 +62,9 @@ pub fn parse_method(s: &str) -> Result<Method> {
     if s == "euler" {
         return Ok(Method::Euler);
     }
+    if s == "dopri5" {
+        return Ok(Method::Dopri5);
+    }
     if let Some(k) = s.strip_prefix("extrapolated-") {
         let order: u32 = k.parse().with_context(|| format!("method '{s}': order"))?;
         if !(2..=crate::sim::stepping::MAX_ORDER).contains(&order) {
@@ -84,7 +87,7 @@ pub fn parse_method(s: &str) -> Result<Method> {
             max_order: 6,
         });
     }
-    bail!("unknown method '{s}' (known: euler, extrapolated-K, adaptive-TOL)")
+    bail!("unknown method '{s}' (known: euler, extrapolated-K, adaptive-TOL, dopri5)")
 }
 
 fn label(m: &Method) -> String {
@@ -92,6 +95,7 @@ fn label(m: &Method) -> String {
         Method::Euler => "euler".into(),
         Method::Extrapolated { order } => format!("extrapolated-{order}"),
         Method::Adaptive { tolerance_rad, .. } => format!("adaptive-{tolerance_rad:e}"),
+        Method::Dopri5 => "dopri5".into(),
     }
 }
 

@@ -228,13 +228,17 @@ pub fn run_to_dir(scn: &Scenario, out: &std::path::Path, rrd: bool) -> Result<Di
 
 /// The one-line account of a finished run.
 fn print_run_line(scn: &Scenario, wall_s: f64, samples: usize) {
+    // The explicit method has no coupled base substep, so no coupling scheme.
+    let coupling = match scn.stepping.method {
+        crate::sim::stepping::Method::Dopri5 => String::new(),
+        _ => format!(", {:?} coupling", scn.base_coupling()),
+    };
     println!(
-        "{}: {} steps of {} s ({} substep(s), {:?} coupling, {} engine) in {:.3} s wall, {} samples logged",
+        "{}: {} steps of {} s ({} substep(s){coupling}, {} engine) in {:.3} s wall, {} samples logged",
         scn.name,
         scn.n_steps(),
         scn.dt_s,
         scn.substeps,
-        scn.base_coupling(),
         scn.engine.name(),
         wall_s,
         samples

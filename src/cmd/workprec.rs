@@ -24,7 +24,7 @@ pub struct Args {
     /// scenarios/chain7_release.toml or scenarios/chain7_sva.toml.
     pub scenario: PathBuf,
     /// Comma-separated methods: euler, extrapolated-K (K = 2..8; 5 is the default method),
-    /// adaptive-TOL.
+    /// adaptive-TOL, dopri5.
     #[arg(
         long,
         value_delimiter = ',',

@@ -234,6 +234,20 @@ impl Physics {
         self.kind
     }
 
+    /// The robot's joint accelerations at (q, q̇) under generalised forces `tau` alone (no
+    /// wrench, every damping in `tau`), by the articulated engine's ABA, into `qdd`:
+    /// the right-hand side of an explicit method. `false` (and `qdd` untouched) on rapier,
+    /// whose step is not an evaluation.
+    pub fn robot_accelerations(&self, q: &[f64], qd: &[f64], tau: &[f64], qdd: &mut [f64]) -> bool {
+        match &self.engine {
+            AnyEngine::Articulated(w) => {
+                w.robot_accelerations(q, qd, tau, qdd);
+                true
+            }
+            AnyEngine::Rapier(_) => false,
+        }
+    }
+
     /// Adds a further, independent arm (the patient): see [`Engine::add_arm`].
     pub fn add_arm(
         &mut self,

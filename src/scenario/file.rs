@@ -58,6 +58,8 @@ pub enum MethodFile {
     Extrapolated,
     /// Extrapolation with order and step control.
     Adaptive,
+    /// Dormand–Prince 5(4) on the arm and its rotors (non-stiff scenarios only).
+    Dopri5,
 }
 
 fn default_dt() -> f64 {

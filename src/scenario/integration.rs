@@ -18,6 +18,10 @@ pub enum Method {
         /// Most tableau rows tried before the step is split (2–8).
         max_order: u32,
     },
+    /// Dormand–Prince 5(4), explicit, on the robot and its SVA rotors written as one ODE:
+    /// order 5 for six evaluations a step, for scenarios whose linear terms are not stiff
+    /// at the step (checked when the run starts; see [`crate::sim::dopri5`]).
+    Dopri5,
 }
 
 impl Method {
@@ -27,6 +31,7 @@ impl Method {
             Method::Euler => "euler",
             Method::Extrapolated { .. } => "extrapolated",
             Method::Adaptive { .. } => "adaptive",
+            Method::Dopri5 => "dopri5",
         }
     }
 
@@ -37,6 +42,7 @@ impl Method {
             Method::Euler => 1,
             Method::Extrapolated { order } => *order,
             Method::Adaptive { max_order, .. } => *max_order,
+            Method::Dopri5 => 5,
         }
     }
 }

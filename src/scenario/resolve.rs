@@ -154,6 +154,7 @@ fn resolve_stepping(
         Method::Euler => MethodFile::Euler,
         Method::Extrapolated { .. } => MethodFile::Extrapolated,
         Method::Adaptive { .. } => MethodFile::Adaptive,
+        Method::Dopri5 => MethodFile::Dopri5,
     });
     let order = |default: u32| -> Result<u32, ScenarioError> {
         let o = i.order.unwrap_or(default);
@@ -209,6 +210,15 @@ fn resolve_stepping(
                 tolerance_rad: tol,
                 max_order: order(6)?,
             }
+        }
+        MethodFile::Dopri5 => {
+            only(
+                "order",
+                i.order.is_some(),
+                "\"extrapolated\" or \"adaptive\"",
+            )?;
+            only("tolerance_rad", i.tolerance_rad.is_some(), "\"adaptive\"")?;
+            Method::Dopri5
         }
     };
     if method != Method::Euler {

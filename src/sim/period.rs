@@ -119,7 +119,7 @@ impl Sim {
     /// The initial state of `scn`.
     pub fn new(scn: &Scenario) -> Result<Self, RunError> {
         let mut state = SimState::new(scn)?;
-        let stepper = Stepper::new(&state, scn);
+        let stepper = Stepper::new(&state, scn)?;
         let mut protection = Protection::new(scn);
         // Faults at t_s = 0 act from the first period on.
         protection.fire(scn, &mut state, 0);

@@ -37,6 +37,14 @@ pub enum RunError {
         /// Its value.
         value: f64,
     },
+    /// The scenario asks its integration method for what the method does not model.
+    #[error("{scenario}: integration.method: {reason}")]
+    Method {
+        /// Scenario file.
+        scenario: String,
+        /// Why, and what to use instead.
+        reason: String,
+    },
     /// The sink (a file or viewer writer) failed; its message names the file.
     #[error("{0}")]
     Sink(SinkError),
@@ -759,7 +767,9 @@ impl SimState {
         })
     }
 
-    fn check_finite(&self, scn: &Scenario) -> Result<(), RunError> {
+    /// A [`RunError::Diverged`] naming the first state that is not finite or is out of its
+    /// bound (cuff stretch, patient and robot joint angles and speeds, rotor speeds).
+    pub(crate) fn check_finite(&self, scn: &Scenario) -> Result<(), RunError> {
         if self.within_bounds() {
             return Ok(());
         }

@@ -69,6 +69,7 @@ pub use crate::scenario::integration::{
     Method, Stepping, DEFAULT_ORDER, MAX_ORDER, MIN_TOLERANCE_RAD,
 };
 use crate::scenario::Scenario;
+use crate::sim::dopri5::Dopri5;
 use crate::sim::state::{RunError, SimSnapshot, SimState};
 
 /// Smallest fraction of a step the adaptive method splits down to.
@@ -133,6 +134,8 @@ pub struct Stepper {
     speeds: Vec<f64>,
     /// Robot joint accelerations over the last accepted piece, rad/s² or m/s².
     accel: Vec<f64>,
+    /// The explicit method's model and memory, under `method = "dopri5"`.
+    dopri5: Option<Dopri5>,
     /// The report so far.
     pub report: AccuracyReport,
 }
@@ -197,9 +200,16 @@ impl Stepper {
     /// location, the tableau's rows, and the speeds and accelerations of the robot, so that
     /// no step allocates — neither the first nor one that locates a contact mid-run (the
     /// patient's delay line excepted, which grows with its window over the first steps).
-    pub fn new(sim: &SimState, scn: &Scenario) -> Self {
+    ///
+    /// Fails when the method cannot run the scenario (`dopri5`: an unsupported feature, or
+    /// a motion too stiff for the step).
+    pub fn new(sim: &SimState, scn: &Scenario) -> Result<Self, RunError> {
         let mut stepper = Stepper::default();
         let (levels, rows) = match scn.stepping.method {
+            Method::Dopri5 => {
+                stepper.dopri5 = Some(Dopri5::new(sim, scn)?);
+                (1, 1)
+            }
             Method::Euler => (1, 1),
             Method::Extrapolated { order } => (1, order as usize),
             // A split level per halving down to MIN_SPLIT, and the unsplit step.
@@ -220,7 +230,7 @@ impl Stepper {
         let n = sim.physics.ndofs();
         stepper.speeds.reserve(n);
         stepper.accel.reserve(n);
-        stepper
+        Ok(stepper)
     }
 
     /// Advances `sim` by `h` with `vin(j, t)` the terminal voltages, by `scn`'s method,
@@ -308,6 +318,15 @@ impl Stepper {
                 tolerance_rad,
                 max_order,
             } => Some(self.adaptive(sim, scn, h, tolerance_rad, max_order, 0, vin)?),
+            Method::Dopri5 => {
+                let dp = self
+                    .dopri5
+                    .as_mut()
+                    .expect("Stepper::new builds the model for this method");
+                let (err, evaluations) = dp.step(sim, scn, h, vin)?;
+                self.report.base_substeps += evaluations;
+                Some(err)
+            }
         })
     }
 

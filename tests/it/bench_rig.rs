@@ -18,14 +18,14 @@ fn bench(dt: f64, coupling: CouplingScheme) -> Scenario {
     scn
 }
 
-fn sva(scn: &Scenario) -> SvaParams {
+pub(crate) fn sva(scn: &Scenario) -> SvaParams {
     match scn.joints[0].actuator {
         ActuatorModel::Sva(p) => p,
         _ => panic!("bench joint has an SVA"),
     }
 }
 
-fn load(scn: &Scenario) -> BenchLoad {
+pub(crate) fn load(scn: &Scenario) -> BenchLoad {
     let child = scn.robot.joints[0].child;
     let jl = scn
         .robot
@@ -41,7 +41,7 @@ fn load(scn: &Scenario) -> BenchLoad {
 }
 
 /// Max error of ω1, ω2 and τ over every sample, each as a share of its steady value.
-fn max_rel_errors(scn: &Scenario) -> [f64; 3] {
+pub(crate) fn max_rel_errors(scn: &Scenario) -> [f64; 3] {
     let p = sva(scn);
     let l = load(scn);
     let ss = analytic::steady_state(&p, &l, 10.0);
@@ -328,7 +328,7 @@ fn the_step_response_meets_the_foundation_accuracy_at_1_ms_in_every_method() {
 
 /// The stiff bench of [`stiff_coupling_stays_bounded_and_settles`] (Jl = 1e-6 kg·m²,
 /// B1 = 0.05 N·m·s/rad, dt = 2 ms: B1·dt/Jl = 100).
-fn stiff_bench(name: &str) -> Scenario {
+pub(crate) fn stiff_bench(name: &str) -> Scenario {
     let dir = crate::common::scratch(name);
     let urdf = std::fs::read_to_string(at("robots/sva_bench.urdf"))
         .unwrap()

@@ -10,6 +10,7 @@ mod contact;
 mod controllers;
 mod design;
 mod docs;
+mod dopri5;
 mod drive;
 mod engines;
 mod errors;

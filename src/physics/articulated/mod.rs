@@ -401,6 +401,11 @@ impl ArticulatedData {
         self.pin_next = true;
     }
 
+    /// Undoes [`Self::pin_next_pass`]: the next pass is not kept.
+    pub fn unpin_next_pass(&mut self) {
+        self.pin_next = false;
+    }
+
     /// The world pose of every URDF link (by `LinkId` index) as of the last
     /// [`ArticulatedModel::link_poses`] call.
     pub fn link_poses(&self) -> &[Isometry3<f64>] {

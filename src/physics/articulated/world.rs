@@ -80,6 +80,18 @@ impl ArticulatedWorld {
     }
 }
 
+impl ArticulatedWorld {
+    /// See [`crate::physics::Physics::robot_accelerations`].
+    pub fn robot_accelerations(&self, q: &[f64], qd: &[f64], tau: &[f64], qdd: &mut [f64]) {
+        let t = &self.arms[0];
+        let data = &mut t.data.borrow_mut();
+        // An explicit method never evaluates twice at one state: keeping the first pass
+        // for a repeat (as the extrapolation's runs do) would only cost its copy.
+        data.unpin_next_pass();
+        t.model.forward(data, q, qd, tau, &[], qdd);
+    }
+}
+
 impl Tree {
     fn new(model: ArticulatedModel, arm: &ArmModel, q0: &[f64], qd0: &[f64]) -> Self {
         let n = model.ndofs();

@@ -1,0 +1,535 @@
+//! `method = "dopri5"`: the robot and its SVA rotors as one ODE, integrated by the explicit
+//! Dormand–Prince 5(4) pair (Dormand & Prince 1980, "A family of embedded Runge–Kutta
+//! formulae", *J. Comput. Appl. Math.* 6; Hairer, Nørsett & Wanner, *Solving ODEs I*,
+//! §II.5, Table 5.2).
+//!
+//! Why a second method beside the extrapolated default. Extrapolation of the coupled
+//! first-order substep needs 1 + 2 + … + K substeps for order K (15 at order 5), and that
+//! count, not the cost of one evaluation, is what a step costs. Dormand–Prince reaches
+//! order 5 with six evaluations of the right-hand side a step (seven stages, the last one
+//! the next step's first), each one ABA and the rotors' two-line equations. What it gives
+//! up is stiffness: it is explicit, stable only while every eigenvalue λ of the linearised
+//! motion has λ·h inside its stability region, and accurate on a fast transient only well
+//! inside it. The run checks at its start that every mode is resolved (|λ|·h ≤
+//! [`MAX_STIFFNESS`] over the eigenvalues of the Jacobian at the initial state) and refuses
+//! otherwise, naming the step that would pass, so it is never silently unstable: the
+//! thesis's stiff bench case (Jl = 1e-6 kg·m², B1 = 0.05 N·m·s/rad, |λ|·h ≈ 111 at 2 ms)
+//! needs the default method, whose backward-Euler base is L-stable. The shipped scenarios
+//! it runs have |λ|·h of order 0.1 at 1 ms. The check is at the initial state only: the
+//! mass matrix, and with it λ, change with the pose, which the run's error estimate
+//! watches.
+//!
+//! The state is y = (q, q̇, then θ1 and ω1 of each SVA); the equations are the engine's
+//! `M(q)·q̈ = τ − C(q, q̇)` with τ = B1·(ω1 − ω2) − b·ω2 per SVA joint (eq. 9 and the
+//! joint's viscous damping), (g·KT/R)·Vin − b·ω2 on an ideal source, −b·ω2 on a passive
+//! joint, and eq. 7 on each rotor, `Jd·ω1' = (g·KT/R)·Vin − (Beff + bv)·ω1 − B1·(ω1 − ω2)`
+//! (the current quasi-static, as without inductance). The voltages are the command at each
+//! stage's time, after the supply limit.
+//!
+//! What it does not model, and so refuses with a one-line error naming the reason: a
+//! patient or contact, faults, a backdrive, end stops, dry friction, an inductance, a
+//! current limit, a gearbox efficiency below 1, stiff and SEA actuators, and the rapier
+//! engine. Each of those is a discontinuity or a stiff term that the default method treats
+//! exactly.
+//!
+//! The error estimate of every step is the embedded fourth-order solution's difference,
+//! `h·|Σ eᵢ·kᵢ|` over the joint angles (rad): the local error of the fourth-order
+//! companion, an upper bound in practice for the fifth-order solution that is propagated.
+
+use crate::actuator::ideal::IdealParams;
+use crate::actuator::motor::Terminals;
+use crate::actuator::{ActuatorModel, ActuatorState};
+use crate::physics::EngineKind;
+use crate::scenario::{Backdrive, Scenario};
+use crate::sim::state::{RunError, SimState};
+use nalgebra::DMatrix;
+
+/// Largest |λ|·h accepted at the run's start over the eigenvalues λ of the linearised
+/// motion. Not the stability bound (the region ends near −3.3 on the negative real axis),
+/// where a fast transient is damped but wrong — at |λ|·h = 2.5 a step multiplies the mode
+/// by 0.24 for the true 0.08, and the bench's τ is 13 % off over its first steps — but a
+/// resolution bound: a step multiplies every mode within 6e-6 of e^{λh} at |λ|·h = 0.5
+/// (the difference grows as |λh|⁶, the pair's sixth stability coefficient being 1/600
+/// against the exponential's 1/720: 8e-8 at 0.25), so even the fastest transient is
+/// followed (`the_step_check_follows_the_stability_function`).
+pub const MAX_STIFFNESS: f64 = 0.5;
+
+/// How much more than the exact factor e^{λh} (or than 1, for a decaying mode) a step may
+/// amplify a mode: Dormand–Prince is not stable on the imaginary axis — |R(i·y)| − 1 grows
+/// as y⁶ (1.4e-6 at y = 1) — so an undamped mode must be resolved finely (|λ|·h below
+/// about 0.3) for its spurious growth to stay below this per step.
+const MAX_GROWTH: f64 = 1e-9;
+
+/// The stability function R(z) = 1 + z·bᵀ·(I − z·A)⁻¹·1 of the pair, by its stages on
+/// y' = λ·y with z = λ·h: the factor by which a step multiplies that mode.
+pub fn stability(z: nalgebra::Complex<f64>) -> nalgebra::Complex<f64> {
+    let mut y = [nalgebra::Complex::new(0.0, 0.0); 7];
+    for s in 0..7 {
+        y[s] = nalgebra::Complex::new(1.0, 0.0);
+        for j in 0..s {
+            y[s] += z * A[s][j] * y[j];
+        }
+    }
+    // The seventh stage is taken at the solution.
+    y[6]
+}
+
+/// Whether a step multiplies the mode of eigenvalue λ (z = λ·h) as the method may:
+/// resolved (|z| ≤ [`MAX_STIFFNESS`]) and not grown more than the exact solution does.
+pub fn admits(z: nalgebra::Complex<f64>) -> bool {
+    z.norm() <= MAX_STIFFNESS && stability(z).norm() <= z.exp().norm().max(1.0) * (1.0 + MAX_GROWTH)
+}
+
+/// Nodes c of the Dormand–Prince pair.
+const C: [f64; 7] = [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0];
+
+/// Coefficients a of the Dormand–Prince pair, row i the weights of stages 0..i; the last
+/// row is the fifth-order solution's weights b (the pair is "first same as last").
+const A: [[f64; 6]; 7] = [
+    [0.0; 6],
+    [1.0 / 5.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
+    [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
+    [
+        19372.0 / 6561.0,
+        -25360.0 / 2187.0,
+        64448.0 / 6561.0,
+        -212.0 / 729.0,
+        0.0,
+        0.0,
+    ],
+    [
+        9017.0 / 3168.0,
+        -355.0 / 33.0,
+        46732.0 / 5247.0,
+        49.0 / 176.0,
+        -5103.0 / 18656.0,
+        0.0,
+    ],
+    [
+        35.0 / 384.0,
+        0.0,
+        500.0 / 1113.0,
+        125.0 / 192.0,
+        -2187.0 / 6784.0,
+        11.0 / 84.0,
+    ],
+];
+
+/// b − b̂: the fifth-order weights less the embedded fourth-order ones.
+const E: [f64; 7] = [
+    71.0 / 57600.0,
+    0.0,
+    -71.0 / 16695.0,
+    71.0 / 1920.0,
+    -17253.0 / 339200.0,
+    22.0 / 525.0,
+    -1.0 / 40.0,
+];
+
+/// What drives one joint in the ODE.
+#[derive(Debug, Clone, Copy)]
+enum Drive {
+    Passive,
+    Ideal(IdealParams),
+    Sva {
+        /// Index in y of θ1 (ω1 follows).
+        at: usize,
+        jd_kgm2: f64,
+        /// Beff + bv, N·m·s/rad.
+        rotor_damping_nms_per_rad: f64,
+        /// g·KT/R, N·m/V.
+        kv_nm_per_v: f64,
+        b1_nms_per_rad: f64,
+        /// g·KT, N·m/A (for the quasi-static current).
+        gk: f64,
+        resistance_ohm: f64,
+    },
+}
+
+/// The method's model and working memory: sized when the run starts, reused every step.
+#[derive(Debug)]
+pub struct Dopri5 {
+    drives: Vec<Drive>,
+    damping: Vec<f64>,
+    n: usize,
+    k: [Vec<f64>; 7],
+    y0: Vec<f64>,
+    ys: Vec<f64>,
+    tau: Vec<f64>,
+    volts: Vec<f64>,
+    /// The last step's end: its time, state and voltages, whose derivative is in `k[6]`.
+    fsal: Option<f64>,
+    fsal_y: Vec<f64>,
+    fsal_volts: Vec<f64>,
+}
+
+/// Why `scn` cannot run under this method, if it cannot (before the stiffness check).
+fn unsupported(scn: &Scenario, sim: &SimState) -> Option<String> {
+    if scn.engine != EngineKind::Articulated {
+        return Some("\"dopri5\" runs on the articulated engine only".into());
+    }
+    if scn.patient.is_some() {
+        return Some(
+            "\"dopri5\" does not model a patient (cuffs, behaviours): use \"extrapolated\"".into(),
+        );
+    }
+    if scn.contact.is_some() {
+        return Some("\"dopri5\" does not model contact: use \"extrapolated\"".into());
+    }
+    if !scn.faults.is_empty() {
+        return Some("\"dopri5\" does not model faults: use \"extrapolated\"".into());
+    }
+    for (i, js) in scn.joints.iter().enumerate() {
+        let name = &js.name;
+        if !matches!(js.backdrive, Backdrive::None) {
+            return Some(format!(
+                "joint '{name}': \"dopri5\" does not model a backdrive"
+            ));
+        }
+        if js.friction_nm != 0.0 {
+            return Some(format!(
+                "joint '{name}': \"dopri5\" does not model dry friction"
+            ));
+        }
+        if sim.physics.limits(i).is_some() {
+            return Some(format!("joint '{name}': \"dopri5\" does not model end stops (the URDF limits): use \"extrapolated\""));
+        }
+        let drive_ok = |d: &crate::actuator::motor::MotorGearbox| {
+            if d.inductance_h != 0.0 {
+                Some("an inductance")
+            } else if d.current_limit_a.is_some() {
+                Some("a current limit")
+            } else if d.gearbox_efficiency != 1.0 {
+                Some("a gearbox efficiency below 1")
+            } else {
+                None
+            }
+        };
+        let why = match &js.actuator {
+            ActuatorModel::None => None,
+            ActuatorModel::Ideal(p) => drive_ok(&p.drive),
+            ActuatorModel::Sva(p) => {
+                drive_ok(&p.drive).or(p.friction.has_dry().then_some("dry drive friction"))
+            }
+            ActuatorModel::Stiff(_) => Some("a stiff actuator"),
+            ActuatorModel::Sea(_) => Some("an SEA"),
+        };
+        if let Some(why) = why {
+            return Some(format!(
+                "joint '{name}': \"dopri5\" does not model {why}: use \"extrapolated\""
+            ));
+        }
+    }
+    None
+}
+
+impl Dopri5 {
+    /// The method for `sim` under `scn`, or why it cannot run it: an unsupported feature,
+    /// or a linearised motion too stiff for the step (|λ|·h above [`MAX_STIFFNESS`] at the
+    /// initial state; the reason gives λ and the largest step that would pass).
+    pub fn new(sim: &SimState, scn: &Scenario) -> Result<Self, RunError> {
+        let refuse = |reason: String| RunError::Method {
+            scenario: scn.source.display().to_string(),
+            reason,
+        };
+        if let Some(why) = unsupported(scn, sim) {
+            return Err(refuse(why));
+        }
+        let n = sim.physics.ndofs();
+        let mut len = 2 * n;
+        let drives: Vec<Drive> = scn
+            .joints
+            .iter()
+            .map(|js| match &js.actuator {
+                ActuatorModel::Ideal(p) => Drive::Ideal(*p),
+                ActuatorModel::Sva(p) => {
+                    let at = len;
+                    len += 2;
+                    let d = &p.drive;
+                    Drive::Sva {
+                        at,
+                        jd_kgm2: d.jd_kgm2(),
+                        rotor_damping_nms_per_rad: d.beff_nms_per_rad()
+                            + p.friction.viscous_nms_per_rad,
+                        kv_nm_per_v: d.torque_per_volt_nm_per_v(),
+                        b1_nms_per_rad: p.b1_nms_per_rad,
+                        gk: d.gk(),
+                        resistance_ohm: d.resistance_ohm,
+                    }
+                }
+                _ => Drive::Passive,
+            })
+            .collect();
+        let v = || vec![0.0; len];
+        let mut m = Dopri5 {
+            drives,
+            damping: scn.joints.iter().map(|j| j.damping_nms_per_rad).collect(),
+            n,
+            k: [v(), v(), v(), v(), v(), v(), v()],
+            y0: v(),
+            ys: v(),
+            tau: vec![0.0; n],
+            volts: vec![0.0; scn.joints.len()],
+            fsal: None,
+            fsal_y: v(),
+            fsal_volts: vec![0.0; scn.joints.len()],
+        };
+        let h = scn.dt_s / f64::from(scn.substeps);
+        let eigenvalues = m.eigenvalues(sim);
+        let passes = |h: f64| eigenvalues.iter().all(|l| admits(l * h));
+        if !passes(h) {
+            let worst = eigenvalues
+                .iter()
+                .copied()
+                .find(|l| !admits(l * h))
+                .unwrap_or_default();
+            let mut below = h;
+            while !passes(below) && below > h * 1e-9 {
+                below *= 0.9;
+            }
+            return Err(refuse(format!(
+                "\"dopri5\" is explicit and this motion is too stiff for its step: the linearised motion has an eigenvalue λ = {:.3e}{:+.3e}i 1/s, so |λ|·h = {:.3} at h = {h:e} s (at most {MAX_STIFFNESS}, and no growth beyond e^(λh)); a step of {below:.2e} s would pass, or use \"extrapolated\", which is L-stable",
+                worst.re,
+                worst.im,
+                worst.norm() * h,
+            )));
+        }
+        Ok(m)
+    }
+
+    /// The eigenvalues of ∂f/∂y at the initial state, 1/s, with ∂f/∂y by central
+    /// differences (2·len evaluations, once per run).
+    fn eigenvalues(&mut self, sim: &SimState) -> Vec<nalgebra::Complex<f64>> {
+        let len = self.y0.len();
+        let mut y = vec![0.0; len];
+        self.gather(sim, &mut y);
+        // The right-hand side is affine in the voltages: any command gives the same ∂f/∂y.
+        self.volts.fill(0.0);
+        let mut jac = DMatrix::zeros(len, len);
+        let (mut fp, mut fm) = (vec![0.0; len], vec![0.0; len]);
+        for c in 0..len {
+            let eps = 1e-7 * y[c].abs().max(1.0);
+            let y0 = y[c];
+            y[c] = y0 + eps;
+            self.rhs(sim, &y, &mut fp);
+            y[c] = y0 - eps;
+            self.rhs(sim, &y, &mut fm);
+            y[c] = y0;
+            for r in 0..len {
+                jac[(r, c)] = (fp[r] - fm[r]) / (2.0 * eps);
+            }
+        }
+        jac.complex_eigenvalues().iter().copied().collect()
+    }
+
+    /// y from the run's state: the robot's q and q̇, then θ1 and ω1 of each SVA.
+    fn gather(&self, sim: &SimState, y: &mut [f64]) {
+        let n = self.n;
+        for i in 0..n {
+            y[i] = sim.physics.q(i);
+            y[n + i] = sim.physics.qd(i);
+        }
+        for (d, a) in self.drives.iter().zip(&sim.actuators) {
+            if let (Drive::Sva { at, .. }, ActuatorState::Rotor(r)) = (d, a) {
+                y[*at] = r.theta1_rad;
+                y[at + 1] = r.omega1_rad_s;
+            }
+        }
+    }
+
+    /// dy/dt at `y` with the voltages in `self.volts`.
+    fn rhs(&mut self, sim: &SimState, y: &[f64], dy: &mut [f64]) {
+        let n = self.n;
+        let (q, qd) = (&y[..n], &y[n..2 * n]);
+        for (j, d) in self.drives.iter().enumerate() {
+            let w2 = qd[j];
+            let drive = match *d {
+                Drive::Passive => 0.0,
+                Drive::Ideal(p) => p.torque_nm(self.volts[j]),
+                Drive::Sva {
+                    at,
+                    jd_kgm2,
+                    rotor_damping_nms_per_rad,
+                    kv_nm_per_v,
+                    b1_nms_per_rad,
+                    ..
+                } => {
+                    let w1 = y[at + 1];
+                    let series = b1_nms_per_rad * (w1 - w2);
+                    dy[at] = w1;
+                    dy[at + 1] =
+                        (kv_nm_per_v * self.volts[j] - rotor_damping_nms_per_rad * w1 - series)
+                            / jd_kgm2;
+                    series
+                }
+            };
+            self.tau[j] = drive - self.damping[j] * w2;
+        }
+        dy[..n].copy_from_slice(qd);
+        let ok = sim
+            .physics
+            .robot_accelerations(q, qd, &self.tau, &mut dy[n..2 * n]);
+        debug_assert!(ok, "checked at the start: articulated engine");
+    }
+
+    /// The saturated command of every joint at `t` into `self.volts`.
+    fn command(&mut self, scn: &Scenario, t: f64, vin: &impl Fn(usize, f64) -> f64) {
+        for (j, js) in scn.joints.iter().enumerate() {
+            self.volts[j] = js.actuator.saturate(vin(j, t));
+        }
+    }
+
+    /// One step of `h` from the run's state, which it then holds; returns the step's error
+    /// estimate (rad) and the number of right-hand-side evaluations it took (6, or 7 when
+    /// the last step's end could not be reused: a new command, or a state set between steps).
+    pub fn step(
+        &mut self,
+        sim: &mut SimState,
+        scn: &Scenario,
+        h: f64,
+        vin: &impl Fn(usize, f64) -> f64,
+    ) -> Result<(f64, u64), RunError> {
+        let t0 = sim.t_s;
+        let mut y0 = std::mem::take(&mut self.y0);
+        let mut ys = std::mem::take(&mut self.ys);
+        let mut k = std::mem::take(&mut self.k);
+        self.gather(sim, &mut y0);
+        self.command(scn, t0, vin);
+        let reuse = self.fsal == Some(t0) && self.fsal_y == y0 && self.fsal_volts == self.volts;
+        let mut evaluations = 6;
+        if reuse {
+            k.swap(0, 6);
+        } else {
+            self.rhs(sim, &y0, &mut k[0]);
+            evaluations += 1;
+        }
+        for s in 1..7 {
+            ys.copy_from_slice(&y0);
+            for (a, kj) in A[s][..s].iter().zip(&k[..s]) {
+                if *a != 0.0 {
+                    let ha = h * a;
+                    for (y, d) in ys.iter_mut().zip(kj) {
+                        *y += ha * d;
+                    }
+                }
+            }
+            self.command(scn, t0 + C[s] * h, vin);
+            self.rhs(sim, &ys, &mut k[s]);
+        }
+        // The seventh stage is at the fifth-order solution (its weights are b).
+        let mut err: f64 = 0.0;
+        for i in 0..self.n {
+            let e: f64 = E.iter().zip(&k).map(|(e, kj)| e * kj[i]).sum();
+            err = err.max((h * e).abs());
+        }
+        self.fsal = Some(t0 + h);
+        self.fsal_y.copy_from_slice(&ys);
+        self.fsal_volts.copy_from_slice(&self.volts);
+        self.scatter(sim, &ys);
+        sim.t_s = t0 + h;
+        self.y0 = y0;
+        self.ys = ys;
+        self.k = k;
+        sim.check_finite(scn)?;
+        Ok((err, evaluations))
+    }
+
+    /// Puts y into the run's state; the current from the voltage at the step's end
+    /// (quasi-static), the rotor's friction torque zero and its efficiency factor 1.
+    fn scatter(&self, sim: &mut SimState, y: &[f64]) {
+        let n = self.n;
+        sim.physics.set_state(&y[..n], &y[n..2 * n]);
+        for (j, (d, a)) in self.drives.iter().zip(sim.actuators.iter_mut()).enumerate() {
+            if let (
+                Drive::Sva {
+                    at,
+                    gk,
+                    resistance_ohm,
+                    ..
+                },
+                ActuatorState::Rotor(r),
+            ) = (d, a)
+            {
+                r.theta1_rad = y[*at];
+                r.omega1_rad_s = y[at + 1];
+                r.current_a = (self.volts[j] - gk * r.omega1_rad_s) / resistance_ohm;
+                r.friction_nm = 0.0;
+                r.efficiency_factor = 1.0;
+                debug_assert_eq!(r.terminals, Terminals::Driven);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_pair_meets_the_order_conditions() {
+        // Row sums are the nodes; the fifth-order weights b meet the conditions of order
+        // ≤ 5 (the bushy trees and three others), the embedded ones b̂ those of order ≤ 4.
+        for (row, c) in A.iter().zip(C) {
+            assert!((row.iter().sum::<f64>() - c).abs() < 1e-15);
+        }
+        let b: Vec<f64> = (0..7).map(|i| if i < 6 { A[6][i] } else { 0.0 }).collect();
+        let bhat: Vec<f64> = (0..7).map(|i| b[i] - E[i]).collect();
+        let dot = |w: &[f64], f: &dyn Fn(usize) -> f64| (0..7).map(|i| w[i] * f(i)).sum::<f64>();
+        let a = |i: usize, j: usize| if j < 6 { A[i][j] } else { 0.0 };
+        let ac = |i: usize, p: i32| (0..7).map(|j| a(i, j) * C[j].powi(p)).sum::<f64>();
+        for p in 0..5 {
+            let want = 1.0 / f64::from(p + 1);
+            assert!((dot(&b, &|i| C[i].powi(p)) - want).abs() < 1e-14, "b·c^{p}");
+            if p < 4 {
+                assert!(
+                    (dot(&bhat, &|i| C[i].powi(p)) - want).abs() < 1e-14,
+                    "b̂·c^{p}"
+                );
+            }
+        }
+        let checks: [(&str, f64, f64); 3] = [
+            ("b·A·c³", dot(&b, &|i| ac(i, 3)), 1.0 / 20.0),
+            ("b·(c∘A·c²)", dot(&b, &|i| C[i] * ac(i, 2)), 1.0 / 15.0),
+            (
+                "b·A·A·c²",
+                dot(&b, &|i| (0..7).map(|j| a(i, j) * ac(j, 2)).sum()),
+                1.0 / 60.0,
+            ),
+        ];
+        for (name, got, want) in checks {
+            assert!((got - want).abs() < 1e-14, "{name}: {got} against {want}");
+        }
+        assert!(
+            (dot(&bhat, &|i| ac(i, 2)) - 1.0 / 12.0).abs() < 1e-14,
+            "b̂·A·c²"
+        );
+    }
+
+    #[test]
+    fn the_step_check_follows_the_stability_function() {
+        use nalgebra::Complex;
+        // The exact factor to fifth order at small z.
+        let z = Complex::new(-0.1, 0.05);
+        assert!((stability(z) - z.exp()).norm() < 1e-8);
+        // Slow and resolved modes pass; the stiff bench case's damper mode (λ·h ≈ −100),
+        // a mode past the resolution bound and an undamped mode at |λ|·h = 1
+        // (|R| − 1 = 1.4e-6) do not.
+        assert!(!admits(Complex::new(-0.6, 0.0)));
+        assert!(admits(Complex::new(-0.07, 0.0)) && admits(Complex::new(0.0, 0.01)));
+        assert!(!admits(Complex::new(-100.0, 0.0)));
+        assert!(!admits(Complex::new(0.0, 1.0)));
+        assert!((stability(Complex::new(0.0, 1.0)).norm() - 1.0 - 1.4e-6).abs() < 1e-7);
+        // Every mode the check admits is multiplied within 6e-6 of the exact factor.
+        for a in 0..=64 {
+            let z = Complex::from_polar(
+                MAX_STIFFNESS,
+                std::f64::consts::FRAC_PI_2 + std::f64::consts::PI * f64::from(a) / 64.0,
+            );
+            assert!((stability(z) - z.exp()).norm() <= 6e-6, "{z}");
+        }
+        // On the negative real axis the region ends between −3.2 and −3.5 (about −3.3).
+        assert!(stability(Complex::new(-3.2, 0.0)).norm() <= 1.0);
+        assert!(stability(Complex::new(-3.5, 0.0)).norm() > 1.0);
+    }
+}
