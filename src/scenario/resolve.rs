@@ -177,16 +177,18 @@ fn resolve_stepping(
         }
         Ok(())
     };
+    // The methods without a tableau take neither an order nor a tolerance.
+    let fixed = |m: Method| -> Result<Method, ScenarioError> {
+        only(
+            "order",
+            i.order.is_some(),
+            "\"extrapolated\" or \"adaptive\"",
+        )?;
+        only("tolerance_rad", i.tolerance_rad.is_some(), "\"adaptive\"")?;
+        Ok(m)
+    };
     let method = match method {
-        MethodFile::Euler => {
-            only(
-                "order",
-                i.order.is_some(),
-                "\"extrapolated\" or \"adaptive\"",
-            )?;
-            only("tolerance_rad", i.tolerance_rad.is_some(), "\"adaptive\"")?;
-            Method::Euler
-        }
+        MethodFile::Euler => fixed(Method::Euler)?,
         MethodFile::Extrapolated => {
             only("tolerance_rad", i.tolerance_rad.is_some(), "\"adaptive\"")?;
             Method::Extrapolated {
@@ -211,15 +213,7 @@ fn resolve_stepping(
                 max_order: order(6)?,
             }
         }
-        MethodFile::Dopri5 => {
-            only(
-                "order",
-                i.order.is_some(),
-                "\"extrapolated\" or \"adaptive\"",
-            )?;
-            only("tolerance_rad", i.tolerance_rad.is_some(), "\"adaptive\"")?;
-            Method::Dopri5
-        }
+        MethodFile::Dopri5 => fixed(Method::Dopri5)?,
     };
     if method != Method::Euler {
         only("coupling", i.coupling.is_some(), "\"euler\"")?;

@@ -14,8 +14,8 @@
 //! [`MAX_STIFFNESS`] over the eigenvalues of the Jacobian at the initial state) and refuses
 //! otherwise, naming the step that would pass, so it is never silently unstable: the
 //! thesis's stiff bench case (Jl = 1e-6 kg·m², B1 = 0.05 N·m·s/rad, |λ|·h ≈ 111 at 2 ms)
-//! needs the default method, whose backward-Euler base is L-stable. The shipped scenarios
-//! it runs have |λ|·h of order 0.1 at 1 ms. The check is at the initial state only: the
+//! needs the default method, whose backward-Euler base is L-stable. chain7_sva and
+//! thesis_step have |λ|·h of about 0.1 at 1 ms; arm4_sva, 2.9. The check is at the initial state only: the
 //! mass matrix, and with it λ, change with the pose, which the run's error estimate
 //! watches.
 //!
