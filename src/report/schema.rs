@@ -416,7 +416,7 @@ pub struct ErrorEstimateJson {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SteppingJson {
-    /// `euler`, `extrapolated` or `adaptive`.
+    /// `euler`, `extrapolated`, `adaptive` or `dopri5`.
     pub method: String,
     /// Its order in the rigid-body motion.
     pub order: u32,
