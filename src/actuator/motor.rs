@@ -72,6 +72,27 @@ impl MotorGearbox {
         self.gk() / self.resistance_ohm
     }
 
+    /// The current without inductance (eq. 6 with L = 0): i = (Vin − g·KT·ω1)/R, A, at
+    /// the terminal voltage `vin_v` and the gearbox output speed `omega1_rad_s`.
+    pub fn quasi_static_current_a(&self, vin_v: f64, omega1_rad_s: f64) -> f64 {
+        (vin_v - self.gk() * omega1_rad_s) / self.resistance_ohm
+    }
+
+    /// Which nonlinearity of the drive takes it out of eq. 7's one linear rotor ODE, if
+    /// any: an inductance (a second state), a current limit (a saturation), a gearbox
+    /// efficiency below 1 (a factor that switches with the power's direction).
+    pub fn nonlinearity(&self) -> Option<&'static str> {
+        if self.inductance_h != 0.0 {
+            Some("an inductance")
+        } else if self.current_limit_a.is_some() {
+            Some("a current limit")
+        } else if self.gearbox_efficiency != 1.0 {
+            Some("a gearbox efficiency below 1")
+        } else {
+            None
+        }
+    }
+
     /// The commanded voltage after the supply limit.
     pub fn saturate(&self, vin_v: f64) -> f64 {
         match self.supply_voltage_v {
@@ -298,7 +319,7 @@ fn prepare_with(
     } else if inductive {
         s.current_a
     } else {
-        (u.vin_v.0 - gk * s.omega1_rad_s) / drive.resistance_ohm
+        drive.quasi_static_current_a(u.vin_v.0, s.omega1_rad_s)
     };
     let e = drive.efficiency_factor(gk * i_now * s.omega1_rad_s);
     let saturated = match drive.current_limit_a {
@@ -498,7 +519,7 @@ pub fn finish(
     } else if let Some(isat) = pe.current_saturated {
         isat
     } else {
-        (vin_end_v - drive.gk() * x[W]) / drive.resistance_ohm
+        drive.quasi_static_current_a(vin_end_v, x[W])
     };
     s.friction_nm = pe.friction_nm;
     s.efficiency_factor = pe.efficiency_factor;

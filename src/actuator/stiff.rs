@@ -96,7 +96,7 @@ impl StiffParams {
         } else if inductive {
             s.current_a
         } else {
-            (vin_v.0 - gk * omega2) / d.resistance_ohm
+            d.quasi_static_current_a(vin_v.0, omega2)
         };
         let e = d.efficiency_factor(gk * i_now * omega2);
         // Open terminals: the current limit's branch at 0 A (no torque, no back-EMF).
@@ -163,7 +163,7 @@ impl StiffParams {
         } else if let Some(isat) = pe.saturated {
             isat
         } else {
-            (vin_end_v - d.gk() * omega2_new) / d.resistance_ohm
+            d.quasi_static_current_a(vin_end_v, omega2_new)
         };
         s.efficiency_factor = pe.efficiency_factor;
         s.motor_torque_nm = pe.efficiency_factor * d.gk() * s.current_a;

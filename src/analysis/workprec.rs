@@ -155,12 +155,7 @@ struct SvaReference {
 impl SvaReference {
     fn new(p: &crate::actuator::sva::SvaParams, j: &crate::scenario::JointSetup) -> Option<Self> {
         let d = &p.drive;
-        let linear = d.inductance_h == 0.0
-            && d.current_limit_a.is_none()
-            && d.gearbox_efficiency == 1.0
-            && p.friction.coulomb_nm == 0.0
-            && p.friction.static_nm == 0.0;
-        linear.then(|| SvaReference {
+        p.nonlinearity().is_none().then(|| SvaReference {
             jd_kgm2: d.jd_kgm2(),
             gain_nm_per_v: d.torque_per_volt_nm_per_v(),
             damping_nms_per_rad: d.beff_nms_per_rad() + p.friction.viscous_nms_per_rad,

@@ -37,7 +37,7 @@
 //! companion, an upper bound in practice for the fifth-order solution that is propagated.
 
 use crate::actuator::ideal::IdealParams;
-use crate::actuator::motor::Terminals;
+use crate::actuator::motor::{MotorGearbox, Terminals};
 use crate::actuator::{ActuatorModel, ActuatorState};
 use crate::physics::EngineKind;
 use crate::scenario::{Backdrive, Scenario};
@@ -141,9 +141,8 @@ enum Drive {
         /// g·KT/R, N·m/V.
         kv_nm_per_v: f64,
         b1_nms_per_rad: f64,
-        /// g·KT, N·m/A (for the quasi-static current).
-        gk: f64,
-        resistance_ohm: f64,
+        /// The drive, for the quasi-static current.
+        drive: MotorGearbox,
     },
 }
 
@@ -195,23 +194,10 @@ fn unsupported(scn: &Scenario, sim: &SimState) -> Option<String> {
         if sim.physics.limits(i).is_some() {
             return Some(format!("joint '{name}': \"dopri5\" does not model end stops (the URDF limits): use \"extrapolated\""));
         }
-        let drive_ok = |d: &crate::actuator::motor::MotorGearbox| {
-            if d.inductance_h != 0.0 {
-                Some("an inductance")
-            } else if d.current_limit_a.is_some() {
-                Some("a current limit")
-            } else if d.gearbox_efficiency != 1.0 {
-                Some("a gearbox efficiency below 1")
-            } else {
-                None
-            }
-        };
         let why = match &js.actuator {
             ActuatorModel::None => None,
-            ActuatorModel::Ideal(p) => drive_ok(&p.drive),
-            ActuatorModel::Sva(p) => {
-                drive_ok(&p.drive).or(p.friction.has_dry().then_some("dry drive friction"))
-            }
+            ActuatorModel::Ideal(p) => p.drive.nonlinearity(),
+            ActuatorModel::Sva(p) => p.nonlinearity(),
             ActuatorModel::Stiff(_) => Some("a stiff actuator"),
             ActuatorModel::Sea(_) => Some("an SEA"),
         };
@@ -254,8 +240,7 @@ impl Dopri5 {
                             + p.friction.viscous_nms_per_rad,
                         kv_nm_per_v: d.torque_per_volt_nm_per_v(),
                         b1_nms_per_rad: p.b1_nms_per_rad,
-                        gk: d.gk(),
-                        resistance_ohm: d.resistance_ohm,
+                        drive: *d,
                     }
                 }
                 _ => Drive::Passive,
@@ -441,19 +426,10 @@ impl Dopri5 {
         let n = self.n;
         sim.physics.set_state(&y[..n], &y[n..2 * n]);
         for (j, (d, a)) in self.drives.iter().zip(sim.actuators.iter_mut()).enumerate() {
-            if let (
-                Drive::Sva {
-                    at,
-                    gk,
-                    resistance_ohm,
-                    ..
-                },
-                ActuatorState::Rotor(r),
-            ) = (d, a)
-            {
+            if let (Drive::Sva { at, drive, .. }, ActuatorState::Rotor(r)) = (d, a) {
                 r.theta1_rad = y[*at];
                 r.omega1_rad_s = y[at + 1];
-                r.current_a = (self.volts[j] - gk * r.omega1_rad_s) / resistance_ohm;
+                r.current_a = drive.quasi_static_current_a(self.volts[j], r.omega1_rad_s);
                 r.friction_nm = 0.0;
                 r.efficiency_factor = 1.0;
                 debug_assert_eq!(r.terminals, Terminals::Driven);

@@ -40,4 +40,12 @@ impl SvaParams {
             b1: self.b1_nms_per_rad,
         }
     }
+
+    /// What takes this SVA's rotor out of one linear ODE (eq. 7), if anything: its
+    /// drive's [`MotorGearbox::nonlinearity`], or dry drive friction (stick and slip).
+    pub fn nonlinearity(&self) -> Option<&'static str> {
+        self.drive
+            .nonlinearity()
+            .or(self.friction.has_dry().then_some("dry drive friction"))
+    }
 }
