@@ -108,6 +108,7 @@ impl ArticulatedModel {
             data.c.copy_from_slice(&data.pin.c);
             data.ia.copy_from_slice(&data.pin.ia);
             data.pa.copy_from_slice(&data.pin.pa);
+            data.u.copy_from_slice(&data.pin.u);
         } else {
             self.first_pass(data, qd);
             if data.pin_next {
@@ -123,6 +124,7 @@ impl ArticulatedModel {
                 pin.c.copy_from_slice(&data.c);
                 pin.ia.copy_from_slice(&data.ia);
                 pin.pa.copy_from_slice(&data.pa);
+                pin.u.copy_from_slice(&data.u);
                 pin.valid = true;
             }
         }
@@ -134,29 +136,51 @@ impl ArticulatedModel {
     /// forces, all in the world. Needs the world frames and the wrenches first.
     fn first_pass(&self, data: &mut ArticulatedData, qd: &[f64]) {
         for (i, b) in self.bodies.iter().enumerate() {
-            let w = data.world[i];
+            let w = &data.world[i];
             // Body to world rotation R = ⁱE₀ᵀ; the body origin in the world is w.r.
             let axis = w.e.tr_mul(&b.axis);
             let s = match b.kind {
                 DofKind::Revolute => Motion::new(axis, w.r.cross(&axis)),
                 DofKind::Prismatic => Motion::new(Vector3::zeros(), axis),
             };
-            data.sw[i] = s;
             let vj = s * qd[i];
             let v = match b.parent {
                 Some(p) => data.v[p] + vj,
                 None => vj,
             };
+            let com = w.r + w.e.tr_mul(&b.mass.com_m);
+            let m = b.mass.mass_kg;
+            if b.alone {
+                // I·S from the rigid form (below) with I_c·ω = R·(I_c·a) for ω = R·a, so
+                // no rotated tensor and no 6×6 inertia.
+                let ic_s = match b.kind {
+                    DofKind::Revolute => w.e.tr_mul(&b.ic_axis),
+                    DofKind::Prismatic => Vector3::zeros(),
+                };
+                let p = (s.lin + s.ang.cross(&com)) * m;
+                data.u[i] = Force::new(ic_s + com.cross(&p), p);
+                // With v = S·q̇ the velocity product v × S·q̇ is zero, and the bias force
+                // v ×* I·v = q̇²·(S ×* U) has no component along S (m·(m ×* f) = 0), which
+                // is the only use a body with neither parent nor children makes of pᴬ: so
+                // both are left out, exactly.
+                data.sw[i] = s;
+                data.v[i] = v;
+                data.c[i] = Motion::zero();
+                data.pa[i] = -data.fext[i];
+                continue;
+            }
+            let momentum = {
+                let ic = spatial::rotate_symmetric(&w.e, &b.mass.inertia_com_kgm2);
+                data.ia[i] = Inertia::rigid_symmetric(m, &com, &ic);
+                // The body's momentum from its centre of mass: m·v_c with v_c = v + ω × c,
+                // and about the origin I_c·ω + c × m·v_c (the rigid form of I·v, fewer
+                // products).
+                let p = (v.lin + v.ang.cross(&com)) * m;
+                Force::new(ic * v.ang + com.cross(&p), p)
+            };
+            data.sw[i] = s;
             data.v[i] = v;
             data.c[i] = v.cross_motion(&vj);
-            let com = w.r + w.e.tr_mul(&b.mass.com_m);
-            let ic = spatial::rotate_symmetric(&w.e, &b.mass.inertia_com_kgm2);
-            let m = b.mass.mass_kg;
-            data.ia[i] = Inertia::rigid_symmetric(m, &com, &ic);
-            // The body's momentum from its centre of mass: m·v_c with v_c = v + ω × c, and
-            // about the origin I_c·ω + c × m·v_c (the rigid form of I·v, fewer products).
-            let p = (v.lin + v.ang.cross(&com)) * m;
-            let momentum = Force::new(ic * v.ang + com.cross(&p), p);
             data.pa[i] = v.cross_force(&momentum) - data.fext[i];
         }
     }
@@ -167,7 +191,11 @@ impl ArticulatedModel {
         // Pass 2, leaves to root: articulated inertias and bias forces.
         for (i, b) in self.bodies.iter().enumerate().rev() {
             let s = data.sw[i];
-            let u = data.ia[i].mul_motion(&s);
+            let u = if b.alone {
+                data.u[i]
+            } else {
+                data.ia[i].mul_motion(&s)
+            };
             let d = s.dot(&u) + data.diag[i];
             let uu = data.tau[i] - s.dot(&data.pa[i]);
             data.u[i] = u;

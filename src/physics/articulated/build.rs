@@ -193,6 +193,8 @@ fn place_links(
             s,
             inertia: Inertia::zero(),
             mass: MassProperties::zero(),
+            ic_axis: Vector3::zeros(),
+            alone: false,
             joint: JointId(ji),
             link: j.child,
         });
@@ -248,8 +250,11 @@ fn lump_masses(
         .transformed(&links[l].offset);
         bodies[b].mass = bodies[b].mass.merge(&own);
     }
-    for b in bodies.iter_mut() {
+    let parents: Vec<Option<usize>> = bodies.iter().map(|b| b.parent).collect();
+    for (i, b) in bodies.iter_mut().enumerate() {
         b.inertia = Inertia::rigid(b.mass.mass_kg, &b.mass.com_m, &b.mass.inertia_com_kgm2);
+        b.ic_axis = b.mass.inertia_com_kgm2 * b.axis;
+        b.alone = b.parent.is_none() && !parents.contains(&Some(i));
     }
     Ok(())
 }

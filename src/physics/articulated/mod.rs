@@ -190,6 +190,14 @@ struct Body {
     inertia: Inertia,
     /// The lumped mass properties in the body frame.
     mass: MassProperties,
+    /// `I_c·a`, the rotational inertia about the centre of mass times the joint axis, in
+    /// the body frame, kg·m²: constant, so that a body's `I·S` needs no rotated tensor.
+    ic_axis: Vector3<f64>,
+    /// The root of a one-body tree (no parent, no children): its articulated inertia is
+    /// its rigid one and is used only as `U = I·S`, which the ABA's first pass forms from
+    /// the mass, centre of mass and `ic_axis` without the 6×6 inertia (the thesis bench
+    /// rig and every other single-joint scenario).
+    alone: bool,
     /// The URDF joint and its child link.
     joint: JointId,
     link: LinkId,
@@ -341,6 +349,8 @@ struct Pinned {
     c: Vec<Motion>,
     ia: Vec<Inertia>,
     pa: Vec<Force>,
+    /// `U` of the bodies that are [`Body::alone`], which the first pass forms.
+    u: Vec<Force>,
 }
 
 impl ArticulatedData {
@@ -387,6 +397,7 @@ impl ArticulatedData {
                 c: vec![Motion::zero(); n],
                 ia: vec![Inertia::zero(); n],
                 pa: vec![Force::zero(); n],
+                u: vec![Force::zero(); n],
             },
             pin_next: false,
         }
