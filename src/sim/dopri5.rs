@@ -60,6 +60,10 @@ pub const MAX_STIFFNESS: f64 = 0.5;
 /// about 0.3) for its spurious growth to stay below this per step.
 const MAX_GROWTH: f64 = 1e-9;
 
+/// Bound on the Schur iterations of the stiffness check: a few per eigenvalue converge a
+/// well-posed matrix; without a bound nalgebra iterates for ever on one it cannot reduce.
+const SCHUR_ITERATIONS: usize = 10_000;
+
 /// The stability function R(z) = 1 + z·bᵀ·(I − z·A)⁻¹·1 of the pair, by its stages on
 /// y' = λ·y with z = λ·h: the factor by which a step multiplies that mode.
 pub fn stability(z: nalgebra::Complex<f64>) -> nalgebra::Complex<f64> {
@@ -152,7 +156,9 @@ pub struct Dopri5 {
     drives: Vec<Drive>,
     damping: Vec<f64>,
     n: usize,
-    k: [Vec<f64>; 7],
+    /// The seven stage derivatives, each `len` long, one after the other: one buffer, so
+    /// that a stage's sum over the earlier ones runs over contiguous memory.
+    k: Vec<f64>,
     y0: Vec<f64>,
     ys: Vec<f64>,
     tau: Vec<f64>,
@@ -251,7 +257,7 @@ impl Dopri5 {
             drives,
             damping: scn.joints.iter().map(|j| j.damping_nms_per_rad).collect(),
             n,
-            k: [v(), v(), v(), v(), v(), v(), v()],
+            k: vec![0.0; 7 * len],
             y0: v(),
             ys: v(),
             tau: vec![0.0; n],
@@ -261,7 +267,7 @@ impl Dopri5 {
             fsal_volts: vec![0.0; scn.joints.len()],
         };
         let h = scn.dt_s / f64::from(scn.substeps);
-        let eigenvalues = m.eigenvalues(sim);
+        let eigenvalues = m.eigenvalues(sim).map_err(refuse)?;
         let passes = |h: f64| eigenvalues.iter().all(|l| admits(l * h));
         if !passes(h) {
             let worst = eigenvalues
@@ -273,19 +279,34 @@ impl Dopri5 {
             while !passes(below) && below > h * 1e-9 {
                 below *= 0.9;
             }
+            let instead = if passes(below) {
+                format!("a step of {below:.2e} s would pass, or use \"extrapolated\"")
+            } else {
+                format!(
+                    "no step down to {:.0e} s passes: use \"extrapolated\"",
+                    h * 1e-9
+                )
+            };
+            let z = worst.norm() * h;
+            let z = if z < 1e4 {
+                format!("{z:.3}")
+            } else {
+                format!("{z:.3e}")
+            };
             return Err(refuse(format!(
-                "\"dopri5\" is explicit and this motion is too stiff for its step: the linearised motion has an eigenvalue λ = {:.3e}{:+.3e}i 1/s, so |λ|·h = {:.3} at h = {h:e} s (at most {MAX_STIFFNESS}, and no growth beyond e^(λh)); a step of {below:.2e} s would pass, or use \"extrapolated\", which is L-stable",
+                "\"dopri5\" is explicit and this motion is too stiff for its step: the linearised motion has an eigenvalue λ = {:.3e}{:+.3e}i 1/s, so |λ|·h = {z} at h = {h:e} s (at most {MAX_STIFFNESS}, and no growth beyond e^(λh)); {instead}, which is L-stable",
                 worst.re,
                 worst.im,
-                worst.norm() * h,
             )));
         }
         Ok(m)
     }
 
     /// The eigenvalues of ∂f/∂y at the initial state, 1/s, with ∂f/∂y by central
-    /// differences (2·len evaluations, once per run).
-    fn eigenvalues(&mut self, sim: &SimState) -> Vec<nalgebra::Complex<f64>> {
+    /// differences (2·len evaluations, once per run); or why there are none: a Jacobian
+    /// that is not finite, or a Schur iteration that does not converge (bounded, so that
+    /// no parameter, however extreme, makes the check run forever).
+    fn eigenvalues(&mut self, sim: &SimState) -> Result<Vec<nalgebra::Complex<f64>>, String> {
         let len = self.y0.len();
         let mut y = vec![0.0; len];
         self.gather(sim, &mut y);
@@ -305,7 +326,18 @@ impl Dopri5 {
                 jac[(r, c)] = (fp[r] - fm[r]) / (2.0 * eps);
             }
         }
-        jac.complex_eigenvalues().iter().copied().collect()
+        if let Some(((r, c), v)) = jac
+            .iter()
+            .enumerate()
+            .map(|(k, v)| ((k % len, k / len), v))
+            .find(|(_, v)| !v.is_finite())
+        {
+            return Err(format!("\"dopri5\" cannot check the stiffness of this motion: the linearised motion at the initial state is not finite (∂f{r}/∂y{c} = {v}); use \"extrapolated\""));
+        }
+        match nalgebra::linalg::Schur::try_new(jac, f64::EPSILON, SCHUR_ITERATIONS) {
+            Some(schur) => Ok(schur.complex_eigenvalues().iter().copied().collect()),
+            None => Err(format!("\"dopri5\" cannot check the stiffness of this motion: the eigenvalues of its linearisation did not converge in {SCHUR_ITERATIONS} iterations; use \"extrapolated\"")),
+        }
     }
 
     /// y from the run's state: the robot's q and q̇, then θ1 and ω1 of each SVA.
@@ -376,6 +408,7 @@ impl Dopri5 {
         vin: &impl Fn(usize, f64) -> f64,
     ) -> Result<(f64, u64), RunError> {
         let t0 = sim.t_s;
+        let len = self.y0.len();
         let mut y0 = std::mem::take(&mut self.y0);
         let mut ys = std::mem::take(&mut self.ys);
         let mut k = std::mem::take(&mut self.k);
@@ -384,28 +417,36 @@ impl Dopri5 {
         let reuse = self.fsal == Some(t0) && self.fsal_y == y0 && self.fsal_volts == self.volts;
         let mut evaluations = 6;
         if reuse {
-            k.swap(0, 6);
+            k.copy_within(6 * len.., 0);
         } else {
-            self.rhs(sim, &y0, &mut k[0]);
+            self.rhs(sim, &y0, &mut k[..len]);
             evaluations += 1;
         }
         for s in 1..7 {
-            ys.copy_from_slice(&y0);
-            for (a, kj) in A[s][..s].iter().zip(&k[..s]) {
-                if *a != 0.0 {
-                    let ha = h * a;
-                    for (y, d) in ys.iter_mut().zip(kj) {
-                        *y += ha * d;
-                    }
-                }
+            let (done, next) = k.split_at_mut(s * len);
+            let row = &A[s][..s];
+            for (i, (y, start)) in ys.iter_mut().zip(&y0).enumerate() {
+                let sum: f64 = row
+                    .iter()
+                    .zip(done.chunks_exact(len))
+                    .map(|(a, kj)| a * kj[i])
+                    .sum();
+                *y = start + h * sum;
             }
-            self.command(scn, t0 + C[s] * h, vin);
-            self.rhs(sim, &ys, &mut k[s]);
+            // The last two nodes are both the step's end: one command for them.
+            if C[s] != C[s - 1] {
+                self.command(scn, t0 + C[s] * h, vin);
+            }
+            self.rhs(sim, &ys, &mut next[..len]);
         }
         // The seventh stage is at the fifth-order solution (its weights are b).
         let mut err: f64 = 0.0;
         for i in 0..self.n {
-            let e: f64 = E.iter().zip(&k).map(|(e, kj)| e * kj[i]).sum();
+            let e: f64 = E
+                .iter()
+                .zip(k.chunks_exact(len))
+                .map(|(e, kj)| e * kj[i])
+                .sum();
             err = err.max((h * e).abs());
         }
         self.fsal = Some(t0 + h);

@@ -125,21 +125,40 @@ fn dopri5_is_exact_to_1e_6_on_the_bench_and_refuses_the_stiff_bench() {
 
 /// What the method does not model is refused at the start, on the command line as one
 /// line naming the file and `integration.method`, with a non-zero status and no output
-/// files: a patient (exo4_hold), end stops (arm4_sva's URDF limits).
+/// files: a patient (exo4_hold), end stops (arm4_sva's URDF limits). So are motions whose
+/// stiffness cannot be checked or cannot be met: a gear ratio of 1e200 makes the
+/// linearisation NaN (on which the eigenvalue iteration once ran for ever), a damping of
+/// 1e300 N·m·s/rad an eigenvalue no step down to 1e-9·h resolves.
 #[test]
 fn dopri5_refuses_what_it_does_not_model_before_writing_anything() {
     let dir = scratch("dopri5-refuse");
-    for (rel, why) in [
-        ("scenarios/exo4_hold.toml", "does not model a patient"),
-        ("scenarios/arm4_sva.toml", "does not model end stops"),
+    let ratio = "gear_ratio = 64.384615384615385";
+    let damping = "damping_preset = \"B2H\"";
+    for (rel, edit, why) in [
+        ("scenarios/exo4_hold.toml", None, "does not model a patient"),
+        ("scenarios/arm4_sva.toml", None, "does not model end stops"),
+        (
+            "scenarios/thesis_step.toml",
+            Some((ratio, "gear_ratio = 1e200")),
+            "linearised motion at the initial state is not finite",
+        ),
+        (
+            "scenarios/thesis_step.toml",
+            Some((damping, "damping_nms_per_rad = 1e300")),
+            "|λ|·h = 1.000e301 at h = 1e-3 s (at most 0.5, and no growth beyond e^(λh)); no step down to 1e-12 s passes",
+        ),
     ] {
-        let text = std::fs::read_to_string(at(rel))
+        let mut text = std::fs::read_to_string(at(rel))
             .unwrap()
             .replace(
                 "../robots/",
                 &format!("{}/robots/", env!("CARGO_MANIFEST_DIR")),
             )
             .replace("[integration]\n", "[integration]\nmethod = \"dopri5\"\n");
+        if let Some((from, to)) = edit {
+            assert!(text.contains(from), "{rel} has {from}");
+            text = text.replace(from, to);
+        }
         let name = std::path::Path::new(rel)
             .file_name()
             .unwrap()
