@@ -136,6 +136,34 @@ fn finger_arm_case() -> Case {
     }
 }
 
+/// One moving body and nothing else (the ABA's short path for a body with neither parent
+/// nor children), revolute or prismatic: a tilted axis through a rotated, offset joint
+/// frame, the centre of mass off the axis, a full inertia tensor, and a fixed child that
+/// the engine lumps in, so that gravity, the velocity terms and the wrenches all act.
+fn lone_body_case(kind: &str) -> Case {
+    let urdf = format!(
+        r#"<robot name="lone_{kind}">
+  <link name="base"/>
+  <link name="rotor"><inertial><origin xyz="0.07 -0.02 0.03" rpy="0.2 0.4 -0.3"/><mass value="0.6"/>
+    <inertia ixx="3e-4" ixy="2e-5" ixz="-1e-5" iyy="5e-4" iyz="3e-5" izz="4e-4"/></inertial></link>
+  <link name="tip"><inertial><origin xyz="0.01 0 0"/><mass value="0.05"/>
+    <inertia ixx="2e-6" ixy="0" ixz="0" iyy="3e-6" iyz="0" izz="4e-6"/></inertial></link>
+  <joint name="j" type="{kind}"><origin xyz="0.1 0.05 0.2" rpy="0.5 -0.3 0.8"/><parent link="base"/><child link="rotor"/>
+    <axis xyz="0.3 0.5 0.81"/><limit lower="-100" upper="100" effort="10" velocity="100"/></joint>
+  <joint name="tip_mount" type="fixed"><origin xyz="0.12 0.02 -0.04" rpy="0.1 0.2 0.3"/><parent link="rotor"/><child link="tip"/></joint>
+</robot>"#
+    );
+    let model = parse_urdf_str(&urdf, std::path::Path::new("lone.urdf")).unwrap();
+    Case {
+        name: format!("lone_{kind}"),
+        model,
+        gravity: [0.0, 0.0, -9.81],
+        damping: vec![0.01],
+        q0: vec![0.4],
+        qd0: vec![2.0],
+    }
+}
+
 /// The reference's mass matrix, from its forward dynamics alone: with no gravity and no
 /// damping, the columns of M⁻¹ are the accelerations under unit forces at rest.
 fn reference_mass_matrix(c: &Case, q: &[f64]) -> DMatrix<f64> {
@@ -171,6 +199,8 @@ fn shipped_cases() -> Vec<Case> {
         patient_case("scenarios/exo4_hold.toml"),
         patient_case("scenarios/spasm_elbow.toml"),
         finger_arm_case(),
+        lone_body_case("revolute"),
+        lone_body_case("prismatic"),
     ]
 }
 
