@@ -131,6 +131,21 @@ const E: [f64; 7] = [
     -1.0 / 40.0,
 ];
 
+/// `ys = y0 + h·Σⱼ A[s][j]·kⱼ` over the `S` = s stages done (`done`, each `ys.len()` long):
+/// a fixed count of terms per component, which the compiler unrolls.
+fn stage_sum<const S: usize>(ys: &mut [f64], y0: &[f64], done: &[f64], h: f64, s: usize) {
+    let len = ys.len();
+    let row: [f64; S] = std::array::from_fn(|j| A[s][j]);
+    let ks: [&[f64]; S] = std::array::from_fn(|j| &done[j * len..(j + 1) * len]);
+    for (i, (y, start)) in ys.iter_mut().zip(&y0[..len]).enumerate() {
+        let mut sum = 0.0;
+        for j in 0..S {
+            sum += row[j] * ks[j][i];
+        }
+        *y = start + h * sum;
+    }
+}
+
 /// What drives one joint in the ODE.
 #[derive(Debug, Clone, Copy)]
 enum Drive {
@@ -424,14 +439,13 @@ impl Dopri5 {
         }
         for s in 1..7 {
             let (done, next) = k.split_at_mut(s * len);
-            let row = &A[s][..s];
-            for (i, (y, start)) in ys.iter_mut().zip(&y0).enumerate() {
-                let sum: f64 = row
-                    .iter()
-                    .zip(done.chunks_exact(len))
-                    .map(|(a, kj)| a * kj[i])
-                    .sum();
-                *y = start + h * sum;
+            match s {
+                1 => stage_sum::<1>(&mut ys, &y0, done, h, s),
+                2 => stage_sum::<2>(&mut ys, &y0, done, h, s),
+                3 => stage_sum::<3>(&mut ys, &y0, done, h, s),
+                4 => stage_sum::<4>(&mut ys, &y0, done, h, s),
+                5 => stage_sum::<5>(&mut ys, &y0, done, h, s),
+                _ => stage_sum::<6>(&mut ys, &y0, done, h, s),
             }
             // The last two nodes are both the step's end: one command for them.
             if C[s] != C[s - 1] {
@@ -440,13 +454,14 @@ impl Dopri5 {
             self.rhs(sim, &ys, &mut next[..len]);
         }
         // The seventh stage is at the fifth-order solution (its weights are b).
+        let n = self.n;
+        let ks: [&[f64]; 7] = std::array::from_fn(|j| &k[j * len..j * len + n]);
         let mut err: f64 = 0.0;
-        for i in 0..self.n {
-            let e: f64 = E
-                .iter()
-                .zip(k.chunks_exact(len))
-                .map(|(e, kj)| e * kj[i])
-                .sum();
+        for i in 0..n {
+            let mut e = 0.0;
+            for (w, kj) in E.iter().zip(&ks) {
+                e += w * kj[i];
+            }
             err = err.max((h * e).abs());
         }
         self.fsal = Some(t0 + h);
