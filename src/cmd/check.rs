@@ -56,6 +56,10 @@ pub fn exec(args: &Args) -> ExitCode {
 fn check_scenario(path: &Path, meshes: &MeshArgs) -> Result<String> {
     let scn = common::load_scenario(path)?;
     meshes.visuals(&scn.robot)?;
+    // What a run refuses at its start, before its first step (the engine's build of the
+    // arms, a stepping method's own checks such as dopri5's stiffness), is refused here too.
+    let sim = crate::sim::state::SimState::new(&scn)?;
+    crate::sim::stepping::Stepper::new(&sim, &scn)?;
     let mut s = format!(
         "scenario '{}': robot {} ({} moving joints), {} s at dt = {} s × {} substep(s)\n",
         scn.name,

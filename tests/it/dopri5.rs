@@ -128,7 +128,8 @@ fn dopri5_is_exact_to_1e_6_on_the_bench_and_refuses_the_stiff_bench() {
 /// files: a patient (exo4_hold), end stops (arm4_sva's URDF limits). So are motions whose
 /// stiffness cannot be checked or cannot be met: a gear ratio of 1e200 makes the
 /// linearisation NaN (on which the eigenvalue iteration once ran for ever), a damping of
-/// 1e300 N·m·s/rad an eigenvalue no step down to 1e-9·h resolves.
+/// 1e300 N·m·s/rad an eigenvalue no step down to 1e-9·h resolves. `svasim check` refuses
+/// each with the same line.
 #[test]
 fn dopri5_refuses_what_it_does_not_model_before_writing_anything() {
     let dir = scratch("dopri5-refuse");
@@ -185,5 +186,13 @@ fn dopri5_refuses_what_it_does_not_model_before_writing_anything() {
         assert!(lines[0].contains(why), "{stderr}");
         let written = std::fs::read_dir(&out).map(|d| d.count()).unwrap_or(0);
         assert_eq!(written, 0, "{rel}: nothing written");
+        // `svasim check` refuses it with the same line, before any step is taken.
+        let c = std::process::Command::new(env!("CARGO_BIN_EXE_svasim"))
+            .arg("check")
+            .arg(&path)
+            .output()
+            .unwrap();
+        assert!(!c.status.success(), "check {rel}");
+        assert_eq!(String::from_utf8_lossy(&c.stderr), stderr, "check {rel}");
     }
 }
