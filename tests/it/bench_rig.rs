@@ -329,7 +329,7 @@ fn the_step_response_meets_the_foundation_accuracy_at_1_ms_in_every_method() {
 /// The stiff bench of [`stiff_coupling_stays_bounded_and_settles`] (Jl = 1e-6 kg·m²,
 /// B1 = 0.05 N·m·s/rad, dt = 2 ms: B1·dt/Jl = 100).
 pub(crate) fn stiff_bench(name: &str) -> Scenario {
-    let dir = crate::common::scratch(name);
+    let dir = crate::common::scratch(name).keep();
     let urdf = std::fs::read_to_string(at("robots/sva_bench.urdf"))
         .unwrap()
         .replace("ixx=\"9.1667e-5\"", "ixx=\"1.0e-6\"")

@@ -22,7 +22,7 @@ const KINDS: [ActuatorKind; 4] = [
 /// with viscous drive friction, a damper B1 = 0.02 N·m·s/rad and a spring k = 0.5 N·m/rad
 /// (c = 0.05), so that every series element settles within the measurement's settle time.
 fn bench(name: &str, drive: &str) -> Scenario {
-    let dir = scratch(name);
+    let dir = scratch(name).keep();
     let text = format!(
         r#"name = "{name}"
 robot = "{root}/robots/sva_bench.urdf"

@@ -483,7 +483,8 @@ fn drive_cli_writes_the_recording_and_refuses_bad_drivers_in_one_line() {
 fn drive_refuses_a_scenario_whose_patient_and_controller_it_would_drop() {
     // `drive` runs the joints' own controllers only: with the patient, the cuffs and the
     // robot [controller] dropped, the arm would run open loop at 0 V with no verdict.
-    let out = crate::common::scratch("drive-refuses-patient").join("out");
+    let dir = crate::common::scratch("drive-refuses-patient");
+    let out = dir.join("out");
     let (ok, stdout, stderr) = crate::common::svasim(&[
         "drive",
         "scenarios/spasm_elbow.toml",

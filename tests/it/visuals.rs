@@ -13,7 +13,7 @@ const URDF: &str = "tests/data/meshes/mesh_arm.urdf";
 /// Puts the test package somewhere else on disk, a few folders deep in a workspace, and
 /// returns the workspace folder to search.
 fn package_elsewhere(tag: &str) -> std::path::PathBuf {
-    let ws = scratch(tag).join("ws");
+    let ws = scratch(tag).keep().join("ws");
     copy_dir(
         &at("tests/data/packages/svasim_test_meshes"),
         &ws.join("src/some_group/svasim_test_meshes"),
