@@ -54,6 +54,16 @@ pub enum RunError {
 /// never sees file types.
 pub type SinkError = Box<dyn std::error::Error + Send + Sync>;
 
+/// Which state [`SimState::out_of_bounds`] found bad, by index, with its quantity and value.
+enum OutOfBounds {
+    /// A cuff (index in the patient's cuffs) and its stretch, m.
+    Cuff(usize, f64),
+    /// A patient DoF.
+    Patient(usize, &'static str, f64),
+    /// A robot joint.
+    Robot(usize, &'static str, f64),
+}
+
 /// The mutable state of the patient in a run.
 pub struct PatientSim {
     /// Its multibody.
@@ -741,95 +751,87 @@ impl SimState {
         self.check_finite(scn)
     }
 
-    /// Whether every checked state is finite and within its bound: the common case, in one
-    /// pass without the error's bookkeeping ([`Self::check_finite`] then names the first
-    /// state that is not). `x.abs() <= bound` is false for NaN, as is `x <= bound`.
-    fn within_bounds(&self) -> bool {
+    /// The first checked state that is not finite or is out of its bound, in the order
+    /// cuff stretches, patient joint angles and speeds, robot joint angles, speeds and
+    /// rotor speeds; `None` in the common case, found in one pass that names nothing
+    /// (`x.abs() <= bound` is false for NaN and infinities).
+    fn out_of_bounds(&self) -> Option<OutOfBounds> {
         let ok = |x: f64| x.abs() <= DIVERGENCE_BOUND;
         let strapped = |stretch: f64| stretch <= CUFF_STRETCH_BOUND;
         if let Some(ps) = self.patient.as_ref() {
-            if !ps.cuffs.iter().all(|c| strapped(c.dx_m.norm())) {
-                return false;
+            for (c, cuff) in ps.cuffs.iter().enumerate() {
+                let stretch = cuff.dx_m.norm();
+                if !strapped(stretch) {
+                    return Some(OutOfBounds::Cuff(c, stretch));
+                }
             }
             for i in 0..ps.behaviour_nm.len() {
-                if !(ok(self.physics.arm_q(ps.arm, i)) && ok(self.physics.arm_qd(ps.arm, i))) {
-                    return false;
+                let (q, qd) = (
+                    self.physics.arm_q(ps.arm, i),
+                    self.physics.arm_qd(ps.arm, i),
+                );
+                if !(ok(q) && ok(qd)) {
+                    return Some(if ok(q) {
+                        OutOfBounds::Patient(i, "speed qd_rad_s", qd)
+                    } else {
+                        OutOfBounds::Patient(i, "angle q_rad", q)
+                    });
                 }
             }
         }
-        self.actuators.iter().enumerate().all(|(j, a)| {
-            ok(self.physics.q(j))
-                && ok(self.physics.qd(j))
-                && match a {
-                    ActuatorState::Rotor(r) => ok(r.omega1_rad_s),
-                    _ => true,
+        for (j, a) in self.actuators.iter().enumerate() {
+            let (q, qd) = (self.physics.q(j), self.physics.qd(j));
+            if !(ok(q) && ok(qd)) {
+                return Some(if ok(q) {
+                    OutOfBounds::Robot(j, "speed omega2_rad_s", qd)
+                } else {
+                    OutOfBounds::Robot(j, "angle theta2_rad", q)
+                });
+            }
+            if let ActuatorState::Rotor(r) = a {
+                if !ok(r.omega1_rad_s) {
+                    return Some(OutOfBounds::Robot(
+                        j,
+                        "gearbox speed omega1_rad_s",
+                        r.omega1_rad_s,
+                    ));
                 }
-        })
+            }
+        }
+        None
     }
 
     /// A [`RunError::Diverged`] naming the first state that is not finite or is out of its
-    /// bound (cuff stretch, patient and robot joint angles and speeds, rotor speeds).
+    /// bound (see [`Self::out_of_bounds`]).
     pub(crate) fn check_finite(&self, scn: &Scenario) -> Result<(), RunError> {
-        if self.within_bounds() {
+        let Some(bad) = self.out_of_bounds() else {
             return Ok(());
-        }
-        if let (Some(ps), Some(setup)) = (self.patient.as_ref(), scn.patient.as_ref()) {
+        };
+        let setup = scn.patient.as_ref();
+        let (joint, quantity, value) = match bad {
             // A cuff stretched past CUFF_STRETCH_BOUND is no strap any more: the explicit
             // spring–damper has gone unstable (too long a step for its stiffness).
-            for (c, cm) in setup.cuffs.iter().enumerate() {
-                let stretch = ps.cuffs[c].dx_m.norm();
-                if !stretch.is_finite() || stretch > CUFF_STRETCH_BOUND {
-                    return Err(RunError::Diverged {
-                        scenario: scn.source.display().to_string(),
-                        t_s: self.t_s,
-                        joint: format!("cuff {}", cm.name),
-                        quantity: "stretch |x_r - x_p| in m",
-                        value: stretch,
-                    });
-                }
-            }
-            for (i, pj) in setup.model.joints.iter().enumerate() {
-                let checks: [(&'static str, f64); 2] = [
-                    ("angle q_rad", self.physics.arm_q(ps.arm, i)),
-                    ("speed qd_rad_s", self.physics.arm_qd(ps.arm, i)),
-                ];
-                for (quantity, value) in checks {
-                    if !value.is_finite() || value.abs() > DIVERGENCE_BOUND {
-                        return Err(RunError::Diverged {
-                            scenario: scn.source.display().to_string(),
-                            t_s: self.t_s,
-                            joint: format!("patient.{}", pj.name),
-                            quantity,
-                            value,
-                        });
-                    }
-                }
-            }
-        }
-        for (j, js) in scn.joints.iter().enumerate() {
-            let checks: [(&'static str, f64); 3] = [
-                ("angle theta2_rad", self.physics.q(j)),
-                ("speed omega2_rad_s", self.physics.qd(j)),
-                (
-                    "gearbox speed omega1_rad_s",
-                    match &self.actuators[j] {
-                        ActuatorState::Rotor(s) => s.omega1_rad_s,
-                        _ => 0.0,
-                    },
+            OutOfBounds::Cuff(c, stretch) => (
+                format!("cuff {}", setup.map_or("?", |p| p.cuffs[c].name.as_str())),
+                "stretch |x_r - x_p| in m",
+                stretch,
+            ),
+            OutOfBounds::Patient(i, quantity, value) => (
+                format!(
+                    "patient.{}",
+                    setup.map_or("?", |p| p.model.joints[i].name.as_str())
                 ),
-            ];
-            for (quantity, value) in checks {
-                if !value.is_finite() || value.abs() > DIVERGENCE_BOUND {
-                    return Err(RunError::Diverged {
-                        scenario: scn.source.display().to_string(),
-                        t_s: self.t_s,
-                        joint: js.name.clone(),
-                        quantity,
-                        value,
-                    });
-                }
-            }
-        }
-        Ok(())
+                quantity,
+                value,
+            ),
+            OutOfBounds::Robot(j, quantity, value) => (scn.joints[j].name.clone(), quantity, value),
+        };
+        Err(RunError::Diverged {
+            scenario: scn.source.display().to_string(),
+            t_s: self.t_s,
+            joint,
+            quantity,
+            value,
+        })
     }
 }
