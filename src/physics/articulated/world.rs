@@ -78,9 +78,7 @@ impl ArticulatedWorld {
             stop_penetrated: 0,
         }
     }
-}
 
-impl ArticulatedWorld {
     /// See [`crate::physics::Physics::robot_accelerations`].
     pub fn robot_accelerations(&self, q: &[f64], qd: &[f64], tau: &[f64], qdd: &mut [f64]) {
         let t = &self.arms[0];
