@@ -136,10 +136,12 @@ fn finger_arm_case() -> Case {
     }
 }
 
-/// One moving body and nothing else (the ABA's short path for a body with neither parent
-/// nor children), revolute or prismatic: a tilted axis through a rotated, offset joint
-/// frame, the centre of mass off the axis, a full inertia tensor, and a fixed child that
-/// the engine lumps in, so that gravity, the velocity terms and the wrenches all act.
+/// One moving body and nothing else, revolute or prismatic: the engine's closed form for
+/// a body with neither parent nor children (without wrenches) and the ABA's short first
+/// pass for it (with them). A tilted axis through a rotated, offset joint frame, the
+/// centre of mass off the axis, a full inertia tensor, and a fixed child that the engine
+/// lumps in, so that gravity (its cos q, sin q and constant parts), the velocity terms and
+/// the wrenches all act.
 fn lone_body_case(kind: &str) -> Case {
     let urdf = format!(
         r#"<robot name="lone_{kind}">

@@ -95,6 +95,27 @@ impl ArticulatedModel {
     ) {
         assert_eq!(qdd.len(), self.bodies.len(), "one q̈ per DoF");
         assert_eq!(qd.len(), self.bodies.len(), "one q̇ per DoF");
+        if self.all_alone && wrenches.is_empty() {
+            // The passes below reduce to this for such bodies (see `LoneDynamics`); the
+            // pivots are kept for `solve_factored` and the pivot check, which for a body
+            // without parent or children need nothing else.
+            assert_eq!(q.len(), self.bodies.len(), "one q per DoF");
+            for (i, b) in self.bodies.iter().enumerate() {
+                let l = &b.lone;
+                let gravity = match b.kind {
+                    DofKind::Revolute => {
+                        let (s, c) = q[i].sin_cos();
+                        l.gravity_cos * c + l.gravity_sin * s + l.gravity_const
+                    }
+                    DofKind::Prismatic => l.gravity_const,
+                };
+                let d = l.inertia + data.diag[i];
+                data.d[i] = d;
+                qdd[i] = (data.tau[i] + gravity) / d;
+            }
+            data.pin_next = false;
+            return;
+        }
         self.positions(data, q);
         self.world_frames(data);
         self.external_world(data, wrenches);
@@ -236,6 +257,14 @@ impl ArticulatedModel {
     pub fn solve_factored(&self, data: &mut ArticulatedData, rhs: &[f64], x: &mut [f64]) {
         let n = self.bodies.len();
         assert!(rhs.len() == n && x.len() == n, "one entry per DoF");
+        if self.all_alone {
+            // Bodies without parent or children: M + diag is the diagonal of the pivots
+            // (the closed form may have left U and S unset).
+            for i in 0..n {
+                x[i] = rhs[i] / data.d[i];
+            }
+            return;
+        }
         data.sb.fill(spatial::Force::zero());
         // World coordinates, as the last `aba` left U, D and S: no transforms.
         for (i, b) in self.bodies.iter().enumerate().rev() {

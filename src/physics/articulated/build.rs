@@ -4,7 +4,7 @@
 use super::spatial::{Inertia, Motion, Transform};
 use super::{
     ArticulatedData, ArticulatedError, ArticulatedModel, Body, DofKind, LinkPlacement,
-    MassProperties,
+    LoneDynamics, MassProperties,
 };
 use crate::model::{ArmModel, JointId, JointKind, LinkId};
 use nalgebra::{Isometry3, Vector3};
@@ -41,11 +41,16 @@ impl ArticulatedModel {
             });
         }
         lump_masses(model, &robot, &links, &mut bodies)?;
+        let gravity = Vector3::from(gravity_m_s2);
+        for b in bodies.iter_mut().filter(|b| b.alone) {
+            b.lone = LoneDynamics::of(b, &gravity);
+        }
         let n = bodies.len();
         let m = ArticulatedModel {
+            all_alone: bodies.iter().all(|b| b.alone),
             bodies,
             links,
-            gravity: Vector3::from(gravity_m_s2),
+            gravity,
             damping: damping.to_vec(),
             armature: vec![0.0; n],
             robot,
@@ -195,6 +200,7 @@ fn place_links(
             mass: MassProperties::zero(),
             ic_axis: Vector3::zeros(),
             alone: false,
+            lone: LoneDynamics::default(),
             joint: JointId(ji),
             link: j.child,
         });
@@ -212,6 +218,42 @@ fn place_links(
         })
         .collect::<Result<Vec<_>, _>>()?;
     Ok((links, bodies))
+}
+
+impl LoneDynamics {
+    /// The closed form of body `b` (a root without children) under gravity `g` (world).
+    ///
+    /// In body coordinates (the joint on the body origin) `U = I·S` has linear part
+    /// `p = m·(a × c)` for a revolute axis a and centre of mass c, `p = m·a` for a
+    /// prismatic one, and `Sᵀ·U` is `a·I_c·a + m·|a × c|²` or `m·|a|²`. The root's
+    /// acceleration −g acts as the generalised force `p·(E(q)·g)`, with E(q) the world to
+    /// body rotation of the joint transform: for a revolute joint
+    /// `E = cos q·(ᴶE − a·aᵀ·ᴶE) − sin q·[a]×·ᴶE + a·aᵀ·ᴶE` (as
+    /// [`ArticulatedModel::positions`] forms it), for a prismatic one `ᴶE`.
+    fn of(b: &Body, g: &Vector3<f64>) -> Self {
+        let (a, m) = (&b.axis, b.mass.mass_kg);
+        match b.kind {
+            DofKind::Revolute => {
+                let ac = a.cross(&b.mass.com_m);
+                let p = ac * m;
+                LoneDynamics {
+                    inertia: a.dot(&b.ic_axis) + m * ac.norm_squared(),
+                    gravity_cos: p.dot(&((b.tree.e - b.rot_axial) * g)),
+                    gravity_sin: -p.dot(&(b.rot_skew * g)),
+                    gravity_const: p.dot(&(b.rot_axial * g)),
+                }
+            }
+            DofKind::Prismatic => {
+                let p = a * m;
+                LoneDynamics {
+                    inertia: m * a.norm_squared(),
+                    gravity_cos: 0.0,
+                    gravity_sin: 0.0,
+                    gravity_const: p.dot(&(b.tree.e * g)),
+                }
+            }
+        }
+    }
 }
 
 /// Lumps every link's inertial into the body it is welded to, in the body frame, and

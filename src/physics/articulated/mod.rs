@@ -198,9 +198,30 @@ struct Body {
     /// the mass, centre of mass and `ic_axis` without the 6×6 inertia (the thesis bench
     /// rig and every other single-joint scenario).
     alone: bool,
+    /// The body's equation of motion in closed form, when it is [`Body::alone`].
+    lone: LoneDynamics,
     /// The URDF joint and its child link.
     joint: JointId,
     link: LinkId,
+}
+
+/// The joint-space dynamics of a body that is [`Body::alone`], in closed form: with no
+/// parent and no child its ABA reduces to one scalar equation,
+/// `(inertia + diag)·q̈ = τ + gravity_cos·cos q + gravity_sin·sin q + gravity_const`, because
+/// its velocity product and the bias force's component along S are zero
+/// (m·(m ×* f) = 0) and `Sᵀ·I·S` does not change as the body turns about (or slides along)
+/// its own axis; only the base acceleration −g, seen in the turning body frame, depends
+/// on q, and by Rodrigues' formula it does so as cos q and sin q.
+#[derive(Debug, Clone, Copy, Default)]
+struct LoneDynamics {
+    /// `Sᵀ·I·S`: the moment of inertia about the joint axis, kg·m² (revolute), or the
+    /// mass, kg (prismatic).
+    inertia: f64,
+    /// Gravity's generalised force `Uᵀ·(ⁱE₀·g)` (U = I·S, linear part) split into its
+    /// cos q, sin q and constant parts, N·m or N.
+    gravity_cos: f64,
+    gravity_sin: f64,
+    gravity_const: f64,
 }
 
 /// Where a URDF link sits: on which body, at which fixed pose in that body's frame.
@@ -238,6 +259,10 @@ pub struct ArticulatedModel {
     damping: Vec<f64>,
     /// Armature (reflected rotor inertia) per DoF, kg·m² or kg.
     armature: Vec<f64>,
+    /// Whether every body is [`Body::alone`] (a one-joint arm: the thesis bench rig and
+    /// every other single-joint scenario), so that forward dynamics without wrenches is
+    /// each body's [`LoneDynamics`], without the ABA's passes.
+    all_alone: bool,
     /// The robot file, for error messages.
     robot: String,
 }
