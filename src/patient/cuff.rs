@@ -282,6 +282,10 @@ impl CuffState {
 
 impl CuffWrench {
     /// The two link wrenches (patient, robot): equal and opposite.
+    // Inline: out of line (as the compiler chose for one build of the crate, with no
+    // change here) the array is returned through memory and copied again, 0.6 % of
+    // exo4_hold's instructions.
+    #[inline]
     pub fn link_wrenches(&self, m: &CuffModel, patient: ArmId) -> [LinkWrench; 2] {
         let a = |v: Vector3<f64>| [v.x, v.y, v.z];
         [

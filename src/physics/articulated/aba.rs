@@ -96,24 +96,7 @@ impl ArticulatedModel {
         assert_eq!(qdd.len(), self.bodies.len(), "one q̈ per DoF");
         assert_eq!(qd.len(), self.bodies.len(), "one q̇ per DoF");
         if self.all_alone && wrenches.is_empty() {
-            // The passes below reduce to this for such bodies (see `LoneDynamics`); the
-            // pivots are kept for `solve_factored` and the pivot check, which for a body
-            // without parent or children need nothing else.
-            assert_eq!(q.len(), self.bodies.len(), "one q per DoF");
-            for (i, b) in self.bodies.iter().enumerate() {
-                let l = &b.lone;
-                let gravity = match b.kind {
-                    DofKind::Revolute => {
-                        let (s, c) = q[i].sin_cos();
-                        l.gravity_cos * c + l.gravity_sin * s + l.gravity_const
-                    }
-                    DofKind::Prismatic => l.gravity_const,
-                };
-                let d = l.inertia + data.diag[i];
-                data.d[i] = d;
-                qdd[i] = (data.tau[i] + gravity) / d;
-            }
-            data.pin_next = false;
+            self.lone_forward(data, q, qdd);
             return;
         }
         self.positions(data, q);
@@ -151,6 +134,27 @@ impl ArticulatedModel {
         }
         data.pin_next = false;
         self.later_passes(data, qdd);
+    }
+
+    /// The ABA for bodies that are all [`super::Body::alone`], without wrenches: each
+    /// body's closed form (see `LoneDynamics`). The pivots are kept for `solve_factored`
+    /// and the pivot check, which for a body without parent or children need nothing else.
+    fn lone_forward(&self, data: &mut ArticulatedData, q: &[f64], qdd: &mut [f64]) {
+        assert_eq!(q.len(), self.bodies.len(), "one q per DoF");
+        for (i, b) in self.bodies.iter().enumerate() {
+            let l = &b.lone;
+            let gravity = match b.kind {
+                DofKind::Revolute => {
+                    let (s, c) = q[i].sin_cos();
+                    l.gravity_cos * c + l.gravity_sin * s + l.gravity_const
+                }
+                DofKind::Prismatic => l.gravity_const,
+            };
+            let d = l.inertia + data.diag[i];
+            data.d[i] = d;
+            qdd[i] = (data.tau[i] + gravity) / d;
+        }
+        data.pin_next = false;
     }
 
     /// Pass 1, root to leaves: S, velocities, velocity products, rigid inertias and bias
