@@ -214,17 +214,29 @@ fn count_run(label: &str, scn: &svasim::scenario::Scenario) -> Counted {
 
 /// The explicit method's run loop (`method = "dopri5"`: its stages, the reuse of the last
 /// stage, the rotors' state written back) allocates nothing per step after the warm-up, on
-/// the 7-SVA chain and the bench rig.
+/// the 7-SVA chain and the bench rig; nor does it on the bench rig with its shaft stopped
+/// at ±0.3 rad, whose contact is located in the counted steps (at 0.24 s) and whose steps
+/// at the stop are extrapolated.
 #[test]
 fn the_dopri5_run_loop_allocates_nothing_per_step() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    for rel in ["scenarios/chain7_sva.toml", "scenarios/thesis_step.toml"] {
+    for (rel, stops) in [
+        ("scenarios/chain7_sva.toml", None),
+        ("scenarios/thesis_step.toml", None),
+        ("scenarios/thesis_step.toml", Some([-0.3, 0.3])),
+    ] {
         let mut scn = svasim::scenario::load(&root.join(rel)).unwrap();
         scn.stepping.method = Method::Dopri5;
-        let label = format!("{rel} (dopri5)");
+        if let Some([lower, upper]) = stops {
+            let j = &mut scn.robot.joints[0];
+            j.kind = svasim::model::JointKind::Revolute;
+            j.limit = Some(svasim::model::PositionLimit { lower, upper });
+        }
+        let label = format!("{rel} (dopri5, stops {stops:?})");
         let c = count_run(&label, &scn);
         assert_eq!(c.steps, 0, "{label}: allocations in the counted steps");
         assert!(c.last <= 3, "{label}: {} on the final step", c.last);
+        assert_eq!(c.contacts, u64::from(stops.is_some()), "{label}");
     }
 }
 

@@ -235,11 +235,14 @@ pub fn accuracy_lines(
         crate::sim::stepping::Method::Dopri5 => "right-hand-side evaluations",
         _ => "base substeps",
     };
+    // Under dopri5, the steps at an end stop (extrapolated) are counted apart.
+    let own_steps = a.steps.saturating_sub(a.stop_steps);
+    let own_work = a.base_substeps.saturating_sub(a.stop_step_substeps);
     let mut line = format!(
         "stepping: {} (order {}), {:.1} {unit} per step; error estimate: accumulated {} (largest local {:.2e} rad, {} of {} steps estimated)",
         st.method.name(),
         st.method.order(),
-        a.base_substeps as f64 / a.steps.max(1) as f64,
+        own_work as f64 / own_steps.max(1) as f64,
         est.map_or("not estimated".into(), |e| format!("{e:.2e} rad")),
         a.local_max_rad,
         a.estimated_steps,
@@ -247,6 +250,14 @@ pub fn accuracy_lines(
     );
     if a.stop_contacts > 0 {
         line += &format!("; end-stop impacts located: {}", a.stop_contacts);
+    }
+    if a.stop_steps > 0 {
+        line += &format!(
+            "; {} steps at an end stop taken by extrapolated (order {}, {:.1} base substeps per step)",
+            a.stop_steps,
+            crate::sim::stepping::DEFAULT_ORDER,
+            a.stop_step_substeps as f64 / a.stop_steps as f64
+        );
     }
     let warning = a.warns(st.warn_error_rad).then(|| {
         use crate::sim::stepping::Method;

@@ -408,6 +408,13 @@ pub struct ErrorEstimateJson {
     pub unresolved_steps: u64,
     /// End-stop impacts located.
     pub stop_contacts: u64,
+    /// `dopri5`: steps taken by the extrapolated method because a robot joint was at an
+    /// end stop (absent in files from before them: 0).
+    #[serde(default)]
+    pub stop_steps: u64,
+    /// The base substeps of those steps, included in `base_substeps`.
+    #[serde(default)]
+    pub stop_step_substeps: u64,
     /// Whether the run warned about its accuracy.
     pub warning: bool,
 }
@@ -451,6 +458,8 @@ impl SteppingJson {
                 splits: a.splits,
                 unresolved_steps: a.unresolved,
                 stop_contacts: a.stop_contacts,
+                stop_steps: a.stop_steps,
+                stop_step_substeps: a.stop_step_substeps,
                 warning: a.warns(st.warn_error_rad),
             }),
         }

@@ -26,11 +26,16 @@
 //! (the current quasi-static, as without inductance). The voltages are the command at each
 //! stage's time, after the supply limit.
 //!
+//! End stops are not in the ODE: the method steps while every robot joint with limits is
+//! clear of its stops, notes a stage that crosses into a stop's contact band (so that the
+//! stepper locates the contact), and while a joint is at a stop the stepper takes the
+//! steps by the default method instead (see [`crate::sim::stepping`]).
+//!
 //! What it does not model, and so refuses with a one-line error naming the reason: a
-//! patient or contact, faults, a backdrive, end stops, dry friction, an inductance, a
-//! current limit, a gearbox efficiency below 1, stiff and SEA actuators, and the rapier
-//! engine. Each of those is a discontinuity or a stiff term that the default method treats
-//! exactly.
+//! patient or contact, faults, a backdrive, dry friction, an inductance, a current limit,
+//! a gearbox efficiency below 1, stiff and SEA actuators, the rapier engine, and stops on
+//! a joint past the 64th (the stepper watches 64). Each of those is a discontinuity or a
+//! stiff term that the default method treats exactly.
 //!
 //! The error estimate of every step is the embedded fourth-order solution's difference,
 //! `h·|Σ eᵢ·kᵢ|` over the joint angles (rad): the local error of the fourth-order
@@ -39,7 +44,7 @@
 use crate::actuator::ideal::IdealParams;
 use crate::actuator::motor::{MotorGearbox, Terminals};
 use crate::actuator::{ActuatorModel, ActuatorState};
-use crate::physics::EngineKind;
+use crate::physics::{EngineKind, STOP_CONTACT_BAND};
 use crate::scenario::{Backdrive, Scenario};
 use crate::sim::state::{RunError, SimState};
 use nalgebra::DMatrix;
@@ -182,6 +187,13 @@ pub struct Dopri5 {
     fsal: Option<f64>,
     fsal_y: Vec<f64>,
     fsal_volts: Vec<f64>,
+    /// Per robot DoF, its stops widened by the contact band (`None`: no limits).
+    bands: Vec<Option<[f64; 2]>>,
+    /// Whether any entry of `bands` is `Some`.
+    any_stops: bool,
+    /// The DoFs a stage of a step since the last [`Dopri5::take_penetrations`] put past
+    /// their band (bit i: DoF i).
+    penetrated: u64,
 }
 
 /// Why `scn` cannot run under this method, if it cannot (before the stiffness check).
@@ -212,8 +224,8 @@ fn unsupported(scn: &Scenario, sim: &SimState) -> Option<String> {
                 "joint '{name}': \"dopri5\" does not model dry friction"
             ));
         }
-        if sim.physics.limits(i).is_some() {
-            return Some(format!("joint '{name}': \"dopri5\" does not model end stops (the URDF limits): use \"extrapolated\""));
+        if i >= 64 && sim.physics.limits(i).is_some() {
+            return Some(format!("joint '{name}': \"dopri5\" watches the end stops of the first 64 joints only: use \"extrapolated\""));
         }
         let why = match &js.actuator {
             ActuatorModel::None => None,
@@ -280,6 +292,15 @@ impl Dopri5 {
             fsal: None,
             fsal_y: v(),
             fsal_volts: vec![0.0; scn.joints.len()],
+            bands: (0..n)
+                .map(|i| {
+                    sim.physics
+                        .limits(i)
+                        .map(|[lo, hi]| [lo - STOP_CONTACT_BAND, hi + STOP_CONTACT_BAND])
+                })
+                .collect(),
+            penetrated: 0,
+            any_stops: (0..n).any(|i| sim.physics.limits(i).is_some()),
         };
         let h = scn.dt_s / f64::from(scn.substeps);
         let eigenvalues = m.eigenvalues(sim).map_err(refuse)?;
@@ -451,6 +472,9 @@ impl Dopri5 {
             if C[s] != C[s - 1] {
                 self.command(scn, t0 + C[s] * h, vin);
             }
+            if self.any_stops {
+                self.watch_stops(&ys);
+            }
             self.rhs(sim, &ys, &mut next[..len]);
         }
         // The seventh stage is at the fifth-order solution (its weights are b).
@@ -474,6 +498,24 @@ impl Dopri5 {
         self.k = k;
         sim.check_finite(scn)?;
         Ok((err, evaluations))
+    }
+
+    /// Notes the DoFs that a stage state `y` puts past a stop's contact band: the step
+    /// crossed into a stop, even if it ends clear of it, and is taken again in pieces (see
+    /// [`crate::sim::stepping`]).
+    fn watch_stops(&mut self, y: &[f64]) {
+        for (i, band) in self.bands.iter().enumerate() {
+            if let Some([lo, hi]) = band {
+                if y[i] < *lo || y[i] > *hi {
+                    self.penetrated |= 1 << i;
+                }
+            }
+        }
+    }
+
+    /// The DoFs past a stop's contact band at a stage since the last call (bit i: DoF i).
+    pub fn take_penetrations(&mut self) -> u64 {
+        std::mem::take(&mut self.penetrated)
     }
 
     /// Puts y into the run's state; the current from the voltage at the step's end

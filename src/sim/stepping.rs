@@ -52,6 +52,11 @@
 //! substep, so the impact falls on the first substep of the next piece, and the motion
 //! from there (in contact, or leaving it) is smooth again. Each step's error estimate is
 //! the sum of its pieces'; the discarded attempts' work is counted in `base_substeps`.
+//! Under [`Method::Dopri5`], which has no stops in its ODE, the steps and pieces taken
+//! while a robot joint with limits is not clear of its stops' bands are extrapolated at
+//! [`DEFAULT_ORDER`] (`stop_steps` in the report), so the impact and the contact after it
+//! are the default method's; a dopri5 step whose stages cross into a band counts as
+//! reaching the stop.
 //!
 //! **Error estimate.** Extrapolated and adaptive runs estimate the local error of every
 //! step from the tableau; Euler runs estimate it by step doubling on a sample of steps
@@ -96,6 +101,12 @@ pub struct AccuracyReport {
     pub order_counts: [u64; MAX_ORDER as usize + 1],
     /// End-stop contacts located: a joint stopped at the instant it reached its limit.
     pub stop_contacts: u64,
+    /// `dopri5`: steps (and pieces of steps) taken by the extrapolated method at
+    /// [`DEFAULT_ORDER`] because a robot joint was at one of its end stops, which the
+    /// explicit method does not model.
+    pub stop_steps: u64,
+    /// The base substeps of those steps (counted in `base_substeps` too).
+    pub stop_step_substeps: u64,
 }
 
 impl AccuracyReport {
@@ -136,6 +147,9 @@ pub struct Stepper {
     accel: Vec<f64>,
     /// The explicit method's model and memory, under `method = "dopri5"`.
     dopri5: Option<Dopri5>,
+    /// The robot DoFs with end stops (bit i: DoF i), under `method = "dopri5"`: while one
+    /// of them is not clear of its stops' contact bands, steps are extrapolated.
+    limited: u64,
     /// The report so far.
     pub report: AccuracyReport,
 }
@@ -208,7 +222,18 @@ impl Stepper {
         let (levels, rows) = match scn.stepping.method {
             Method::Dopri5 => {
                 stepper.dopri5 = Some(Dopri5::new(sim, scn)?);
-                (1, 1)
+                stepper.limited = (0..sim.physics.ndofs().min(64))
+                    .filter(|&i| sim.physics.limits(i).is_some())
+                    .fold(0, |m, i| m | 1 << i);
+                // The extrapolated steps at a stop need the tableau's rows.
+                (
+                    1,
+                    if stepper.limited != 0 {
+                        DEFAULT_ORDER as usize
+                    } else {
+                        1
+                    },
+                )
             }
             Method::Euler => (1, 1),
             Method::Extrapolated { order } => (1, order as usize),
@@ -251,10 +276,10 @@ impl Stepper {
             let err = self.method_step(sim, scn, h, true, false, vin)?;
             self.record(err);
         } else {
-            sim.physics.take_stop_penetrations();
+            self.take_penetrations(sim);
             let before = self.report;
             let err = self.method_step(sim, scn, h, true, true, vin)?;
-            if sim.physics.take_stop_penetrations() & free == 0 && !beyond(sim, free) {
+            if self.take_penetrations(sim) & free == 0 && !beyond(sim, free) {
                 self.record(err);
             } else {
                 // A free joint reached its stop inside the step: the step is taken again,
@@ -318,7 +343,20 @@ impl Stepper {
                 tolerance_rad,
                 max_order,
             } => Some(self.adaptive(sim, scn, h, tolerance_rad, max_order, 0, vin)?),
+            Method::Dopri5 if self.limited != 0 && self.limited & !free_dofs(sim) != 0 => {
+                // A joint at its stop: a rigid, inelastic constraint the explicit method
+                // does not model, and the default method does exactly (the engine's
+                // impulses in every base substep), so that method takes the step.
+                let before = self.report.base_substeps;
+                let (_, err) = self.extrapolate(sim, scn, h, DEFAULT_ORDER, None, 0, vin)?;
+                self.report.stop_steps += 1;
+                self.report.stop_step_substeps += self.report.base_substeps - before;
+                Some(err)
+            }
             Method::Dopri5 => {
+                if keep_start {
+                    sim.save(&mut self.starts[0]);
+                }
                 let dp = self
                     .dopri5
                     .as_mut()
@@ -328,6 +366,14 @@ impl Stepper {
                 Some(err)
             }
         })
+    }
+
+    /// The robot DoFs that were past a stop's contact band at the start of a substep (the
+    /// engine's count) or, under `dopri5`, at one of the step's stages, since the last
+    /// call (bit i: DoF i).
+    fn take_penetrations(&mut self, sim: &mut SimState) -> u64 {
+        let stages = self.dopri5.as_mut().map_or(0, Dopri5::take_penetrations);
+        sim.physics.take_stop_penetrations() | stages
     }
 
     /// Takes `sim` from the start of a step in which a joint reaches its end stop to
@@ -371,14 +417,13 @@ impl Stepper {
             sim.save(&mut self.piece_start);
             self.speeds.clear();
             self.speeds.extend((0..n).map(|i| sim.physics.qd(i)));
-            sim.physics.take_stop_penetrations();
+            self.take_penetrations(sim);
             let before = self.report;
             let err =
                 self.method_step(sim, scn, if last { rem } else { tau }, false, false, vin)?;
             sim.t_s = if last { t_end } else { t0 + tau };
             trials += 1;
-            if free != 0 && (sim.physics.take_stop_penetrations() & free != 0 || beyond(sim, free))
-            {
+            if free != 0 && (self.take_penetrations(sim) & free != 0 || beyond(sim, free)) {
                 self.discard(before);
                 sim.restore(&self.piece_start);
                 cap = 0.5 * tau;

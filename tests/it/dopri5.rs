@@ -123,10 +123,170 @@ fn dopri5_is_exact_to_1e_6_on_the_bench_and_refuses_the_stiff_bench() {
     assert!(worst <= 1e-4, "{worst:.3e}");
 }
 
+/// A robot URDF of the repository with one joint given end stops, and a scenario of the
+/// repository on it under `method`, written to `dir`.
+fn with_stops(
+    dir: &std::path::Path,
+    rel: &str,
+    joint: &str,
+    stops: [f64; 2],
+    method: &str,
+) -> Scenario {
+    let text = std::fs::read_to_string(at(rel)).unwrap();
+    let robot = text
+        .lines()
+        .find_map(|l| l.strip_prefix("robot = \"../"))
+        .and_then(|r| r.strip_suffix('"'))
+        .unwrap();
+    let urdf = std::fs::read_to_string(at(robot)).unwrap();
+    let open = format!("<joint name=\"{joint}\" type=\"continuous\">");
+    let start = urdf.find(&open).unwrap();
+    let end = start + urdf[start..].find("</joint>").unwrap();
+    // The joint's own <limit> (effort and speed only, on a continuous joint) goes.
+    let body: String = urdf[start + open.len()..end]
+        .lines()
+        .filter(|l| !l.contains("<limit"))
+        .collect::<Vec<_>>()
+        .join("\n");
+    let urdf = format!(
+        "{}<joint name=\"{joint}\" type=\"revolute\">{body}\n    <limit lower=\"{}\" upper=\"{}\" effort=\"100\" velocity=\"100\"/>\n  {}",
+        &urdf[..start],
+        stops[0],
+        stops[1],
+        &urdf[end..]
+    );
+    let urdf_path = write(dir, "stops.urdf", &urdf);
+    let scn_text = text
+        .replace(
+            &format!("robot = \"../{robot}\""),
+            &format!("robot = {:?}", urdf_path.display().to_string()),
+        )
+        .replace(
+            "[integration]\n",
+            &format!("[integration]\nmethod = \"{method}\"\n"),
+        );
+    let name = format!("{method}.toml");
+    scenario::load(&write(dir, &name, &scn_text)).unwrap()
+}
+
+/// With end stops, dopri5 steps until a joint reaches one, the stepper locates the contact
+/// (the piece before it a dopri5 step ending inside the contact band), and the steps while
+/// a joint is at its stop are the default method's, whose engine applies the stop's
+/// impulses: the same motion as the default method's throughout, at dopri5's cost where
+/// no stop acts.
+///
+/// Two cases. The bench rig with its shaft stopped at ±0.3 rad: the SVA drives it into
+/// the stop and holds it there, its rotor slipping through the damper, which from then on
+/// follows the closed form of eq. 7 at ω2 = 0 (ω1 relaxes to kv·V/(Beff + bv + B1) with
+/// the time constant Jd/(Beff + bv + B1)) from sample to sample. And the passive two-link
+/// release with the elbow stopped at −1.2 and 1.6 rad: two impacts it leaves at once.
+/// Against the default: the joint angles within both runs' error estimates plus the
+/// contact band per located contact (where a located contact may end).
+#[test]
+fn dopri5_steps_through_end_stops_as_the_default_does() {
+    let dir = scratch("dopri5-stops");
+    for (rel, joint, stops, contacts) in [
+        ("scenarios/thesis_step.toml", "output_shaft", [-0.3, 0.3], 1),
+        ("scenarios/two_link_release.toml", "elbow", [-1.2, 1.6], 2),
+    ] {
+        let case = dir.join(joint);
+        std::fs::create_dir_all(&case).unwrap();
+        let runs: Vec<_> = ["dopri5", "extrapolated"]
+            .iter()
+            .map(|m| {
+                let scn = with_stops(&case, rel, joint, stops, m);
+                let (log, outcome) =
+                    svasim::analysis::outcome::simulate_in_memory(&scn, Logging::Every(1), None)
+                        .unwrap();
+                (scn, log, outcome.accuracy.unwrap())
+            })
+            .collect();
+        let [(dp_scn, dp, dp_acc), (_, ex, ex_acc)] = &runs[..] else {
+            unreachable!()
+        };
+        assert_eq!(dp_scn.stepping.method, Method::Dopri5);
+        let j = dp.joint_names.iter().position(|n| n == joint).unwrap();
+        let diff = dp
+            .samples
+            .iter()
+            .zip(&ex.samples)
+            .flat_map(|(a, b)| {
+                a.iter()
+                    .zip(b)
+                    .map(|(x, y)| (x.theta2_rad - y.theta2_rad).abs())
+            })
+            .fold(0.0, f64::max);
+        let band = svasim::physics::STOP_CONTACT_BAND;
+        let allowed = dp_acc.accumulated_rad().unwrap()
+            + ex_acc.accumulated_rad().unwrap()
+            + (dp_acc.stop_contacts + ex_acc.stop_contacts) as f64 * band;
+        let q_max = dp
+            .samples
+            .iter()
+            .map(|s| s[j].theta2_rad)
+            .fold(f64::MIN, f64::max);
+        let q_min = dp
+            .samples
+            .iter()
+            .map(|s| s[j].theta2_rad)
+            .fold(f64::MAX, f64::min);
+        let own = (dp_acc.base_substeps - dp_acc.stop_step_substeps) as f64
+            / (dp_acc.steps - dp_acc.stop_steps) as f64;
+        println!(
+            "{rel}, {joint} stopped at {stops:?}: dopri5 against the default, max |Δq| {diff:.2e} rad (allowed {allowed:.2e}); \
+             {} and {} contacts located; {} of {} steps at a stop by the default method; {own:.2} evaluations a dopri5 step; q in [{q_min:.6}, {q_max:.6}]",
+            dp_acc.stop_contacts, ex_acc.stop_contacts, dp_acc.stop_steps, dp_acc.steps
+        );
+        assert!(diff <= allowed, "{rel}: {diff:.3e} > {allowed:.3e}");
+        assert_eq!(dp_acc.stop_contacts, contacts, "{rel}");
+        assert_eq!(ex_acc.stop_contacts, contacts, "{rel}");
+        // Not vacuous: the stop was reached, held the joint, and dopri5 took the other steps.
+        assert!(
+            q_max <= stops[1] + 1e-6 && q_min >= stops[0] - 1e-6,
+            "{rel}"
+        );
+        assert!(
+            stops
+                .iter()
+                .any(|s| (q_max - s).abs() < 1e-6 || (q_min - s).abs() < 1e-6),
+            "{rel}: a stop reached"
+        );
+        assert!(
+            dp_acc.stop_steps >= 1 && dp_acc.stop_steps < dp_acc.steps,
+            "{rel}"
+        );
+        assert!(own <= 6.2, "{rel}: {own} evaluations a dopri5 step");
+        if joint == "output_shaft" {
+            // Held at the stop from the impact on, the rotor relaxing by eq. 7 with ω2 = 0.
+            let p = crate::bench_rig::sva(dp_scn);
+            let d = &p.drive;
+            let damping = d.beff_nms_per_rad() + p.friction.viscous_nms_per_rad + p.b1_nms_per_rad;
+            let tc = d.jd_kgm2() / damping;
+            let k = dp
+                .samples
+                .iter()
+                .position(|s| s[0].theta2_rad > stops[1] - 1e-6)
+                .unwrap();
+            let mut worst: f64 = 0.0;
+            for w in (k + 1..dp.samples.len()).collect::<Vec<_>>().windows(2) {
+                let (a, b) = (&dp.samples[w[0]][0], &dp.samples[w[1]][0]);
+                assert!(b.omega2_rad_s.abs() < 1e-9, "held: ω2 = {}", b.omega2_rad_s);
+                let steady = d.torque_per_volt_nm_per_v() * b.vin_v / damping;
+                let dt = dp.times_s[w[1]] - dp.times_s[w[0]];
+                let next = steady + (a.omega1_rad_s - steady) * (-dt / tc).exp();
+                worst = worst.max((b.omega1_rad_s - next).abs() / steady);
+            }
+            println!("  held: ω1 against eq. 7's closed form from sample to sample, worst {worst:.2e} of steady");
+            assert!(worst <= 1e-8, "{worst:.3e}");
+        }
+    }
+}
+
 /// What the method does not model is refused at the start, on the command line as one
 /// line naming the file and `integration.method`, with a non-zero status and no output
-/// files: a patient (exo4_hold), end stops (arm4_sva's URDF limits). So are motions whose
-/// stiffness cannot be checked or cannot be met: a gear ratio of 1e200 makes the
+/// files: a patient (exo4_hold). So are motions too stiff for the step (arm4_sva, an SVA
+/// on every joint of a 4-DoF arm: |λ|·h = 2.9 at 1 ms) and motions whose stiffness cannot
+/// be checked or cannot be met: a gear ratio of 1e200 makes the
 /// linearisation NaN (on which the eigenvalue iteration once ran for ever), a damping of
 /// 1e300 N·m·s/rad an eigenvalue no step down to 1e-9·h resolves. `svasim check` refuses
 /// each with the same line.
@@ -137,7 +297,11 @@ fn dopri5_refuses_what_it_does_not_model_before_writing_anything() {
     let damping = "damping_preset = \"B2H\"";
     for (rel, edit, why) in [
         ("scenarios/exo4_hold.toml", None, "does not model a patient"),
-        ("scenarios/arm4_sva.toml", None, "does not model end stops"),
+        (
+            "scenarios/arm4_sva.toml",
+            None,
+            "too stiff for its step: the linearised motion has an eigenvalue λ = -2.948e3",
+        ),
         (
             "scenarios/thesis_step.toml",
             Some((ratio, "gear_ratio = 1e200")),
