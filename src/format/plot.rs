@@ -87,14 +87,46 @@ pub enum PlotError {
     Write(#[from] RecordError),
 }
 
-const PALETTE: [RGBColor; 6] = [
+// Ten colours (matplotlib's tab10), so that a workprec plot of seven methods or a
+// comparison of four actuators never draws two series alike (six repeated the first).
+const PALETTE: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
     RGBColor(148, 103, 189),
     RGBColor(255, 127, 14),
     RGBColor(23, 190, 207),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
 ];
+
+/// A tick label on a log axis: plotters places the ticks at powers of ten computed in
+/// floating point (0.09999999999999999, 9.999999999999999e-5), which its own formatter
+/// prints in full; this rounds the mantissa to two significant digits and writes
+/// 0.001 to 1000 as plain numbers and the rest as `1e-6`, `2.5e-7`.
+fn log_tick(v: &f64) -> String {
+    let v = *v;
+    if !(v > 0.0 && v.is_finite()) {
+        return format!("{v}");
+    }
+    let mut e = v.log10().floor();
+    let mut m = (v / 10f64.powf(e) * 10.0).round() / 10.0;
+    if m >= 10.0 {
+        m /= 10.0;
+        e += 1.0;
+    }
+    let e = e as i32;
+    if (-3..=3).contains(&e) {
+        let decimals = (-e + i32::from(m.fract() != 0.0)).max(0) as usize;
+        format!("{:.decimals$}", m * 10f64.powi(e))
+    } else if m == 1.0 {
+        format!("1e{e}")
+    } else {
+        format!("{m}e{e}")
+    }
+}
 
 static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 static REGISTER: Once = Once::new();
@@ -165,14 +197,18 @@ where
     macro_rules! finish {
         ($chart:expr) => {{
             let mut chart = $chart.map_err(|e| draw_err(path, e))?;
-            chart
-                .configure_mesh()
-                .x_desc(&panel.x_label)
+            let mut mesh = chart.configure_mesh();
+            mesh.x_desc(&panel.x_label)
                 .y_desc(&panel.y_label)
                 .label_style(("sans-serif", 14))
-                .axis_desc_style(("sans-serif", 16))
-                .draw()
-                .map_err(|e| draw_err(path, e))?;
+                .axis_desc_style(("sans-serif", 16));
+            if panel.log_x {
+                mesh.x_label_formatter(&log_tick);
+            }
+            if panel.log_y {
+                mesh.y_label_formatter(&log_tick);
+            }
+            mesh.draw().map_err(|e| draw_err(path, e))?;
             for s in &panel.series {
                 let color = PALETTE[s.color % PALETTE.len()];
                 let finite: Vec<(f64, f64)> = s
@@ -343,6 +379,25 @@ mod tests {
                     }],
                 },
             ],
+        }
+    }
+
+    #[test]
+    fn log_ticks_read_as_their_powers_of_ten() {
+        // What plotters hands the formatter on a log axis, and a few in between.
+        for (v, want) in [
+            (0.09999999999999999, "0.1"),
+            (9.999999999999999e-5, "1e-4"),
+            (1.0000000000000002e-6, "1e-6"),
+            (1.0, "1"),
+            (999.9999999999999, "1000"),
+            (1e4, "1e4"),
+            (0.001, "0.001"),
+            (0.25, "0.25"),
+            (2.5e-7, "2.5e-7"),
+            (20.0, "20"),
+        ] {
+            assert_eq!(log_tick(&v), want, "{v:e}");
         }
     }
 
