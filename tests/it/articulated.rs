@@ -166,6 +166,35 @@ fn lone_body_case(kind: &str) -> Case {
     }
 }
 
+/// Two moving bodies on the base and on nothing else (a revolute and a prismatic one, both
+/// alone, so the engine takes each one's closed form), under gravity slanted to both axes
+/// so that every part of the closed forms acts.
+fn two_lone_bodies_case() -> Case {
+    let urdf = r#"<robot name="two_lone">
+  <link name="base"/>
+  <link name="rotor"><inertial><origin xyz="0.05 0.03 -0.02" rpy="0.3 -0.2 0.1"/><mass value="0.4"/>
+    <inertia ixx="2e-4" ixy="-3e-5" ixz="1e-5" iyy="3e-4" iyz="2e-5" izz="2.5e-4"/></inertial></link>
+  <link name="slider"><inertial><origin xyz="-0.02 0.04 0.01"/><mass value="0.7"/>
+    <inertia ixx="1e-3" ixy="0" ixz="0" iyy="2e-3" iyz="0" izz="1.5e-3"/></inertial></link>
+  <link name="slider_tip"><inertial><origin xyz="0.03 0 0"/><mass value="0.1"/>
+    <inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial></link>
+  <joint name="r" type="continuous"><origin xyz="0.2 -0.1 0.3" rpy="-0.4 0.6 0.2"/><parent link="base"/><child link="rotor"/>
+    <axis xyz="0.6 -0.3 0.74"/></joint>
+  <joint name="p" type="prismatic"><origin xyz="-0.1 0.2 0.1" rpy="0.2 0.1 -0.5"/><parent link="base"/><child link="slider"/>
+    <axis xyz="0.2 0.9 -0.4"/><limit lower="-100" upper="100" effort="10" velocity="100"/></joint>
+  <joint name="tip" type="fixed"><origin xyz="0.05 0.01 -0.02" rpy="0.3 0 0.2"/><parent link="slider"/><child link="slider_tip"/></joint>
+</robot>"#;
+    let model = parse_urdf_str(urdf, std::path::Path::new("two_lone.urdf")).unwrap();
+    Case {
+        name: "two_lone_bodies".into(),
+        model,
+        gravity: [1.5, -2.0, -9.81],
+        damping: vec![0.02, 0.5],
+        q0: vec![0.7, 0.05],
+        qd0: vec![-1.5, 0.3],
+    }
+}
+
 /// The reference's mass matrix, from its forward dynamics alone: with no gravity and no
 /// damping, the columns of M⁻¹ are the accelerations under unit forces at rest.
 fn reference_mass_matrix(c: &Case, q: &[f64]) -> DMatrix<f64> {
@@ -203,6 +232,7 @@ fn shipped_cases() -> Vec<Case> {
         finger_arm_case(),
         lone_body_case("revolute"),
         lone_body_case("prismatic"),
+        two_lone_bodies_case(),
     ]
 }
 
