@@ -150,6 +150,9 @@ pub struct Stepper {
     /// The robot DoFs with end stops (bit i: DoF i), under `method = "dopri5"`: while one
     /// of them is not clear of its stops' contact bands, steps are extrapolated.
     limited: u64,
+    /// Set while the rest of a step whose contact could not be located in
+    /// [`MAX_EVENT_TRIALS`] pieces is taken: under dopri5, by the default method.
+    unlocated: bool,
     /// The report so far.
     pub report: AccuracyReport,
 }
@@ -304,8 +307,10 @@ impl Stepper {
     /// Forgets what an attempt added to the report since `before`, except its cost.
     fn discard(&mut self, before: AccuracyReport) {
         let spent = self.report.base_substeps - before.base_substeps;
+        let at_stops = self.report.stop_step_substeps - before.stop_step_substeps;
         self.report = before;
         self.report.base_substeps += spent;
+        self.report.stop_step_substeps += at_stops;
     }
 
     /// One step of `h` by the method; with `keep_start`, `starts[0]` holds the state it
@@ -343,7 +348,9 @@ impl Stepper {
                 tolerance_rad,
                 max_order,
             } => Some(self.adaptive(sim, scn, h, tolerance_rad, max_order, 0, vin)?),
-            Method::Dopri5 if self.limited != 0 && self.limited & !free_dofs(sim) != 0 => {
+            Method::Dopri5
+                if self.unlocated || (self.limited != 0 && self.limited & !free_dofs(sim) != 0) =>
+            {
                 // A joint at its stop: a rigid, inelastic constraint the explicit method
                 // does not model, and the default method does exactly (the engine's
                 // impulses in every base substep), so that method takes the step.
@@ -406,8 +413,10 @@ impl Stepper {
             let mut free = free_dofs(sim);
             if trials >= MAX_EVENT_TRIALS {
                 // Give up locating: the rest of the step is taken as it comes (rapier
-                // resolves the impact a substep late, as without event location).
+                // resolves the impact a substep late, as without event location), and by
+                // the default method under dopri5, which would not stop the joint at all.
                 free = 0;
+                self.unlocated = true;
             }
             let mut tau = rem;
             if free != 0 {
@@ -442,6 +451,7 @@ impl Stepper {
                 break;
             }
         }
+        self.unlocated = false;
         self.record(err_sum);
         Ok(())
     }
