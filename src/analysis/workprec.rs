@@ -90,7 +90,8 @@ pub fn parse_method(s: &str) -> Result<Method> {
     bail!("unknown method '{s}' (known: euler, extrapolated-K, adaptive-TOL, dopri5)")
 }
 
-fn label(m: &Method) -> String {
+/// The name [`parse_method`] reads back: `euler`, `extrapolated-K`, `adaptive-TOL`, `dopri5`.
+pub fn label(m: &Method) -> String {
     match m {
         Method::Euler => "euler".into(),
         Method::Extrapolated { order } => format!("extrapolated-{order}"),

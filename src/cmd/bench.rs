@@ -9,6 +9,7 @@ use crate::model::PackagePath;
 use crate::physics::EngineKind;
 use crate::report::RunFiles;
 use crate::sim::runner::{self, Logging};
+use crate::sim::stepping::Method;
 use anyhow::{Context, Result};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -35,12 +36,22 @@ pub struct Args {
         default_value = "articulated,rapier"
     )]
     pub engines: Vec<EngineKind>,
+    /// Run every scenario under this stepping method instead of its own
+    /// `[integration] method`: euler, extrapolated-K (K = 2..8), adaptive-TOL or dopri5
+    /// (a scenario the method cannot run is refused, as `svasim run` would).
+    #[arg(long, value_parser = stepping_method)]
+    pub method: Option<Method>,
     /// Time recording off only (skip the three recording cases).
     #[arg(long)]
     pub off_only: bool,
     /// Also write the cases as JSON here (`BenchReportJson`, docs/schema.md).
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
+}
+
+/// A stepping method of `--method`, for clap.
+fn stepping_method(s: &str) -> Result<Method, String> {
+    crate::analysis::workprec::parse_method(s.trim()).map_err(|e| format!("{e:#}"))
 }
 
 /// Runs the command: times every case, prints the table.
@@ -61,6 +72,7 @@ pub fn exec(args: &Args, progress: super::progress::Progress) -> Result<std::pro
             repeat: args.repeat,
             duration_s: args.duration_s,
             engines: &args.engines,
+            method: args.method,
             recordings,
         },
         &|d, n| bar.done(d, n),
@@ -114,6 +126,8 @@ pub struct BenchCase {
     pub scenario: String,
     /// The multibody engine.
     pub engine: EngineKind,
+    /// The stepping method (`extrapolated-5`, `dopri5`, …).
+    pub method: String,
     /// Simulated time per run, s.
     pub duration_s: f64,
     /// Moving joints.
@@ -190,6 +204,8 @@ pub struct Plan<'a> {
     pub duration_s: Option<f64>,
     /// The engines, each scenario on each.
     pub engines: &'a [EngineKind],
+    /// The stepping method for every scenario (`None`: each scenario's own).
+    pub method: Option<Method>,
     /// The recording modes; [`Recording::Off`] first when the others are to be compared
     /// with it.
     pub recordings: &'a [Recording],
@@ -207,6 +223,7 @@ pub fn run(
         repeat,
         duration_s,
         engines,
+        method,
         recordings,
     } = *plan;
     let total = paths.len() * engines.len() * recordings.len() * repeat;
@@ -223,6 +240,9 @@ pub fn run(
     {
         let mut scn = common::load_scenario(p)?;
         scn.engine = engine;
+        if let Some(m) = method {
+            scn.stepping.method = m;
+        }
         if let Some(d) = duration_s {
             scn.duration_s = d;
         }
@@ -274,6 +294,7 @@ pub fn run(
             cases.push(BenchCase {
                 scenario: scn.name.clone(),
                 engine,
+                method: crate::analysis::workprec::label(&scn.stepping.method),
                 duration_s: scn.duration_s,
                 joints: scn.joints.len(),
                 recording,
@@ -309,6 +330,7 @@ impl BenchReport {
                 .map(|c| BenchCaseJson {
                     scenario: c.scenario.clone(),
                     engine: c.engine.name().into(),
+                    method: c.method.clone(),
                     joints: c.joints,
                     recording: c.recording.label().into(),
                     steps: c.steps,
@@ -327,9 +349,10 @@ impl BenchReport {
     /// The printed table.
     pub fn table(&self) -> String {
         let mut s = format!(
-            "{:<16} {:<11} {:>6} {:>13} {:>7} {:>8} {:>10} {:>8} {:>9} {:>9} {:>7} {:>11}\n",
+            "{:<16} {:<11} {:<14} {:>6} {:>13} {:>7} {:>8} {:>10} {:>8} {:>9} {:>9} {:>7} {:>11}\n",
             "scenario",
             "engine",
+            "method",
             "joints",
             "recording",
             "steps",
@@ -344,9 +367,10 @@ impl BenchReport {
         let opt = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.3}"));
         for c in &self.cases {
             s.push_str(&format!(
-                "{:<16} {:<11} {:>6} {:>13} {:>7} {:>8} {:>10.4} {:>8.2} {:>9.1} {:>8.1}% {:>7} {:>11}\n",
+                "{:<16} {:<11} {:<14} {:>6} {:>13} {:>7} {:>8} {:>10.4} {:>8.2} {:>9.1} {:>8.1}% {:>7} {:>11}\n",
                 c.scenario,
                 c.engine.name(),
+                c.method,
                 c.joints,
                 c.recording.label(),
                 c.steps,

@@ -1512,6 +1512,10 @@ pub struct BenchCaseJson {
     pub scenario: String,
     /// The multibody engine: `articulated` or `rapier`.
     pub engine: String,
+    /// The stepping method it ran (`extrapolated-5`, `dopri5`, …; absent in files from
+    /// before it was written: empty).
+    #[serde(default)]
+    pub method: String,
     /// Moving joints of the robot.
     pub joints: usize,
     /// `off`, `rrd full`, `rrd 100 Hz` or `rrd+csv full`.

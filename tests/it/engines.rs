@@ -275,7 +275,8 @@ fn workprec_refuses_what_its_reference_does_not_model() {
     assert_eq!(err.trim().lines().count(), 1, "{err}");
 }
 
-/// `svasim bench --json`: every case of every engine, typed, with the thread's CPU time.
+/// `svasim bench --json`: every case of every engine, typed, with the thread's CPU time and
+/// the method; `--method` in place of each scenario's own.
 #[test]
 fn bench_writes_its_cases_as_typed_json() {
     let dir = crate::common::scratch("bench-json");
@@ -306,5 +307,43 @@ fn bench_writes_its_cases_as_typed_json() {
             c.thread_cpu_s > 0.0 && c.thread_cpu_s <= 1.5 * c.median_s,
             "{c:?}"
         );
+        assert_eq!(c.method, "extrapolated-5", "the scenario's own");
     }
+    // `--method` runs every scenario under the named method, and says so; a scenario the
+    // method cannot run is refused as `svasim run` refuses it.
+    let (ok, stdout, err) = crate::common::svasim(&[
+        "bench",
+        "--quiet",
+        "--off-only",
+        "--repeat",
+        "1",
+        "--duration-s",
+        "0.05",
+        "--engines",
+        "articulated",
+        "--method",
+        "dopri5",
+        "--json",
+        &out.display().to_string(),
+        &at("scenarios/thesis_step.toml").display().to_string(),
+    ]);
+    assert!(ok, "{stdout}{err}");
+    let r: svasim::report::schema::BenchReportJson = crate::common::read_typed(&out);
+    assert_eq!(r.cases.len(), 1);
+    assert_eq!(r.cases[0].method, "dopri5");
+    let row = stdout
+        .lines()
+        .find(|l| l.starts_with("thesis_step"))
+        .unwrap();
+    assert!(row.contains(" dopri5 "), "{row}");
+    let (ok, _, err) = crate::common::svasim(&[
+        "bench",
+        "--quiet",
+        "--off-only",
+        "--method",
+        "dopri5",
+        &at("scenarios/exo4_hold.toml").display().to_string(),
+    ]);
+    assert!(!ok && err.contains("does not model a patient"), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
 }
