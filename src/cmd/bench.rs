@@ -39,7 +39,7 @@ pub struct Args {
     /// Run every scenario under this stepping method instead of its own
     /// `[integration] method`: euler, extrapolated-K (K = 2..8), adaptive-TOL or dopri5
     /// (a scenario the method cannot run is refused, as `svasim run` would).
-    #[arg(long, value_parser = stepping_method)]
+    #[arg(long, value_parser = super::common::stepping_method)]
     pub method: Option<Method>,
     /// Time recording off only (skip the three recording cases).
     #[arg(long)]
@@ -47,11 +47,6 @@ pub struct Args {
     /// Also write the cases as JSON here (`BenchReportJson`, docs/schema.md).
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
-}
-
-/// A stepping method of `--method`, for clap.
-fn stepping_method(s: &str) -> Result<Method, String> {
-    crate::analysis::workprec::parse_method(s.trim()).map_err(|e| format!("{e:#}"))
 }
 
 /// Runs the command: times every case, prints the table.

@@ -140,6 +140,12 @@ pub fn actuator_kind(name: &str) -> Result<ActuatorKind, String> {
         .ok_or_else(|| format!("unknown actuator '{name}' (known: sva, stiff, sea, ideal, none)"))
 }
 
+/// A stepping method named as `svasim workprec --methods` names them (`euler`,
+/// `extrapolated-K`, `adaptive-TOL`, `dopri5`), for clap.
+pub fn stepping_method(s: &str) -> Result<crate::sim::stepping::Method, String> {
+    crate::analysis::workprec::parse_method(s.trim()).map_err(|e| format!("{e:#}"))
+}
+
 /// One engine name of `--engine` / `--engines` (articulated, rapier).
 pub fn engine_kind(name: &str) -> Result<EngineKind, String> {
     EngineKind::from_name(name.trim())

@@ -39,6 +39,10 @@ pub struct Args {
     /// `[integration] engine`.
     #[arg(long, value_parser = common::engine_kind)]
     pub engine: Option<crate::physics::EngineKind>,
+    /// Step by this method (euler, extrapolated-K, adaptive-TOL, dopri5) instead of the
+    /// scenario's `[integration] method`.
+    #[arg(long, value_parser = common::stepping_method)]
+    pub method: Option<crate::sim::stepping::Method>,
     /// Mesh search path and strictness.
     #[command(flatten)]
     pub meshes: MeshArgs,
@@ -60,6 +64,9 @@ pub fn exec(args: &Args, progress: Progress) -> Result<ExitCode> {
     let mut scn = common::load_scenario(&args.scenario)?;
     if let Some(engine) = args.engine {
         scn.engine = engine;
+    }
+    if let Some(method) = args.method {
+        scn.stepping.method = method;
     }
     common::refuse_closed_loop(&scn, "run")?;
     let every = match args.log_hz {

@@ -282,6 +282,51 @@ fn dopri5_steps_through_end_stops_as_the_default_does() {
     }
 }
 
+/// `svasim run --method dopri5` runs a scenario as the same scenario with
+/// `method = "dopri5"` in its `[integration]` table runs: the same CSV, byte for byte, and
+/// a summary that names the method.
+#[test]
+fn run_method_overrides_the_scenario_s_method() {
+    let dir = scratch("dopri5-run-method");
+    let text = std::fs::read_to_string(at("scenarios/thesis_step.toml"))
+        .unwrap()
+        .replace(
+            "../robots/",
+            &format!("{}/robots/", env!("CARGO_MANIFEST_DIR")),
+        );
+    let edited = write(
+        &dir,
+        "thesis_step.toml",
+        &text.replace("[integration]\n", "[integration]\nmethod = \"dopri5\"\n"),
+    );
+    let (a, b) = (dir.join("flag"), dir.join("edited"));
+    let (ok, out, err) = crate::common::svasim(&[
+        "run",
+        "--quiet",
+        "--method",
+        "dopri5",
+        "--out",
+        &a.display().to_string(),
+        "scenarios/thesis_step.toml",
+    ]);
+    assert!(ok, "{out}{err}");
+    assert!(out.contains("stepping: dopri5 (order 5)"), "{out}");
+    let (ok, out, err) = crate::common::svasim(&[
+        "run",
+        "--quiet",
+        "--out",
+        &b.display().to_string(),
+        &edited.display().to_string(),
+    ]);
+    assert!(ok, "{out}{err}");
+    let csv = |d: &std::path::Path| std::fs::read(d.join("thesis_step.csv")).unwrap();
+    assert_eq!(csv(&a), csv(&b), "the same run");
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(a.join("thesis_step.summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["stepping"]["method"], "dopri5");
+}
+
 /// What the method does not model is refused at the start, on the command line as one
 /// line naming the file and `integration.method`, with a non-zero status and no output
 /// files: a patient (exo4_hold). So are motions too stiff for the step (arm4_sva, an SVA
