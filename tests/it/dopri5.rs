@@ -175,12 +175,14 @@ fn with_stops(
 /// impulses: the same motion as the default method's throughout, at dopri5's cost where
 /// no stop acts.
 ///
-/// Two cases. The bench rig with its shaft stopped at ±0.3 rad: the SVA drives it into
+/// Three cases. The bench rig with its shaft stopped at ±0.3 rad: the SVA drives it into
 /// the stop and holds it there, its rotor slipping through the damper, which from then on
 /// follows the closed form of eq. 7 at ω2 = 0 (ω1 relaxes to kv·V/(Beff + bv + B1) with
 /// the time constant Jd/(Beff + bv + B1)) from sample to sample. And the passive two-link
-/// release with the elbow stopped at −1.2 and 1.6 rad: two impacts it leaves at once.
-/// Against the default: the joint angles within both runs' error estimates plus the
+/// release with the elbow stopped at −1.2 and 1.6 rad: two impacts it leaves at once. And
+/// the planar rehabilitation arm thrown into its own URDF stops (the fuzzer's dopri5 seed
+/// `tests/data/dopri5_stops.toml`): the shoulder stays at its stop while the elbow swings
+/// on. Against the default: the joint angles within both runs' error estimates plus the
 /// contact band per located contact (where a located contact may end).
 #[test]
 fn dopri5_steps_through_end_stops_as_the_default_does() {
@@ -188,13 +190,28 @@ fn dopri5_steps_through_end_stops_as_the_default_does() {
     for (rel, joint, stops, contacts) in [
         ("scenarios/thesis_step.toml", "output_shaft", [-0.3, 0.3], 1),
         ("scenarios/two_link_release.toml", "elbow", [-1.2, 1.6], 2),
+        (
+            "tests/data/dopri5_stops.toml",
+            "shoulder",
+            [-0.6981, 2.3562],
+            1,
+        ),
     ] {
         let case = dir.join(joint);
         std::fs::create_dir_all(&case).unwrap();
         let runs: Vec<_> = ["dopri5", "extrapolated"]
             .iter()
             .map(|m| {
-                let scn = with_stops(&case, rel, joint, stops, m);
+                let scn = if rel.starts_with("tests/") {
+                    // Its own URDF's stops; the seed names dopri5.
+                    let mut scn = scenario::load(&at(rel)).unwrap();
+                    if *m == "extrapolated" {
+                        scn.stepping.method = Method::Extrapolated { order: 5 };
+                    }
+                    scn
+                } else {
+                    with_stops(&case, rel, joint, stops, m)
+                };
                 let (log, outcome) =
                     svasim::analysis::outcome::simulate_in_memory(&scn, Logging::Every(1), None)
                         .unwrap();
