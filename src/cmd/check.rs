@@ -78,6 +78,18 @@ fn check_scenario(path: &Path, meshes: &MeshArgs) -> Result<String> {
             j.command.file()
         ));
     }
+    // A hint, never a change of method: where dopri5 qualifies it takes fewer evaluations
+    // a step than extrapolation at the same order, and the user may not know it exists.
+    if let crate::sim::stepping::Method::Extrapolated { order } = scn.stepping.method {
+        let mut alt = scn.clone();
+        alt.stepping.method = crate::sim::stepping::Method::Dopri5;
+        if crate::sim::stepping::Stepper::new(&sim, &alt).is_ok() {
+            s.push_str(&format!(
+                "  hint: method = \"dopri5\" can run this scenario (no patient, not stiff at this step): order 5 in 6 evaluations a step, against {} base substeps a step for extrapolated order {order} (docs/models/integration.md)\n",
+                order * (order + 1) / 2
+            ));
+        }
+    }
     for (i, f) in scn.faults.iter().enumerate() {
         s.push_str(&format!(
             "  fault {i}: {} on '{}' at {} s\n",

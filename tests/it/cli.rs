@@ -40,6 +40,32 @@ fn check_prints_the_bench_joint_table() {
     }
 }
 
+/// `svasim check` says where `method = "dopri5"` could run a scenario that uses the
+/// default, and only there: the 7-SVA chain and the bench rig, not the exoskeleton with its
+/// patient, not arm4_sva (too stiff at 1 ms), not a scenario that names dopri5 already.
+#[test]
+fn check_hints_at_dopri5_where_it_qualifies() {
+    for (rel, hint) in [
+        ("scenarios/chain7_sva.toml", true),
+        ("scenarios/thesis_step.toml", true),
+        ("scenarios/exo4_hold.toml", false),
+        ("scenarios/arm4_sva.toml", false),
+        ("tests/data/dopri5_bench.toml", false),
+    ] {
+        let (ok, stdout, err) = svasim(&["check", rel]);
+        assert!(ok, "{rel}: {err}");
+        let lines: Vec<&str> = stdout.lines().filter(|l| l.contains("hint:")).collect();
+        assert_eq!(lines.len(), usize::from(hint), "{rel}: {stdout}");
+        if hint {
+            assert!(
+                lines[0].contains("\"dopri5\"") && lines[0].contains("15 base substeps"),
+                "{}",
+                lines[0]
+            );
+        }
+    }
+}
+
 #[test]
 fn every_shipped_scenario_checks_and_runs() {
     let scenarios = shipped("scenarios", "toml");
