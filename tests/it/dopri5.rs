@@ -305,16 +305,10 @@ fn dopri5_steps_through_end_stops_as_the_default_does() {
 #[test]
 fn run_method_overrides_the_scenario_s_method() {
     let dir = scratch("dopri5-run-method");
-    let text = std::fs::read_to_string(at("scenarios/thesis_step.toml"))
-        .unwrap()
-        .replace(
-            "../robots/",
-            &format!("{}/robots/", env!("CARGO_MANIFEST_DIR")),
-        );
-    let edited = write(
+    let edited = crate::common::scenario_copy(
         &dir,
-        "thesis_step.toml",
-        &text.replace("[integration]\n", "[integration]\nmethod = \"dopri5\"\n"),
+        "scenarios/thesis_step.toml",
+        &[("[integration]\n", "[integration]\nmethod = \"dopri5\"\n")],
     );
     let (a, b) = (dir.join("flag"), dir.join("edited"));
     let (ok, out, err) = crate::common::svasim(&[
@@ -375,23 +369,10 @@ fn dopri5_refuses_what_it_does_not_model_before_writing_anything() {
             "|λ|·h = 1.000e301 at h = 1e-3 s (at most 0.5, and no growth beyond e^(λh)); no step down to 1e-12 s passes",
         ),
     ] {
-        let mut text = std::fs::read_to_string(at(rel))
-            .unwrap()
-            .replace(
-                "../robots/",
-                &format!("{}/robots/", env!("CARGO_MANIFEST_DIR")),
-            )
-            .replace("[integration]\n", "[integration]\nmethod = \"dopri5\"\n");
-        if let Some((from, to)) = edit {
-            assert!(text.contains(from), "{rel} has {from}");
-            text = text.replace(from, to);
-        }
-        let name = std::path::Path::new(rel)
-            .file_name()
-            .unwrap()
-            .to_str()
-            .unwrap();
-        let path = write(&dir, name, &text);
+        let method = ("[integration]\n", "[integration]\nmethod = \"dopri5\"\n");
+        let edits: Vec<(&str, &str)> = std::iter::once(method).chain(edit).collect();
+        let path = crate::common::scenario_copy(&dir, rel, &edits);
+        let name = path.file_name().unwrap().to_str().unwrap();
         let out = dir.join(format!("out-{name}"));
         let o = std::process::Command::new(env!("CARGO_BIN_EXE_svasim"))
             .args(["run", "--quiet", "--out"])
