@@ -171,7 +171,11 @@ error-vs-wall curve, log(wall) and log(dt) are interpolated linearly in
 log(error), and steps/s = (duration/dt)/wall there; the ratio is svasim's wall
 time to that accuracy over MuJoCo RK4's (below 1: svasim is faster). A method
 that never reaches the level gets a log-log extrapolation of its two costliest
-runs, marked as such and used in no ratio.
+runs, marked as such and used in no ratio. A second table compares at a fixed
+step: at every step MuJoCo RK4 and a svasim variant both ran, the variant's steps
+per second over RK4's, with both errors; a variant above the first error level at
+that step is marked as not having done the task, and only the others get the
+bold line at dt = 1 ms (the JSON's ``fixed_step``).
 
 SVA-mode caveats:
   * Timing is of one thread each, on whatever the machine's load leaves; the
@@ -1616,6 +1620,7 @@ def compare_sva(ap, args, tmp):
           f"at the rounds' starts and end {', '.join(f'{v:.1f}' for v in loads)}\n")
     print_rows(rows)
     headline = print_sva_summary(rows, targets, args.targets, duration)
+    fixed_step = print_fixed_step(rows, args.targets[0])
     if finest:
         d = finest["max_abs_diff_rad"]
         worst = max(v for e, v in d.items() if e != "between_engines")
@@ -1660,6 +1665,7 @@ def compare_sva(ap, args, tmp):
             "rows": rows,
             "targets": targets,
             "headline": headline,
+            "fixed_step": fixed_step,
         }
         with open(args.json, "w") as f:
             json.dump(report, f, indent=2, default=float)
@@ -1715,6 +1721,51 @@ def print_sva_summary(rows, targets, levels, duration):
                   f"{h['dt_s']:.2g} against {hb['dt_s']:.2g} s).")
     print()
     return headline
+
+
+def print_fixed_step(rows, tolerance):
+    """At every step MuJoCo RK4 and a svasim variant both ran: each svasim variant's steps
+    per second over MuJoCo RK4's at that step, with both errors. A variant whose error is
+    above `tolerance` did not do the task at that step: its ratio is shown but marked, and
+    it is no headline. Returns the table's rows (the JSON's `fixed_step`)."""
+    def steps_per_s(r):
+        return r["steps"] / r["wall_s"] if r.get("wall_s") else None
+
+    rk4 = {r["dt_s"]: r for r in rows if r["engine"] == "mujoco" and r["method"] == "rk4"}
+    out = []
+    for r in rows:
+        base = rk4.get(r["dt_s"])
+        if not r["engine"].startswith("svasim") or base is None:
+            continue
+        sv, mj = steps_per_s(r), steps_per_s(base)
+        ok = not r.get("diverged") and r["max_error_rad"] <= tolerance
+        out.append({"engine": r["engine"], "method": r["method"], "dt_s": r["dt_s"],
+                    "max_error_rad": r["max_error_rad"], "within_tolerance": ok,
+                    "steps_per_s": sv, "mujoco_rk4_max_error_rad": base["max_error_rad"],
+                    "mujoco_rk4_steps_per_s": mj,
+                    "ratio_to_mujoco_rk4": sv / mj if sv and mj else None})
+    if not out:
+        return out
+    print(f"### At each step both ran: steps per second ÷ MuJoCo RK4's at the same step "
+          f"(a run above {tolerance:g} rad did not do the task and is marked)\n")
+    print("| engine | method | dt (s) | max error (rad) | steps/s | MuJoCo RK4 error (rad) | "
+          "MuJoCo RK4 steps/s | ÷ MuJoCo RK4 steps/s |")
+    print("|---|---|---|---|---|---|---|---|")
+    for o in out:
+        ratio = fmt(o["ratio_to_mujoco_rk4"], ".3g") + ("" if o["within_tolerance"] else
+                                                         f" (above {tolerance:g} rad)")
+        print(f"| {o['engine']} | {o['method']} | {o['dt_s']:g} | {o['max_error_rad']:.1e} | "
+              f"{fmt(o['steps_per_s'], '.3g')} | {o['mujoco_rk4_max_error_rad']:.1e} | "
+              f"{fmt(o['mujoco_rk4_steps_per_s'], '.3g')} | {ratio} |")
+    print()
+    for o in out:
+        if o["within_tolerance"] and o["ratio_to_mujoco_rk4"] and abs(o["dt_s"] - 1e-3) < 1e-12:
+            print(f"**{o['engine']} {o['method']} at dt = 1 ms: {o['ratio_to_mujoco_rk4']:.3g}× MuJoCo "
+                  f"RK4's steps per second** ({o['steps_per_s']:.3g} against "
+                  f"{o['mujoco_rk4_steps_per_s']:.3g}, with errors {o['max_error_rad']:.1e} and "
+                  f"{o['mujoco_rk4_max_error_rad']:.1e} rad from the reference).")
+    print()
+    return out
 
 
 # ---------------------------------------------------------------------------------
