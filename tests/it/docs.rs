@@ -1,6 +1,6 @@
 //! The user docs against the code: the scenario reference documents exactly the keys the
-//! scenario file types accept, the README stays short, and nothing cites the unshipped
-//! shared reference folder.
+//! scenario file types accept, the README stays short, every relative link leads to a file
+//! and a heading, and nothing cites the unshipped shared reference folder.
 //!
 //! The accepted key set is derived from serde itself, not from a list kept by hand: every
 //! scenario file type denies unknown fields, so a table holding only an unknown key
@@ -367,4 +367,90 @@ fn docs_schema_page_names_every_json_field() {
         missing.is_empty(),
         "fields not in docs/schema.md: {missing:?}"
     );
+}
+
+/// The anchor a heading gets on the forge that renders these pages (GitHub's rule):
+/// lower case, every character but letters, digits, spaces, hyphens and underscores
+/// dropped, spaces made hyphens.
+fn heading_anchor(heading: &str) -> String {
+    heading
+        .trim()
+        .to_lowercase()
+        .chars()
+        .filter(|c| c.is_alphanumeric() || matches!(c, ' ' | '-' | '_'))
+        .map(|c| if c == ' ' { '-' } else { c })
+        .collect()
+}
+
+/// The lines of a Markdown page outside its fenced code blocks.
+fn prose_lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
+    let mut fenced = false;
+    text.lines().enumerate().filter(move |(_, l)| {
+        if l.trim_start().starts_with("```") {
+            fenced = !fenced;
+            return false;
+        }
+        !fenced
+    })
+}
+
+/// Every relative link in the README and docs/ leads somewhere: its file exists, and an
+/// anchor into a Markdown page names one of that page's headings. A link is `](target)`
+/// whose target has a `/`, a `.` or starts with `#` (the key tables' `[](reach)` is
+/// notation, not a link).
+#[test]
+fn docs_relative_links_resolve_to_files_and_headings() {
+    let mut pages = vec![at("README.md")];
+    let mut stack = vec![at("docs")];
+    while let Some(p) = stack.pop() {
+        if p.is_dir() {
+            stack.extend(std::fs::read_dir(&p).unwrap().map(|e| e.unwrap().path()));
+        } else if p.extension().is_some_and(|e| e == "md") {
+            pages.push(p);
+        }
+    }
+    let anchors = |page: &Path| -> BTreeSet<String> {
+        let text = std::fs::read_to_string(page).unwrap();
+        prose_lines(&text)
+            .filter_map(|(_, l)| l.strip_prefix('#'))
+            .map(|h| heading_anchor(h.trim_start_matches('#')))
+            .collect()
+    };
+    let mut bad = vec![];
+    let mut checked = 0;
+    for page in &pages {
+        let text = std::fs::read_to_string(page).unwrap();
+        for (i, line) in prose_lines(&text) {
+            for piece in line.split("](").skip(1) {
+                let Some(target) = piece.split([')', ' ']).next() else {
+                    continue;
+                };
+                let local = !target.contains("://") && !target.starts_with("mailto:");
+                if !local || !(target.contains(['/', '.']) || target.starts_with('#')) {
+                    continue;
+                }
+                let (file, anchor) = target.split_once('#').unwrap_or((target, ""));
+                let dest = if file.is_empty() {
+                    page.clone()
+                } else {
+                    page.parent().unwrap().join(file)
+                };
+                checked += 1;
+                let why = if !dest.exists() {
+                    "no such file"
+                } else if !anchor.is_empty()
+                    && dest.extension().is_some_and(|e| e == "md")
+                    && !anchors(&dest).contains(anchor)
+                {
+                    "no such heading"
+                } else {
+                    continue;
+                };
+                bad.push(format!("{}:{}: {target}: {why}", page.display(), i + 1));
+            }
+        }
+    }
+    println!("{checked} relative links in {} pages", pages.len());
+    assert!(checked > 100, "the scan found the links: {checked}");
+    assert!(bad.is_empty(), "broken links:\n{}", bad.join("\n"));
 }
