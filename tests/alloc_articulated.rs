@@ -167,6 +167,9 @@ struct Counted {
     contacts: u64,
     /// Adaptive splits in the counted steps.
     splits: u64,
+    /// Whether dopri5 checked the stiffness and handed steps to the default method in the
+    /// counted steps.
+    stiff: bool,
 }
 
 /// Runs `scn` as `runner::run(scn, Logging::FinalOnly)` does (the same log, the same
@@ -199,6 +202,8 @@ fn count_run(label: &str, scn: &svasim::scenario::Scenario) -> Counted {
         last,
         contacts: report.stop_contacts - warm.stop_contacts,
         splits: report.splits - warm.splits,
+        stiff: report.stiffness_checks > warm.stiffness_checks
+            && report.stiff_steps > warm.stiff_steps,
     };
     println!(
         "{label}: {steps} allocations over steps {}..{} (after {WARM_UP_STEPS} warm-up steps; \
@@ -216,7 +221,10 @@ fn count_run(label: &str, scn: &svasim::scenario::Scenario) -> Counted {
 /// stage, the rotors' state written back) allocates nothing per step after the warm-up, on
 /// the 7-SVA chain and the bench rig; nor does it on the bench rig with its shaft stopped
 /// at ±0.3 rad, whose contact is located in the counted steps (at 0.24 s) and whose steps
-/// at the stop are extrapolated.
+/// at the stop are extrapolated; nor on a motion that stiffens (`tests/data/
+/// dopri5_stiffening.toml`), whose mid-run stiffness checks (Arnoldi's method, a Schur
+/// decomposition on the stack) and hand-over to the default method are in the counted
+/// steps.
 #[test]
 fn the_dopri5_run_loop_allocates_nothing_per_step() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -224,6 +232,7 @@ fn the_dopri5_run_loop_allocates_nothing_per_step() {
         ("scenarios/chain7_sva.toml", None),
         ("scenarios/thesis_step.toml", None),
         ("scenarios/thesis_step.toml", Some([-0.3, 0.3])),
+        ("tests/data/dopri5_stiffening.toml", None),
     ] {
         let mut scn = svasim::scenario::load(&root.join(rel)).unwrap();
         scn.stepping.method = Method::Dopri5;
@@ -237,6 +246,7 @@ fn the_dopri5_run_loop_allocates_nothing_per_step() {
         assert_eq!(c.steps, 0, "{label}: allocations in the counted steps");
         assert!(c.last <= 3, "{label}: {} on the final step", c.last);
         assert_eq!(c.contacts, u64::from(stops.is_some()), "{label}");
+        assert_eq!(c.stiff, rel.contains("stiffening"), "{label}: handed over");
     }
 }
 

@@ -235,9 +235,12 @@ pub fn accuracy_lines(
         crate::sim::stepping::Method::Dopri5 => "right-hand-side evaluations",
         _ => "base substeps",
     };
-    // Under dopri5, the steps at an end stop (extrapolated) are counted apart.
-    let own_steps = a.steps.saturating_sub(a.stop_steps);
-    let own_work = a.base_substeps.saturating_sub(a.stop_step_substeps);
+    // Under dopri5, the steps at an end stop or too stiff for it (extrapolated) are
+    // counted apart.
+    let own_steps = a.steps.saturating_sub(a.stop_steps + a.stiff_steps);
+    let own_work = a
+        .base_substeps
+        .saturating_sub(a.stop_step_substeps + a.stiff_step_substeps);
     let mut line = format!(
         "stepping: {} (order {}), {:.1} {unit} per step; error estimate: accumulated {} (largest local {:.2e} rad, {} of {} steps estimated)",
         st.method.name(),
@@ -257,6 +260,23 @@ pub fn accuracy_lines(
             a.stop_steps,
             crate::sim::stepping::DEFAULT_ORDER,
             a.stop_step_substeps as f64 / a.stop_steps as f64
+        );
+    }
+    if a.stiff_steps > 0 {
+        line += &format!(
+            "; {} steps too stiff for dopri5 (|λ|·h above {} by the mid-run check, first at t = {:.4} s) taken by extrapolated (order {}, {:.1} base substeps per step, the rejected attempts included)",
+            a.stiff_steps,
+            crate::sim::dopri5::MAX_STIFFNESS,
+            a.stiff_from_s.unwrap_or(f64::NAN),
+            crate::sim::stepping::DEFAULT_ORDER,
+            a.stiff_step_substeps as f64 / a.stiff_steps as f64
+        );
+    }
+    if a.stiffness_checks > 0 {
+        line += &format!(
+            "; {} mid-run stiffness checks ({} evaluations each)",
+            a.stiffness_checks,
+            crate::sim::dopri5::KRYLOV_DIM + 1
         );
     }
     let warning = a.warns(st.warn_error_rad).then(|| {

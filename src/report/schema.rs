@@ -415,6 +415,21 @@ pub struct ErrorEstimateJson {
     /// The base substeps of those steps, included in `base_substeps`.
     #[serde(default)]
     pub stop_step_substeps: u64,
+    /// `dopri5`: steps taken by the extrapolated method because the motion was too stiff
+    /// for the explicit step (absent in files from before them: 0).
+    #[serde(default)]
+    pub stiff_steps: u64,
+    /// The base substeps of those steps and of the explicit attempts they replaced,
+    /// included in `base_substeps`.
+    #[serde(default)]
+    pub stiff_step_substeps: u64,
+    /// `dopri5`: when the first step too stiff for it began, s (absent if none was).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stiff_from_s: Option<f64>,
+    /// `dopri5`: the checks of the dominant eigenvalue made during the run, where its
+    /// stiffness screen read high (0 in files from before them).
+    #[serde(default)]
+    pub stiffness_checks: u64,
     /// Whether the run warned about its accuracy.
     pub warning: bool,
 }
@@ -460,6 +475,10 @@ impl SteppingJson {
                 stop_contacts: a.stop_contacts,
                 stop_steps: a.stop_steps,
                 stop_step_substeps: a.stop_step_substeps,
+                stiff_steps: a.stiff_steps,
+                stiff_step_substeps: a.stiff_step_substeps,
+                stiff_from_s: a.stiff_from_s,
+                stiffness_checks: a.stiffness_checks,
                 warning: a.warns(st.warn_error_rad),
             }),
         }

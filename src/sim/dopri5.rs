@@ -15,9 +15,15 @@
 //! otherwise, naming the step that would pass, so it is never silently unstable: the
 //! thesis's stiff bench case (Jl = 1e-6 kg·m², B1 = 0.05 N·m·s/rad, |λ|·h ≈ 111 at 2 ms)
 //! needs the default method, whose backward-Euler base is L-stable. chain7_sva and
-//! thesis_step have |λ|·h of about 0.1 at 1 ms; arm4_sva, 2.9. The check is at the initial state only: the
-//! mass matrix, and with it λ, change with the pose, which the run's error estimate
-//! watches.
+//! thesis_step have |λ|·h of about 0.1 at 1 ms; arm4_sva, 2.9.
+//!
+//! The mass matrix, and with it λ, change with the pose, so the run watches the stiffness
+//! at every step too: a screen free from the step's stages ([`Dopri5::stiffness`], Hairer
+//! & Wanner's) calls, where it reads above [`MAX_STIFFNESS`], for an estimate of the
+//! dominant eigenvalue by Arnoldi's method in [`KRYLOV_DIM`] dimensions
+//! ([`Dopri5::dominant_rate`], 13 evaluations, no allocation); a step that estimate finds
+//! too stiff is taken again from its start by the default method, as are the next steps
+//! for a while (see [`crate::sim::stepping`]).
 //!
 //! The state is y = (q, q̇, then θ1 and ω1 of each SVA); the equations are the engine's
 //! `M(q)·q̈ = τ − C(q, q̇)` with τ = B1·(ω1 − ω2) − b·ω2 per SVA joint (eq. 9 and the
@@ -64,6 +70,10 @@ pub const MAX_STIFFNESS: f64 = 0.5;
 /// as y⁶ (1.4e-6 at y = 1) — so an undamped mode must be resolved finely (|λ|·h below
 /// about 0.3) for its spurious growth to stay below this per step.
 const MAX_GROWTH: f64 = 1e-9;
+
+/// The Krylov space's dimension in [`Dopri5::dominant_rate`]: as many evaluations, and one
+/// more (13 in all, about two steps' work).
+pub const KRYLOV_DIM: usize = 12;
 
 /// Bound on the Schur iterations of the stiffness check: a few per eigenvalue converge a
 /// well-posed matrix; without a bound nalgebra iterates for ever on one it cannot reduce.
@@ -151,6 +161,34 @@ fn stage_sum<const S: usize>(ys: &mut [f64], y0: &[f64], done: &[f64], h: f64, s
     }
 }
 
+/// `h·‖k₇ − k₆‖₂ / ‖y₇ − y₆‖₂` over the whole state (see [`Dopri5::stiffness`]), from the
+/// stage derivatives `k` (seven of `len`): y₇ − y₆ = h·Σⱼ (b_j − a₆ⱼ)·kⱼ. Zero when the two
+/// states agree (a motion at rest).
+// Seven stage slices read at one index: an iterator chain over them would only hide it.
+#[allow(clippy::needless_range_loop)]
+fn stiffness_estimate(k: &[f64], len: usize) -> f64 {
+    let ks: [&[f64]; 7] = std::array::from_fn(|j| &k[j * len..(j + 1) * len]);
+    let w: [f64; 6] = std::array::from_fn(|j| A[6][j] - A[5][j]);
+    let (mut num, mut den) = (0.0, 0.0);
+    for i in 0..len {
+        let dk = ks[6][i] - ks[5][i];
+        let dy = w[0] * ks[0][i]
+            + w[1] * ks[1][i]
+            + w[2] * ks[2][i]
+            + w[3] * ks[3][i]
+            + w[4] * ks[4][i]
+            + w[5] * ks[5][i];
+        num += dk * dk;
+        den += dy * dy;
+    }
+    // h·‖Δk‖ / (h·‖Σⱼ…‖): the step cancels; Δk ≈ J·Δy = h·J·Σⱼ… makes it |λ|·h.
+    if den > 0.0 {
+        (num / den).sqrt()
+    } else {
+        0.0
+    }
+}
+
 /// What drives one joint in the ODE.
 #[derive(Debug, Clone, Copy)]
 enum Drive {
@@ -194,6 +232,11 @@ pub struct Dopri5 {
     /// The DoFs a stage of a step since the last [`Dopri5::take_penetrations`] put past
     /// their band (bit i: DoF i).
     penetrated: u64,
+    /// The last step's stiffness estimate, |λ|·h (see [`Dopri5::stiffness`]).
+    stiffness: f64,
+    /// Arnoldi's basis (`KRYLOV_DIM + 1` vectors one after the other), the new vector,
+    /// the perturbed state, f at the state and the state (see [`Dopri5::dominant_rate`]).
+    power: [Vec<f64>; 5],
 }
 
 /// Why `scn` cannot run under this method, if it cannot (before the stiffness check).
@@ -292,6 +335,8 @@ impl Dopri5 {
             fsal: None,
             fsal_y: v(),
             fsal_volts: vec![0.0; scn.joints.len()],
+            stiffness: 0.0,
+            power: [vec![0.0; (KRYLOV_DIM + 1) * len], v(), v(), v(), v()],
             bands: (0..n)
                 .map(|i| {
                     sim.physics
@@ -488,6 +533,7 @@ impl Dopri5 {
             }
             err = err.max((h * e).abs());
         }
+        self.stiffness = stiffness_estimate(&k, len);
         self.fsal = Some(t0 + h);
         self.fsal_y.copy_from_slice(&ys);
         self.fsal_volts.copy_from_slice(&self.volts);
@@ -498,6 +544,139 @@ impl Dopri5 {
         self.k = k;
         sim.check_finite(scn)?;
         Ok((err, evaluations))
+    }
+
+    /// The last step's screen for stiffness: `h·‖k₇ − k₆‖ / ‖y₇ − y₆‖`, the sixth and
+    /// seventh stages being two states at the same time (Hairer & Wanner, *Solving ODEs
+    /// II*, §IV.2, the stiffness detection of their DOPRI5 code), free from the step's
+    /// stages. It is what the method sees of the motion's stiffness at every step, where
+    /// the check of [`Dopri5::new`] sees the initial state only: a pose can make a joint's
+    /// effective inertia small (a passive shoulder with the elbow stretched out) and a
+    /// mode that was resolved at the start too fast for the step. Once a fast mode
+    /// carries the stages' difference it reads that mode's |λ|·h, and a mode the step
+    /// cannot follow comes to carry it by growing. It is a Rayleigh quotient of the
+    /// Jacobian in a norm that mixes angles and speeds, so it also reads high where
+    /// nothing is stiff — up to 0.64 on the passive double pendulum, whose |λ|·h is about
+    /// 0.02, where the speeds' error passes through zero — which is why a high reading
+    /// only calls for [`Dopri5::dominant_rate`].
+    pub fn stiffness(&self) -> f64 {
+        self.stiffness
+    }
+
+    /// The largest modulus of the eigenvalues of ∂f/∂y at `sim`'s state, 1/s, estimated
+    /// by [`KRYLOV_DIM`] steps of Arnoldi's method on directional differences
+    /// (`(f(y + ε·v) − f(y))/ε`, one evaluation each, and one for f(y)), started from the
+    /// last step's `y₇ − y₆` (the direction the screen found fast): the largest Ritz
+    /// value, an eigenvalue of the small Hessenberg matrix (Saad, *Numerical Methods for
+    /// Large Eigenvalue Problems*, 2nd ed., §6.2). Exact up to the differences where the
+    /// state has no more than [`KRYLOV_DIM`] components; on the 28 of chain7_sva the
+    /// extreme eigenvalues are the first the Krylov space captures (tested against the
+    /// Schur decomposition of [`Dopri5::largest_rate`]). No heap allocation: the basis is
+    /// the method's own buffer and the Hessenberg matrix is on the stack.
+    pub fn dominant_rate(&mut self, sim: &SimState) -> f64 {
+        let len = self.y0.len();
+        let m = KRYLOV_DIM;
+        let [mut basis, mut w, mut yp, mut f0, mut y0] = std::mem::take(&mut self.power);
+        self.gather(sim, &mut y0);
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+        {
+            let v = &mut basis[..len];
+            for (i, vi) in v.iter_mut().enumerate() {
+                *vi = (0..6)
+                    .map(|j| (A[6][j] - A[5][j]) * self.k[j * len + i])
+                    .sum::<f64>();
+            }
+            let nv = dot(v, v).sqrt();
+            let nv = if nv > 0.0 && nv.is_finite() { nv } else { 0.0 };
+            // Plus a fixed vector with every component (a Weyl sequence in [-1, 1]):
+            // the Krylov space of `y₇ − y₆` alone misses the modes it has no part in, as
+            // a symmetric pose or a run at rest can make it.
+            let scale = 1.0 / (len as f64).sqrt();
+            for (i, vi) in v.iter_mut().enumerate() {
+                let r = 2.0 * ((i as f64 + 1.0) * 0.618_033_988_749_895).fract() - 1.0;
+                *vi = if nv > 0.0 { *vi / nv } else { 0.0 } + scale * r;
+            }
+            let nv = dot(v, v).sqrt();
+            v.iter_mut().for_each(|a| *a /= nv);
+        }
+        let eps = 1e-7 * dot(&y0, &y0).sqrt().max(1.0);
+        self.rhs(sim, &y0, &mut f0);
+        let mut hess = nalgebra::SMatrix::<f64, KRYLOV_DIM, KRYLOV_DIM>::zeros();
+        let mut size = 0;
+        for j in 0..m.min(len) {
+            for ((p, y), d) in yp.iter_mut().zip(&y0).zip(&basis[j * len..(j + 1) * len]) {
+                *p = y + eps * d;
+            }
+            self.rhs(sim, &yp, &mut w);
+            for (a, f) in w.iter_mut().zip(&f0) {
+                *a = (*a - f) / eps;
+            }
+            size = j + 1;
+            // Modified Gram–Schmidt, twice: the basis stays orthonormal to round-off.
+            for _ in 0..2 {
+                for i in 0..=j {
+                    let vi = &basis[i * len..(i + 1) * len];
+                    let c = dot(vi, &w);
+                    hess[(i, j)] += c;
+                    for (a, b) in w.iter_mut().zip(vi) {
+                        *a -= c * b;
+                    }
+                }
+            }
+            let nw = dot(&w, &w).sqrt();
+            // Done, or the space is invariant (a NaN ends it too).
+            if j + 1 == m.min(len) || nw.is_nan() || nw <= 1e-12 * hess[(j, j)].abs().max(1.0) {
+                break;
+            }
+            hess[(j + 1, j)] = nw;
+            for (d, a) in basis[(j + 1) * len..(j + 2) * len].iter_mut().zip(&w) {
+                *d = a / nw;
+            }
+        }
+        self.power = [basis, w, yp, f0, y0];
+        // Rows and columns past `size` are zero: their eigenvalues are 0.
+        debug_assert!(size <= m);
+        nalgebra::linalg::Schur::try_new(hess, f64::EPSILON, SCHUR_ITERATIONS).map_or(
+            f64::INFINITY,
+            |schur| {
+                schur
+                    .complex_eigenvalues()
+                    .iter()
+                    .map(|l| l.norm())
+                    .fold(0.0, f64::max)
+            },
+        )
+    }
+
+    /// The largest modulus of the eigenvalues of ∂f/∂y at `sim`'s state, 1/s: the exact
+    /// value (central differences and a Schur decomposition, allocating) that the check of
+    /// [`Dopri5::new`] uses and [`Dopri5::dominant_rate`] estimates.
+    pub fn largest_rate(&mut self, sim: &SimState) -> Result<f64, String> {
+        Ok(self
+            .eigenvalues(sim)?
+            .iter()
+            .map(|l| l.norm())
+            .fold(0.0, f64::max))
+    }
+
+    /// Puts `sim` back at the start of the last step (time `t0`), whose state the method
+    /// keeps: the joints and the rotors from y₀, the rotors' quasi-static currents from
+    /// the command at `t0`. That is all a step changes in what the method models (it
+    /// refuses dry friction, backdrives, patients and faults, the other states a run
+    /// has), so no snapshot of the run's state is needed to take a step again.
+    pub fn restore_start(
+        &mut self,
+        sim: &mut SimState,
+        scn: &Scenario,
+        t0: f64,
+        vin: &impl Fn(usize, f64) -> f64,
+    ) {
+        self.command(scn, t0, vin);
+        let y0 = std::mem::take(&mut self.y0);
+        self.scatter(sim, &y0);
+        self.y0 = y0;
+        sim.t_s = t0;
+        self.penetrated = 0;
     }
 
     /// Notes the DoFs that a stage state `y` puts past a stop's contact band: the step

@@ -56,7 +56,11 @@
 //! while a robot joint with limits is not clear of its stops' bands are extrapolated at
 //! [`DEFAULT_ORDER`] (`stop_steps` in the report), so the impact and the contact after it
 //! are the default method's; a dopri5 step whose stages cross into a band counts as
-//! reaching the stop.
+//! reaching the stop. So are the steps where the motion has become too stiff for the
+//! explicit step (`stiff_steps`): a dopri5 step whose stiffness screen reads high and
+//! whose dominant eigenvalue the check then puts above [`MAX_STIFFNESS`] is taken again
+//! from its start, and the next 32 (`STIFF_HOLD_STEPS`) are the default method's before
+//! dopri5 is tried again (see [`crate::sim::dopri5`]).
 //!
 //! **Error estimate.** Extrapolated and adaptive runs estimate the local error of every
 //! step from the tableau; Euler runs estimate it by step doubling on a sample of steps
@@ -74,7 +78,7 @@ pub use crate::scenario::integration::{
     Method, Stepping, DEFAULT_ORDER, MAX_ORDER, MIN_TOLERANCE_RAD,
 };
 use crate::scenario::Scenario;
-use crate::sim::dopri5::Dopri5;
+use crate::sim::dopri5::{Dopri5, KRYLOV_DIM, MAX_STIFFNESS};
 use crate::sim::state::{RunError, SimSnapshot, SimState};
 
 /// Smallest fraction of a step the adaptive method splits down to.
@@ -107,6 +111,19 @@ pub struct AccuracyReport {
     pub stop_steps: u64,
     /// The base substeps of those steps (counted in `base_substeps` too).
     pub stop_step_substeps: u64,
+    /// `dopri5`: steps (and pieces) taken by the extrapolated method at [`DEFAULT_ORDER`]
+    /// because the motion was too stiff for the explicit step: a step whose stiffness
+    /// estimate exceeded [`MAX_STIFFNESS`], taken again, and those of the hold after it.
+    pub stiff_steps: u64,
+    /// The base substeps of those steps, the rejected explicit attempts' included
+    /// (counted in `base_substeps` too).
+    pub stiff_step_substeps: u64,
+    /// `dopri5`: when the first step too stiff for the explicit method began, s.
+    pub stiff_from_s: Option<f64>,
+    /// `dopri5`: the checks of the dominant eigenvalue made during the run (each 13
+    /// evaluations, counted in `base_substeps` and, when it found the step too stiff, in
+    /// `stiff_step_substeps`).
+    pub stiffness_checks: u64,
 }
 
 impl AccuracyReport {
@@ -153,6 +170,12 @@ pub struct Stepper {
     /// Set while the rest of a step whose contact could not be located in
     /// [`MAX_EVENT_TRIALS`] pieces is taken: under dopri5, by the default method.
     unlocated: bool,
+    /// Under dopri5, the steps still to be taken by the default method after one too stiff
+    /// for the explicit step.
+    stiff_hold: u32,
+    /// Under dopri5, the steps before the screen may call for another check of the
+    /// dominant eigenvalue after one that passed.
+    check_wait: u32,
     /// The report so far.
     pub report: AccuracyReport,
 }
@@ -160,6 +183,19 @@ pub struct Stepper {
 /// Most pieces (tried or taken) spent on one step's end-stop contacts before the rest of
 /// the step is taken without location.
 const MAX_EVENT_TRIALS: u32 = 64;
+
+/// Under dopri5, how many steps after one too stiff for it are taken by the default method
+/// before the explicit method is tried again: a pose that stiffens the motion lasts many
+/// steps, and each try costs a rejected step and a check (19 evaluations, 4 % of the
+/// hold's work).
+const STIFF_HOLD_STEPS: u32 = 32;
+
+/// Under dopri5, the steps after a check that passed before the screen may call for
+/// another: where the screen reads high with nothing stiff, a check every step would
+/// cost two steps' work each; one in 16 costs 14 % more at most, and a mode that
+/// began to grow unseen in them grows by at most |R(z)|¹⁶ (a few hundred just past the
+/// stability bound) from round-off before it is caught.
+const CHECK_WAIT_STEPS: u32 = 16;
 
 /// The robot DoFs with limits that are clear of both stops' contact bands (bit i: DoF i;
 /// DoFs past 63 are not watched).
@@ -228,15 +264,9 @@ impl Stepper {
                 stepper.limited = (0..sim.physics.ndofs().min(64))
                     .filter(|&i| sim.physics.limits(i).is_some())
                     .fold(0, |m, i| m | 1 << i);
-                // The extrapolated steps at a stop need the tableau's rows.
-                (
-                    1,
-                    if stepper.limited != 0 {
-                        DEFAULT_ORDER as usize
-                    } else {
-                        1
-                    },
-                )
+                // The extrapolated steps (at a stop, or where the motion is too stiff for
+                // the explicit step) need the tableau's rows.
+                (1, DEFAULT_ORDER as usize)
             }
             Method::Euler => (1, 1),
             Method::Extrapolated { order } => (1, order as usize),
@@ -308,9 +338,13 @@ impl Stepper {
     fn discard(&mut self, before: AccuracyReport) {
         let spent = self.report.base_substeps - before.base_substeps;
         let at_stops = self.report.stop_step_substeps - before.stop_step_substeps;
+        let stiff = self.report.stiff_step_substeps - before.stiff_step_substeps;
+        let stiff_from_s = self.report.stiff_from_s;
         self.report = before;
         self.report.base_substeps += spent;
         self.report.stop_step_substeps += at_stops;
+        self.report.stiff_step_substeps += stiff;
+        self.report.stiff_from_s = self.report.stiff_from_s.or(stiff_from_s);
     }
 
     /// One step of `h` by the method; with `keep_start`, `starts[0]` holds the state it
@@ -360,19 +394,62 @@ impl Stepper {
                 self.report.stop_step_substeps += self.report.base_substeps - before;
                 Some(err)
             }
+            Method::Dopri5 if self.stiff_hold > 0 => {
+                self.stiff_hold -= 1;
+                Some(self.stiff_step(sim, scn, h, 0, vin)?)
+            }
             Method::Dopri5 => {
                 if keep_start {
                     sim.save(&mut self.starts[0]);
                 }
+                let t0 = sim.t_s;
                 let dp = self
                     .dopri5
                     .as_mut()
                     .expect("Stepper::new builds the model for this method");
-                let (err, evaluations) = dp.step(sim, scn, h, vin)?;
-                self.report.base_substeps += evaluations;
-                Some(err)
+                let (err, mut evaluations) = dp.step(sim, scn, h, vin)?;
+                let mut too_stiff = false;
+                self.check_wait = self.check_wait.saturating_sub(1);
+                // The screen reads high: the dominant eigenvalue at the step's end decides.
+                if dp.stiffness() > MAX_STIFFNESS && self.check_wait == 0 {
+                    let rate = dp.dominant_rate(sim);
+                    evaluations += KRYLOV_DIM as u64 + 1;
+                    self.report.stiffness_checks += 1;
+                    too_stiff = rate.is_nan() || rate * h > MAX_STIFFNESS;
+                    // After a hold, the next try is checked whatever the wait.
+                    self.check_wait = if too_stiff { 0 } else { CHECK_WAIT_STEPS };
+                }
+                if !too_stiff {
+                    self.report.base_substeps += evaluations;
+                    Some(err)
+                } else {
+                    // Taken again from its start (the stages' stop marks are the rejected
+                    // attempt's, and forgotten).
+                    dp.restore_start(sim, scn, t0, vin);
+                    self.report.stiff_from_s.get_or_insert(t0);
+                    self.stiff_hold = STIFF_HOLD_STEPS;
+                    Some(self.stiff_step(sim, scn, h, evaluations, vin)?)
+                }
             }
         })
+    }
+
+    /// A dopri5 step the motion is too stiff for, taken by the default method (L-stable);
+    /// `rejected`: the evaluations of the explicit attempt it replaces.
+    fn stiff_step(
+        &mut self,
+        sim: &mut SimState,
+        scn: &Scenario,
+        h: f64,
+        rejected: u64,
+        vin: &impl Fn(usize, f64) -> f64,
+    ) -> Result<f64, RunError> {
+        let before = self.report.base_substeps;
+        let (_, err) = self.extrapolate(sim, scn, h, DEFAULT_ORDER, None, 0, vin)?;
+        self.report.base_substeps += rejected;
+        self.report.stiff_steps += 1;
+        self.report.stiff_step_substeps += self.report.base_substeps - before;
+        Ok(err)
     }
 
     /// The robot DoFs that were past a stop's contact band at the start of a substep (the

@@ -48,11 +48,18 @@ fn dopri5_follows_the_reference_to_1e_8_rad_at_1_ms_in_six_evaluations_a_step() 
             "{rel}: dopri5 at 1 ms, max |q − q_ref| {err:.2e} rad, own estimate {estimate:.1e} rad, {per_step:.2} evaluations a step"
         );
         assert!(err <= 1e-8, "{rel}: {err:.3e} rad");
-        // Seven on the first step, whose first stage has nothing to reuse.
+        // Seven on the first step, whose first stage has nothing to reuse; and each
+        // mid-run stiffness check its evaluations. The screen calls for a few where
+        // nothing is stiff (the passive double pendulum: 4 in 2 000 steps, |λ|·h ≈ 0.02),
+        // none hands a step over.
+        let checks = report.stiffness_checks;
         assert!(
-            report.base_substeps <= 6 * report.steps + 1,
+            report.base_substeps
+                <= 6 * report.steps + 1 + checks * (svasim::sim::dopri5::KRYLOV_DIM as u64 + 1),
             "{rel}: {per_step} evaluations a step"
         );
+        assert!(checks * 100 <= report.steps, "{rel}: {checks} checks");
+        assert_eq!(report.stiff_steps, 0, "{rel}: nothing too stiff");
         assert_eq!(
             report.estimated_steps, report.steps,
             "{rel}: every step estimated"
@@ -401,5 +408,112 @@ fn dopri5_refuses_what_it_does_not_model_before_writing_anything() {
             .unwrap();
         assert!(!c.status.success(), "check {rel}");
         assert_eq!(String::from_utf8_lossy(&c.stderr), stderr, "check {rel}");
+    }
+}
+
+/// The stiffness of a motion changes with its pose, and dopri5 watches it during the run,
+/// not only at the start: on `tests/data/dopri5_stiffening.toml` (an elbow SVA thrown
+/// toward stretched out on a free shoulder; |λ|·h 0.24 at the start, 2.5 by 1.5 s), the
+/// steps from where the motion became too stiff for the explicit step are the default
+/// method's, and the run is the default's run to within both runs' error estimates
+/// (without the check it diverged at 1.69 s).
+///
+/// Checked against the exact eigenvalues (the start check's, by Schur decomposition of the
+/// whole Jacobian) at states of the run: the mid-run estimate of the dominant eigenvalue,
+/// by Arnoldi's method in 12 dimensions, within 1 % of their largest modulus, here and on
+/// the shipped arms (chain7_sva's state has 28 components; arm4_sva is too stiff for
+/// dopri5 at its step, so a large |λ| is tried too);
+/// where the run first handed over, the exact |λ|·h above 0.5, and at 0.5 s, before the
+/// pose stiffened the motion, below it.
+#[test]
+fn dopri5_hands_a_motion_that_stiffens_to_the_default_method() {
+    use svasim::sim::dopri5::{Dopri5, MAX_STIFFNESS};
+    use svasim::sim::state::SimState;
+    let base = scenario::load(&at("tests/data/dopri5_stiffening.toml")).unwrap();
+    assert_eq!(base.stepping.method, Method::Dopri5);
+    let mut ex_scn = base.clone();
+    ex_scn.stepping.method = Method::Extrapolated { order: 5 };
+    let run = |scn: &Scenario| {
+        let (log, outcome) =
+            svasim::analysis::outcome::simulate_in_memory(scn, Logging::Every(1), None).unwrap();
+        (log, outcome.accuracy.unwrap())
+    };
+    let ((dp, dp_acc), (ex, ex_acc)) = (run(&base), run(&ex_scn));
+    let diff = dp
+        .samples
+        .iter()
+        .zip(&ex.samples)
+        .flat_map(|(a, b)| {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| (x.theta2_rad - y.theta2_rad).abs())
+        })
+        .fold(0.0, f64::max);
+    let allowed = dp_acc.accumulated_rad().unwrap() + ex_acc.accumulated_rad().unwrap();
+    let from = dp_acc.stiff_from_s.expect("the run handed over");
+    println!(
+        "dopri5 against the default: max |Δq| {diff:.2e} rad (allowed {allowed:.2e}); {} of {} steps too stiff, from t = {from} s; {} mid-run checks",
+        dp_acc.stiff_steps, dp_acc.steps, dp_acc.stiffness_checks
+    );
+    assert_eq!(dp.samples.len(), ex.samples.len(), "the whole run");
+    assert!(diff <= allowed, "{diff:.3e} > {allowed:.3e}");
+    assert!(dp_acc.stiff_steps > 0 && dp_acc.stiff_steps < dp_acc.steps);
+
+    // The exact and estimated rates at the run's state at `t` (joint angles and speeds
+    // from the dopri5 run), 1/s; the method is built at a step it admits at every pose
+    // here, and takes one step for the estimate's start vector.
+    let rates_at = |scn: &Scenario, log: Option<(&runner::RunLog, f64)>| {
+        let mut scn = scn.clone();
+        if let Some((log, t)) = log {
+            let k = log
+                .times_s
+                .iter()
+                .position(|&s| (s - t).abs() < 1e-9)
+                .unwrap();
+            for (js, s) in scn.joints.iter_mut().zip(&log.samples[k]) {
+                js.q0 = s.theta2_rad;
+                js.qd0 = s.omega2_rad_s;
+            }
+        }
+        scn.dt_s = 1e-5;
+        let mut sim = SimState::new(&scn).unwrap();
+        let mut m = Dopri5::new(&sim, &scn).unwrap();
+        m.step(&mut sim, &scn, scn.dt_s, &|_, _| 0.0).unwrap();
+        (m.largest_rate(&sim).unwrap(), m.dominant_rate(&sim))
+    };
+    let h = base.dt_s;
+    let (before, _) = rates_at(&base, Some((&dp, 0.5)));
+    let (at_handover, _) = rates_at(&base, Some((&dp, from)));
+    println!(
+        "exact |λ|·h at 0.5 s {:.3}, where it handed over {:.3}",
+        before * h,
+        at_handover * h
+    );
+    assert!(before * h < MAX_STIFFNESS && at_handover * h > MAX_STIFFNESS);
+    let mut cases: Vec<(String, f64, f64)> = [0.0, 0.5, from, 1.0, 1.5]
+        .iter()
+        .map(|&t| {
+            let (exact, power) = rates_at(&base, Some((&dp, t)));
+            (format!("stiffening arm at {t} s"), exact, power)
+        })
+        .collect();
+    for rel in [
+        "scenarios/thesis_step.toml",
+        "scenarios/chain7_sva.toml",
+        "scenarios/chain7_release.toml",
+        "scenarios/arm4_sva.toml",
+    ] {
+        let (exact, power) = rates_at(&scenario::load(&at(rel)).unwrap(), None);
+        cases.push((rel.to_string(), exact, power));
+    }
+    for (what, exact, power) in &cases {
+        println!(
+            "{what}: largest |λ| {exact:.4e} 1/s, Arnoldi {power:.4e} ({:+.1e} relative)",
+            power / exact - 1.0
+        );
+        assert!(
+            (power / exact - 1.0).abs() <= 0.01,
+            "{what}: {power:.4e} against {exact:.4e}"
+        );
     }
 }
