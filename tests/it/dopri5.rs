@@ -230,16 +230,7 @@ fn dopri5_steps_through_end_stops_as_the_default_does() {
         };
         assert_eq!(dp_scn.stepping.method, Method::Dopri5);
         let j = dp.joint_names.iter().position(|n| n == joint).unwrap();
-        let diff = dp
-            .samples
-            .iter()
-            .zip(&ex.samples)
-            .flat_map(|(a, b)| {
-                a.iter()
-                    .zip(b)
-                    .map(|(x, y)| (x.theta2_rad - y.theta2_rad).abs())
-            })
-            .fold(0.0, f64::max);
+        let diff = max_angle_difference(dp, ex);
         let band = svasim::physics::STOP_CONTACT_BAND;
         let allowed = dp_acc.accumulated_rad().unwrap()
             + ex_acc.accumulated_rad().unwrap()
@@ -439,16 +430,7 @@ fn dopri5_hands_a_motion_that_stiffens_to_the_default_method() {
         (log, outcome.accuracy.unwrap())
     };
     let ((dp, dp_acc), (ex, ex_acc)) = (run(&base), run(&ex_scn));
-    let diff = dp
-        .samples
-        .iter()
-        .zip(&ex.samples)
-        .flat_map(|(a, b)| {
-            a.iter()
-                .zip(b)
-                .map(|(x, y)| (x.theta2_rad - y.theta2_rad).abs())
-        })
-        .fold(0.0, f64::max);
+    let diff = max_angle_difference(&dp, &ex);
     let allowed = dp_acc.accumulated_rad().unwrap() + ex_acc.accumulated_rad().unwrap();
     let from = dp_acc.stiff_from_s.expect("the run handed over");
     println!(
@@ -516,4 +498,17 @@ fn dopri5_hands_a_motion_that_stiffens_to_the_default_method() {
             "{what}: {power:.4e} against {exact:.4e}"
         );
     }
+}
+
+/// The largest |θ2 − θ2'| over the samples and joints two runs logged alike, rad.
+fn max_angle_difference(a: &runner::RunLog, b: &runner::RunLog) -> f64 {
+    a.samples
+        .iter()
+        .zip(&b.samples)
+        .flat_map(|(sa, sb)| {
+            sa.iter()
+                .zip(sb)
+                .map(|(x, y)| (x.theta2_rad - y.theta2_rad).abs())
+        })
+        .fold(0.0, f64::max)
 }
