@@ -13,7 +13,7 @@
 //! read from this list):
 //!
 //! - [`util`]: job progress callbacks, the seeded random numbers.
-//! - [`format`]: file formats free of the simulation: recordings (`.rrd`, CSV), rig logs,
+//! - [`format`](mod@format): file formats free of the simulation: recordings (`.rrd`, CSV), rig logs,
 //!   plots.
 //! - [`signal`]: profiles in time, estimators.
 //! - [`model`]: the immutable URDF arm model and its visuals.

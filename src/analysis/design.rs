@@ -403,7 +403,7 @@ const G_RANGE: (f64, f64) = (2.0, 2000.0);
 const B1_RANGE: (f64, f64) = (1e-4, 1.0);
 
 /// Searches the grid for designs that meet `t` with `motors`; the closed-form screen only
-/// (see [`list`] for the verified listing).
+/// (see [`design`] for the whole procedure, each design checked by running it).
 pub fn search(t: &Targets, motors: &[Motor]) -> Result<(usize, Vec<Design>), DesignError> {
     t.validate()?;
     let gs = geometric(G_RANGE.0, G_RANGE.1, GRID_RATIO);

@@ -677,7 +677,7 @@ impl Report {
     }
 }
 
-/// Writes the reference trajectory of `scn` (RK4 at about `h`, [`reference`]) to a CSV at
+/// Writes the reference trajectory of `scn` (RK4 at about `h`, [`reference()`]) to a CSV at
 /// `path`, `t_s,<joint>…`, one row per `grid_s`, as it is integrated: a long run needs no
 /// more memory than a short one, and an interrupted export leaves no file.
 pub fn write_reference_csv(scn: &Scenario, grid_s: f64, h: f64, path: &Path) -> Result<()> {

@@ -17,7 +17,7 @@ use std::time::Instant;
 #[derive(Debug, Clone, clap::Args)]
 #[command(allow_negative_numbers = true)]
 pub struct Args {
-    /// The scenario file (TOML); its joints' [controller] tables say what runs.
+    /// The scenario file (TOML); its joints' controller tables say what runs.
     pub scenario: PathBuf,
     /// sim | mock | replay:LOG.csv | udp://HOST:PORT
     #[arg(long, default_value = "sim", value_parser = DriverSpec::parse)]

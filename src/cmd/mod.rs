@@ -3,6 +3,10 @@
 //! [`crate::report`]; orchestration of runs into files (reference runs, the streaming
 //! writer around a run) lives here too, so the layers below stay free of I/O policy.
 
+// The `Args` doc comments are the command line's help text, where `<name>` is a
+// placeholder the user fills in, not HTML.
+#![allow(rustdoc::invalid_html_tags)]
+
 pub mod bench;
 pub mod check;
 pub mod common;

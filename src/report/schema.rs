@@ -1288,7 +1288,7 @@ pub struct DriveSummary {
 
 impl DriveSummary {
     /// The summary of a session `log` of `scn` run with `opts` in `wall_s`, from the
-    /// statistics gathered over its periods (see [`DriveSummary::keeps_step`]).
+    /// statistics gathered over its periods.
     pub fn new(
         scn: &Scenario,
         opts: &DriveOptions,

@@ -119,7 +119,7 @@ const EYE_ELEVATION_FLAT_RAD: f64 = 60.0 * std::f64::consts::PI / 180.0;
 const HALF_FOV_RAD: f64 = 27.5 * std::f64::consts::PI / 180.0;
 
 /// The camera that frames `points` (e.g. every shape corner at the first pose): looking at
-/// the centre of their bounding box from the front right ([`EYE_AZIMUTH_RAD`]) and above
+/// the centre of their bounding box from the front right (42° from +x towards −y) and above
 /// (steeper the flatter the box), far enough for the sphere around the box to fit the
 /// view's height with a tenth to spare, z up. `None` without points.
 pub fn framing_eye(points: &[[f64; 3]]) -> Option<Eye> {
