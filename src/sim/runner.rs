@@ -215,7 +215,14 @@ struct Emitter<'a> {
     contact_scratch: ContactScratch,
     /// Per contact pair, whether it touched at the last check (for the touch events).
     touching: Vec<bool>,
+    /// Under dopri5, the event of its first hand-over to the default method (the motion
+    /// too stiff for the explicit step), its text's room taken up front so that raising
+    /// it allocates nothing; `None` once raised, or under the other methods.
+    stiff_event: Option<Event>,
 }
+
+/// Room for the text of dopri5's hand-over event, bytes (about 150 are written).
+const STIFF_EVENT_TEXT_CAPACITY: usize = 256;
 
 /// An info event where a contact pair starts or stops touching (the verdict judges the
 /// contact; these put it on the timeline). Formats text only at a change.
@@ -279,6 +286,15 @@ impl<'a> Emitter<'a> {
                 .map(|c| ContactScratch::for_model(&c.model))
                 .unwrap_or_default(),
             touching: vec![false; scn.contact.as_ref().map_or(0, |c| c.pairs.len())],
+            stiff_event: (scn.stepping.method == crate::sim::stepping::Method::Dopri5).then(|| {
+                Event {
+                    step: 0,
+                    t_s: 0.0,
+                    level: EventLevel::Info,
+                    source: "stepping",
+                    text: String::with_capacity(STIFF_EVENT_TEXT_CAPACITY),
+                }
+            }),
         }
     }
 
@@ -325,6 +341,20 @@ impl<'a> Emitter<'a> {
                 k,
                 sim.t_s,
             )?;
+            if let Some(from) = sim.stepper.report.stiff_from_s {
+                if let Some(mut e) = self.stiff_event.take() {
+                    use std::fmt::Write;
+                    e.step = k;
+                    e.t_s = sim.t_s;
+                    let _ = write!(
+                        e.text,
+                        "dopri5: the motion became too stiff for the explicit step at t = {from:.4} s (|λ|·h above {}); those steps are taken by extrapolated (order {})",
+                        crate::sim::dopri5::MAX_STIFFNESS,
+                        crate::sim::stepping::DEFAULT_ORDER
+                    );
+                    self.sink.event(&e).map_err(RunError::Sink)?;
+                }
+            }
         }
         if what.log {
             self.poses.clear();

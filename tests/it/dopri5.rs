@@ -440,6 +440,27 @@ fn dopri5_hands_a_motion_that_stiffens_to_the_default_method() {
     assert_eq!(dp.samples.len(), ex.samples.len(), "the whole run");
     assert!(diff <= allowed, "{diff:.3e} > {allowed:.3e}");
     assert!(dp_acc.stiff_steps > 0 && dp_acc.stiff_steps < dp_acc.steps);
+    // On the command line: one info event at the hand-over (the recording's Events panel
+    // and the summary's events), and the console line.
+    let out = crate::common::scratch("dopri5-stiffening");
+    let (ok, stdout, err) = crate::common::svasim(&[
+        "run",
+        "--out",
+        &out.display().to_string(),
+        "tests/data/dopri5_stiffening.toml",
+    ]);
+    assert!(ok, "{stdout}{err}");
+    assert!(stdout.contains("steps too stiff for dopri5"), "{stdout}");
+    let summary = crate::common::read_json(&out.join("dopri5_stiffening.summary.json"));
+    let events = summary["events"].as_array().unwrap();
+    assert_eq!(events.len(), 1, "{events:?}");
+    assert!(
+        events[0]["text"].as_str().unwrap().contains(&format!(
+            "too stiff for the explicit step at t = {from:.4} s"
+        )),
+        "{events:?}"
+    );
+    assert!((events[0]["t_s"].as_f64().unwrap() - (from + base.dt_s)).abs() < 1e-9);
 
     // The exact and estimated rates at the run's state at `t` (joint angles and speeds
     // from the dopri5 run), 1/s; the method is built at a step it admits at every pose
