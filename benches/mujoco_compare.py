@@ -1728,16 +1728,13 @@ def print_fixed_step(rows, tolerance):
     per second over MuJoCo RK4's at that step, with both errors. A variant whose error is
     above `tolerance` did not do the task at that step: its ratio is shown but marked, and
     it is no headline. Returns the table's rows (the JSON's `fixed_step`)."""
-    def steps_per_s(r):
-        return r["steps"] / r["wall_s"] if r.get("wall_s") else None
-
     rk4 = {r["dt_s"]: r for r in rows if r["engine"] == "mujoco" and r["method"] == "rk4"}
     out = []
     for r in rows:
         base = rk4.get(r["dt_s"])
         if not r["engine"].startswith("svasim") or base is None:
             continue
-        sv, mj = steps_per_s(r), steps_per_s(base)
+        sv, mj = r.get("steps_per_s"), base.get("steps_per_s")
         ok = not r.get("diverged") and r["max_error_rad"] <= tolerance
         out.append({"engine": r["engine"], "method": r["method"], "dt_s": r["dt_s"],
                     "max_error_rad": r["max_error_rad"], "within_tolerance": ok,

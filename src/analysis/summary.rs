@@ -254,24 +254,32 @@ pub fn accuracy_lines(
     if a.stop_contacts > 0 {
         line += &format!("; end-stop impacts located: {}", a.stop_contacts);
     }
-    if a.stop_steps > 0 {
-        line += &format!(
-            "; {} steps at an end stop taken by extrapolated (order {}, {:.1} base substeps per step)",
-            a.stop_steps,
-            crate::sim::stepping::DEFAULT_ORDER,
-            a.stop_step_substeps as f64 / a.stop_steps as f64
-        );
-    }
-    if a.stiff_steps > 0 {
-        line += &format!(
-            "; {} steps too stiff for dopri5 (|λ|·h above {} by the mid-run check, first at t = {:.4} s) taken by extrapolated (order {}, {:.1} base substeps per step, the rejected attempts included)",
-            a.stiff_steps,
+    // The steps dopri5 handed to the default method, and why.
+    let mut handed = |steps: u64, substeps: u64, which: String, note: &str| {
+        if steps > 0 {
+            line += &format!(
+                "; {steps} steps {which} taken by extrapolated (order {}, {:.1} base substeps per step{note})",
+                crate::sim::stepping::DEFAULT_ORDER,
+                substeps as f64 / steps as f64
+            );
+        }
+    };
+    handed(
+        a.stop_steps,
+        a.stop_step_substeps,
+        "at an end stop".into(),
+        "",
+    );
+    handed(
+        a.stiff_steps,
+        a.stiff_step_substeps,
+        format!(
+            "too stiff for dopri5 (|λ|·h above {} by the mid-run check, first at t = {:.4} s)",
             crate::sim::dopri5::MAX_STIFFNESS,
-            a.stiff_from_s.unwrap_or(f64::NAN),
-            crate::sim::stepping::DEFAULT_ORDER,
-            a.stiff_step_substeps as f64 / a.stiff_steps as f64
-        );
-    }
+            a.stiff_from_s.unwrap_or(f64::NAN)
+        ),
+        ", the rejected attempts included",
+    );
     if a.stiffness_checks > 0 {
         line += &format!(
             "; {} mid-run stiffness checks ({} evaluations each)",

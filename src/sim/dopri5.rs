@@ -236,7 +236,7 @@ pub struct Dopri5 {
     stiffness: f64,
     /// Arnoldi's basis (`KRYLOV_DIM + 1` vectors one after the other), the new vector,
     /// the perturbed state, f at the state and the state (see [`Dopri5::dominant_rate`]).
-    power: [Vec<f64>; 5],
+    krylov: [Vec<f64>; 5],
 }
 
 /// Why `scn` cannot run under this method, if it cannot (before the stiffness check).
@@ -336,7 +336,7 @@ impl Dopri5 {
             fsal_y: v(),
             fsal_volts: vec![0.0; scn.joints.len()],
             stiffness: 0.0,
-            power: [vec![0.0; (KRYLOV_DIM + 1) * len], v(), v(), v(), v()],
+            krylov: [vec![0.0; (KRYLOV_DIM + 1) * len], v(), v(), v(), v()],
             bands: (0..n)
                 .map(|i| {
                     sim.physics
@@ -576,7 +576,7 @@ impl Dopri5 {
     pub fn dominant_rate(&mut self, sim: &SimState) -> f64 {
         let len = self.y0.len();
         let m = KRYLOV_DIM;
-        let [mut basis, mut w, mut yp, mut f0, mut y0] = std::mem::take(&mut self.power);
+        let [mut basis, mut w, mut yp, mut f0, mut y0] = std::mem::take(&mut self.krylov);
         self.gather(sim, &mut y0);
         let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
         {
@@ -602,7 +602,6 @@ impl Dopri5 {
         let eps = 1e-7 * dot(&y0, &y0).sqrt().max(1.0);
         self.rhs(sim, &y0, &mut f0);
         let mut hess = nalgebra::SMatrix::<f64, KRYLOV_DIM, KRYLOV_DIM>::zeros();
-        let mut size = 0;
         for j in 0..m.min(len) {
             for ((p, y), d) in yp.iter_mut().zip(&y0).zip(&basis[j * len..(j + 1) * len]) {
                 *p = y + eps * d;
@@ -611,7 +610,6 @@ impl Dopri5 {
             for (a, f) in w.iter_mut().zip(&f0) {
                 *a = (*a - f) / eps;
             }
-            size = j + 1;
             // Modified Gram–Schmidt, twice: the basis stays orthonormal to round-off.
             for _ in 0..2 {
                 for i in 0..=j {
@@ -633,9 +631,8 @@ impl Dopri5 {
                 *d = a / nw;
             }
         }
-        self.power = [basis, w, yp, f0, y0];
-        // Rows and columns past `size` are zero: their eigenvalues are 0.
-        debug_assert!(size <= m);
+        self.krylov = [basis, w, yp, f0, y0];
+        // Rows and columns past the space's dimension are zero: their eigenvalues are 0.
         nalgebra::linalg::Schur::try_new(hess, f64::EPSILON, SCHUR_ITERATIONS).map_or(
             f64::INFINITY,
             |schur| {

@@ -388,10 +388,9 @@ impl Stepper {
                 // A joint at its stop: a rigid, inelastic constraint the explicit method
                 // does not model, and the default method does exactly (the engine's
                 // impulses in every base substep), so that method takes the step.
-                let before = self.report.base_substeps;
-                let (_, err) = self.extrapolate(sim, scn, h, DEFAULT_ORDER, None, 0, vin)?;
+                let (err, substeps) = self.default_step(sim, scn, h, vin)?;
                 self.report.stop_steps += 1;
-                self.report.stop_step_substeps += self.report.base_substeps - before;
+                self.report.stop_step_substeps += substeps;
                 Some(err)
             }
             Method::Dopri5 if self.stiff_hold > 0 => {
@@ -434,6 +433,20 @@ impl Stepper {
         })
     }
 
+    /// Under dopri5, a step taken by the default method instead; returns its error
+    /// estimate and the base substeps it took (counted in `base_substeps` too).
+    fn default_step(
+        &mut self,
+        sim: &mut SimState,
+        scn: &Scenario,
+        h: f64,
+        vin: &impl Fn(usize, f64) -> f64,
+    ) -> Result<(f64, u64), RunError> {
+        let before = self.report.base_substeps;
+        let (_, err) = self.extrapolate(sim, scn, h, DEFAULT_ORDER, None, 0, vin)?;
+        Ok((err, self.report.base_substeps - before))
+    }
+
     /// A dopri5 step the motion is too stiff for, taken by the default method (L-stable);
     /// `rejected`: the evaluations of the explicit attempt it replaces.
     fn stiff_step(
@@ -444,11 +457,10 @@ impl Stepper {
         rejected: u64,
         vin: &impl Fn(usize, f64) -> f64,
     ) -> Result<f64, RunError> {
-        let before = self.report.base_substeps;
-        let (_, err) = self.extrapolate(sim, scn, h, DEFAULT_ORDER, None, 0, vin)?;
+        let (err, substeps) = self.default_step(sim, scn, h, vin)?;
         self.report.base_substeps += rejected;
         self.report.stiff_steps += 1;
-        self.report.stiff_step_substeps += self.report.base_substeps - before;
+        self.report.stiff_step_substeps += substeps + rejected;
         Ok(err)
     }
 

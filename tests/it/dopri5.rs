@@ -442,7 +442,7 @@ fn dopri5_hands_a_motion_that_stiffens_to_the_default_method() {
     assert!(dp_acc.stiff_steps > 0 && dp_acc.stiff_steps < dp_acc.steps);
     // On the command line: one info event at the hand-over (the recording's Events panel
     // and the summary's events), and the console line.
-    let out = crate::common::scratch("dopri5-stiffening");
+    let out = scratch("dopri5-stiffening");
     let (ok, stdout, err) = crate::common::svasim(&[
         "run",
         "--out",
