@@ -339,12 +339,14 @@ impl Stepper {
         let spent = self.report.base_substeps - before.base_substeps;
         let at_stops = self.report.stop_step_substeps - before.stop_step_substeps;
         let stiff = self.report.stiff_step_substeps - before.stiff_step_substeps;
-        let stiff_from_s = self.report.stiff_from_s;
+        let (stiff_from_s, checks) = (self.report.stiff_from_s, self.report.stiffness_checks);
         self.report = before;
         self.report.base_substeps += spent;
         self.report.stop_step_substeps += at_stops;
         self.report.stiff_step_substeps += stiff;
         self.report.stiff_from_s = self.report.stiff_from_s.or(stiff_from_s);
+        // A check's evaluations stay in `base_substeps`, so the check stays counted.
+        self.report.stiffness_checks = checks;
     }
 
     /// One step of `h` by the method; with `keep_start`, `starts[0]` holds the state it
