@@ -333,3 +333,42 @@ fn on_the_exoskeleton_with_its_patient_the_error_estimate_bounds_the_distance_to
     // The shipped order is within 1e-7 rad of the converged motion (measured 2.6e-8).
     assert!(last < 1e-7, "{last}");
 }
+
+/// `benches/exo4_robot_sva.toml`, the model `benches/mujoco_compare.py --sva` builds in
+/// MuJoCo to stand for exo4_hold's robot, is exo4_hold's robot and drives: the same URDF,
+/// joints, SVAs and initial posture (what it leaves out, it says at its top); and its
+/// motion under the default method is the independent reference's (recursive
+/// Newton–Euler + RK4 at 10 µs with the SVA rotors in its stages), within 1e-9 rad.
+#[test]
+fn the_benchmark_stand_in_for_exo4_hold_is_its_robot_and_follows_the_reference() {
+    let bench = scenario::load(&at("benches/exo4_robot_sva.toml")).unwrap();
+    let hold = scenario::load(&at("scenarios/exo4_hold.toml")).unwrap();
+    assert!(bench.patient.is_none() && hold.patient.is_some());
+    assert_eq!(bench.robot.joints, hold.robot.joints);
+    assert_eq!(bench.joints.len(), hold.joints.len());
+    for (b, h) in bench.joints.iter().zip(&hold.joints) {
+        assert_eq!(b.name, h.name);
+        assert_eq!(b.q0, h.q0, "{}", b.name);
+        assert_eq!(
+            format!("{:?}", b.actuator),
+            format!("{:?}", h.actuator),
+            "{}: the same drive and damper",
+            b.name
+        );
+    }
+    assert_eq!((bench.dt_s, bench.substeps), (hold.dt_s, hold.substeps));
+    let r = reference(&bench, 1e-5);
+    let (err, log) = max_error(&bench, &r);
+    let moved = log
+        .samples
+        .iter()
+        .flat_map(|s| {
+            s.iter()
+                .zip(&bench.joints)
+                .map(|(j, js)| (j.theta2_rad - js.q0).abs())
+        })
+        .fold(0.0, f64::max);
+    println!("exo4_robot_sva: max |q − q_ref| {err:.2e} rad over a motion of up to {moved:.3} rad");
+    assert!(moved > 0.1, "the voltages move the arm: {moved} rad");
+    assert!(err < 1e-9, "{err} rad");
+}
