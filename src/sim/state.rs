@@ -196,7 +196,7 @@ impl SimState {
                 let nj = q0.len();
                 Some(PatientSim {
                     arm,
-                    state: PatientState::new(&p.model),
+                    state: PatientState::with_step(&p.model, scn.dt_s / f64::from(scn.substeps)),
                     cuffs,
                     wrenches: vec![CuffWrench::default(); p.cuffs.len()],
                     behaviour_nm: vec![0.0; nj],
@@ -341,6 +341,26 @@ impl SimState {
                     axis.dot(&((w.patient_point_m - origin).cross(&w.force_n) + w.torque_nm))
                 })
                 .sum();
+        }
+    }
+
+    /// The first instant in (now, `t_end`) where a patient behaviour's torque is not smooth
+    /// in time (a reflex recruited, a reach at its strength limit, a spasm's corner, a
+    /// delay's echo of an earlier one; see [`behaviour::next_switch`]) and its breakpoint
+    /// level; `None` without a patient or such an instant.
+    pub fn behaviour_switch(&self, scn: &Scenario, t_end: f64) -> Option<(f64, u8)> {
+        let (Some(ps), Some(setup)) = (self.patient.as_ref(), scn.patient.as_ref()) else {
+            return None;
+        };
+        behaviour::next_switch(&setup.model, &ps.state, self.t_s, t_end)
+    }
+
+    /// Notes that the motion is not smooth at the current time (a step ended in pieces
+    /// here), for the patient's delays to find later (see [`PatientState::add_break`]).
+    pub fn add_behaviour_break(&mut self, level: u8) {
+        let t = self.t_s;
+        if let Some(ps) = self.patient.as_mut() {
+            ps.state.add_break(t, level);
         }
     }
 
@@ -623,6 +643,9 @@ impl SimState {
             let base = self.physics.arm_ndofs(ArmId::ROBOT);
             ps.state
                 .replace_last(&x[base..base + m], &x[nq + base..nq + base + m]);
+            // And the finest run's intermediate substeps, first order, leave it: what a
+            // delay reads is interpolated between step ends.
+            ps.state.commit_step();
         }
     }
 

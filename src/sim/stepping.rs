@@ -31,9 +31,23 @@
 //!   estimate is still too large at the top order is split in two halves (down to 1/1024
 //!   of the step), each controlled again.
 //!
-//! Discrete states (stick or slip of a drive with static friction, the patient's delay
-//! lines between substeps) are taken from the finest run; at a stick–slip transition the
-//! expansion breaks down and the order drops locally, which the error estimate shows.
+//! Discrete states (stick or slip of a drive with static friction) are taken from the
+//! finest run; at a stick–slip transition the expansion breaks down and the order drops
+//! locally, which the error estimate shows. The patient's delay line keeps the step ends
+//! only (the extrapolated states) and what a delay reads between them is interpolated
+//! (see [`crate::patient::behaviour::PatientState`]), so a delayed feedback is a smooth
+//! input that every run of a step sees alike.
+//!
+//! **Patient behaviour switches (event location).** The spasticity's reflex switches on
+//! where the delayed angle crosses its threshold (and its damping term jumps there), a
+//! reach saturates at its strength, a spasm's profile and a reach's have corners: no step
+//! containing such an instant has an error expansion either, and an extrapolated step
+//! whose runs see the switch in different substeps amplifies the difference with the order.
+//! Those instants are known before the step from the delay line and the behaviours' clocks
+//! ([`crate::patient::behaviour::next_switch`]), so a step containing one is taken in
+//! pieces that end there, like a stop contact; and a delay reads the instant again d later
+//! (a corner in the delayed feedback, then smoother at 2d …), so each piece end is kept as
+//! a breakpoint whose echoes are located too, to four levels.
 //!
 //! **End stops (event location).** A joint that reaches its URDF limit stops dead: both
 //! engines' stops are rigid, inelastic constraints. The impact is a jump in the joint speed,
@@ -252,7 +266,7 @@ impl Stepper {
     /// every start-of-step snapshot the method can use, the piece start of end-stop
     /// location, the tableau's rows, and the speeds and accelerations of the robot, so that
     /// no step allocates — neither the first nor one that locates a contact mid-run (the
-    /// patient's delay line excepted, which grows with its window over the first steps).
+    /// patient's delay line is sized for its window when the run is set up).
     ///
     /// Fails when the method cannot run the scenario (`dopri5`: an unsupported feature, or
     /// a motion too stiff for the step).
@@ -305,7 +319,11 @@ impl Stepper {
         sim.new_step();
         self.report.steps += 1;
         let free = free_dofs(sim);
-        if free == 0 {
+        if sim.behaviour_switch(scn, t_end).is_some() {
+            // A patient behaviour's torque has a corner or a jump inside the step: the
+            // step is taken in pieces that end there (and at any stop contact).
+            self.locate(sim, scn, t_end, vin)?;
+        } else if free == 0 {
             let err = self.method_step(sim, scn, h, true, false, vin)?;
             self.record(err);
         } else {
@@ -513,6 +531,13 @@ impl Stepper {
             if free != 0 {
                 tau = tau.min(cap).min(self.contact_time(sim, free));
             }
+            // Where the piece ends at a patient behaviour's switch, its level.
+            let mut level = 0;
+            if let Some((ts, l)) = sim.behaviour_switch(scn, t_end) {
+                if ts - t0 < tau {
+                    (tau, level) = (ts - t0, l);
+                }
+            }
             let last = tau >= rem;
             sim.save(&mut self.piece_start);
             self.speeds.clear();
@@ -541,6 +566,9 @@ impl Stepper {
             if last {
                 break;
             }
+            // The motion is not smooth where a piece ends (a switch, a contact): a
+            // patient's delay reads that instant later, and a later step ends there too.
+            sim.add_behaviour_break(level);
         }
         self.unlocated = false;
         self.record(err_sum);

@@ -635,3 +635,69 @@ fn behaviour_torques_follow_their_equations() {
     assert!(prints_as(p.stiffness_nm_per_rad, 2.60, 2));
     assert!(prints_as(p.damping_nms_per_rad, 0.72, 2));
 }
+
+/// The spasticity's reflex switches on where the delayed angle crosses its dynamic
+/// threshold, and its damping term jumps there: the stepper is told where, to round-off,
+/// from the delay line alone; and a delay reads that instant again one delay later.
+#[test]
+fn a_reflex_recruitment_and_its_echo_one_delay_later_are_located_from_the_delay_line() {
+    use svasim::patient::behaviour::{self, Behaviour, PatientState};
+    let scn = scenario::load(&at("scenarios/passive_rom.toml")).unwrap();
+    let model = &scn.patient.as_ref().unwrap().model;
+    let Some(Behaviour::Spasticity(s)) = model.behaviours.first().cloned() else {
+        panic!("passive_rom's behaviour is the elbow's spasticity");
+    };
+    let (j, n) = (s.joint, model.joints.len());
+    // The elbow extending at a steady 0.5 rad/s from 1.5 rad: a stretch of 0.5 rad/s, so
+    // the reflex is recruited once q(t − d) < γ + μ·0.5, at t* = d + (1.5 − γ − μ·0.5)/0.5.
+    let (q0, speed) = (1.5, 0.5);
+    let t_star = s.delay_s + (q0 - s.gamma_rad - s.mu_s * speed) / speed;
+    assert!(t_star > 0.1 && t_star < 0.9, "{t_star}");
+    let dt = 1e-3;
+    let mut state = PatientState::with_step(model, dt);
+    let mut q = vec![0.0; n];
+    let mut v = vec![0.0; n];
+    for k in 0..=1000 {
+        let t = k as f64 * dt;
+        q[j] = q0 - speed * t;
+        v[j] = -speed;
+        state.record(t, &q, &v);
+        state.commit_step();
+        let t_next = t + dt;
+        // The step under way is the one after the newest sample.
+        if t < t_star && t_next > t_star {
+            let (ts, level) = behaviour::next_switch(model, &state, t, t_next)
+                .expect("the recruitment inside the step");
+            println!("recruitment at {ts:.15} s (exact {t_star:.15}), level {level}");
+            assert!((ts - t_star).abs() < 1e-12, "{ts} vs {t_star}");
+            assert_eq!(level, 0);
+            // Just past it the reflex acts, its damping term included; just before, not.
+            let mut before = vec![0.0; n];
+            let mut after = vec![0.0; n];
+            behaviour::torques(model, &state, t_star - 1e-9, &mut before);
+            behaviour::torques(model, &state, ts, &mut after);
+            assert_eq!(before[j], 0.0);
+            assert!(
+                (after[j] - s.damping_nms_per_rad * speed).abs() < 1e-6,
+                "the jump is b·stretch: {} vs {}",
+                after[j],
+                s.damping_nms_per_rad * speed
+            );
+            state.add_break(ts, level);
+        } else if t + dt <= t_star || t > t_star + s.delay_s + dt {
+            assert_eq!(
+                behaviour::next_switch(model, &state, t, t_next),
+                None,
+                "t = {t}"
+            );
+        }
+        // One delay later the reflex's own jump comes back as a corner.
+        let echo = t_star + s.delay_s;
+        if t < echo && t_next > echo && t > t_star + dt {
+            let (ts, level) = behaviour::next_switch(model, &state, t, t_next)
+                .expect("the breakpoint's echo inside the step");
+            assert!((ts - echo).abs() < 1e-12, "{ts} vs {echo}");
+            assert_eq!(level, 1);
+        }
+    }
+}

@@ -252,86 +252,116 @@ fn the_accuracy_warning_states_only_what_holds_and_advises_what_the_method_can_c
     assert!(!w.contains("method = \"adaptive\""), "{w}");
 }
 
-/// The flagship patient scenario (exo4_hold: the 4-DoF exoskeleton, its SVAs and impedance
-/// controller, the strapped patient arm, two cuffs, the spasm) has no independent
-/// reference — the reference dynamics know no patient — so its runs are checked against a
-/// converged run of the same model: the default method's tableau one order higher
-/// (order 6) at an eighth of the step. That is self-convergence, not a second model; what
-/// it checks is the stepping: that each order's accumulated estimate bounds its true
-/// distance from the converged motion, that the distance falls with the order as the
-/// expansion says, and that the safety numbers do not depend on it.
+/// The patient scenarios (the exoskeleton with its patient, cuffs and spasm; the planar
+/// robot under a spasm, a tremor, a voluntary reach with and without assistance, and a
+/// passive range of motion against a spastic elbow) have no independent reference — the
+/// reference dynamics know no patient — so their runs are checked against a converged run
+/// of the same model: the default method's tableau one order higher (order 6) at an eighth
+/// of the step. That is self-convergence, not a second model; what it checks is the
+/// stepping: that each order's accumulated estimate bounds its true distance from the
+/// converged motion, that the distance falls with the order as the expansion says, and
+/// that the safety numbers do not depend on it. The delayed feedbacks (reach, spasticity)
+/// and the reflex's switching are where this failed before their treatment (the delay
+/// line interpolated, the switches located, see `svasim::patient::behaviour`): on
+/// `transparency` order 5 was 3.9e-3 rad off (its estimate 1.3e-5), on `passive_rom`
+/// 1.1e-3, and a higher order was further off, not nearer.
 #[test]
-fn on_the_exoskeleton_with_its_patient_the_error_estimate_bounds_the_distance_to_a_converged_run() {
+fn on_every_patient_scenario_the_error_estimate_bounds_the_distance_to_a_converged_run() {
     use svasim::analysis::outcome;
-    let scn = scenario::load(&at("scenarios/exo4_hold.toml")).unwrap();
-    assert_eq!(scn.substeps, 1);
-    assert_eq!(
-        scn.stepping.method,
-        Method::Extrapolated {
-            order: DEFAULT_ORDER
+    for name in [
+        "exo4_hold",
+        "spasm_elbow",
+        "tremor",
+        "transparency",
+        "reach_assist",
+        "passive_rom",
+    ] {
+        let scn = scenario::load(&at(&format!("scenarios/{name}.toml"))).unwrap();
+        assert_eq!(scn.substeps, 1);
+        assert_eq!(
+            scn.stepping.method,
+            Method::Extrapolated {
+                order: DEFAULT_ORDER
+            }
+        );
+        let converged = {
+            let mut s = scn.clone();
+            s.substeps = 8;
+            s.stepping.method = Method::Extrapolated { order: 6 };
+            s
+        };
+        let (rlog, rout) =
+            outcome::simulate_in_memory(&converged, Logging::Every(1), None).unwrap();
+        // Joint angles of the robot and of the patient: the estimate's norm.
+        let angles = |log: &runner::RunLog, k: usize| -> Vec<f64> {
+            let robot = log.samples[k].iter().map(|j| j.theta2_rad);
+            robot
+                .chain(log.patient[k].iter().map(|p| p.q_rad))
+                .collect()
+        };
+        let peaks = |o: &outcome::RunOutcome| -> Vec<f64> {
+            o.safety
+                .as_ref()
+                .unwrap()
+                .cuffs
+                .iter()
+                .map(|c| c.peak_force_n)
+                .collect()
+        };
+        let mut last = f64::INFINITY;
+        for order in [3, 4, DEFAULT_ORDER] {
+            let mut s = scn.clone();
+            s.stepping.method = Method::Extrapolated { order };
+            let (log, out) = outcome::simulate_in_memory(&s, Logging::Every(1), None).unwrap();
+            assert_eq!(log.times_s.len(), rlog.times_s.len());
+            let err = (0..log.times_s.len())
+                .flat_map(|k| {
+                    let (a, b) = (angles(&log, k), angles(&rlog, k));
+                    a.into_iter()
+                        .zip(b)
+                        .map(|(x, y)| (x - y).abs())
+                        .collect::<Vec<_>>()
+                })
+                .fold(0.0, f64::max);
+            let est = log.accuracy.unwrap().accumulated_rad().unwrap();
+            let dpeak = peaks(&out)
+                .iter()
+                .zip(peaks(&rout))
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            println!(
+                "{name}, extrapolated order {order}: max |q − q_converged| {err:.2e} rad over \
+                 robot and patient, accumulated estimate {est:.2e} rad; peak cuff forces \
+                 within {dpeak:.1e} N; {:?}",
+                out.verdict()
+            );
+            // The estimate is the order K−1 companion's error, so it bounds the order-K
+            // result (here by 4–550×; an underestimate would be a false assurance).
+            assert!(
+                err < est,
+                "{name}, order {order}: {err} rad against the estimate {est} rad"
+            );
+            // Each order removes one power of h: at least a factor 5 per order at this step
+            // (measured 8–76).
+            assert!(
+                err < last / 5.0,
+                "{name}, order {order}: {err} after {last}"
+            );
+            last = err;
+            // A cuff's force moves with the strap's stretch: at most its stiffness (40 N/mm
+            // at the forearm) times the ≈ 0.3 m lever of a joint angle's error. (The
+            // converged run checks 8 substeps a millisecond, so its peaks also see the
+            // instants between this run's: about 2e-4 N of the difference on exo4_hold.)
+            assert!(
+                dpeak < 40e3 * 0.3 * est,
+                "{name}, order {order}: peaks off by {dpeak} N"
+            );
+            assert_eq!(out.verdict(), rout.verdict(), "{name}, order {order}");
         }
-    );
-    let converged = {
-        let mut s = scn.clone();
-        s.substeps = 8;
-        s.stepping.method = Method::Extrapolated { order: 6 };
-        s
-    };
-    let (rlog, rout) = outcome::simulate_in_memory(&converged, Logging::Every(1), None).unwrap();
-    // Joint angles of the robot and of the patient: the estimate's norm.
-    let angles = |log: &runner::RunLog, k: usize| -> Vec<f64> {
-        let robot = log.samples[k].iter().map(|j| j.theta2_rad);
-        robot
-            .chain(log.patient[k].iter().map(|p| p.q_rad))
-            .collect()
-    };
-    let peak = |o: &outcome::RunOutcome, c: usize| o.safety.as_ref().unwrap().cuffs[c].peak_force_n;
-    let mut last = f64::INFINITY;
-    for order in [3, 4, DEFAULT_ORDER] {
-        let mut s = scn.clone();
-        s.stepping.method = Method::Extrapolated { order };
-        let (log, out) = outcome::simulate_in_memory(&s, Logging::Every(1), None).unwrap();
-        assert_eq!(log.times_s.len(), rlog.times_s.len());
-        let err = (0..log.times_s.len())
-            .flat_map(|k| {
-                let (a, b) = (angles(&log, k), angles(&rlog, k));
-                a.into_iter()
-                    .zip(b)
-                    .map(|(x, y)| (x - y).abs())
-                    .collect::<Vec<_>>()
-            })
-            .fold(0.0, f64::max);
-        let est = log.accuracy.unwrap().accumulated_rad().unwrap();
-        let dpeak = (0..2)
-            .map(|c| (peak(&out, c) - peak(&rout, c)).abs())
-            .fold(0.0, f64::max);
-        println!(
-            "exo4_hold, extrapolated order {order}: max |q − q_converged| {err:.2e} rad over robot \
-             and patient, accumulated estimate {est:.2e} rad; peak cuff forces within {dpeak:.1e} N; {:?}",
-            out.verdict()
-        );
-        // The estimate is the order K−1 companion's error, so it bounds the order-K result
-        // (here by 4–22×; an underestimate would be a false assurance).
-        assert!(
-            err < est,
-            "order {order}: {err} rad against the estimate {est} rad"
-        );
-        // Each order removes one power of h: at least a factor 5 per order at this step
-        // (measured 8–12).
-        assert!(err < last / 5.0, "order {order}: {err} after {last}");
-        last = err;
-        // A cuff's force moves with the strap's stretch: at most its stiffness (40 N/mm at
-        // the forearm) times the ≈ 0.3 m lever of a joint angle's error. (The converged
-        // run checks 8 substeps a millisecond, so its peaks also see the instants between
-        // this run's: about 2e-4 N of the difference at orders 4 and 5.)
-        assert!(
-            dpeak < 40e3 * 0.3 * est,
-            "order {order}: peak force off by {dpeak} N"
-        );
-        assert_eq!(out.verdict(), rout.verdict(), "order {order}");
+        // The shipped order is within 1e-7 rad of the converged motion (measured 1.6e-10
+        // to 2.6e-8).
+        assert!(last < 1e-7, "{name}: {last}");
     }
-    // The shipped order is within 1e-7 rad of the converged motion (measured 2.6e-8).
-    assert!(last < 1e-7, "{last}");
 }
 
 /// `benches/exo4_robot_sva.toml`, the model `benches/mujoco_compare.py --sva` builds in
