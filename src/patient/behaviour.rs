@@ -705,18 +705,7 @@ mod tests {
     #[test]
     fn the_ring_reads_as_the_queue_through_growth_wraps_copies_and_restores() {
         let (n, max_delay_s) = (2, 0.03);
-        let mut ring = PatientState {
-            n,
-            t: vec![0.0; INITIAL_SLOTS],
-            q: vec![0.0; INITIAL_SLOTS * n],
-            qd: vec![0.0; INITIAL_SLOTS * n],
-            head: 0,
-            len: 1,
-            max_delay_s,
-            committed_t: 0.0,
-            breaks: [(0.0, 0); super::MAX_BREAKS],
-            n_breaks: 0,
-        };
+        let mut ring = line(n, max_delay_s);
         let mut queue = Queue {
             history: VecDeque::from([(0.0, vec![0.0; n], vec![0.0; n])]),
             max_delay_s,
@@ -770,13 +759,13 @@ mod tests {
         );
     }
 
-    /// A line of `n = 1` joint with delays up to `max_delay_s`, starting at rest at q = 0.
-    fn line(max_delay_s: f64) -> PatientState {
+    /// A line of `n` joints with delays up to `max_delay_s`, starting at rest at q = 0.
+    fn line(n: usize, max_delay_s: f64) -> PatientState {
         PatientState {
-            n: 1,
+            n,
             t: vec![0.0; INITIAL_SLOTS],
-            q: vec![0.0; INITIAL_SLOTS],
-            qd: vec![0.0; INITIAL_SLOTS],
+            q: vec![0.0; INITIAL_SLOTS * n],
+            qd: vec![0.0; INITIAL_SLOTS * n],
             head: 0,
             len: 1,
             max_delay_s,
@@ -792,7 +781,7 @@ mod tests {
         // are q(t) = 0.3·t³ − 2t² + t (with q̇ from its derivative) at uneven times.
         let q = |t: f64| 0.3 * t * t * t - 2.0 * t * t + t;
         let v = |t: f64| 0.9 * t * t - 4.0 * t + 1.0;
-        let mut l = line(1.0);
+        let mut l = line(1, 1.0);
         l.q[0] = q(0.0);
         l.qd[0] = v(0.0);
         let mut t = 0.0;
@@ -815,7 +804,7 @@ mod tests {
 
     #[test]
     fn committing_a_step_keeps_its_end_and_drops_its_substeps() {
-        let mut l = line(0.05);
+        let mut l = line(1, 0.05);
         // A step of 1 ms in five substeps, the last replaced by the extrapolated state.
         for k in 1..=5 {
             let t = 2e-4 * k as f64;
@@ -836,7 +825,7 @@ mod tests {
         assert_eq!(l.len, 3);
         assert!((l.time(2) - 2e-3).abs() < 1e-15);
         // Without a delayed behaviour the line is left alone.
-        let mut free = line(0.0);
+        let mut free = line(1, 0.0);
         free.record(1e-3, &[1.0], &[1.0]);
         free.record(2e-3, &[2.0], &[2.0]);
         let before = free.len;
