@@ -577,9 +577,9 @@ fn clock_switches(model: &PatientModel, mut f: impl FnMut(f64)) {
 const SWITCH_SAMPLES: usize = 4;
 
 /// The first instant in (t0, t1) where a behaviour's torque stops being smooth, if any:
-/// where a piecewise law changes branch ([`branches`]: the spasticity's recruitment, at
+/// where a piecewise law changes branch (`branches`: the spasticity's recruitment, at
 /// which its damping term jumps, the sign of its stretch, a reach reaching its strength
-/// limit) or where a behaviour's own clock has a corner ([`clock_switches`]). A stepping
+/// limit) or where a behaviour's own clock has a corner (`clock_switches`). A stepping
 /// method whose error expansion assumes a smooth right-hand side takes the step in pieces
 /// that end there, as at an end stop.
 ///
