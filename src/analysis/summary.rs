@@ -254,6 +254,12 @@ pub fn accuracy_lines(
     if a.stop_contacts > 0 {
         line += &format!("; end-stop impacts located: {}", a.stop_contacts);
     }
+    if a.behaviour_switches > 0 {
+        line += &format!(
+            "; patient behaviour switches located: {}",
+            a.behaviour_switches
+        );
+    }
     // The steps dopri5 handed to the default method, and why.
     let mut handed = |steps: u64, substeps: u64, which: String, note: &str| {
         if steps > 0 {

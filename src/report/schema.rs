@@ -430,6 +430,10 @@ pub struct ErrorEstimateJson {
     /// stiffness screen read high (0 in files from before them).
     #[serde(default)]
     pub stiffness_checks: u64,
+    /// Pieces of steps ended where a patient behaviour switched (absent in files from
+    /// before them: 0).
+    #[serde(default)]
+    pub behaviour_switches: u64,
     /// Whether the run warned about its accuracy.
     pub warning: bool,
 }
@@ -479,6 +483,7 @@ impl SteppingJson {
                 stiff_step_substeps: a.stiff_step_substeps,
                 stiff_from_s: a.stiff_from_s,
                 stiffness_checks: a.stiffness_checks,
+                behaviour_switches: a.behaviour_switches,
                 warning: a.warns(st.warn_error_rad),
             }),
         }

@@ -138,6 +138,10 @@ pub struct AccuracyReport {
     /// evaluations, counted in `base_substeps` and, when it found the step too stiff, in
     /// `stiff_step_substeps`).
     pub stiffness_checks: u64,
+    /// Pieces of steps that ended where a patient behaviour switched (a reflex recruited,
+    /// a reach saturated, a profile's corner, or a delay's echo of one): see
+    /// [`crate::patient::behaviour::next_switch`].
+    pub behaviour_switches: u64,
 }
 
 impl AccuracyReport {
@@ -532,10 +536,10 @@ impl Stepper {
                 tau = tau.min(cap).min(self.contact_time(sim, free));
             }
             // Where the piece ends at a patient behaviour's switch, its level.
-            let mut level = 0;
+            let (mut level, mut switched) = (0, false);
             if let Some((ts, l)) = sim.behaviour_switch(scn, t_end) {
                 if ts - t0 < tau {
-                    (tau, level) = (ts - t0, l);
+                    (tau, level, switched) = (ts - t0, l, true);
                 }
             }
             let last = tau >= rem;
@@ -569,6 +573,7 @@ impl Stepper {
             // The motion is not smooth where a piece ends (a switch, a contact): a
             // patient's delay reads that instant later, and a later step ends there too.
             sim.add_behaviour_break(level);
+            self.report.behaviour_switches += u64::from(switched);
         }
         self.unlocated = false;
         self.record(err_sum);

@@ -323,7 +323,12 @@ fn on_every_patient_scenario_the_error_estimate_bounds_the_distance_to_a_converg
                         .collect::<Vec<_>>()
                 })
                 .fold(0.0, f64::max);
-            let est = log.accuracy.unwrap().accumulated_rad().unwrap();
+            let acc = log.accuracy.unwrap();
+            let est = acc.accumulated_rad().unwrap();
+            if name == "passive_rom" {
+                // The spastic elbow's reflex is recruited and released every cycle.
+                assert!(acc.behaviour_switches > 10, "{}", acc.behaviour_switches);
+            }
             let dpeak = peaks(&out)
                 .iter()
                 .zip(peaks(&rout))
