@@ -496,9 +496,11 @@ impl Stepper {
         sim.physics.take_stop_penetrations() | stages
     }
 
-    /// Takes `sim` from the start of a step in which a joint reaches its end stop to
-    /// `t_end`, in pieces: each piece is a whole step of the method that ends before any
-    /// free joint's stop, and a piece whose predicted end is the contact ends inside
+    /// Takes `sim` from the start of a step in which a joint reaches its end stop, or a
+    /// patient behaviour switches, to `t_end`, in pieces: each piece is a whole step of
+    /// the method that ends before any free joint's stop and at the next switch (every
+    /// piece end is noted as a breakpoint for the patient's delays), and a piece whose
+    /// predicted end is the contact ends inside
     /// [`STOP_CONTACT_BAND`] of the stop, so the impact happens at the start of the next
     /// piece (rapier's limit is on from its first substep). The contact time comes from a
     /// quadratic in the joint's speed and its acceleration over the last accepted piece;
@@ -535,9 +537,14 @@ impl Stepper {
             if free != 0 {
                 tau = tau.min(cap).min(self.contact_time(sim, free));
             }
-            // Where the piece ends at a patient behaviour's switch, its level.
+            // Where the piece ends at a patient behaviour's switch, its level (after as
+            // many pieces as a located contact may take, no more: a law that chatters
+            // would otherwise cut the step without end).
             let (mut level, mut switched) = (0, false);
-            if let Some((ts, l)) = sim.behaviour_switch(scn, t_end) {
+            let switch = (trials < MAX_EVENT_TRIALS)
+                .then(|| sim.behaviour_switch(scn, t_end))
+                .flatten();
+            if let Some((ts, l)) = switch {
                 if ts - t0 < tau {
                     (tau, level, switched) = (ts - t0, l, true);
                 }
