@@ -372,12 +372,21 @@ impl PatientState {
         &self.breaks[..self.n_breaks]
     }
 
-    /// The index of the latest sample at or before `t` (the oldest before the start).
+    /// The index of the latest sample at or before `t` (the oldest before the start), by
+    /// bisection: the samples are in time order, and a 60 ms delay at 1 ms steps reads
+    /// across some 60 of them every substep.
     fn at_or_before(&self, t: f64) -> usize {
-        (0..self.len)
-            .rev()
-            .find(|&i| self.time(i) <= t + 1e-12)
-            .unwrap_or(0)
+        let (mut lo, mut hi) = (0, self.len);
+        // Invariant: samples below `lo` are at or before t, those from `hi` on after it.
+        while lo < hi {
+            let mid = lo + (hi - lo) / 2;
+            if self.time(mid) <= t + 1e-12 {
+                lo = mid + 1;
+            } else {
+                hi = mid;
+            }
+        }
+        lo.saturating_sub(1)
     }
 
     /// (q, q̇) of joint `j` at `t`: the cubic Hermite interpolant of the two samples
