@@ -139,13 +139,19 @@ pub enum Behaviour {
 }
 
 impl Behaviour {
-    /// The longest delay it reads, s.
-    pub fn delay_s(&self) -> f64 {
+    /// The delay of its feedback, s, for the behaviours that read the delay line (a reach,
+    /// a reflex); `None` for those that follow their own clock (a spasm, a tremor).
+    pub fn feedback_delay_s(&self) -> Option<f64> {
         match self {
-            Behaviour::Reach(r) => r.delay_s,
-            Behaviour::Spasticity(s) => s.delay_s,
-            _ => 0.0,
+            Behaviour::Reach(r) => Some(r.delay_s),
+            Behaviour::Spasticity(s) => Some(s.delay_s),
+            Behaviour::Spasm(_) | Behaviour::Tremor(_) => None,
         }
+    }
+
+    /// The longest delay it reads, s (0 for a behaviour without feedback).
+    pub fn delay_s(&self) -> f64 {
+        self.feedback_delay_s().unwrap_or(0.0)
     }
 }
 
@@ -329,18 +335,14 @@ impl PatientState {
         let newest_t = self.time(newest);
         if self.max_delay_s > 0.0 {
             // The last step end still held; samples after it and before the newest go.
-            if let Some(c) = (0..newest)
-                .rev()
-                .find(|&i| self.time(i) <= self.committed_t + 1e-12)
-            {
-                if c + 1 < newest {
-                    let n = self.n;
-                    let (from, to) = (self.slot(newest), self.slot(c + 1));
-                    self.t[to] = self.t[from];
-                    self.q.copy_within(from * n..(from + 1) * n, to * n);
-                    self.qd.copy_within(from * n..(from + 1) * n, to * n);
-                    self.len = c + 2;
-                }
+            let c = self.at_or_before(self.committed_t);
+            if self.time(c) <= self.committed_t + 1e-12 && c + 1 < newest {
+                let n = self.n;
+                let (from, to) = (self.slot(newest), self.slot(c + 1));
+                self.t[to] = self.t[from];
+                self.q.copy_within(from * n..(from + 1) * n, to * n);
+                self.qd.copy_within(from * n..(from + 1) * n, to * n);
+                self.len = c + 2;
             }
         }
         self.committed_t = newest_t;
@@ -616,25 +618,23 @@ pub fn next_switch(
         }
     };
     clock_switches(model, |t| offer(t, 0));
+    let delays = || {
+        model
+            .behaviours
+            .iter()
+            .filter_map(Behaviour::feedback_delay_s)
+    };
     // A breakpoint's echoes: each delayed behaviour reads it d later.
     for &(b, level) in state.breaks() {
-        for beh in &model.behaviours {
-            if matches!(beh, Behaviour::Reach(_) | Behaviour::Spasticity(_)) {
-                offer(b + beh.delay_s(), level + 1);
-            }
+        for d in delays() {
+            offer(b + d, level + 1);
         }
     }
     let first_t = first.0;
-    let delays_known = model
-        .behaviours
-        .iter()
-        .filter(|b| matches!(b, Behaviour::Reach(_) | Behaviour::Spasticity(_)))
-        .all(|b| b.delay_s() >= h);
-    let branchy = model
-        .behaviours
-        .iter()
-        .any(|b| matches!(b, Behaviour::Reach(_) | Behaviour::Spasticity(_)));
-    if branchy && delays_known {
+    // Branches to watch (a behaviour with feedback), and the delay line known over the
+    // whole step (no delay shorter than it).
+    let shortest = delays().fold(f64::INFINITY, f64::min);
+    if shortest.is_finite() && shortest >= h {
         let start = branches(model, state, t0 + margin);
         let end = first_t.min(t1);
         let mut a = t0 + margin;

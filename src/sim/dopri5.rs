@@ -161,6 +161,18 @@ fn stage_sum<const S: usize>(ys: &mut [f64], y0: &[f64], done: &[f64], h: f64, s
     }
 }
 
+/// The weights of y₇ − y₆ = h·Σⱼ wⱼ·kⱼ, the two last stage states' difference (b_j − a₆ⱼ):
+/// the stiffness screen's denominator and the Arnoldi check's start vector.
+const Y7_MINUS_Y6: [f64; 6] = {
+    let mut w = [0.0; 6];
+    let mut j = 0;
+    while j < 6 {
+        w[j] = A[6][j] - A[5][j];
+        j += 1;
+    }
+    w
+};
+
 /// `h·‖k₇ − k₆‖₂ / ‖y₇ − y₆‖₂` over the whole state (see [`Dopri5::stiffness`]), from the
 /// stage derivatives `k` (seven of `len`): y₇ − y₆ = h·Σⱼ (b_j − a₆ⱼ)·kⱼ. Zero when the two
 /// states agree (a motion at rest).
@@ -168,7 +180,7 @@ fn stage_sum<const S: usize>(ys: &mut [f64], y0: &[f64], done: &[f64], h: f64, s
 #[allow(clippy::needless_range_loop)]
 fn stiffness_estimate(k: &[f64], len: usize) -> f64 {
     let ks: [&[f64]; 7] = std::array::from_fn(|j| &k[j * len..(j + 1) * len]);
-    let w: [f64; 6] = std::array::from_fn(|j| A[6][j] - A[5][j]);
+    let w = Y7_MINUS_Y6;
     let (mut num, mut den) = (0.0, 0.0);
     for i in 0..len {
         let dk = ks[6][i] - ks[5][i];
@@ -583,7 +595,7 @@ impl Dopri5 {
             let v = &mut basis[..len];
             for (i, vi) in v.iter_mut().enumerate() {
                 *vi = (0..6)
-                    .map(|j| (A[6][j] - A[5][j]) * self.k[j * len + i])
+                    .map(|j| Y7_MINUS_Y6[j] * self.k[j * len + i])
                     .sum::<f64>();
             }
             let nv = dot(v, v).sqrt();

@@ -526,24 +526,23 @@ impl Stepper {
                 break;
             }
             let mut free = free_dofs(sim);
+            // Where the piece ends at a patient behaviour's switch, and its level.
+            let mut switch = None;
             if trials >= MAX_EVENT_TRIALS {
                 // Give up locating: the rest of the step is taken as it comes (rapier
                 // resolves the impact a substep late, as without event location), and by
-                // the default method under dopri5, which would not stop the joint at all.
+                // the default method under dopri5, which would not stop the joint at all;
+                // a patient law that chatters would otherwise cut the step without end.
                 free = 0;
                 self.unlocated = true;
+            } else {
+                switch = sim.behaviour_switch(scn, t_end);
             }
             let mut tau = rem;
             if free != 0 {
                 tau = tau.min(cap).min(self.contact_time(sim, free));
             }
-            // Where the piece ends at a patient behaviour's switch, its level (after as
-            // many pieces as a located contact may take, no more: a law that chatters
-            // would otherwise cut the step without end).
             let (mut level, mut switched) = (0, false);
-            let switch = (trials < MAX_EVENT_TRIALS)
-                .then(|| sim.behaviour_switch(scn, t_end))
-                .flatten();
             if let Some((ts, l)) = switch {
                 if ts - t0 < tau {
                     (tau, level, switched) = (ts - t0, l, true);
